@@ -1,0 +1,1 @@
+//! soilbin-report (skeleton).
