@@ -14,6 +14,7 @@
 pub mod bekker;
 pub mod effects;
 mod error;
+pub mod fit_record;
 pub mod quad;
 mod soil;
 mod solver;

@@ -29,7 +29,7 @@ pub struct ModelFile {
     pub effects: EffectsSpec,
     /// Fit statistics and provenance written by `soilbin fit`; ignored by `predict`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fit: Option<serde_json::Map<String, serde_json::Value>>,
+    pub fit: Option<crate::fit_record::FitRecord>,
 }
 
 /// A JSON object of soil states, refusing a state given twice (a plain map would silently keep
