@@ -133,13 +133,13 @@ impl LugEffect {
         let lambda = check(
             "lug.lambda",
             lambda,
-            |v| (0.0..=1.0).contains(&v),
+            |v| (Self::LAMBDA.0..=Self::LAMBDA.1).contains(&v),
             "0 <= lambda <= 1",
         )?;
         let thrust = check(
             "lug.thrust",
             thrust,
-            |v| (0.0..=1.0).contains(&v),
+            |v| (Self::THRUST.0..=Self::THRUST.1).contains(&v),
             "0 <= thrust <= 1",
         )?;
         Ok(LugEffect { lambda, thrust })
@@ -174,7 +174,7 @@ impl WheelShape {
         let crown_exponent = check(
             "wheel_shape.crown_exponent",
             crown_exponent,
-            |v| (1.0..=8.0).contains(&v),
+            |v| (Self::EXPONENT.0..=Self::EXPONENT.1).contains(&v),
             "1 <= crown_exponent <= 8",
         )?;
         Ok(WheelShape { crown_exponent })
@@ -213,7 +213,7 @@ impl SpeedEffect {
         let alpha = check(
             "speed.alpha",
             alpha,
-            |v| (-0.5..=0.5).contains(&v),
+            |v| (Self::ALPHA.0..=Self::ALPHA.1).contains(&v),
             "-0.5 <= alpha <= 0.5",
         )?;
         let v_ref_m_s = check(
@@ -282,6 +282,18 @@ impl Effect {
             }
             Effect::Speed(e) => vec![c("alpha", e.alpha, SpeedEffect::ALPHA)],
         }
+    }
+
+    /// The same effect with new coefficient values, in the order of [`Effect::coefficients`],
+    /// validated by the effect's constructor (fixed settings such as `speed`'s v_ref are kept).
+    pub fn with_coefficients(&self, values: &[f64]) -> Result<Effect, ModelError> {
+        let at = |i: usize| values.get(i).copied().unwrap_or(f64::NAN);
+        Ok(match self {
+            Effect::SlipSinkage(_) => Effect::SlipSinkage(SlipSinkage::new(at(0))?),
+            Effect::Lug(_) => Effect::Lug(LugEffect::new(at(0), at(1))?),
+            Effect::WheelShape(_) => Effect::WheelShape(WheelShape::new(at(0))?),
+            Effect::Speed(e) => Effect::Speed(SpeedEffect::new(at(0), e.v_ref_m_s)?),
+        })
     }
 }
 

@@ -19,6 +19,9 @@ pub enum ModelError {
     /// An effect id that the model does not know.
     #[error("unknown effect `{0}`: expected one of slip_sinkage, lug, wheel_shape, speed")]
     UnknownEffect(String),
+    /// A parameter name that the model does not have (see [`crate::Model::parameters`]).
+    #[error("unknown parameter `{0}`: not a parameter of this model")]
+    UnknownParameter(String),
     /// A soil state that is neither `natural` nor `loose`.
     #[error("unknown soil state `{0}`: expected `natural` or `loose`")]
     UnknownSoilState(String),

@@ -15,6 +15,7 @@ pub mod bekker;
 pub mod effects;
 mod error;
 pub mod fit_record;
+mod params;
 pub mod quad;
 mod soil;
 mod solver;
@@ -25,6 +26,7 @@ pub use effects::{
     Coefficient, Effect, EffectId, Effects, LugEffect, SlipSinkage, SpeedEffect, WheelShape,
 };
 pub use error::ModelError;
+pub use params::{Bounds, LinearConstraint, Param};
 pub use soil::{Soil, SoilParams, SoilState, Stress, StressParams};
 pub use solver::{
     ARC_NODES, Forces, Job, LOAD_TOLERANCE, MAX_ITERATIONS, Model, Prediction, Profile, Solve,

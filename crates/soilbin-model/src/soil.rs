@@ -1,6 +1,7 @@
 //! Soil and stress-distribution parameters, validated once.
 
 use crate::error::{ModelError, check};
+use crate::params::Bounds;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -74,6 +75,8 @@ pub struct Soil {
     kphi: f64,
     n: f64,
     c_pa: f64,
+    /// φ as given, so that the file form round-trips exactly.
+    phi_deg: f64,
     phi_rad: f64,
     tan_phi: f64,
     k_m: f64,
@@ -82,28 +85,47 @@ pub struct Soil {
 impl Soil {
     /// Largest sinkage exponent accepted (the Bekker closed forms need n < 3).
     pub const N_MAX: f64 = 2.5;
+    /// Bounds of kc, N/m^(n+1): kc ≥ 0.
+    pub const KC: Bounds = Bounds::at_least(0.0);
+    /// Bounds of kphi, N/m^(n+2): kphi > 0.
+    pub const KPHI: Bounds = Bounds::above(0.0);
+    /// Bounds of n: 0 < n ≤ 2.5.
+    pub const N: Bounds = Bounds::open_closed(0.0, Self::N_MAX);
+    /// Bounds of c, Pa: c ≥ 0.
+    pub const C: Bounds = Bounds::at_least(0.0);
+    /// Bounds of φ, degrees: 0 ≤ φ < 70.
+    pub const PHI_DEG: Bounds = Bounds::closed_open(0.0, 70.0);
+    /// Bounds of K, m: 0 < K ≤ 1.
+    pub const K: Bounds = Bounds::open_closed(0.0, 1.0);
 
     /// Validate soil parameters.
     ///
-    /// Ranges: kc ≥ 0, kphi > 0, 0 < n ≤ 2.5, c ≥ 0, 0 ≤ φ < 70°, K > 0.
+    /// Ranges ([`Soil::KC`] ... [`Soil::K`]): kc ≥ 0, kphi > 0, 0 < n ≤ 2.5, c ≥ 0,
+    /// 0 ≤ φ < 70°, 0 < K ≤ 1 m.
     pub fn new(p: SoilParams) -> Result<Self, ModelError> {
-        let kc = check("kc (N/m^(n+1))", p.kc, |v| v >= 0.0, "kc >= 0")?;
-        let kphi = check("kphi (N/m^(n+2))", p.kphi, |v| v > 0.0, "kphi > 0")?;
-        let n = check("n", p.n, |v| v > 0.0 && v <= Self::N_MAX, "0 < n <= 2.5")?;
-        let c_pa = check("c (Pa)", p.c, |v| v >= 0.0, "c >= 0 Pa")?;
+        let kc = check("kc (N/m^(n+1))", p.kc, |v| Self::KC.contains(v), "kc >= 0")?;
+        let kphi = check(
+            "kphi (N/m^(n+2))",
+            p.kphi,
+            |v| Self::KPHI.contains(v),
+            "kphi > 0",
+        )?;
+        let n = check("n", p.n, |v| Self::N.contains(v), "0 < n <= 2.5")?;
+        let c_pa = check("c (Pa)", p.c, |v| Self::C.contains(v), "c >= 0 Pa")?;
         let phi_deg = check(
             "phi_deg",
             p.phi_deg,
-            |v| (0.0..70.0).contains(&v),
+            |v| Self::PHI_DEG.contains(v),
             "0 <= phi < 70 degrees",
         )?;
-        let k_m = check("K (m)", p.k, |v| v > 0.0 && v <= 1.0, "0 < K <= 1 m")?;
+        let k_m = check("K (m)", p.k, |v| Self::K.contains(v), "0 < K <= 1 m")?;
         let phi_rad = phi_deg.to_radians();
         Ok(Soil {
             kc,
             kphi,
             n,
             c_pa,
+            phi_deg,
             phi_rad,
             tan_phi: phi_rad.tan(),
             k_m,
@@ -117,7 +139,7 @@ impl Soil {
             kphi: self.kphi,
             n: self.n,
             c: self.c_pa,
-            phi_deg: self.phi_rad.to_degrees(),
+            phi_deg: self.phi_deg,
             k: self.k_m,
         }
     }
@@ -137,6 +159,10 @@ impl Soil {
     /// Cohesion, Pa.
     pub fn cohesion_pa(&self) -> f64 {
         self.c_pa
+    }
+    /// Friction angle as given, degrees.
+    pub fn phi_deg(&self) -> f64 {
+        self.phi_deg
     }
     /// Friction angle, rad.
     pub fn phi_rad(&self) -> f64 {
@@ -190,28 +216,59 @@ pub struct Stress {
 }
 
 impl Stress {
-    /// Validate: 0 ≤ a0 + a1·s ≤ 1 and −1 ≤ b0 + b1·s ≤ 0 for every slip s in [0, 1].
+    /// Bounds of a0 (θm/θ1 at zero slip).
+    pub const A0: Bounds = Bounds::closed(0.0, 1.0);
+    /// Box bounds of a1; the binding rule is the constraint 0 ≤ a0 + a1 ≤ 1 (θm/θ1 at s = 1).
+    pub const A1: Bounds = Bounds::closed(-1.0, 1.0);
+    /// Bounds of a0 + a1.
+    pub const A_SUM: Bounds = Bounds::closed(0.0, 1.0);
+    /// Bounds of b0 (θ2/θ1 at zero slip).
+    pub const B0: Bounds = Bounds::closed(-1.0, 0.0);
+    /// Box bounds of b1; the binding rule is the constraint −1 ≤ b0 + b1 ≤ 0 (θ2/θ1 at s = 1).
+    pub const B1: Bounds = Bounds::closed(-1.0, 1.0);
+    /// Bounds of b0 + b1.
+    pub const B_SUM: Bounds = Bounds::closed(-1.0, 0.0);
+
+    /// Validate: 0 ≤ a0 + a1·s ≤ 1 and −1 ≤ b0 + b1·s ≤ 0 for every slip s in [0, 1] (linear in
+    /// s, so at s = 0 and s = 1: [`Stress::A0`], [`Stress::A_SUM`], [`Stress::B0`], [`Stress::B_SUM`]).
     pub fn new(p: StressParams) -> Result<Self, ModelError> {
-        let a0 = check("a0", p.a0, |v| (0.0..=1.0).contains(&v), "0 <= a0 <= 1")?;
+        let a0 = check("a0", p.a0, |v| Self::A0.contains(v), "0 <= a0 <= 1")?;
         let a1 = check(
             "a1",
             p.a1,
-            |v| (0.0..=1.0).contains(&(a0 + v)),
+            |v| Self::A_SUM.contains(a0 + v),
             "0 <= a0 + a1 <= 1 (θm stays inside the contact at every slip)",
         )?;
         let b0 = check(
             "b0",
             p.b0.unwrap_or(0.0),
-            |v| (-1.0..=0.0).contains(&v),
+            |v| Self::B0.contains(v),
             "-1 <= b0 <= 0",
         )?;
         let b1 = check(
             "b1",
             p.b1.unwrap_or(0.0),
-            |v| (-1.0..=0.0).contains(&(b0 + v)),
+            |v| Self::B_SUM.contains(b0 + v),
             "-1 <= b0 + b1 <= 0 (θ2 stays behind the bottom dead centre)",
         )?;
         Ok(Stress { a0, a1, b0, b1 })
+    }
+
+    /// a0.
+    pub fn a0(&self) -> f64 {
+        self.a0
+    }
+    /// a1.
+    pub fn a1(&self) -> f64 {
+        self.a1
+    }
+    /// b0 (0 when the file gives no exit angle).
+    pub fn b0(&self) -> f64 {
+        self.b0
+    }
+    /// b1 (0 when the file gives no exit angle).
+    pub fn b1(&self) -> f64 {
+        self.b1
     }
 
     /// The classical values a0 = 0.4, a1 = 0.15 (Ishigami), exit angle 0.

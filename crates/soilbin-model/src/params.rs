@@ -1,0 +1,429 @@
+//! A parameter-vector view of a [`Model`]: names, values and bounds, the linear constraints
+//! that tie parameters together, and values in → validated model out.
+//!
+//! The bounds exported here are the constants the constructors check ([`Soil::KC`],
+//! [`Stress::A0`], [`LugEffect::LAMBDA`], ...), so a fit that keeps every parameter inside
+//! [`Param::min`, `Param::max`] and every [`LinearConstraint`] satisfied builds a model the
+//! constructors accept. Names: soil `kc`, `kphi`, `n`, `c`, `phi_deg`, `K`; stress `a0`, `a1`,
+//! `b0`, `b1`; effects `<effect id>.<coefficient>` (only for effects present in the model).
+
+use crate::effects::{Effect, EffectId, Effects};
+use crate::error::ModelError;
+use crate::soil::{Soil, SoilParams, Stress, StressParams};
+use crate::solver::Model;
+
+/// An interval of admissible values; either end may be open (excluded) or infinite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    /// Lower end (`-inf` when unbounded).
+    pub min: f64,
+    /// Upper end (`inf` when unbounded).
+    pub max: f64,
+    /// Whether `min` itself is excluded.
+    pub min_open: bool,
+    /// Whether `max` itself is excluded.
+    pub max_open: bool,
+}
+
+impl Bounds {
+    /// [min, max].
+    pub const fn closed(min: f64, max: f64) -> Self {
+        Bounds {
+            min,
+            max,
+            min_open: false,
+            max_open: false,
+        }
+    }
+    /// (min, max].
+    pub const fn open_closed(min: f64, max: f64) -> Self {
+        Bounds {
+            min,
+            max,
+            min_open: true,
+            max_open: false,
+        }
+    }
+    /// [min, max).
+    pub const fn closed_open(min: f64, max: f64) -> Self {
+        Bounds {
+            min,
+            max,
+            min_open: false,
+            max_open: true,
+        }
+    }
+    /// [min, ∞).
+    pub const fn at_least(min: f64) -> Self {
+        Bounds::closed(min, f64::INFINITY)
+    }
+    /// (min, ∞).
+    pub const fn above(min: f64) -> Self {
+        Bounds {
+            min,
+            max: f64::INFINITY,
+            min_open: true,
+            max_open: false,
+        }
+    }
+    /// Whether `v` is finite and inside.
+    pub fn contains(&self, v: f64) -> bool {
+        v.is_finite()
+            && (if self.min_open {
+                v > self.min
+            } else {
+                v >= self.min
+            })
+            && (if self.max_open {
+                v < self.max
+            } else {
+                v <= self.max
+            })
+    }
+}
+
+/// One named model parameter with its value and the bounds its constructor enforces.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Param {
+    /// Name (see the module documentation).
+    pub name: &'static str,
+    /// Current value (in the file's unit: φ in degrees).
+    pub value: f64,
+    /// Lower bound (`-inf` when unbounded).
+    pub min: f64,
+    /// Upper bound (`inf` when unbounded).
+    pub max: f64,
+    /// Whether `min` is excluded (e.g. kphi > 0): a solver should keep a margin.
+    pub min_open: bool,
+    /// Whether `max` is excluded (e.g. φ < 70°).
+    pub max_open: bool,
+}
+
+impl Param {
+    fn new(name: &'static str, value: f64, b: Bounds) -> Self {
+        Param {
+            name,
+            value,
+            min: b.min,
+            max: b.max,
+            min_open: b.min_open,
+            max_open: b.max_open,
+        }
+    }
+    /// The bounds as an interval.
+    pub fn bounds(&self) -> Bounds {
+        Bounds {
+            min: self.min,
+            max: self.max,
+            min_open: self.min_open,
+            max_open: self.max_open,
+        }
+    }
+}
+
+/// lower ≤ Σ coef·param ≤ upper, with ±∞ where a side is absent.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearConstraint {
+    /// The constraint in words, e.g. `0 <= a0 + a1 <= 1`.
+    pub name: &'static str,
+    /// (parameter name, coefficient).
+    pub terms: Vec<(&'static str, f64)>,
+    /// Lower side (`-inf` when absent).
+    pub lower: f64,
+    /// Upper side (`inf` when absent).
+    pub upper: f64,
+}
+
+impl LinearConstraint {
+    /// Σ coef·param at `values` (a missing parameter counts as 0), or `None` if a term's
+    /// parameter is not among `values`.
+    pub fn evaluate(&self, values: &[Param]) -> Option<f64> {
+        self.terms.iter().try_fold(0.0, |acc, &(name, coef)| {
+            values
+                .iter()
+                .find(|p| p.name == name)
+                .map(|p| acc + coef * p.value)
+        })
+    }
+}
+
+/// The parameter name of an effect coefficient: `<effect id>.<coefficient>`.
+pub(crate) fn effect_param_name(id: EffectId, coefficient: &str) -> Option<&'static str> {
+    Some(match (id, coefficient) {
+        (EffectId::SlipSinkage, "n1") => "slip_sinkage.n1",
+        (EffectId::Lug, "lambda") => "lug.lambda",
+        (EffectId::Lug, "thrust") => "lug.thrust",
+        (EffectId::WheelShape, "crown_exponent") => "wheel_shape.crown_exponent",
+        (EffectId::Speed, "alpha") => "speed.alpha",
+        _ => return None,
+    })
+}
+
+impl Model {
+    /// Every parameter of this model with its value and bounds: soil, stress, then the
+    /// coefficients of the effects present, in [`EffectId::ALL`] order.
+    pub fn parameters(&self) -> Vec<Param> {
+        let soil = self.soil();
+        let st = self.stress();
+        let mut v = vec![
+            Param::new("kc", soil.kc(), Soil::KC),
+            Param::new("kphi", soil.kphi(), Soil::KPHI),
+            Param::new("n", soil.n(), Soil::N),
+            Param::new("c", soil.cohesion_pa(), Soil::C),
+            Param::new("phi_deg", soil.phi_deg(), Soil::PHI_DEG),
+            Param::new("K", soil.shear_modulus_m(), Soil::K),
+            Param::new("a0", st.a0(), Stress::A0),
+            Param::new("a1", st.a1(), Stress::A1),
+            Param::new("b0", st.b0(), Stress::B0),
+            Param::new("b1", st.b1(), Stress::B1),
+        ];
+        for e in self.effect_list() {
+            for c in e.coefficients() {
+                if let Some(name) = effect_param_name(e.id(), c.name) {
+                    v.push(Param::new(name, c.value, Bounds::closed(c.min, c.max)));
+                }
+            }
+        }
+        v
+    }
+
+    /// The linear constraints between parameters that the constructors enforce:
+    /// `0 <= a0 + a1 <= 1`, `-1 <= b0 + b1 <= 0`, and with `slip_sinkage`
+    /// `n + slip_sinkage.n1 <= 2.5`.
+    pub fn constraints(&self) -> Vec<LinearConstraint> {
+        let mut v = vec![
+            LinearConstraint {
+                name: "0 <= a0 + a1 <= 1",
+                terms: vec![("a0", 1.0), ("a1", 1.0)],
+                lower: Stress::A_SUM.min,
+                upper: Stress::A_SUM.max,
+            },
+            LinearConstraint {
+                name: "-1 <= b0 + b1 <= 0",
+                terms: vec![("b0", 1.0), ("b1", 1.0)],
+                lower: Stress::B_SUM.min,
+                upper: Stress::B_SUM.max,
+            },
+        ];
+        if self.effects().contains(EffectId::SlipSinkage) {
+            v.push(LinearConstraint {
+                name: "n + slip_sinkage.n1 <= 2.5",
+                terms: vec![("n", 1.0), ("slip_sinkage.n1", 1.0)],
+                lower: f64::NEG_INFINITY,
+                upper: Soil::N_MAX,
+            });
+        }
+        v
+    }
+
+    /// This model with the named parameters set to new values, validated by the constructors.
+    ///
+    /// Names not in [`Model::parameters`] (including coefficients of effects the model does
+    /// not have) are refused with [`ModelError::UnknownParameter`].
+    pub fn with_parameters(&self, values: &[(&str, f64)]) -> Result<Model, ModelError> {
+        let mut soil: SoilParams = self.soil().params();
+        let st = self.stress();
+        let mut stress = StressParams {
+            a0: st.a0(),
+            a1: st.a1(),
+            b0: Some(st.b0()),
+            b1: Some(st.b1()),
+        };
+        let mut effects: Vec<(Effect, Vec<f64>)> = self
+            .effect_list()
+            .into_iter()
+            .map(|e| (e, e.coefficients().iter().map(|c| c.value).collect()))
+            .collect();
+        for &(name, value) in values {
+            match name {
+                "kc" => soil.kc = value,
+                "kphi" => soil.kphi = value,
+                "n" => soil.n = value,
+                "c" => soil.c = value,
+                "phi_deg" => soil.phi_deg = value,
+                "K" => soil.k = value,
+                "a0" => stress.a0 = value,
+                "a1" => stress.a1 = value,
+                "b0" => stress.b0 = Some(value),
+                "b1" => stress.b1 = Some(value),
+                other => {
+                    let slot = effects.iter_mut().find_map(|(e, vals)| {
+                        e.coefficients()
+                            .iter()
+                            .position(|c| effect_param_name(e.id(), c.name) == Some(other))
+                            .map(|i| &mut vals[i])
+                    });
+                    match slot {
+                        Some(v) => *v = value,
+                        None => return Err(ModelError::UnknownParameter(other.to_string())),
+                    }
+                }
+            }
+        }
+        let list = effects
+            .iter()
+            .map(|(e, vals)| e.with_coefficients(vals))
+            .collect::<Result<Vec<_>, _>>()?;
+        Model::new(Soil::new(soil)?, Stress::new(stress)?, Effects::new(list)?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::effects::{LugEffect, SlipSinkage, SpeedEffect, WheelShape};
+
+    fn model(n: f64, a0: f64, a1: f64, b0: f64, b1: f64, n1: f64) -> Model {
+        let soil = Soil::new(SoilParams {
+            kc: 1400.0,
+            kphi: 820_000.0,
+            n,
+            c: 170.0,
+            phi_deg: 30.0,
+            k: 0.018,
+        })
+        .unwrap();
+        let stress = Stress::new(StressParams {
+            a0,
+            a1,
+            b0: Some(b0),
+            b1: Some(b1),
+        })
+        .unwrap();
+        let effects = Effects::new([
+            Effect::SlipSinkage(SlipSinkage::new(n1).unwrap()),
+            Effect::Lug(LugEffect::new(0.5, 0.3).unwrap()),
+            Effect::WheelShape(WheelShape::new(2.0).unwrap()),
+            Effect::Speed(SpeedEffect::new(0.1, 0.015).unwrap()),
+        ])
+        .unwrap();
+        Model::new(soil, stress, effects).unwrap()
+    }
+
+    /// Values at, just inside and just outside each end of `b` (finite ends only), with
+    /// whether `b` admits them.
+    fn probes(b: Bounds) -> Vec<(f64, bool)> {
+        let mut v = Vec::new();
+        let eps = |x: f64| 1e-9 * x.abs().max(1.0);
+        if b.min.is_finite() {
+            v.push((b.min, !b.min_open));
+            v.push((b.min + eps(b.min), true));
+            v.push((b.min - eps(b.min), false));
+        }
+        if b.max.is_finite() {
+            v.push((b.max, !b.max_open));
+            v.push((b.max - eps(b.max), true));
+            v.push((b.max + eps(b.max), false));
+        } else {
+            v.push((1e12, true));
+        }
+        v.push((f64::NAN, false));
+        v.push((f64::INFINITY, false));
+        v
+    }
+
+    /// Every exported parameter, at, inside and just outside its bounds: the constructor
+    /// accepts exactly the values inside the bounds that also satisfy every exported linear
+    /// constraint. Run at several base models, so each constraint is both slack and tight.
+    #[test]
+    fn exported_bounds_are_what_the_constructors_enforce() {
+        let bases = [
+            model(1.0, 0.4, 0.15, -0.1, -0.05, 0.4),
+            model(0.3, 0.0, 0.0, 0.0, 0.0, 0.0),
+            model(0.6, 1.0, -1.0, -1.0, 1.0, 1.9),
+            model(1.5, 0.5, 0.5, -0.5, -0.5, 1.0),
+            model(2.5, 0.2, 0.0, 0.0, -1.0, 0.0),
+        ];
+        let mut checked = 0;
+        for base in &bases {
+            let params = base.parameters();
+            assert_eq!(params.len(), 15, "10 soil/stress + 5 effect coefficients");
+            let constraints = base.constraints();
+            for p in &params {
+                assert!(p.bounds().contains(p.value), "{p:?} starts inside");
+                for (value, in_box) in probes(p.bounds()) {
+                    let mut moved = params.clone();
+                    moved.iter_mut().find(|q| q.name == p.name).unwrap().value = value;
+                    let feasible = in_box
+                        && constraints.iter().all(|c| {
+                            let s = c.evaluate(&moved).unwrap();
+                            s >= c.lower && s <= c.upper
+                        });
+                    let got = base.with_parameters(&[(p.name, value)]);
+                    assert_eq!(
+                        got.is_ok(),
+                        feasible,
+                        "{} = {value}: constructor says {got:?}, exported bounds say {feasible}",
+                        p.name
+                    );
+                    if let Ok(m) = got {
+                        let back = m.parameters();
+                        let q = back.iter().find(|q| q.name == p.name).unwrap();
+                        assert_eq!(q.value, value, "{} round-trips exactly", p.name);
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 300, "{checked} probes");
+    }
+
+    /// The effect constructors themselves accept exactly their exported coefficient bounds.
+    #[test]
+    fn effect_constructors_enforce_their_constants() {
+        type Ctor = fn(f64) -> Result<Effect, ModelError>;
+        let table: [(Ctor, (f64, f64)); 5] = [
+            (
+                |v| SlipSinkage::new(v).map(Effect::SlipSinkage),
+                SlipSinkage::N1,
+            ),
+            (
+                |v| LugEffect::new(v, 0.5).map(Effect::Lug),
+                LugEffect::LAMBDA,
+            ),
+            (
+                |v| LugEffect::new(0.5, v).map(Effect::Lug),
+                LugEffect::THRUST,
+            ),
+            (
+                |v| WheelShape::new(v).map(Effect::WheelShape),
+                WheelShape::EXPONENT,
+            ),
+            (
+                |v| SpeedEffect::new(v, 0.015).map(Effect::Speed),
+                SpeedEffect::ALPHA,
+            ),
+        ];
+        for (ctor, (min, max)) in table {
+            for (v, ok) in probes(Bounds::closed(min, max)) {
+                assert_eq!(ctor(v).is_ok(), ok, "value {v} of bounds [{min}, {max}]");
+            }
+        }
+    }
+
+    #[test]
+    fn unknown_and_absent_parameters_are_refused_by_name() {
+        let m = model(1.0, 0.4, 0.15, 0.0, 0.0, 0.4);
+        assert_eq!(
+            m.with_parameters(&[("kphy", 1.0)]).unwrap_err(),
+            ModelError::UnknownParameter("kphy".into())
+        );
+        let classical = Model::classical(*m.soil(), *m.stress());
+        assert_eq!(
+            classical
+                .with_parameters(&[("lug.lambda", 0.2)])
+                .unwrap_err(),
+            ModelError::UnknownParameter("lug.lambda".into())
+        );
+        assert_eq!(classical.parameters().len(), 10);
+        assert_eq!(classical.constraints().len(), 2);
+        // Unchanged values give back the same model.
+        assert_eq!(m.with_parameters(&[]).unwrap(), m);
+        let moved = m
+            .with_parameters(&[("a0", 0.3), ("lug.thrust", 0.7), ("phi_deg", 30.0)])
+            .unwrap();
+        assert_eq!(moved.stress().a0(), 0.3);
+        assert_eq!(moved.soil().phi_deg(), 30.0);
+        assert_eq!(moved.effects().lug.unwrap().thrust(), 0.7);
+    }
+}
