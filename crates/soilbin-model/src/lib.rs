@@ -17,6 +17,7 @@ mod error;
 pub mod fit_record;
 mod params;
 pub mod quad;
+pub mod sensitivity;
 mod soil;
 mod solver;
 pub mod spec;
@@ -27,6 +28,7 @@ pub use effects::{
 };
 pub use error::ModelError;
 pub use params::{Bounds, LinearConstraint, Param};
+pub use sensitivity::{Sensitivity, SensitivityError};
 pub use soil::{Soil, SoilParams, SoilState, Stress, StressParams};
 pub use solver::{
     ARC_NODES, Forces, Job, LOAD_TOLERANCE, MAX_ITERATIONS, Model, Prediction, Profile, Solve,

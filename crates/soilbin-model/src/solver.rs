@@ -495,6 +495,14 @@ impl Model {
     /// takes over whenever a secant step leaves the bracket or the bracket stops halving, so the
     /// iteration converges for any continuous W(z) with a sign change in the bracket.
     pub fn solve(&self, wheel: &Wheel, point: &OperatingPoint) -> Solve {
+        self.solve_from(wheel, point, f64::NAN)
+    }
+
+    /// [`Model::solve`] warm-started from `guess_sinkage_m` (e.g. the sinkage of the same point
+    /// at the previous step of a fit) instead of Bekker's static sinkage. The same iteration
+    /// with the same safeguards: a guess that is not finite or not positive falls back to the
+    /// Bekker guess, one outside (0, r] is clamped into it.
+    pub fn solve_from(&self, wheel: &Wheel, point: &OperatingPoint, guess_sinkage_m: f64) -> Solve {
         let target = point.load_n();
         let ln_target = target.ln();
         let z_max = wheel.radius_m();
@@ -510,14 +518,18 @@ impl Model {
             };
             (g, f)
         };
-        let guess = bekker::static_sinkage_m(
-            self.soil.kc(),
-            self.soil.kphi(),
-            n,
-            wheel.width_m(),
-            2.0 * z_max,
-            target,
-        )
+        let guess = if guess_sinkage_m.is_finite() && guess_sinkage_m > 0.0 {
+            guess_sinkage_m
+        } else {
+            bekker::static_sinkage_m(
+                self.soil.kc(),
+                self.soil.kphi(),
+                n,
+                wheel.width_m(),
+                2.0 * z_max,
+                target,
+            )
+        }
         .clamp(1e-9 * z_max, z_max);
         let u_max = z_max.ln();
         let slope0 = n + 0.5; // W ∝ z^(n+1/2) at small sinkage

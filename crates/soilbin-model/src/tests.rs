@@ -758,3 +758,189 @@ mod static_sinkage {
         }
     }
 }
+
+mod sensitivities {
+    use super::*;
+    use crate::sensitivity::param_scale;
+
+    fn full_model(n: f64) -> Model {
+        let soil = Soil::new(SoilParams {
+            kc: 1400.0,
+            kphi: 820_000.0,
+            n,
+            c: 170.0,
+            phi_deg: 35.0,
+            k: 0.018,
+        })
+        .unwrap();
+        let stress = Stress::new(StressParams {
+            a0: 0.4,
+            a1: 0.2,
+            b0: Some(-0.1),
+            b1: Some(-0.05),
+        })
+        .unwrap();
+        let effects = Effects::new([
+            Effect::SlipSinkage(SlipSinkage::new(0.4).unwrap()),
+            Effect::Lug(LugEffect::new(0.5, 0.3).unwrap()),
+            Effect::WheelShape(WheelShape::new(2.5).unwrap()),
+            Effect::Speed(SpeedEffect::new(0.1, 0.01).unwrap()),
+        ])
+        .unwrap();
+        Model::new(soil, stress, effects).unwrap()
+    }
+
+    fn wheels() -> Vec<(&'static str, Wheel)> {
+        let lugs = Some(Lugs::new(16, 0.01, 0.003).unwrap());
+        vec![
+            ("smooth cylinder", Wheel::cylinder(0.15, 0.11).unwrap()),
+            (
+                "lugged cylinder",
+                Wheel::new(0.15, 0.11, ShapeKind::Cylinder, None, lugs).unwrap(),
+            ),
+            (
+                "smooth drum",
+                Wheel::new(0.15, 0.11, ShapeKind::Drum, Some(0.135), None).unwrap(),
+            ),
+            (
+                "lugged drum",
+                Wheel::new(0.15, 0.11, ShapeKind::Drum, Some(0.135), lugs).unwrap(),
+            ),
+        ]
+    }
+
+    /// Implicit derivatives against central finite differences of full solves (relative step
+    /// 1e-4 of the parameter's scale), for every parameter of a model with every effect, on
+    /// smooth/lugged × cylinder/drum wheels, at three slips and two loads. Compared per unit
+    /// relative change of the parameter: |implicit − FD|·scale ≤ 1e-5·|FD|·scale + 1e-8·Q, where
+    /// Q is the quantity's own magnitude (z, the load for drawbar pull, load·r for torque). The
+    /// FD's own error is up to about 1e-6 relative (solve tolerance 1e-10 over the step 1e-4);
+    /// the worst case seen is 1e-2 of this tolerance.
+    #[test]
+    fn implicit_derivatives_match_finite_differences_of_full_solves() {
+        let mut compared = 0;
+        for n in [1.0, 1.3] {
+            let model = full_model(n);
+            let params = model.parameters();
+            let names: Vec<&str> = params.iter().map(|p| p.name).collect();
+            for (label, wheel) in wheels() {
+                for (w, s) in [(30.0, 0.1), (80.0, 0.3), (60.0, 0.6)] {
+                    let pt = OperatingPoint::new(w, s, 0.02).unwrap();
+                    let sens = model.sensitivities(&wheel, &pt, &names).unwrap();
+                    assert_eq!(sens.base, solved(&model, &wheel, &pt));
+                    let mags = [sens.base.sinkage_m, w, w * wheel.radius_m()];
+                    for (i, p) in params.iter().enumerate() {
+                        let h = 1e-4 * param_scale(p);
+                        let at = |v: f64| {
+                            let m = model.with_parameters(&[(p.name, v)]).unwrap();
+                            solved(&m, &wheel, &pt)
+                        };
+                        let (hi, lo) = (at(p.value + h), at(p.value - h));
+                        let fd = [
+                            (hi.sinkage_m - lo.sinkage_m) / (2.0 * h),
+                            (hi.drawbar_n - lo.drawbar_n) / (2.0 * h),
+                            (hi.torque_nm - lo.torque_nm) / (2.0 * h),
+                        ];
+                        let got = [
+                            sens.d_sinkage_m[i],
+                            sens.d_drawbar_n[i],
+                            sens.d_torque_nm[i],
+                        ];
+                        let scale = param_scale(p);
+                        for q in 0..3 {
+                            let err = (got[q] - fd[q]).abs() * scale;
+                            let tol = 1e-5 * fd[q].abs() * scale + 1e-8 * mags[q];
+                            assert!(
+                                err <= tol,
+                                "{label}, n={n}, W={w}, s={s}, d(quantity {q})/d{}: implicit {} vs FD {} (err {err:e} > tol {tol:e})",
+                                p.name,
+                                got[q],
+                                fd[q]
+                            );
+                            compared += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(compared, 2 * 4 * 3 * 15 * 3);
+    }
+
+    /// At a bound (b0 = 0, kc = 0, lug thrust 0) the derivative is one-sided and still agrees
+    /// with a one-sided difference of full solves; an unknown name and a diverging base solve
+    /// are refused.
+    #[test]
+    fn one_sided_at_bounds_and_refusals() {
+        let model = full_model(1.0)
+            .with_parameters(&[("b0", 0.0), ("b1", 0.0), ("kc", 0.0), ("lug.thrust", 0.0)])
+            .unwrap();
+        let wheel = wheels()[1].1;
+        let pt = OperatingPoint::new(60.0, 0.3, 0.02).unwrap();
+        let names = ["b0", "kc", "lug.thrust"];
+        let sens = model.sensitivities(&wheel, &pt, &names).unwrap();
+        for (i, (name, dir)) in [("b0", -1.0), ("kc", 1.0), ("lug.thrust", 1.0)]
+            .into_iter()
+            .enumerate()
+        {
+            let h = 1e-4 * dir;
+            let m1 = model.with_parameters(&[(name, h)]).unwrap();
+            let m2 = model.with_parameters(&[(name, 2.0 * h)]).unwrap();
+            let (p0, p1, p2) = (
+                solved(&model, &wheel, &pt),
+                solved(&m1, &wheel, &pt),
+                solved(&m2, &wheel, &pt),
+            );
+            let fd = |a: f64, b: f64, c: f64| (-3.0 * a + 4.0 * b - c) / (2.0 * h);
+            let want = fd(p0.drawbar_n, p1.drawbar_n, p2.drawbar_n);
+            let got = sens.d_drawbar_n[i];
+            assert!(
+                (got - want).abs() <= 1e-4 * want.abs() + 1e-9,
+                "{name}: {got} vs {want}"
+            );
+            let want_z = fd(p0.sinkage_m, p1.sinkage_m, p2.sinkage_m);
+            assert!(
+                (sens.d_sinkage_m[i] - want_z).abs() <= 1e-4 * want_z.abs() + 1e-12,
+                "{name}: {} vs {want_z}",
+                sens.d_sinkage_m[i]
+            );
+        }
+        assert!(matches!(
+            model.sensitivities(&wheel, &pt, &["a2"]),
+            Err(SensitivityError::UnknownParameter(ModelError::UnknownParameter(n))) if n == "a2"
+        ));
+        let heavy = OperatingPoint::new(1e7, 0.3, 0.02).unwrap();
+        assert!(matches!(
+            model.sensitivities(&wheel, &heavy, &["a0"]),
+            Err(SensitivityError::NotConverged(Solve::Infeasible { .. }))
+        ));
+    }
+
+    /// A warm start from the solution (or near it) converges to the same sinkage in fewer
+    /// evaluations; a nonsense guess falls back to the cold start.
+    #[test]
+    fn solve_from_warm_start() {
+        let model = full_model(1.0);
+        let wheel = wheels()[3].1;
+        let pt = OperatingPoint::new(60.0, 0.3, 0.02).unwrap();
+        let cold = solved(&model, &wheel, &pt);
+        let warm = match model.solve_from(&wheel, &pt, cold.sinkage_m * 1.01) {
+            Solve::Converged(p) => p,
+            other => panic!("{other}"),
+        };
+        assert!((warm.sinkage_m - cold.sinkage_m).abs() < 1e-9 * cold.sinkage_m);
+        assert!(
+            warm.evaluations < cold.evaluations,
+            "{} vs {}",
+            warm.evaluations,
+            cold.evaluations
+        );
+        assert_eq!(
+            model.solve_from(&wheel, &pt, f64::NAN),
+            model.solve(&wheel, &pt)
+        );
+        assert_eq!(
+            model.solve_from(&wheel, &pt, -1.0),
+            model.solve(&wheel, &pt)
+        );
+    }
+}

@@ -1,0 +1,168 @@
+//! Derivatives of the solved sinkage, drawbar pull and torque with respect to the model's
+//! named parameters, by implicit differentiation through the vertical load balance.
+//!
+//! At the solved sinkage z* the load balance W(z*, p) = W_target holds, so
+//! dz/dp = −(∂W/∂p)/(∂W/∂z) and, for F = drawbar pull or torque, dF/dp = ∂F/∂p + ∂F/∂z·dz/dp.
+//! The partial derivatives are taken at fixed z by differences of [`Model::forces`] (no
+//! re-solve): central with a step relative to the parameter's scale, and a second-order
+//! one-sided formula where a central step would leave the parameter's bounds or break a linear
+//! constraint (e.g. b0 = 0 at its upper bound).
+
+use crate::error::ModelError;
+use crate::params::Param;
+use crate::solver::{Forces, Model, Prediction, Solve};
+use crate::wheel::{OperatingPoint, Wheel};
+
+/// Relative step of the parameter differences (of the parameter's scale, see [`param_scale`]).
+pub const PARAM_STEP: f64 = 1e-5;
+/// Relative step of the sinkage difference (of z*).
+pub const SINKAGE_STEP: f64 = 1e-6;
+
+/// Derivatives at one operating point, per unit of each named parameter, in `names` order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sensitivity {
+    /// The converged prediction the derivatives belong to.
+    pub base: Prediction,
+    /// ∂(sinkage, m)/∂param.
+    pub d_sinkage_m: Vec<f64>,
+    /// ∂(drawbar pull, N)/∂param.
+    pub d_drawbar_n: Vec<f64>,
+    /// ∂(torque, N·m)/∂param.
+    pub d_torque_nm: Vec<f64>,
+}
+
+/// Why sensitivities could not be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SensitivityError {
+    /// The solve at the model's own parameters did not converge (the outcome is carried).
+    #[error("the base solve did not converge: {0}")]
+    NotConverged(Solve),
+    /// A name that is not a parameter of the model.
+    #[error(transparent)]
+    UnknownParameter(ModelError),
+    /// The parameter cannot be moved either way without a constructor refusing the model
+    /// (only possible when its admissible range has no width); carries the refusal.
+    #[error("parameter `{name}` cannot be varied: {source}")]
+    Pinned {
+        /// The parameter.
+        name: String,
+        /// The constructor's refusal of the step.
+        source: ModelError,
+    },
+}
+
+/// The scale a parameter's difference step is relative to: |value|, or where the value is 0
+/// the width of its bounds (1 when unbounded).
+pub fn param_scale(p: &Param) -> f64 {
+    if p.value != 0.0 {
+        p.value.abs()
+    } else if (p.max - p.min).is_finite() {
+        p.max - p.min
+    } else {
+        1.0
+    }
+}
+
+/// (load, drawbar, torque) of a force evaluation.
+fn triple(f: &Forces) -> [f64; 3] {
+    [f.load_n, f.drawbar_n, f.torque_nm]
+}
+
+/// The derivative of `eval` at x from steps ±h, central when both sides are admissible, else
+/// the second-order one-sided formula (3f(x) − 4f(x∓h) + f(x∓2h))/(±2h).
+fn derivative<E>(
+    mut eval: impl FnMut(f64) -> Result<[f64; 3], E>,
+    base: impl FnOnce() -> [f64; 3],
+    h: f64,
+) -> Result<[f64; 3], E> {
+    let plus = eval(h);
+    let minus = eval(-h);
+    let combine = |a: [f64; 3], b: [f64; 3], c: [f64; 3], wa: f64, wb: f64, wc: f64, d: f64| {
+        std::array::from_fn(|i| (wa * a[i] + wb * b[i] + wc * c[i]) / d)
+    };
+    match (plus, minus) {
+        (Ok(p), Ok(m)) => Ok(combine(p, m, m, 1.0, -1.0, 0.0, 2.0 * h)),
+        (Ok(p), Err(_)) => {
+            let p2 = eval(2.0 * h)?;
+            Ok(combine(base(), p, p2, -3.0, 4.0, -1.0, 2.0 * h))
+        }
+        (Err(_), Ok(m)) => {
+            let m2 = eval(-2.0 * h)?;
+            Ok(combine(base(), m, m2, 3.0, -4.0, 1.0, 2.0 * h))
+        }
+        (Err(e), Err(_)) => Err(e),
+    }
+}
+
+impl Model {
+    /// Derivatives of sinkage, drawbar pull and torque at this operating point with respect to
+    /// each of `names` (see [`Model::parameters`]), by implicit differentiation through the
+    /// load balance (module [`crate::sensitivity`]). Costs one solve plus two (at a bound three)
+    /// force evaluations per parameter and two for ∂/∂z.
+    pub fn sensitivities(
+        &self,
+        wheel: &Wheel,
+        point: &OperatingPoint,
+        names: &[&str],
+    ) -> Result<Sensitivity, SensitivityError> {
+        let solve = self.solve(wheel, point);
+        let base = *solve
+            .converged()
+            .ok_or(SensitivityError::NotConverged(solve))?;
+        let params = self.parameters();
+        let z = base.sinkage_m;
+        let at_z = || triple(&self.forces(wheel, point, z));
+        // ∂/∂z at fixed parameters; one-sided only where z + h passes the rim radius.
+        let hz = SINKAGE_STEP * z;
+        let d_z = derivative(
+            |dz| {
+                let zz = z + dz;
+                if zz > 0.0 && zz <= wheel.radius_m() {
+                    Ok(triple(&self.forces(wheel, point, zz)))
+                } else {
+                    Err(())
+                }
+            },
+            at_z,
+            hz,
+        )
+        .map_err(|()| SensitivityError::NotConverged(solve))?;
+        let mut out = Sensitivity {
+            base,
+            d_sinkage_m: Vec::with_capacity(names.len()),
+            d_drawbar_n: Vec::with_capacity(names.len()),
+            d_torque_nm: Vec::with_capacity(names.len()),
+        };
+        for &name in names {
+            let p = params.iter().find(|p| p.name == name).ok_or_else(|| {
+                SensitivityError::UnknownParameter(ModelError::UnknownParameter(name.to_string()))
+            })?;
+            let h = PARAM_STEP * param_scale(p);
+            let d_p = derivative(
+                |dp| {
+                    let v = p.value + dp;
+                    if !p.bounds().contains(v) {
+                        return Err(ModelError::OutOfRange {
+                            name: p.name,
+                            value: v,
+                            expected: "inside the parameter's bounds",
+                        });
+                    }
+                    self.with_parameters(&[(name, v)])
+                        .map(|m| triple(&m.forces(wheel, point, z)))
+                },
+                at_z,
+                h,
+            )
+            .map_err(|source| SensitivityError::Pinned {
+                name: name.to_string(),
+                source,
+            })?;
+            let dz_dp = -d_p[0] / d_z[0];
+            out.d_sinkage_m.push(dz_dp);
+            out.d_drawbar_n.push(d_p[1] + d_z[1] * dz_dp);
+            out.d_torque_nm.push(d_p[2] + d_z[2] * dz_dp);
+        }
+        Ok(out)
+    }
+}
