@@ -1,0 +1,306 @@
+//! soilbin-formats: the laboratory's file formats (FORMATS.md), declared once for reading and
+//! writing.
+//!
+//! Each format is one [`LogFormat`] table: its column names as the file spells them, the unit
+//! of each and its factor to SI, the canonical slot each column fills, the header keys and the
+//! soil-state words of the header. soilbin-ingest reads every format through [`parse_table`],
+//! the simulator writes through [`LogFormat::write_header`], [`LogFormat::write_column_row`] and
+//! [`LogFormat::write_row`]; neither has a copy of a name, a key or a unit. A new DAQ export is
+//! one new table.
+//!
+//! Nothing here touches the file system: the parser reads a byte slice, the writer appends to a
+//! `String`.
+
+mod error;
+mod parse;
+mod tables;
+#[cfg(test)]
+mod tests;
+mod write;
+
+pub use error::FormatError;
+pub use parse::{HeaderValue, ParsedTable, parse_table};
+pub use tables::{
+    CANONICAL_LOG_COLUMNS, GENERIC_V1, JLU_DAQ_V1, LOG_FORMATS, PLATE_V1, SHEAR_V1, SUMMARY_V1,
+    TRIAL_FORMAT_NAMES, log_format, slot, summary_slot,
+};
+pub use write::{Cell, FieldValue, number_text};
+
+use soilbin_model::SoilState;
+
+/// The formats a batch.toml entry may name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SourceFormat {
+    /// Chinese header keys and column names, mm / ° / ms.
+    JluDaqV1,
+    /// Plain CSV in SI units, metadata in batch.toml.
+    GenericV1,
+    /// Steady values only, one row per run.
+    SummaryV1,
+}
+
+impl SourceFormat {
+    /// Every format, in FORMATS.md order.
+    pub const ALL: [SourceFormat; 3] = [
+        SourceFormat::JluDaqV1,
+        SourceFormat::GenericV1,
+        SourceFormat::SummaryV1,
+    ];
+
+    /// The exact format name used in batch.toml.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            SourceFormat::JluDaqV1 => "jlu-daq-v1",
+            SourceFormat::GenericV1 => "generic-v1",
+            SourceFormat::SummaryV1 => "summary-v1",
+        }
+    }
+
+    /// The format of a batch.toml format name (the inverse of [`SourceFormat::as_str`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        SourceFormat::ALL.into_iter().find(|f| f.as_str() == name)
+    }
+
+    /// The table of the format.
+    pub const fn table(self) -> &'static LogFormat {
+        match self {
+            SourceFormat::JluDaqV1 => &JLU_DAQ_V1,
+            SourceFormat::GenericV1 => &GENERIC_V1,
+            SourceFormat::SummaryV1 => &SUMMARY_V1,
+        }
+    }
+}
+
+impl std::fmt::Display for SourceFormat {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// How a number in a file relates to the number the reader delivers (SI for log columns; the
+/// batch.toml unit for header values).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scale {
+    /// The same number.
+    One,
+    /// Thousandths: mm → m, ms → s.
+    Milli,
+    /// Degrees → radians.
+    Degree,
+    /// Percent → ratio.
+    Percent,
+}
+
+impl Scale {
+    /// The factor from the file's unit to the delivered unit.
+    pub const fn factor(self) -> f64 {
+        match self {
+            Scale::One => 1.0,
+            Scale::Milli => 1e-3,
+            Scale::Degree => std::f64::consts::PI / 180.0,
+            Scale::Percent => 0.01,
+        }
+    }
+
+    /// A number as read from a file → the delivered number.
+    #[inline]
+    pub fn read(self, v: f64) -> f64 {
+        v * self.factor()
+    }
+
+    /// A delivered number → the number written into a file.
+    #[inline]
+    pub fn write(self, v: f64) -> f64 {
+        match self {
+            Scale::One => v,
+            Scale::Milli => v * 1000.0,
+            Scale::Degree => v.to_degrees(),
+            Scale::Percent => v * 100.0,
+        }
+    }
+}
+
+/// What a cell of a column holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CellKind {
+    /// A finite number. An empty cell drops the row ([`LogFormat::drop_empty_rows`]) or is
+    /// refused.
+    Number,
+    /// A finite number, or an empty cell where a quantity was not reported (NaN in the slot).
+    NumberOrEmpty,
+    /// Non-empty text, trimmed.
+    Text,
+}
+
+/// One column of a file: its name in the file, the canonical slot it fills, its unit and how
+/// its numbers reach the delivered unit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ColumnSpec {
+    /// Exact column name in the column row.
+    pub name: &'static str,
+    /// Canonical slot (see [`slot`] for logs, [`summary_slot`] for summary-v1).
+    pub slot: usize,
+    /// The unit of the file's numbers, as FORMATS.md writes it (`""` for text and ratios).
+    pub unit: &'static str,
+    /// From the file's unit to the delivered one.
+    pub scale: Scale,
+    pub kind: CellKind,
+    /// Decimals the laboratory writes (the reader takes any); `None`: the shortest text that
+    /// reads back as the same number.
+    pub decimals: Option<usize>,
+}
+
+impl ColumnSpec {
+    /// A number column.
+    pub const fn number(
+        name: &'static str,
+        slot: usize,
+        unit: &'static str,
+        scale: Scale,
+        decimals: usize,
+    ) -> Self {
+        ColumnSpec {
+            name,
+            slot,
+            unit,
+            scale,
+            kind: CellKind::Number,
+            decimals: Some(decimals),
+        }
+    }
+
+    /// A number column whose cells may be empty (summary tables).
+    pub const fn number_or_empty(
+        name: &'static str,
+        slot: usize,
+        unit: &'static str,
+        scale: Scale,
+    ) -> Self {
+        ColumnSpec {
+            name,
+            slot,
+            unit,
+            scale,
+            kind: CellKind::NumberOrEmpty,
+            decimals: None,
+        }
+    }
+
+    /// A text column.
+    pub const fn text(name: &'static str, slot: usize) -> Self {
+        ColumnSpec {
+            name,
+            slot,
+            unit: "",
+            scale: Scale::One,
+            kind: CellKind::Text,
+            decimals: None,
+        }
+    }
+}
+
+/// A metadata field a log header may carry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum MetaField {
+    TrialId,
+    Date,
+    Wheel,
+    Simulant,
+    SoilState,
+    LoadN,
+    SlipSet,
+    SpeedSetMmS,
+    SampleRateHz,
+}
+
+impl MetaField {
+    /// The batch.toml name of the field.
+    pub fn manifest_name(self) -> &'static str {
+        match self {
+            MetaField::TrialId => "id",
+            MetaField::Date => "date",
+            MetaField::Wheel => "wheel",
+            MetaField::Simulant => "soil",
+            MetaField::SoilState => "soil_state",
+            MetaField::LoadN => "load_N",
+            MetaField::SlipSet => "slip_set",
+            MetaField::SpeedSetMmS => "speed_set_mm_s",
+            MetaField::SampleRateHz => "sample_rate_Hz",
+        }
+    }
+}
+
+/// How a header value is read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MetaKind {
+    /// Free text (trimmed).
+    Text,
+    /// A number; the scale takes it to the manifest's unit.
+    Number(Scale),
+    /// A soil state word, looked up in the format's `soil_states`.
+    SoilState,
+}
+
+/// One header key of a format.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeaderKeySpec {
+    /// Exact key text before the separator.
+    pub key: &'static str,
+    pub field: MetaField,
+    pub kind: MetaKind,
+    /// Whether a file of this format must carry the key.
+    pub required: bool,
+}
+
+/// A file format (trial log, summary table, plate or shear test), declaratively.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LogFormat {
+    /// The batch.toml format name; `None` for plate and shear tests, which have none.
+    pub format: Option<SourceFormat>,
+    /// Header lines start with this; `None`: no header lines, the first line is the column row.
+    pub header_prefix: Option<&'static str>,
+    /// The title line the laboratory writes first (after the prefix); the reader skips it like
+    /// any header line without a separator.
+    pub title: Option<&'static str>,
+    /// Separators between key and value in a header line (first found wins; the writer uses
+    /// the first).
+    pub header_separators: &'static [char],
+    /// The header keys, in the order the laboratory writes them.
+    pub header_keys: &'static [HeaderKeySpec],
+    /// Soil state words of the header.
+    pub soil_states: &'static [(&'static str, SoilState)],
+    /// The columns, in the order the laboratory writes them; a file may order them otherwise,
+    /// but every one must be there, and no other.
+    pub columns: &'static [ColumnSpec],
+    /// Number of canonical slots filled.
+    pub slots: usize,
+    /// Slot that must strictly increase from row to row.
+    pub increasing: Option<usize>,
+    /// Rows with an empty [`CellKind::Number`] cell are counted and left out (true) or refused
+    /// (false).
+    pub drop_empty_rows: bool,
+}
+
+impl LogFormat {
+    /// The column names in table order, comma-separated (for messages and the column row).
+    pub fn column_names(&self) -> String {
+        self.columns
+            .iter()
+            .map(|c| c.name)
+            .collect::<Vec<_>>()
+            .join(",")
+    }
+
+    /// The column that fills `slot`.
+    pub fn column_of(&self, slot: usize) -> Option<&'static ColumnSpec> {
+        self.columns.iter().find(|c| c.slot == slot)
+    }
+
+    /// The header word of a soil state.
+    pub fn soil_state_word(&self, state: SoilState) -> Option<&'static str> {
+        self.soil_states
+            .iter()
+            .find(|(_, s)| *s == state)
+            .map(|(w, _)| *w)
+    }
+}
