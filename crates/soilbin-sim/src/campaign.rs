@@ -5,6 +5,7 @@
 //! in a model file (`slip_sinkage`, `lug`, `wheel_shape`, `speed`).
 
 use crate::error::SimError;
+use crate::forms::TruthForms;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use soilbin_model::spec::EffectsSpec;
@@ -38,6 +39,11 @@ pub struct Campaign {
     /// Effects switched on in the truth, by id, with their coefficients; `{}` for none.
     #[serde(default)]
     pub effects: EffectsSpec,
+    /// Effects switched on in the truth through a law of the simulator that differs from the
+    /// model's own (`[truth_forms.<effect>] law = "..."`); an effect is either here or in
+    /// `effects`, not in both.
+    #[serde(default, skip_serializing_if = "TruthForms::is_empty")]
+    pub truth_forms: TruthForms,
     /// Wheels, with the geometry written to batch.toml.
     #[serde(rename = "wheel")]
     pub wheels: Vec<WheelSpec>,
@@ -955,6 +961,15 @@ impl Campaign {
                 }
             }
         }
+        let n0: Vec<f64> = soils.values().map(Soil::n).collect();
+        let speeds_m_s: Vec<f64> = d.speeds_mm_s.iter().map(|v| v / 1000.0).collect();
+        self.truth_forms
+            .check(&self.effects, &n0, &speeds_m_s)
+            .map_err(|(key, value, expected)| SimError::OutOfRange {
+                key,
+                value,
+                expected,
+            })?;
         if runs.len() > 100_000 {
             return Err(SimError::invalid(
                 "design",

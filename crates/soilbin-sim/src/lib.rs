@@ -22,6 +22,7 @@
 
 mod campaign;
 mod error;
+mod forms;
 pub mod rng;
 mod run;
 mod truth;
@@ -32,7 +33,8 @@ pub use campaign::{
     SignalSpec, SoilStateSpec, SpeedPlan, SpikeChannel, SpikeFloor, Spikes, Variability,
 };
 pub use error::SimError;
-pub use truth::{PlateTruth, RunTruth, ShearTruth, Truth};
+pub use forms::{LugForm, SlipSinkageForm, SpeedForm, TruthForms, WheelShapeForm};
+pub use truth::{PlateTruth, RunTruth, RunTruthForm, ShearTruth, Truth};
 
 use campaign::{plate_file, shear_file};
 use rayon::prelude::*;
@@ -270,6 +272,7 @@ pub fn simulate(campaign: &Campaign, seed: u64) -> Result<SimulatedBatch, SimErr
             campaign: campaign.campaign.clone(),
             seed,
             model: plan.model_file,
+            truth_forms: campaign.truth_forms,
             runs: run_truth,
             plate_tests: plate_truth,
             shear_tests: shear_truth,

@@ -57,19 +57,41 @@ pub(crate) fn simulate_run(
     let slip = (run.slip_set + v.slip_sd * setup.normal()).clamp(0.0, 0.98);
     let speed_mm_s = (run.speed_set_mm_s * (1.0 + v.speed_rel_sd * setup.normal())).max(0.1);
 
-    // Steady state: one physics, the model crate's.
-    let soil = Soil::new(soil_params).map_err(|e| fail(format!("the run's soil: {e}")))?;
-    let model = Model::new(soil, plan.stress, plan.effects)
+    // Steady state: one physics, the model crate's, for this run's model after the truth forms.
+    let formed = crate::forms::apply(
+        &c.truth_forms,
+        soil_params,
+        plan.effects,
+        wheel,
+        slip,
+        speed_mm_s / 1000.0,
+    )
+    .map_err(|e| fail(format!("truth forms: {e}")))?;
+    let soil = Soil::new(formed.soil).map_err(|e| fail(format!("the run's soil: {e}")))?;
+    let model = Model::new(soil, plan.stress, formed.effects)
         .map_err(|e| fail(format!("the run's model: {e}")))?;
     let point = OperatingPoint::new(run.load_n, slip, speed_mm_s / 1000.0)
         .map_err(|e| fail(format!("operating point: {e}")))?;
-    let solve = model.solve(wheel, &point);
+    let solve = model.solve(&formed.wheel, &point);
     let p = *solve
         .converged()
         .ok_or_else(|| fail(format!("the model gives no steady state: {solve}")))?;
     // The pre-roll: the wheel standing still under its load, from the same model (a drum's
     // crown is integrated when the truth has wheel_shape on).
-    let z0 = match model.static_sinkage(wheel, &point) {
+    // Standing still the slip is zero: the forms' laws at s = 0.
+    let still = crate::forms::apply(
+        &c.truth_forms,
+        soil_params,
+        plan.effects,
+        wheel,
+        0.0,
+        speed_mm_s / 1000.0,
+    )
+    .map_err(|e| fail(format!("truth forms: {e}")))?;
+    let still_model = Soil::new(still.soil)
+        .and_then(|soil| Model::new(soil, plan.stress, still.effects))
+        .map_err(|e| fail(format!("the run's model at rest: {e}")))?;
+    let z0 = match still_model.static_sinkage(&still.wheel, &point) {
         StaticSinkage::Converged { sinkage_m } => sinkage_m,
         other => {
             return Err(fail(format!(
@@ -246,6 +268,7 @@ pub(crate) fn simulate_run(
         rows_with_dropout: n_dropped,
         spikes: n_spikes,
         bom,
+        truth_form: formed.record,
     };
     Ok(SimulatedRun {
         truth,
