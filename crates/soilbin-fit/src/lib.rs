@@ -4,6 +4,10 @@
 // Dense numerical kernels index several arrays by the same loop variable.
 #![allow(clippy::needless_range_loop)]
 pub mod linalg;
+pub mod lm;
 pub mod qp;
+pub mod stats;
 
+pub use lm::{LmOptions, LmStatus, VarBound};
 pub use qp::{Qp, QpError, QpSolution, QpStatus, Row};
+pub use stats::{Estimate, FitStats};

@@ -1,0 +1,340 @@
+//! lmfit-style statistics from the Jacobian at the solution: covariance s²(JᵀJ)⁻¹ over the free,
+//! identifiable parameters, standard errors, Student-t 95 % intervals, correlations, at-bound
+//! and identifiability flags, and the fit statistics (χ², AIC, AICc, BIC, R²).
+
+use crate::linalg::{Mat, gram, sym_eigen};
+use crate::lm::VarBound;
+
+/// One fitted coefficient.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    pub name: String,
+    pub value: f64,
+    /// Standard error from the Jacobian (None at a bound or when not identifiable).
+    pub std_err: Option<f64>,
+    /// 95 % interval value ± t·std_err.
+    pub ci95: Option<(f64, f64)>,
+    pub at_bound: bool,
+    pub identifiable: bool,
+}
+
+/// Statistics of one least-squares problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitStats {
+    pub points: usize,
+    pub parameters: usize,
+    pub residual_norm: f64,
+    pub reduced_chi2: f64,
+    pub aic: f64,
+    pub aicc: f64,
+    pub bic: f64,
+    pub r2: f64,
+    pub status: String,
+    pub iterations: u32,
+}
+
+/// What [`analyze`] finds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Analysis {
+    pub estimates: Vec<Estimate>,
+    /// Full covariance (k × k); rows and columns of parameters without a standard error are 0.
+    pub covariance: Mat,
+    /// Correlation (k × k); 0 where not available, 1 on the diagonal of estimated parameters.
+    pub correlation: Mat,
+    pub stats: FitStats,
+}
+
+/// Relative eigenvalue below which a direction of the scaled JᵀJ counts as not identifiable.
+pub const RCOND: f64 = 1e-10;
+
+/// Two-sided 97.5 % quantile of Student's t with `dof` degrees of freedom (Cornish-Fisher
+/// expansion around the normal quantile, better than 2e-3 for dof > 5; tabulated below).
+pub fn t975(dof: usize) -> f64 {
+    let z = 1.959_963_984_540_054_f64;
+    if dof == 0 {
+        return f64::INFINITY;
+    }
+    match dof {
+        1 => return 12.706_204_736,
+        2 => return 4.302_652_73,
+        3 => return 3.182_446_305,
+        4 => return 2.776_445_105,
+        5 => return 2.570_581_836,
+        _ => {}
+    }
+    let v = dof as f64;
+    let z3 = z.powi(3);
+    let z5 = z.powi(5);
+    let z7 = z.powi(7);
+    z + (z3 + z) / (4.0 * v)
+        + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * v * v)
+        + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * v * v * v)
+}
+
+/// Whether `x` sits on (or within a relative 1e-6 of) a bound.
+pub fn at_bound(x: f64, b: &VarBound) -> bool {
+    let tol = 1e-6 * x.abs().max((b.upper - b.lower).abs().min(1.0)).max(1e-12);
+    (b.lower.is_finite() && x - b.lower <= tol) || (b.upper.is_finite() && b.upper - x <= tol)
+}
+
+/// Statistics of a solution: `jacobian` and `residuals` at `x`; `sst` the total sum of squares
+/// of the (weighted) observations around their means, for R².
+#[allow(clippy::too_many_arguments)]
+pub fn analyze(
+    names: &[String],
+    x: &[f64],
+    bounds: &[VarBound],
+    jacobian: &[Vec<f64>],
+    residuals: &[f64],
+    sst: f64,
+    status: String,
+    iterations: u32,
+) -> Analysis {
+    let k = x.len();
+    let m = residuals.len();
+    let ssr: f64 = residuals.iter().map(|r| r * r).sum();
+    let at: Vec<bool> = (0..k).map(|j| at_bound(x[j], &bounds[j])).collect();
+
+    // Identifiability over the parameters off their bounds: scaled JᵀJ eigen-directions.
+    let free: Vec<usize> = (0..k).filter(|&j| !at[j]).collect();
+    let full = gram(jacobian, k);
+    let norms: Vec<f64> = (0..k).map(|j| full[j][j].sqrt()).collect();
+    let mut identifiable = vec![true; k];
+    let mut keep: Vec<usize> = Vec::new();
+    for &j in &free {
+        if norms[j] > 0.0 && norms[j].is_finite() {
+            keep.push(j);
+        } else {
+            identifiable[j] = false;
+        }
+    }
+    // Drop the parameters that dominate near-null directions, one at a time.
+    loop {
+        if keep.is_empty() {
+            break;
+        }
+        let sub: Mat = keep
+            .iter()
+            .map(|&a| {
+                keep.iter()
+                    .map(|&b| full[a][b] / (norms[a] * norms[b]))
+                    .collect()
+            })
+            .collect();
+        let (w, v) = sym_eigen(&sub);
+        let wmax = w[0].max(f64::MIN_POSITIVE);
+        let last = w.len() - 1;
+        if w[last] > RCOND * wmax {
+            break;
+        }
+        // The parameter with the largest weight in the weakest direction.
+        let worst = (0..keep.len())
+            .max_by(|&a, &b| v[a][last].abs().total_cmp(&v[b][last].abs()))
+            .unwrap_or(0);
+        identifiable[keep[worst]] = false;
+        keep.remove(worst);
+    }
+
+    let dof = m.saturating_sub(free.len());
+    let s2 = if dof > 0 { ssr / dof as f64 } else { f64::NAN };
+    let mut cov = vec![vec![0.0; k]; k];
+    if !keep.is_empty() && s2.is_finite() {
+        let sub: Mat = keep
+            .iter()
+            .map(|&a| {
+                keep.iter()
+                    .map(|&b| full[a][b] / (norms[a] * norms[b]))
+                    .collect()
+            })
+            .collect();
+        let (w, v) = sym_eigen(&sub);
+        for (ia, &a) in keep.iter().enumerate() {
+            for (ib, &b) in keep.iter().enumerate() {
+                let mut s = 0.0;
+                for kk in 0..w.len() {
+                    if w[kk] > 0.0 {
+                        s += v[ia][kk] * v[ib][kk] / w[kk];
+                    }
+                }
+                cov[a][b] = s2 * s / (norms[a] * norms[b]);
+            }
+        }
+    }
+    let t = t975(dof);
+    let estimates: Vec<Estimate> = (0..k)
+        .map(|j| {
+            let has = keep.contains(&j) && cov[j][j] > 0.0 && cov[j][j].is_finite();
+            let se = has.then(|| cov[j][j].sqrt());
+            Estimate {
+                name: names[j].clone(),
+                value: x[j],
+                std_err: se,
+                ci95: se.map(|se| (x[j] - t * se, x[j] + t * se)),
+                at_bound: at[j],
+                identifiable: !at[j] && identifiable[j] || at[j] && norms[j] > 0.0,
+            }
+        })
+        .collect();
+    let mut corr = vec![vec![0.0; k]; k];
+    for a in 0..k {
+        for b in 0..k {
+            if estimates[a].std_err.is_some() && estimates[b].std_err.is_some() {
+                corr[a][b] = cov[a][b] / (cov[a][a] * cov[b][b]).sqrt();
+            }
+        }
+    }
+    let kf = free.len();
+    let mf = m as f64;
+    let kf_f = kf as f64;
+    let ll = if ssr > 0.0 && m > 0 {
+        mf * (ssr / mf).ln()
+    } else {
+        f64::NEG_INFINITY
+    };
+    let aic = ll + 2.0 * kf_f;
+    let aicc = if m > kf + 1 {
+        aic + 2.0 * kf_f * (kf_f + 1.0) / (mf - kf_f - 1.0)
+    } else {
+        f64::INFINITY
+    };
+    let bic = ll + kf_f * mf.max(1.0).ln();
+    let stats = FitStats {
+        points: m,
+        parameters: kf,
+        residual_norm: ssr.sqrt(),
+        reduced_chi2: s2,
+        aic,
+        aicc,
+        bic,
+        r2: if sst > 0.0 { 1.0 - ssr / sst } else { f64::NAN },
+        status,
+        iterations,
+    };
+    Analysis {
+        estimates,
+        covariance: cov,
+        correlation: corr,
+        stats,
+    }
+}
+
+/// Total sum of squares of `y` around the mean of each group (`group[i]` labels y[i]).
+pub fn grouped_sst(y: &[f64], group: &[usize]) -> f64 {
+    let g = group.iter().copied().max().map_or(0, |g| g + 1);
+    let mut sum = vec![0.0; g];
+    let mut cnt = vec![0usize; g];
+    for (&v, &gi) in y.iter().zip(group) {
+        sum[gi] += v;
+        cnt[gi] += 1;
+    }
+    y.iter()
+        .zip(group)
+        .map(|(&v, &gi)| {
+            let mean = sum[gi] / cnt[gi] as f64;
+            (v - mean) * (v - mean)
+        })
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn t_quantile_matches_tables() {
+        // Tabulated t(0.975): 6 → 2.447, 10 → 2.228, 30 → 2.042, 120 → 1.980.
+        for (dof, t) in [(6, 2.447), (10, 2.228), (30, 2.042), (120, 1.980)] {
+            assert!((t975(dof) - t).abs() < 2e-3, "{dof}: {}", t975(dof));
+        }
+    }
+
+    #[test]
+    fn straight_line_errors_match_the_textbook_formula() {
+        // y = a + b t: se(b) = s / √Σ(t − t̄)², se(a) = s √(1/n + t̄²/Σ(t − t̄)²).
+        let t: Vec<f64> = (0..12).map(|i| i as f64).collect();
+        let noise = [
+            0.3, -0.2, 0.1, 0.05, -0.4, 0.2, 0.0, -0.1, 0.25, -0.15, 0.1, -0.05,
+        ];
+        let y: Vec<f64> = t
+            .iter()
+            .zip(noise)
+            .map(|(t, e)| 1.0 + 2.0 * t + e)
+            .collect();
+        let n = t.len() as f64;
+        let tm = t.iter().sum::<f64>() / n;
+        let ym = y.iter().sum::<f64>() / n;
+        let sxx: f64 = t.iter().map(|t| (t - tm) * (t - tm)).sum();
+        let sxy: f64 = t.iter().zip(&y).map(|(t, y)| (t - tm) * (y - ym)).sum();
+        let b = sxy / sxx;
+        let a = ym - b * tm;
+        let r: Vec<f64> = t.iter().zip(&y).map(|(t, y)| a + b * t - y).collect();
+        let s2 = r.iter().map(|r| r * r).sum::<f64>() / (n - 2.0);
+        let j: Mat = t.iter().map(|&t| vec![1.0, t]).collect();
+        let names = vec!["a".to_string(), "b".to_string()];
+        let free = [VarBound::closed(f64::NEG_INFINITY, f64::INFINITY); 2];
+        let sst = grouped_sst(&y, &[0; 12]);
+        let an = analyze(&names, &[a, b], &free, &j, &r, sst, "solved".into(), 1);
+        let se_b = (s2 / sxx).sqrt();
+        let se_a = (s2 * (1.0 / n + tm * tm / sxx)).sqrt();
+        assert!((an.estimates[1].std_err.unwrap() - se_b).abs() < 1e-9 * se_b);
+        assert!((an.estimates[0].std_err.unwrap() - se_a).abs() < 1e-9 * se_a);
+        let corr = -tm / (tm * tm + sxx / n).sqrt();
+        assert!((an.correlation[0][1] - corr).abs() < 1e-9);
+        assert_eq!(an.stats.points, 12);
+        assert_eq!(an.stats.parameters, 2);
+        assert!(an.stats.r2 > 0.99 && an.stats.r2 < 1.0);
+        // BIC penalizes more than AIC for n = 12 > e².
+        assert!(an.stats.bic > an.stats.aic && an.stats.aicc > an.stats.aic);
+    }
+
+    #[test]
+    fn collinear_columns_are_flagged_not_identifiable() {
+        // Second and third columns identical: only their sum is determined.
+        let j: Mat = (0..10).map(|i| vec![1.0, i as f64, i as f64]).collect();
+        let r: Vec<f64> = (0..10).map(|i| 0.1 * ((i % 3) as f64 - 1.0)).collect();
+        let names: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
+        let free = [VarBound::closed(f64::NEG_INFINITY, f64::INFINITY); 3];
+        let an = analyze(
+            &names,
+            &[0.0, 1.0, 1.0],
+            &free,
+            &j,
+            &r,
+            1.0,
+            "solved".into(),
+            1,
+        );
+        let bad: Vec<bool> = an.estimates.iter().map(|e| e.identifiable).collect();
+        assert!(bad[0]);
+        assert_eq!(bad.iter().filter(|b| !**b).count(), 1, "{bad:?}");
+        // A zero column is not identifiable either.
+        let j: Mat = (0..10).map(|i| vec![1.0, i as f64, 0.0]).collect();
+        let an = analyze(
+            &names,
+            &[0.0, 1.0, 1.0],
+            &free,
+            &j,
+            &r,
+            1.0,
+            "solved".into(),
+            1,
+        );
+        assert!(!an.estimates[2].identifiable && an.estimates[2].std_err.is_none());
+        assert!(an.estimates[1].std_err.is_some());
+    }
+
+    #[test]
+    fn parameter_at_its_bound_is_flagged_and_gets_no_interval() {
+        let j: Mat = (0..10).map(|i| vec![1.0, i as f64]).collect();
+        let r = vec![0.01; 10];
+        let names: Vec<String> = ["a", "b"].iter().map(|s| s.to_string()).collect();
+        let b = [
+            VarBound::closed(0.0, 1.0),
+            VarBound::closed(f64::NEG_INFINITY, f64::INFINITY),
+        ];
+        let an = analyze(&names, &[1.0, 2.0], &b, &j, &r, 1.0, "solved".into(), 1);
+        assert!(an.estimates[0].at_bound && an.estimates[0].std_err.is_none());
+        assert!(!an.estimates[1].at_bound && an.estimates[1].ci95.is_some());
+        assert_eq!(an.stats.parameters, 1);
+    }
+}
