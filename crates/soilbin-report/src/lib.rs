@@ -1,1 +1,78 @@
-//! soilbin-report (skeleton).
+//! soilbin-report: figures (SVG, plotters) and documents (PDF with selectable text, HTML, a
+//! JSON summary) of soilbin's results.
+//!
+//! The crate depends on no other soilbin crate: the caller fills a [`ReportInput`] (plain data
+//! with SI units in the field names) from ingest, fit, model and discover, and [`render`] turns
+//! it into a [`Report`]. Nothing here computes physics.
+
+pub mod document;
+pub mod figures;
+mod html;
+pub mod input;
+pub mod pdf;
+mod plot;
+pub mod summary;
+
+pub use figures::{Figure, Section, figures};
+pub use input::*;
+pub use summary::{ErrorRow, Summary, error_table};
+
+/// A rendered report: what `soilbin report` writes into its output folder.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// `figures/<id>.svg`.
+    pub figures: Vec<Figure>,
+    /// `report.pdf`.
+    pub pdf: Vec<u8>,
+    /// `report.html`.
+    pub html: String,
+    /// `summary.json`.
+    pub summary: Summary,
+}
+
+impl Report {
+    /// `summary.json` as written (pretty, with a final newline).
+    pub fn summary_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(&self.summary).unwrap_or_default();
+        s.push('\n');
+        s
+    }
+}
+
+/// Draw every figure and assemble the documents.
+pub fn render(input: &ReportInput) -> Result<Report, ReportError> {
+    let figures = figures::figures(input)?;
+    let errors = summary::error_table(input);
+    let blocks = document::blocks(input, &figures, &errors);
+    let (pdf, figure_pages, pages) = pdf::write(&input.title, &blocks, &figures)?;
+    let html = html::write(&input.title, &blocks, &figures);
+    let summary = summary::summary(input, &errors, &figures, &figure_pages, pages);
+    Ok(Report {
+        figures,
+        pdf,
+        html,
+        summary,
+    })
+}
+
+/// JSON Schemas of the files this crate writes: (file name in schemas/, schema).
+pub fn json_schemas() -> Vec<(&'static str, schemars::Schema)> {
+    vec![("report-summary.schema.json", schemars::schema_for!(Summary))]
+}
+
+/// What can go wrong while drawing or assembling a report.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// plotters refused to draw (carries its message).
+    #[error("drawing a figure: {0}")]
+    Plot(String),
+    /// A figure's SVG did not parse (figure id, parser message).
+    #[error("figure {0}: SVG does not parse: {1}")]
+    Svg(String, String),
+    /// The PDF writer failed.
+    #[error("writing the PDF: {0}")]
+    Pdf(String),
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,350 @@
+//! The report as a list of blocks, rendered by both the PDF and the HTML writer, so the two
+//! documents carry the same content.
+
+use crate::figures::{Figure, Section};
+use crate::input::ReportInput;
+use crate::summary::{ErrorRow, percent};
+
+/// Column alignment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Align {
+    Left,
+    Right,
+}
+
+/// A table: header, rows, relative column widths and alignments.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+    pub widths: Vec<f32>,
+    pub align: Vec<Align>,
+    /// Font size in the PDF, pt.
+    pub size: f32,
+}
+
+/// A piece of the document.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Block {
+    Title(String),
+    Heading(String),
+    Para(String),
+    /// A paragraph in small grey type (explanations under tables).
+    Note(String),
+    Table(Table),
+    /// Index into the report's figures.
+    Figure(usize),
+    /// Start the next block on a new page (PDF only).
+    PageBreak,
+}
+
+/// Header of the error table (checked in the PDF's text layer by the tests).
+pub const ERROR_HEADER: [&str; 8] = [
+    "Wheel",
+    "Soil",
+    "Quantity",
+    "Runs",
+    "Classical mean",
+    "Classical worst",
+    "Corrected mean",
+    "Corrected worst",
+];
+
+fn num(v: f64, decimals: usize) -> String {
+    if !v.is_finite() {
+        return "–".into();
+    }
+    let a = v.abs();
+    if a != 0.0 && !(1e-3..1e5).contains(&a) {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.decimals$}")
+    }
+}
+
+/// Significant digits for a coefficient and its error.
+fn sig(v: f64) -> String {
+    if !v.is_finite() {
+        return "–".into();
+    }
+    let a = v.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if !(1e-3..1e5).contains(&a) {
+        format!("{v:.3e}")
+    } else {
+        let d = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+        format!("{v:.d$}")
+    }
+}
+
+/// The blocks of the report, in order.
+pub fn blocks(input: &ReportInput, figures: &[Figure], errors: &[ErrorRow]) -> Vec<Block> {
+    let mut b = vec![Block::Title(input.title.clone())];
+    let wheels: Vec<String> = input
+        .wheels
+        .iter()
+        .map(|w| {
+            if w.lug_count > 0 {
+                format!(
+                    "{} ({}, r = {:.0} mm, b = {:.0} mm, {} lugs of {:.0} mm)",
+                    w.id,
+                    w.shape,
+                    w.radius_m * 1000.0,
+                    w.width_m * 1000.0,
+                    w.lug_count,
+                    w.lug_height_m * 1000.0
+                )
+            } else {
+                format!(
+                    "{} ({}, r = {:.0} mm, b = {:.0} mm, smooth)",
+                    w.id,
+                    w.shape,
+                    w.radius_m * 1000.0,
+                    w.width_m * 1000.0
+                )
+            }
+        })
+        .collect();
+    b.push(Block::Para(format!(
+        "{} runs from {} batch{}; wheels: {}. Made by soilbin {}.",
+        input.runs.len(),
+        input.batches.len(),
+        if input.batches.len() == 1 { "" } else { "es" },
+        if wheels.is_empty() {
+            "none".to_string()
+        } else {
+            wheels.join("; ")
+        },
+        input.soilbin_version
+    )));
+    for n in &input.notes {
+        b.push(Block::Para(n.clone()));
+    }
+
+    b.push(Block::Heading("Provenance".into()));
+    b.push(Block::Table(Table {
+        header: [
+            "Batch",
+            "Soil",
+            "Source",
+            "Trials",
+            "Dropped rows",
+            "Spikes removed",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: input
+            .batches
+            .iter()
+            .map(|x| {
+                vec![
+                    x.name.clone(),
+                    x.soil.clone(),
+                    x.source_dir.clone(),
+                    x.trials.to_string(),
+                    x.dropped_rows.to_string(),
+                    x.spikes_removed.to_string(),
+                ]
+            })
+            .collect(),
+        widths: vec![1.3, 1.6, 2.0, 0.6, 0.9, 1.0],
+        align: vec![
+            Align::Left,
+            Align::Left,
+            Align::Left,
+            Align::Right,
+            Align::Right,
+            Align::Right,
+        ],
+        size: 8.5,
+    }));
+    b.push(Block::Note(
+        "Dropped rows: logged rows with an empty cell, left out. Spikes removed: isolated samples \
+         more than 7 noise deviations from their neighbourhood, replaced by the filter."
+            .into(),
+    ));
+    let files: Vec<Vec<String>> = input
+        .batches
+        .iter()
+        .flat_map(|x| {
+            x.files.iter().map(move |f| {
+                vec![
+                    x.name.clone(),
+                    f.path.clone(),
+                    f.size_bytes.to_string(),
+                    f.sha256.clone(),
+                ]
+            })
+        })
+        .collect();
+    if !files.is_empty() {
+        b.push(Block::Table(Table {
+            header: ["Batch", "File", "Bytes", "SHA-256"]
+                .map(String::from)
+                .to_vec(),
+            rows: files,
+            widths: vec![1.0, 1.5, 0.6, 3.6],
+            align: vec![Align::Left, Align::Left, Align::Right, Align::Left],
+            size: 6.5,
+        }));
+    }
+
+    b.push(Block::PageBreak);
+    b.push(Block::Heading("Error table".into()));
+    b.push(Block::Table(Table {
+        header: ERROR_HEADER.map(String::from).to_vec(),
+        rows: errors
+            .iter()
+            .map(|e| {
+                vec![
+                    e.wheel.clone(),
+                    e.soil_state.clone(),
+                    e.quantity.clone(),
+                    e.runs.to_string(),
+                    percent(e.classical_mean),
+                    percent(e.classical_worst),
+                    percent(e.corrected_mean),
+                    percent(e.corrected_worst),
+                ]
+            })
+            .collect(),
+        widths: vec![0.5, 0.65, 1.3, 0.45, 1.1, 1.1, 1.1, 1.1],
+        align: vec![
+            Align::Left,
+            Align::Left,
+            Align::Left,
+            Align::Right,
+            Align::Right,
+            Align::Right,
+            Align::Right,
+            Align::Right,
+        ],
+        size: 8.5,
+    }));
+    b.push(Block::Note(
+        "Relative error |predicted − measured| / |measured| over the runs of each wheel and soil \
+         state; the divisor is never less than a tenth of the RMS of the measured quantity, so a \
+         drawbar pull near zero does not dominate. Classical: the Bekker/Wong-Reece model with the \
+         plate- and shear-test parameters. Corrected: the fitted model."
+            .into(),
+    ));
+
+    b.push(Block::Heading("Fit".into()));
+    if input.fits.is_empty() && input.coefficients.is_empty() {
+        b.push(Block::Para(
+            "No fit was given or made: corrected predictions are absent.".into(),
+        ));
+    }
+    if !input.fits.is_empty() {
+        b.push(Block::Table(Table {
+            header: [
+                "Group",
+                "Points",
+                "Parameters",
+                "Reduced χ²",
+                "AICc",
+                "BIC",
+                "R²",
+                "Status",
+            ]
+            .map(String::from)
+            .to_vec(),
+            rows: input
+                .fits
+                .iter()
+                .map(|f| {
+                    vec![
+                        f.group.clone(),
+                        f.points.to_string(),
+                        f.parameters.to_string(),
+                        num(f.reduced_chi2, 3),
+                        num(f.aicc, 1),
+                        num(f.bic, 1),
+                        num(f.r2, 4),
+                        f.status.clone(),
+                    ]
+                })
+                .collect(),
+            widths: vec![0.8, 0.7, 0.9, 0.9, 0.8, 0.8, 0.7, 1.4],
+            align: vec![
+                Align::Left,
+                Align::Right,
+                Align::Right,
+                Align::Right,
+                Align::Right,
+                Align::Right,
+                Align::Right,
+                Align::Left,
+            ],
+            size: 8.5,
+        }));
+    }
+    if !input.coefficients.is_empty() {
+        b.push(Block::Table(Table {
+            header: [
+                "Group",
+                "Parameter",
+                "Value",
+                "Std. error",
+                "95 % interval",
+                "Note",
+            ]
+            .map(String::from)
+            .to_vec(),
+            rows: input
+                .coefficients
+                .iter()
+                .map(|c| {
+                    let mut note = Vec::new();
+                    if c.at_bound {
+                        note.push("at a bound");
+                    }
+                    if !c.identifiable {
+                        note.push("not identifiable");
+                    }
+                    vec![
+                        c.group.clone(),
+                        c.name.clone(),
+                        sig(c.value),
+                        c.std_err.map(sig).unwrap_or_else(|| "–".into()),
+                        c.ci95
+                            .map(|(a, z)| format!("{} … {}", sig(a), sig(z)))
+                            .unwrap_or_else(|| "–".into()),
+                        note.join(", "),
+                    ]
+                })
+                .collect(),
+            widths: vec![0.7, 1.6, 1.0, 1.0, 1.8, 1.2],
+            align: vec![
+                Align::Left,
+                Align::Left,
+                Align::Right,
+                Align::Right,
+                Align::Right,
+                Align::Left,
+            ],
+            size: 8.5,
+        }));
+    }
+
+    let mut section = None;
+    for (i, f) in figures.iter().enumerate() {
+        if section != Some(f.section) {
+            section = Some(f.section);
+            b.push(Block::PageBreak);
+            b.push(Block::Heading(f.section.heading().into()));
+        }
+        b.push(Block::Figure(i));
+    }
+    if input.discovery.is_none() {
+        if section != Some(Section::Discovery) {
+            b.push(Block::Heading(Section::Discovery.heading().into()));
+        }
+        b.push(Block::Para(
+            "No discovery was given (soilbin report --discovery DIR), so this section is left out."
+                .into(),
+        ));
+    }
+    b
+}

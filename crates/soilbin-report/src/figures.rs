@@ -1,0 +1,1007 @@
+//! The report's figures, built from a [`ReportInput`] as SVG strings.
+
+use std::collections::BTreeMap;
+
+use plotters::style::RGBColor;
+
+use crate::ReportError;
+use crate::input::{ModelKind, Quantities, ReportInput, RunRow, StressProfile};
+use crate::plot::{
+    self, BarPanel, FigureSpec, GREY, Glyph, Layer, LegendEntry, Marker, Panel, PanelKind,
+    SERIES_COLOURS, WHEEL_COLOURS,
+};
+
+/// One figure of the report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    /// File stem, e.g. "parity-sinkage" (written as figures/<id>.svg).
+    pub id: String,
+    /// Title, drawn at the top of the figure.
+    pub title: String,
+    /// One or two sentences for the documents.
+    pub caption: String,
+    /// The report section the figure belongs to.
+    pub section: Section,
+    pub svg: String,
+}
+
+/// Sections of the report, in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Section {
+    Parity,
+    Slip,
+    Residuals,
+    Stress,
+    Sensitivity,
+    TimeSeries,
+    Discovery,
+}
+
+impl Section {
+    pub fn heading(self) -> &'static str {
+        match self {
+            Section::Parity => "Measured against predicted",
+            Section::Slip => "Quantities against slip",
+            Section::Residuals => "Residuals",
+            Section::Stress => "Stress distribution",
+            Section::Sensitivity => "Sensitivity",
+            Section::TimeSeries => "A lugged run",
+            Section::Discovery => "Discovery",
+        }
+    }
+}
+
+/// A quantity the figures show, with its display unit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Q {
+    Sinkage,
+    Drawbar,
+    Torque,
+    RollingResistance,
+    Efficiency,
+}
+
+impl Q {
+    pub const PARITY: [Q; 4] = [Q::Sinkage, Q::Drawbar, Q::Torque, Q::RollingResistance];
+    pub fn id(self) -> &'static str {
+        match self {
+            Q::Sinkage => "sinkage",
+            Q::Drawbar => "drawbar",
+            Q::Torque => "torque",
+            Q::RollingResistance => "rolling-resistance",
+            Q::Efficiency => "efficiency",
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Q::Sinkage => "sinkage",
+            Q::Drawbar => "drawbar pull",
+            Q::Torque => "driving torque",
+            Q::RollingResistance => "rolling resistance",
+            Q::Efficiency => "tractive efficiency",
+        }
+    }
+    pub fn unit(self) -> &'static str {
+        match self {
+            Q::Sinkage => "mm",
+            Q::Drawbar | Q::RollingResistance => "N",
+            Q::Torque => "N·m",
+            Q::Efficiency => "-",
+        }
+    }
+    /// Factor from SI to the display unit.
+    pub fn scale(self) -> f64 {
+        match self {
+            Q::Sinkage => 1000.0,
+            _ => 1.0,
+        }
+    }
+    /// The value in SI.
+    pub fn get(self, q: &Quantities) -> Option<f64> {
+        match self {
+            Q::Sinkage => q.sinkage_m,
+            Q::Drawbar => q.drawbar_n,
+            Q::Torque => q.torque_nm,
+            Q::RollingResistance => q.rolling_resistance_n,
+            Q::Efficiency => q.efficiency,
+        }
+        .filter(|v| v.is_finite())
+    }
+    fn shown(self, q: &Quantities) -> Option<f64> {
+        self.get(q).map(|v| v * self.scale())
+    }
+    fn label(self) -> String {
+        format!("{} ({})", self.name(), self.unit())
+    }
+}
+
+/// File-name-safe form of an id.
+pub fn slug(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c.to_ascii_lowercase()
+            } else {
+                '-'
+            }
+        })
+        .collect()
+}
+
+fn wheel_colour(input: &ReportInput, wheel: &str) -> RGBColor {
+    match input.wheels.iter().position(|w| w.id == wheel) {
+        Some(i) => WHEEL_COLOURS[i % WHEEL_COLOURS.len()],
+        None => GREY,
+    }
+}
+
+fn state_marker(state: &str) -> Marker {
+    if state == "loose" {
+        Marker::Triangle
+    } else {
+        Marker::Circle
+    }
+}
+
+/// Mix a colour toward white by `t` in [0, 1].
+fn lighten(c: RGBColor, t: f64) -> RGBColor {
+    let f = |v: u8| (v as f64 + (255.0 - v as f64) * t).round() as u8;
+    RGBColor(f(c.0), f(c.1), f(c.2))
+}
+
+fn states(input: &ReportInput) -> Vec<String> {
+    let mut s: Vec<String> = input.runs.iter().map(|r| r.soil_state.clone()).collect();
+    s.sort();
+    s.dedup();
+    s
+}
+
+fn wheel_legend(input: &ReportInput) -> Vec<LegendEntry> {
+    let used: Vec<&str> = input.runs.iter().map(|r| r.wheel.as_str()).collect();
+    input
+        .wheels
+        .iter()
+        .filter(|w| used.contains(&w.id.as_str()))
+        .map(|w| {
+            LegendEntry::new(
+                format!("wheel {}", w.id),
+                Glyph::Patch {
+                    colour: wheel_colour(input, &w.id),
+                },
+            )
+        })
+        .collect()
+}
+
+fn state_legend(input: &ReportInput) -> Vec<LegendEntry> {
+    states(input)
+        .into_iter()
+        .map(|s| {
+            let m = state_marker(&s);
+            LegendEntry::new(
+                format!("{s} soil"),
+                Glyph::Marker {
+                    colour: GREY,
+                    marker: m,
+                },
+            )
+        })
+        .collect()
+}
+
+fn prediction(r: &RunRow, kind: ModelKind) -> Option<&Quantities> {
+    match kind {
+        ModelKind::Classical => r.classical.as_ref(),
+        ModelKind::Corrected => r.corrected.as_ref(),
+    }
+}
+
+fn kind_name(kind: ModelKind) -> &'static str {
+    match kind {
+        ModelKind::Classical => "classical",
+        ModelKind::Corrected => "corrected",
+    }
+}
+
+/// All figures of the report, in document order.
+pub fn figures(input: &ReportInput) -> Result<Vec<Figure>, ReportError> {
+    let mut out = Vec::new();
+    for q in Q::PARITY {
+        out.push(parity(input, q)?);
+    }
+    for (wheel, state) in wheel_states(input) {
+        out.push(slip_figure(input, &wheel, &state)?);
+    }
+    for q in [Q::Sinkage, Q::Drawbar, Q::Torque] {
+        out.push(residuals(input, q)?);
+    }
+    if let Some(s) = &input.stress {
+        out.push(stress_base(s)?);
+        if !s.variations.is_empty() {
+            out.push(stress_study(s)?);
+        }
+    }
+    if !input.sensitivity.is_empty() {
+        out.push(sensitivity(input)?);
+    }
+    if let Some(ts) = &input.time_series {
+        out.push(time_series(input, ts)?);
+    }
+    if let Some(d) = &input.discovery {
+        if !d.steps.is_empty() {
+            out.push(discovery_gap(d)?);
+        }
+        for (i, e) in d.residuals.iter().enumerate() {
+            out.push(discovery_residuals(e, i)?);
+        }
+    }
+    Ok(out)
+}
+
+/// (wheel, soil state) pairs with runs, wheels in the report's order.
+pub fn wheel_states(input: &ReportInput) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let mut wheels: Vec<String> = input.wheels.iter().map(|w| w.id.clone()).collect();
+    for r in &input.runs {
+        if !wheels.contains(&r.wheel) {
+            wheels.push(r.wheel.clone());
+        }
+    }
+    for w in &wheels {
+        for s in states(input) {
+            if input
+                .runs
+                .iter()
+                .any(|r| &r.wheel == w && r.soil_state == s)
+            {
+                out.push((w.clone(), s));
+            }
+        }
+    }
+    out
+}
+
+fn parity(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {
+    let title = format!("Measured and predicted {}", q.name());
+    let mut panels = Vec::new();
+    // Both panels share one square range, so the two models compare at a glance.
+    let mut all: Vec<f64> = Vec::new();
+    for r in &input.runs {
+        if let Some(m) = q.shown(&r.measured) {
+            all.push(m);
+            for k in [ModelKind::Classical, ModelKind::Corrected] {
+                if let Some(p) = prediction(r, k).and_then(|p| q.shown(p)) {
+                    all.push(p);
+                }
+            }
+        }
+    }
+    let range = all
+        .iter()
+        .fold(None, |acc: Option<(f64, f64)>, &v| {
+            Some(acc.map_or((v, v), |(a, b)| (a.min(v), b.max(v))))
+        })
+        .map(plot::pad);
+    for kind in [ModelKind::Classical, ModelKind::Corrected] {
+        let mut p = Panel::new(
+            format!("{} model", kind_name(kind)),
+            format!("measured {}", q.label()),
+            format!("predicted {}", q.label()),
+        );
+        p.empty_text = format!("no {} predictions", kind_name(kind));
+        p.layers.push(Layer::Diagonal);
+        let mut groups: BTreeMap<(usize, String), Vec<(f64, f64)>> = BTreeMap::new();
+        for r in &input.runs {
+            let (Some(m), Some(pr)) = (
+                q.shown(&r.measured),
+                prediction(r, kind).and_then(|p| q.shown(p)),
+            ) else {
+                continue;
+            };
+            let wi = input
+                .wheels
+                .iter()
+                .position(|w| w.id == r.wheel)
+                .unwrap_or(usize::MAX);
+            groups
+                .entry((wi, r.soil_state.clone()))
+                .or_default()
+                .push((m, pr));
+        }
+        for ((wi, state), pts) in groups {
+            let colour = if wi == usize::MAX {
+                GREY
+            } else {
+                WHEEL_COLOURS[wi % WHEEL_COLOURS.len()]
+            };
+            p.layers.push(Layer::Points {
+                points: pts,
+                colour,
+                marker: state_marker(&state),
+            });
+        }
+        p.x_range = range;
+        p.y_range = range;
+        panels.push(PanelKind::Xy(p));
+    }
+    let mut legend = wheel_legend(input);
+    legend.extend(state_legend(input));
+    legend.push(LegendEntry::new(
+        "1:1",
+        Glyph::Line {
+            colour: GREY,
+            dashed: true,
+        },
+    ));
+    let svg = plot::render(&FigureSpec {
+        title: title.clone(),
+        legend,
+        cols: 2,
+        panel_h: 400,
+        panels,
+    })?;
+    Ok(Figure {
+        id: format!("parity-{}", q.id()),
+        caption: format!(
+            "Each run's measured {} against the classical prediction (left) and the corrected one \
+             (right); points on the dashed line are predicted exactly.",
+            q.name()
+        ),
+        title,
+        section: Section::Parity,
+        svg,
+    })
+}
+
+/// Mean and spread of replicates: run-to-run standard deviation when there are replicates,
+/// otherwise the run's own steady-window standard deviation.
+fn replicate_points(runs: &[&RunRow], q: Q) -> Vec<(f64, f64, f64)> {
+    let mut by: BTreeMap<&str, Vec<&RunRow>> = BTreeMap::new();
+    for r in runs {
+        by.entry(r.condition.as_str()).or_default().push(r);
+    }
+    let mut out = Vec::new();
+    for group in by.values() {
+        let vals: Vec<(f64, f64)> = group
+            .iter()
+            .filter_map(|r| q.shown(&r.measured).map(|v| (r.slip, v)))
+            .collect();
+        if vals.is_empty() {
+            continue;
+        }
+        let n = vals.len() as f64;
+        let slip = vals.iter().map(|v| v.0).sum::<f64>() / n;
+        let mean = vals.iter().map(|v| v.1).sum::<f64>() / n;
+        let spread = if vals.len() >= 2 {
+            (vals.iter().map(|v| (v.1 - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+        } else {
+            group
+                .first()
+                .and_then(|r| q.shown(&r.measured_std))
+                .unwrap_or(0.0)
+        };
+        out.push((slip, mean, spread));
+    }
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out
+}
+
+fn loads_of(input: &ReportInput, wheel: &str, state: &str) -> Vec<f64> {
+    let mut loads: Vec<f64> = input
+        .runs
+        .iter()
+        .filter(|r| r.wheel == wheel && r.soil_state == state)
+        .map(|r| r.load_n)
+        .chain(
+            input
+                .curves
+                .iter()
+                .filter(|c| c.wheel == wheel && c.soil_state == state)
+                .map(|c| c.load_n),
+        )
+        .collect();
+    loads.sort_by(f64::total_cmp);
+    loads.dedup_by(|a, b| (*a - *b).abs() < 0.5);
+    loads
+}
+
+fn load_index(loads: &[f64], load: f64) -> usize {
+    loads
+        .iter()
+        .position(|l| (l - load).abs() < 0.5)
+        .unwrap_or(0)
+}
+
+fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, ReportError> {
+    let title = format!("Wheel {wheel} in {state} soil against slip");
+    let base = wheel_colour(input, wheel);
+    let loads = loads_of(input, wheel, state);
+    let shade = |i: usize| {
+        if loads.len() <= 1 {
+            base
+        } else {
+            lighten(base, 0.55 * (1.0 - i as f64 / (loads.len() - 1) as f64))
+        }
+    };
+    let marker = |i: usize| Marker::ALL[i % Marker::ALL.len()];
+    let runs: Vec<&RunRow> = input
+        .runs
+        .iter()
+        .filter(|r| r.wheel == wheel && r.soil_state == state)
+        .collect();
+    let mut panels = Vec::new();
+    for q in [Q::Sinkage, Q::Torque, Q::Drawbar, Q::Efficiency] {
+        let mut p = Panel::new(q.name(), "slip (-)", q.label());
+        p.y_zero = matches!(q, Q::Sinkage | Q::Torque);
+        for c in input
+            .curves
+            .iter()
+            .filter(|c| c.wheel == wheel && c.soil_state == state)
+        {
+            let i = load_index(&loads, c.load_n);
+            let pts: Vec<(f64, f64)> = c
+                .slip
+                .iter()
+                .zip(&c.values)
+                .filter_map(|(&s, v)| q.shown(v).map(|y| (s, y)))
+                .collect();
+            p.layers.push(Layer::Line {
+                points: pts,
+                colour: shade(i),
+                dashed: c.model == ModelKind::Classical,
+            });
+        }
+        for (i, &load) in loads.iter().enumerate() {
+            let at: Vec<&RunRow> = runs
+                .iter()
+                .copied()
+                .filter(|r| (r.load_n - load).abs() < 0.5)
+                .collect();
+            let pts = replicate_points(&at, q);
+            if !pts.is_empty() {
+                p.layers.push(Layer::ErrorPoints {
+                    points: pts,
+                    colour: shade(i),
+                    marker: marker(i),
+                });
+            }
+        }
+        if q == Q::Efficiency {
+            // Efficiency diverges where the torque goes to zero; keep the plot on the physical range.
+            if let Some(((_, _), (lo, hi))) = p.extent() {
+                p.y_range = Some(plot::pad((lo.max(-0.5), hi.min(1.0))));
+            }
+        }
+        panels.push(PanelKind::Xy(p));
+    }
+    let mut legend: Vec<LegendEntry> = loads
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            LegendEntry::new(
+                format!("{l:.0} N measured"),
+                Glyph::Marker {
+                    colour: shade(i),
+                    marker: marker(i),
+                },
+            )
+        })
+        .collect();
+    legend.push(LegendEntry::new(
+        "classical",
+        Glyph::Line {
+            colour: GREY,
+            dashed: true,
+        },
+    ));
+    legend.push(LegendEntry::new(
+        "corrected",
+        Glyph::Line {
+            colour: GREY,
+            dashed: false,
+        },
+    ));
+    let svg = plot::render(&FigureSpec {
+        title: title.clone(),
+        legend,
+        cols: 2,
+        panel_h: 330,
+        panels,
+    })?;
+    Ok(Figure {
+        id: format!("slip-{}-{}", slug(wheel), slug(state)),
+        caption: format!(
+            "Wheel {wheel}, {state} soil: mean of the replicates with their run-to-run standard \
+             deviation (the steady-window deviation where a condition has one run); classical \
+             (dashed) and corrected (solid) predictions per load, darker for heavier loads."
+        ),
+        title,
+        section: Section::Slip,
+        svg,
+    })
+}
+
+fn residuals(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {
+    let title = format!("Residuals of {}", q.name());
+    type Covariate = (&'static str, fn(&RunRow) -> f64);
+    let covariates: [Covariate; 3] = [
+        ("slip (-)", |r| r.slip),
+        ("load (N)", |r| r.load_n),
+        ("speed (mm/s)", |r| r.speed_m_s * 1000.0),
+    ];
+    let mut panels = Vec::new();
+    let mut ys: Vec<f64> = Vec::new();
+    for r in &input.runs {
+        for k in [ModelKind::Classical, ModelKind::Corrected] {
+            if let (Some(m), Some(p)) = (
+                q.shown(&r.measured),
+                prediction(r, k).and_then(|p| q.shown(p)),
+            ) {
+                ys.push(p - m);
+            }
+        }
+    }
+    let yr = ys
+        .iter()
+        .fold(None, |acc: Option<(f64, f64)>, &v| {
+            Some(acc.map_or((v, v), |(a, b)| (a.min(v), b.max(v))))
+        })
+        .map(|(a, b)| plot::pad((a.min(0.0), b.max(0.0))));
+    for (name, f) in covariates {
+        for kind in [ModelKind::Classical, ModelKind::Corrected] {
+            let mut p = Panel::new(
+                format!(
+                    "{} against {}",
+                    kind_name(kind),
+                    name.split(' ').next().unwrap_or(name)
+                ),
+                name,
+                format!("predicted − measured ({})", q.unit()),
+            );
+            p.empty_text = format!("no {} predictions", kind_name(kind));
+            p.layers.push(Layer::HLine { y: 0.0 });
+            let mut groups: BTreeMap<(usize, String), Vec<(f64, f64)>> = BTreeMap::new();
+            for r in &input.runs {
+                let (Some(m), Some(pr)) = (
+                    q.shown(&r.measured),
+                    prediction(r, kind).and_then(|p| q.shown(p)),
+                ) else {
+                    continue;
+                };
+                let wi = input
+                    .wheels
+                    .iter()
+                    .position(|w| w.id == r.wheel)
+                    .unwrap_or(usize::MAX);
+                groups
+                    .entry((wi, r.soil_state.clone()))
+                    .or_default()
+                    .push((f(r), pr - m));
+            }
+            for ((wi, state), pts) in groups {
+                let colour = if wi == usize::MAX {
+                    GREY
+                } else {
+                    WHEEL_COLOURS[wi % WHEEL_COLOURS.len()]
+                };
+                p.layers.push(Layer::Points {
+                    points: pts,
+                    colour,
+                    marker: state_marker(&state),
+                });
+            }
+            p.y_range = yr;
+            panels.push(PanelKind::Xy(p));
+        }
+    }
+    let mut legend = wheel_legend(input);
+    legend.extend(state_legend(input));
+    let svg = plot::render(&FigureSpec {
+        title: title.clone(),
+        legend,
+        cols: 2,
+        panel_h: 270,
+        panels,
+    })?;
+    Ok(Figure {
+        id: format!("residuals-{}", q.id()),
+        caption: format!(
+            "Predicted minus measured {} against slip, load and speed, before (left) and after \
+             (right) correction; a trend left in a column is an effect the model misses.",
+            q.name()
+        ),
+        title,
+        section: Section::Residuals,
+        svg,
+    })
+}
+
+fn deg(v: f64) -> f64 {
+    v.to_degrees()
+}
+
+fn profile_layers(p: &StressProfile, colour: RGBColor) -> Vec<Layer> {
+    let sigma = p
+        .theta_rad
+        .iter()
+        .zip(&p.sigma_pa)
+        .map(|(t, s)| (deg(*t), s / 1000.0))
+        .collect();
+    let tau = p
+        .theta_rad
+        .iter()
+        .zip(&p.tau_pa)
+        .map(|(t, s)| (deg(*t), s / 1000.0))
+        .collect();
+    vec![
+        Layer::Line {
+            points: sigma,
+            colour,
+            dashed: false,
+        },
+        Layer::Line {
+            points: tau,
+            colour,
+            dashed: true,
+        },
+    ]
+}
+
+fn stress_base(s: &crate::input::StressStudy) -> Result<Figure, ReportError> {
+    let title = "Normal and shear stress under a smooth cylindrical wheel".to_string();
+    let mut p = Panel::new(
+        &s.description,
+        "θ from bottom dead centre (deg)",
+        "stress (kPa)",
+    );
+    p.y_zero = true;
+    let c = SERIES_COLOURS[0];
+    p.layers.extend(profile_layers(&s.base, c));
+    p.layers.push(Layer::VLine {
+        x: deg(s.base.theta_m_rad),
+        colour: SERIES_COLOURS[1],
+        label: "θm".into(),
+    });
+    if let Some(v) = s.base.theta_v_rad {
+        p.layers.push(Layer::VLine {
+            x: deg(v),
+            colour: SERIES_COLOURS[2],
+            label: "θv".into(),
+        });
+    }
+    let legend = vec![
+        LegendEntry::new(
+            "normal stress σ",
+            Glyph::Line {
+                colour: c,
+                dashed: false,
+            },
+        ),
+        LegendEntry::new(
+            "shear stress τ",
+            Glyph::Line {
+                colour: c,
+                dashed: true,
+            },
+        ),
+        LegendEntry::new(
+            "θm: maximum σ",
+            Glyph::Line {
+                colour: SERIES_COLOURS[1],
+                dashed: true,
+            },
+        ),
+        LegendEntry::new(
+            "θv: τ changes sign",
+            Glyph::Line {
+                colour: SERIES_COLOURS[2],
+                dashed: true,
+            },
+        ),
+    ];
+    let svg = plot::render(&FigureSpec {
+        title: title.clone(),
+        legend,
+        cols: 1,
+        panel_h: 420,
+        panels: vec![PanelKind::Xy(p)],
+    })?;
+    Ok(Figure {
+        id: "stress-distribution".into(),
+        caption: format!(
+            "Wong-Reece normal stress σ(θ) and Janosi-Hanamoto shear stress τ(θ) along the contact, \
+             from the exit angle θ2 to the entry angle θ1 = {:.1}°; θm = {:.1}° marks the maximum normal stress.",
+            deg(s.base.theta_1_rad),
+            deg(s.base.theta_m_rad)
+        ),
+        title,
+        section: Section::Stress,
+        svg,
+    })
+}
+
+fn stress_study(s: &crate::input::StressStudy) -> Result<Figure, ReportError> {
+    let title = "How the stress distribution changes with n, kphi, r, c, φ and slip".to_string();
+    let mut panels = Vec::new();
+    for v in &s.variations {
+        let mut p = Panel::new(
+            format!("varying {}", v.parameter),
+            "θ (deg)",
+            "stress (kPa)",
+        );
+        p.y_zero = true;
+        for (i, prof) in v.profiles.iter().enumerate() {
+            let c = SERIES_COLOURS[i % SERIES_COLOURS.len()];
+            p.layers.extend(profile_layers(prof, c));
+            p.legend.push(LegendEntry::new(
+                &prof.label,
+                Glyph::Line {
+                    colour: c,
+                    dashed: false,
+                },
+            ));
+        }
+        panels.push(PanelKind::Xy(p));
+    }
+    let legend = vec![
+        LegendEntry::new(
+            "σ (solid)",
+            Glyph::Line {
+                colour: GREY,
+                dashed: false,
+            },
+        ),
+        LegendEntry::new(
+            "τ (dashed)",
+            Glyph::Line {
+                colour: GREY,
+                dashed: true,
+            },
+        ),
+    ];
+    let svg = plot::render(&FigureSpec {
+        title: title.clone(),
+        legend,
+        cols: 2,
+        panel_h: 300,
+        panels,
+    })?;
+    Ok(Figure {
+        id: "stress-study".into(),
+        caption: format!(
+            "The base case of the previous figure with one parameter changed at a time ({}).",
+            s.description
+        ),
+        title,
+        section: Section::Stress,
+        svg,
+    })
+}
+
+fn sensitivity(input: &ReportInput) -> Result<Figure, ReportError> {
+    let title = "Sensitivity of sinkage and rolling resistance".to_string();
+    let cats: Vec<String> = input
+        .sensitivity
+        .iter()
+        .map(|r| r.parameter.clone())
+        .collect();
+    let panels = vec![
+        PanelKind::Bars(BarPanel {
+            title: "sinkage".into(),
+            categories: cats.clone(),
+            y_label: "elasticity ∂ln z/∂ln p (-)".into(),
+            series: vec![(
+                SERIES_COLOURS[0],
+                input
+                    .sensitivity
+                    .iter()
+                    .map(|r| r.sinkage_elasticity)
+                    .collect(),
+            )],
+            bar_colours: Vec::new(),
+            log_y: false,
+        }),
+        PanelKind::Bars(BarPanel {
+            title: "rolling resistance".into(),
+            categories: cats,
+            y_label: "elasticity ∂ln RR/∂ln p (-)".into(),
+            series: vec![(
+                SERIES_COLOURS[1],
+                input
+                    .sensitivity
+                    .iter()
+                    .map(|r| r.rolling_resistance_elasticity)
+                    .collect(),
+            )],
+            bar_colours: Vec::new(),
+            log_y: false,
+        }),
+    ];
+    let svg = plot::render(&FigureSpec {
+        title: title.clone(),
+        legend: Vec::new(),
+        cols: 2,
+        panel_h: 360,
+        panels,
+    })?;
+    Ok(Figure {
+        id: "sensitivity".into(),
+        caption: format!(
+            "Relative change of sinkage and rolling resistance per relative change of each soil \
+             parameter (1 % change of p gives the bar's value in % change), at {}.",
+            input.sensitivity_point
+        ),
+        title,
+        section: Section::Sensitivity,
+        svg,
+    })
+}
+
+fn time_series(input: &ReportInput, ts: &crate::input::TimeSeries) -> Result<Figure, ReportError> {
+    let title = format!("Time series of run {}", ts.trial_id);
+    let colour = wheel_colour(input, &ts.wheel);
+    let mut panels = Vec::new();
+    let channels: [(&str, &Vec<f64>, f64); 3] = [
+        ("sinkage (mm)", &ts.sinkage_m, 1000.0),
+        ("driving torque (N·m)", &ts.torque_nm, 1.0),
+        ("drawbar pull (N)", &ts.drawbar_n, 1.0),
+    ];
+    for (label, values, scale) in channels {
+        let mut p = Panel::new(label.split(" (").next().unwrap_or(label), "time (s)", label);
+        if let (Some(a), Some(b)) = (ts.steady_start_s, ts.steady_end_s) {
+            p.layers.push(Layer::Band {
+                x0: a,
+                x1: b,
+                colour: SERIES_COLOURS[2],
+            });
+        }
+        let pts = ts
+            .time_s
+            .iter()
+            .zip(values.iter())
+            .map(|(t, v)| (*t, v * scale))
+            .collect();
+        p.layers.push(Layer::Line {
+            points: pts,
+            colour,
+            dashed: false,
+        });
+        panels.push(PanelKind::Xy(p));
+    }
+    let legend = vec![
+        LegendEntry::new(
+            format!("wheel {} ({} lugs)", ts.wheel, ts.lug_count),
+            Glyph::Line {
+                colour,
+                dashed: false,
+            },
+        ),
+        LegendEntry::new(
+            "steady window chosen by ingest",
+            Glyph::Patch {
+                colour: lighten(SERIES_COLOURS[2], 0.8),
+            },
+        ),
+    ];
+    let svg = plot::render(&FigureSpec {
+        title: title.clone(),
+        legend,
+        cols: 1,
+        panel_h: 230,
+        panels,
+    })?;
+    Ok(Figure {
+        id: "lug-time-series".into(),
+        caption: format!(
+            "Logged sinkage, torque and drawbar pull of run {} (wheel {}): the lug-passing oscillation \
+             and the steady window (shaded, whole lug periods) whose means are the run's values.",
+            ts.trial_id, ts.wheel
+        ),
+        title,
+        section: Section::TimeSeries,
+        svg,
+    })
+}
+
+fn discovery_gap(d: &crate::input::Discovery) -> Result<Figure, ReportError> {
+    let title = "Discovery: the gap after each step".to_string();
+    let series = vec![(SERIES_COLOURS[0], d.steps.iter().map(|s| s.gap).collect())];
+    let bar_colours = d
+        .steps
+        .iter()
+        .map(|s| if s.accepted { SERIES_COLOURS[0] } else { GREY })
+        .collect();
+    let panel = BarPanel {
+        title: "gap to the data".into(),
+        categories: (0..d.steps.len()).map(|i| format!("step {i}")).collect(),
+        y_label: "gap (scaled RMS residual, -)".into(),
+        series,
+        bar_colours,
+        log_y: false,
+    };
+    let mut legend = vec![LegendEntry::new(
+        "accepted",
+        Glyph::Patch {
+            colour: SERIES_COLOURS[0],
+        },
+    )];
+    if d.steps.iter().any(|s| !s.accepted) {
+        legend.push(LegendEntry::new("rejected", Glyph::Patch { colour: GREY }));
+    }
+    for (i, s) in d.steps.iter().enumerate() {
+        legend.push(LegendEntry::new(
+            format!("step {i}: {}", s.label),
+            Glyph::Patch {
+                colour: RGBColor(255, 255, 255),
+            },
+        ));
+    }
+    let svg = plot::render(&FigureSpec {
+        title: title.clone(),
+        legend,
+        cols: 1,
+        panel_h: 360,
+        panels: vec![PanelKind::Bars(panel)],
+    })?;
+    Ok(Figure {
+        id: "discovery-gap".into(),
+        caption: "The gap between model and data after each discovery step (lower is better)."
+            .into(),
+        title,
+        section: Section::Discovery,
+        svg,
+    })
+}
+
+fn discovery_residuals(e: &crate::input::EffectResiduals, i: usize) -> Result<Figure, ReportError> {
+    let title = format!("Discovery: residuals that named {}", e.effect);
+    let all: Vec<f64> = e
+        .before
+        .iter()
+        .chain(&e.after)
+        .copied()
+        .filter(|v| v.is_finite())
+        .collect();
+    let yr = all
+        .iter()
+        .fold(None, |acc: Option<(f64, f64)>, &v| {
+            Some(acc.map_or((v, v), |(a, b)| (a.min(v), b.max(v))))
+        })
+        .map(|(a, b)| plot::pad((a.min(0.0), b.max(0.0))));
+    let mut panels = Vec::new();
+    for (name, ys, c) in [
+        ("before", &e.before, SERIES_COLOURS[1]),
+        ("after", &e.after, SERIES_COLOURS[0]),
+    ] {
+        let mut p = Panel::new(
+            format!("{name} adding {}", e.effect),
+            &e.covariate,
+            &e.quantity,
+        );
+        p.layers.push(Layer::HLine { y: 0.0 });
+        p.layers.push(Layer::Points {
+            points: e.x.iter().zip(ys.iter()).map(|(x, y)| (*x, *y)).collect(),
+            colour: c,
+            marker: Marker::Circle,
+        });
+        p.y_range = yr;
+        panels.push(PanelKind::Xy(p));
+    }
+    let svg = plot::render(&FigureSpec {
+        title: title.clone(),
+        legend: Vec::new(),
+        cols: 2,
+        panel_h: 360,
+        panels,
+    })?;
+    Ok(Figure {
+        id: format!("discovery-residuals-{}-{}", i + 1, slug(&e.effect)),
+        caption: format!(
+            "Residuals against {} before and after adding {}: the trend on the left is what named it.",
+            e.covariate, e.effect
+        ),
+        title,
+        section: Section::Discovery,
+        svg,
+    })
+}

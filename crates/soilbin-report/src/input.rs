@@ -1,0 +1,250 @@
+//! What a report is made of: plain data, filled in by the caller (the CLI fills it from ingest,
+//! fit, model and discover). Nothing here computes physics; the report only draws and tabulates.
+//!
+//! Units are SI and carried in the field names (`sinkage_m`, `drawbar_n`, `torque_nm`, ...).
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// Everything a report shows. Optional sections that are empty are left out of the documents,
+/// and the documents say so (e.g. "no discovery given").
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct ReportInput {
+    /// Document title, e.g. "soilbin report: 2011-05-natural, 2011-06-loose".
+    pub title: String,
+    /// Free lines shown under the title (what was fitted, what is missing and why).
+    pub notes: Vec<String>,
+    /// soilbin version that made the report.
+    pub soilbin_version: String,
+    /// The wheels, in the order their colours are assigned.
+    pub wheels: Vec<WheelRow>,
+    /// Provenance of every batch the runs came from.
+    pub batches: Vec<BatchProvenance>,
+    /// One row per run: measured values and the two predictions.
+    pub runs: Vec<RunRow>,
+    /// Predicted quantities against slip, per wheel × soil state × load.
+    pub curves: Vec<SlipCurve>,
+    /// The stress-distribution study under a smooth cylindrical wheel.
+    pub stress: Option<StressStudy>,
+    /// Sensitivities of sinkage and rolling resistance to soil parameters.
+    pub sensitivity: Vec<SensitivityRow>,
+    /// Operating point the sensitivities were computed at, in words.
+    pub sensitivity_point: String,
+    /// A lugged run's time series with its steady window.
+    pub time_series: Option<TimeSeries>,
+    /// The fitted coefficients with their intervals.
+    pub coefficients: Vec<CoefficientRow>,
+    /// Statistics of each fit (one per wheel, or one global), if a fit was made.
+    pub fits: Vec<FitSummary>,
+    /// The discrepancy-discovery steps, if a discovery was given.
+    pub discovery: Option<Discovery>,
+}
+
+/// A test wheel.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct WheelRow {
+    /// Wheel id as in the batch files, e.g. "SC".
+    pub id: String,
+    /// "cylinder" or "drum".
+    pub shape: String,
+    pub radius_m: f64,
+    pub width_m: f64,
+    /// Number of lugs (0 for a smooth wheel).
+    pub lug_count: u32,
+    pub lug_height_m: f64,
+}
+
+/// Where a batch's numbers came from.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct BatchProvenance {
+    pub name: String,
+    /// Folder the batch was ingested from.
+    pub source_dir: String,
+    /// Soil description from batch.toml.
+    pub soil: String,
+    pub files: Vec<FileRow>,
+    pub trials: u64,
+    /// Rows with an empty cell, left out (summed over the runs).
+    pub dropped_rows: u64,
+    /// Isolated spikes removed by the filter (summed over the runs).
+    pub spikes_removed: u64,
+}
+
+/// One raw file of a batch.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct FileRow {
+    pub path: String,
+    pub size_bytes: u64,
+    pub sha256: String,
+}
+
+/// The quantities of one run (measured, or predicted). None where not available.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct Quantities {
+    pub sinkage_m: Option<f64>,
+    pub drawbar_n: Option<f64>,
+    pub torque_nm: Option<f64>,
+    pub rolling_resistance_n: Option<f64>,
+    /// Tractive efficiency DP·r(1 − s)/T, dimensionless.
+    pub efficiency: Option<f64>,
+}
+
+/// One run.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct RunRow {
+    pub trial_id: String,
+    pub batch: String,
+    /// Replicates share it (same wheel, state, load, commanded slip and speed).
+    pub condition: String,
+    pub wheel: String,
+    /// "natural" or "loose".
+    pub soil_state: String,
+    pub load_n: f64,
+    /// Measured slip.
+    pub slip: f64,
+    pub speed_m_s: f64,
+    pub measured: Quantities,
+    /// Standard deviations over the steady window (efficiency and RR not given).
+    pub measured_std: Quantities,
+    /// Classical model (Bekker/Wong-Reece with plate- and shear-test parameters).
+    pub classical: Option<Quantities>,
+    /// Fitted model with its corrections.
+    pub corrected: Option<Quantities>,
+}
+
+/// Which model a curve or prediction comes from.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    Classical,
+    Corrected,
+}
+
+/// Predicted quantities along slip at one wheel × soil state × load (× speed).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct SlipCurve {
+    pub wheel: String,
+    pub soil_state: String,
+    pub load_n: f64,
+    pub speed_m_s: f64,
+    pub model: ModelKind,
+    pub slip: Vec<f64>,
+    /// Same length as `slip`; None where the solve did not converge.
+    pub values: Vec<Quantities>,
+}
+
+/// σ(θ) and τ(θ) along the contact of one solve.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct StressProfile {
+    /// Legend label, e.g. "n = 0.8".
+    pub label: String,
+    /// θ from the bottom dead centre toward the front, rad, increasing.
+    pub theta_rad: Vec<f64>,
+    pub sigma_pa: Vec<f64>,
+    pub tau_pa: Vec<f64>,
+    /// Angle of the maximum normal stress, rad.
+    pub theta_m_rad: f64,
+    /// Angle where the shear stress changes sign (None when it does not in the contact), rad.
+    pub theta_v_rad: Option<f64>,
+    /// Entry and exit angles, rad.
+    pub theta_1_rad: f64,
+    pub theta_2_rad: f64,
+}
+
+/// How the stress distribution changes with one parameter.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct StressVariation {
+    /// Parameter symbol with unit, e.g. "kphi (kPa/m^n)".
+    pub parameter: String,
+    pub profiles: Vec<StressProfile>,
+}
+
+/// The stress-distribution study.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct StressStudy {
+    /// The base case, in words (wheel, soil, load, slip).
+    pub description: String,
+    pub base: StressProfile,
+    pub variations: Vec<StressVariation>,
+}
+
+/// Elasticities ∂ln y/∂ln p of sinkage and rolling resistance to one parameter.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct SensitivityRow {
+    pub parameter: String,
+    pub sinkage_elasticity: f64,
+    pub rolling_resistance_elasticity: f64,
+}
+
+/// A run's samples.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct TimeSeries {
+    pub trial_id: String,
+    pub wheel: String,
+    pub lug_count: u32,
+    pub time_s: Vec<f64>,
+    pub sinkage_m: Vec<f64>,
+    pub torque_nm: Vec<f64>,
+    pub drawbar_n: Vec<f64>,
+    pub steady_start_s: Option<f64>,
+    pub steady_end_s: Option<f64>,
+}
+
+/// A fitted coefficient.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct CoefficientRow {
+    /// Wheel (or group) the fit belongs to; empty for a global fit.
+    pub group: String,
+    pub name: String,
+    pub value: f64,
+    pub std_err: Option<f64>,
+    pub ci95: Option<(f64, f64)>,
+    pub at_bound: bool,
+    pub identifiable: bool,
+}
+
+/// Statistics of a fit.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct FitSummary {
+    pub group: String,
+    pub points: usize,
+    pub parameters: usize,
+    pub reduced_chi2: f64,
+    pub aicc: f64,
+    pub bic: f64,
+    pub r2: f64,
+    pub status: String,
+}
+
+/// The discovery steps.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct Discovery {
+    pub steps: Vec<DiscoveryStep>,
+    pub residuals: Vec<EffectResiduals>,
+}
+
+/// One discovery step: the model after adding an effect and the gap that remains.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct DiscoveryStep {
+    /// Label, e.g. "classical" or "+ slip_sinkage".
+    pub label: String,
+    /// Normalized gap to the data (e.g. RMS of scaled residuals), dimensionless.
+    pub gap: f64,
+    /// Whether the step was accepted.
+    pub accepted: bool,
+}
+
+/// The residuals that named an effect: before and after adding it, against its covariate.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct EffectResiduals {
+    pub effect: String,
+    /// Covariate with unit, e.g. "slip (-)".
+    pub covariate: String,
+    /// Quantity with unit, e.g. "sinkage residual (mm)".
+    pub quantity: String,
+    pub x: Vec<f64>,
+    pub before: Vec<f64>,
+    pub after: Vec<f64>,
+}

@@ -1,0 +1,506 @@
+//! Unit tests on a small hand-made input.
+
+use crate::*;
+
+/// A small input with every section filled in.
+pub fn sample_input() -> ReportInput {
+    let wheels = vec![
+        WheelRow {
+            id: "SC".into(),
+            shape: "cylinder".into(),
+            radius_m: 0.15,
+            width_m: 0.1,
+            lug_count: 0,
+            lug_height_m: 0.0,
+        },
+        WheelRow {
+            id: "LC".into(),
+            shape: "cylinder".into(),
+            radius_m: 0.15,
+            width_m: 0.1,
+            lug_count: 12,
+            lug_height_m: 0.01,
+        },
+    ];
+    let mut runs = Vec::new();
+    let mut curves = Vec::new();
+    for w in ["SC", "LC"] {
+        for state in ["natural", "loose"] {
+            let k = if state == "loose" { 1.5 } else { 1.0 };
+            for load in [30.0, 60.0] {
+                for (j, slip) in [0.1, 0.2, 0.4].iter().enumerate() {
+                    for rep in 0..2 {
+                        let z = 0.01 * k * load / 60.0 * (1.0 + slip);
+                        let t = 0.05 * load * (0.5 + slip);
+                        let dp = load * (slip - 0.15) * 0.5;
+                        let q = |f: f64| Quantities {
+                            sinkage_m: Some(z * f),
+                            drawbar_n: Some(dp * f),
+                            torque_nm: Some(t * f),
+                            rolling_resistance_n: Some(t * f / 0.15 - dp * f),
+                            efficiency: Some(dp * 0.15 * (1.0 - slip) / t),
+                        };
+                        runs.push(RunRow {
+                            trial_id: format!("{w}-{state}-{load}-{j}-{rep}"),
+                            batch: "b".into(),
+                            condition: format!("{w}-{state}-{load}-{j}"),
+                            wheel: w.into(),
+                            soil_state: state.into(),
+                            load_n: load,
+                            slip: *slip + 0.003 * rep as f64,
+                            speed_m_s: 0.01 + 0.02 * j as f64,
+                            measured: q(1.0 + 0.02 * rep as f64),
+                            measured_std: Quantities {
+                                sinkage_m: Some(z * 0.02),
+                                ..Default::default()
+                            },
+                            classical: Some(q(0.8)),
+                            corrected: Some(q(0.98)),
+                        });
+                    }
+                }
+                for model in [ModelKind::Classical, ModelKind::Corrected] {
+                    let f = if model == ModelKind::Classical {
+                        0.8
+                    } else {
+                        0.98
+                    };
+                    let slip: Vec<f64> = (0..20).map(|i| 0.05 + i as f64 * 0.03).collect();
+                    let values = slip
+                        .iter()
+                        .map(|s| Quantities {
+                            sinkage_m: Some(0.01 * k * load / 60.0 * (1.0 + s) * f),
+                            drawbar_n: Some(load * (s - 0.15) * 0.5 * f),
+                            torque_nm: Some(0.05 * load * (0.5 + s) * f),
+                            rolling_resistance_n: None,
+                            efficiency: Some(
+                                (s - 0.15) * 0.5 * 0.15 * (1.0 - s) / (0.05 * (0.5 + s)),
+                            ),
+                        })
+                        .collect();
+                    curves.push(SlipCurve {
+                        wheel: w.into(),
+                        soil_state: state.into(),
+                        load_n: load,
+                        speed_m_s: 0.01,
+                        model,
+                        slip,
+                        values,
+                    });
+                }
+            }
+        }
+    }
+    let profile = |label: &str, scale: f64| {
+        let theta: Vec<f64> = (0..50).map(|i| -0.05 + i as f64 * 0.01).collect();
+        let sigma = theta
+            .iter()
+            .map(|t| scale * 2e4 * (1.0 - ((t - 0.15) / 0.3).powi(2)).max(0.0))
+            .collect();
+        let tau = theta
+            .iter()
+            .map(|t| scale * 8e3 * (t - 0.02) / 0.4)
+            .collect();
+        StressProfile {
+            label: label.into(),
+            theta_rad: theta,
+            sigma_pa: sigma,
+            tau_pa: tau,
+            theta_m_rad: 0.15,
+            theta_v_rad: Some(0.02),
+            theta_1_rad: 0.44,
+            theta_2_rad: -0.05,
+        }
+    };
+    let variations = [
+        "n",
+        "kphi (kPa/m^n)",
+        "r (m)",
+        "c (kPa)",
+        "φ (deg)",
+        "slip (-)",
+    ]
+    .iter()
+    .map(|p| StressVariation {
+        parameter: p.to_string(),
+        profiles: vec![
+            profile(&format!("{p} low"), 0.8),
+            profile(&format!("{p} base"), 1.0),
+            profile(&format!("{p} high"), 1.2),
+        ],
+    })
+    .collect();
+    let time_s: Vec<f64> = (0..400).map(|i| i as f64 * 0.05).collect();
+    ReportInput {
+        title: "Unit-test report".into(),
+        notes: vec!["A hand-made input.".into()],
+        soilbin_version: "0.1.0".into(),
+        wheels,
+        batches: vec![BatchProvenance {
+            name: "b".into(),
+            source_dir: "datasets/b".into(),
+            soil: "JLU-2a".into(),
+            files: vec![FileRow {
+                path: "run-0001.csv".into(),
+                size_bytes: 1234,
+                sha256: "ab".repeat(32),
+            }],
+            trials: 48,
+            dropped_rows: 3,
+            spikes_removed: 7,
+        }],
+        runs,
+        curves,
+        stress: Some(StressStudy {
+            description: "SC, natural, 60 N, slip 0.2".into(),
+            base: profile("base", 1.0),
+            variations,
+        }),
+        sensitivity: vec![
+            SensitivityRow {
+                parameter: "n".into(),
+                sinkage_elasticity: 1.2,
+                rolling_resistance_elasticity: 0.9,
+            },
+            SensitivityRow {
+                parameter: "kc".into(),
+                sinkage_elasticity: -0.1,
+                rolling_resistance_elasticity: -0.05,
+            },
+            SensitivityRow {
+                parameter: "kphi".into(),
+                sinkage_elasticity: -0.7,
+                rolling_resistance_elasticity: -0.6,
+            },
+        ],
+        sensitivity_point: "wheel SC, natural soil, 60 N, slip 0.2".into(),
+        time_series: Some(TimeSeries {
+            trial_id: "LC-natural-60-1-0".into(),
+            wheel: "LC".into(),
+            lug_count: 12,
+            sinkage_m: time_s
+                .iter()
+                .map(|t| 0.01 * (1.0 - (-t).exp()) + 0.0005 * (t * 6.0).sin())
+                .collect(),
+            torque_nm: time_s
+                .iter()
+                .map(|t| 2.0 * (1.0 - (-t).exp()) + 0.1 * (t * 6.0).sin())
+                .collect(),
+            drawbar_n: time_s
+                .iter()
+                .map(|t| 5.0 * (1.0 - (-t).exp()) + 0.4 * (t * 6.0).sin())
+                .collect(),
+            time_s,
+            steady_start_s: Some(6.0),
+            steady_end_s: Some(18.0),
+        }),
+        coefficients: vec![CoefficientRow {
+            group: "SC".into(),
+            name: "a0".into(),
+            value: 0.42,
+            std_err: Some(0.02),
+            ci95: Some((0.38, 0.46)),
+            at_bound: false,
+            identifiable: true,
+        }],
+        fits: vec![FitSummary {
+            group: "SC".into(),
+            points: 48,
+            parameters: 3,
+            reduced_chi2: 1.1,
+            aicc: -20.0,
+            bic: -15.0,
+            r2: 0.97,
+            status: "converged".into(),
+        }],
+        discovery: Some(Discovery {
+            steps: vec![
+                DiscoveryStep {
+                    label: "classical".into(),
+                    gap: 0.4,
+                    accepted: true,
+                },
+                DiscoveryStep {
+                    label: "+ slip_sinkage".into(),
+                    gap: 0.2,
+                    accepted: true,
+                },
+                DiscoveryStep {
+                    label: "+ speed".into(),
+                    gap: 0.19,
+                    accepted: false,
+                },
+            ],
+            residuals: vec![EffectResiduals {
+                effect: "slip_sinkage".into(),
+                covariate: "slip (-)".into(),
+                quantity: "sinkage residual (mm)".into(),
+                x: vec![0.1, 0.2, 0.4],
+                before: vec![-1.0, 0.0, 1.5],
+                after: vec![0.1, -0.1, 0.05],
+            }],
+        }),
+    }
+}
+
+/// The contents of every `<text>` element of an SVG, trimmed.
+pub fn svg_texts(svg: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut rest = svg;
+    while let Some(i) = rest.find("<text") {
+        rest = &rest[i..];
+        let (Some(open), Some(close)) = (rest.find('>'), rest.find("</text>")) else {
+            break;
+        };
+        out.push(rest[open + 1..close].trim().to_string());
+        rest = &rest[close..];
+    }
+    out
+}
+
+pub fn parse_svg(svg: &str) -> usvg::Tree {
+    usvg::Tree::from_str(svg, &usvg::Options::default()).expect("svg parses")
+}
+
+#[test]
+fn every_figure_parses_and_names_its_title_and_axes() {
+    let input = sample_input();
+    let figs = figures(&input).expect("figures");
+    // 4 parity + 4 wheel×state + 3 residuals + 2 stress + sensitivity + time series + gap + 1 effect.
+    assert_eq!(
+        figs.len(),
+        4 + 4 + 3 + 2 + 1 + 1 + 1 + 1,
+        "{:?}",
+        figs.iter().map(|f| &f.id).collect::<Vec<_>>()
+    );
+    let mut ids: Vec<&str> = figs.iter().map(|f| f.id.as_str()).collect();
+    ids.sort();
+    ids.dedup();
+    assert_eq!(ids.len(), figs.len(), "figure ids are unique");
+    for f in &figs {
+        let tree = parse_svg(&f.svg);
+        assert!(tree.size().width() > 100.0, "{}", f.id);
+        assert!(
+            f.svg.contains(&format!(">{}</text>", f.title)) || f.svg.contains(&f.title),
+            "{} lacks its title",
+            f.id
+        );
+    }
+    let find = |id: &str| {
+        figs.iter()
+            .find(|f| f.id == id)
+            .unwrap_or_else(|| panic!("no figure {id}"))
+    };
+    for (id, axes) in [
+        (
+            "parity-sinkage",
+            &["measured sinkage (mm)", "predicted sinkage (mm)"][..],
+        ),
+        (
+            "parity-torque",
+            &[
+                "measured driving torque (N·m)",
+                "predicted driving torque (N·m)",
+            ][..],
+        ),
+        (
+            "slip-sc-natural",
+            &[
+                "slip (-)",
+                "sinkage (mm)",
+                "driving torque (N·m)",
+                "drawbar pull (N)",
+                "tractive efficiency (-)",
+            ][..],
+        ),
+        (
+            "residuals-drawbar",
+            &[
+                "slip (-)",
+                "load (N)",
+                "speed (mm/s)",
+                "predicted − measured (N)",
+            ][..],
+        ),
+        (
+            "stress-distribution",
+            &[
+                "θ from bottom dead centre (deg)",
+                "stress (kPa)",
+                "θm",
+                "θv",
+            ][..],
+        ),
+        (
+            "stress-study",
+            &["varying kphi (kPa/m^n)", "varying φ (deg)", "n high"][..],
+        ),
+        ("sensitivity", &["elasticity ∂ln z/∂ln p (-)", "kphi"][..]),
+        (
+            "lug-time-series",
+            &["time (s)", "steady window chosen by ingest"][..],
+        ),
+        (
+            "discovery-gap",
+            &["gap (scaled RMS residual, -)", "step 1: + slip_sinkage"][..],
+        ),
+        (
+            "discovery-residuals-1-slip-sinkage",
+            &["slip (-)", "sinkage residual (mm)"][..],
+        ),
+    ] {
+        let texts = svg_texts(&find(id).svg);
+        for a in axes {
+            assert!(texts.iter().any(|t| t == a), "{id} lacks {a:?}: {texts:?}");
+        }
+    }
+}
+
+#[test]
+fn wheel_colours_are_the_same_in_every_figure() {
+    let input = sample_input();
+    let figs = figures(&input).expect("figures");
+    // Wheel LC is the second wheel: its colour (213, 94, 0) = #D55E00 appears in its slip figure
+    // and in the parity plots, and not in wheel SC's slip figure.
+    let lc = "#D55E00";
+    let has = |id: &str| {
+        figs.iter()
+            .find(|f| f.id == id)
+            .is_some_and(|f| f.svg.to_uppercase().contains(lc))
+    };
+    assert!(has("parity-sinkage"));
+    assert!(has("slip-lc-natural"));
+    assert!(!has("slip-sc-natural"));
+}
+
+#[test]
+fn a_missing_model_leaves_an_explained_empty_panel() {
+    let mut input = sample_input();
+    for r in &mut input.runs {
+        r.corrected = None;
+    }
+    let figs = figures(&input).expect("figures");
+    let parity = figs
+        .iter()
+        .find(|f| f.id == "parity-drawbar")
+        .expect("parity");
+    assert!(parity.svg.contains("no corrected predictions"));
+}
+
+#[test]
+fn tick_labels_carry_no_float_noise() {
+    assert_eq!(crate::plot::tick_label(0.30000000000000004, 1.0), "0.3");
+    assert_eq!(crate::plot::tick_label(-0.0001, 1.0), "0.0");
+    assert_eq!(crate::plot::tick_label(0.0125, 0.05), "0.013");
+    assert_eq!(crate::plot::tick_label(120.0, 600.0), "120");
+}
+
+/// `SOILBIN_REPORT_DUMP=DIR cargo test -p soilbin-report dump` writes the sample's figures, to look at.
+#[test]
+fn dump() {
+    if let Ok(dir) = std::env::var("SOILBIN_REPORT_DUMP") {
+        std::fs::create_dir_all(&dir).expect("dir");
+        for f in figures(&sample_input()).expect("figures") {
+            std::fs::write(format!("{dir}/{}.svg", f.id), &f.svg).expect("write");
+        }
+    }
+}
+
+/// Run a poppler tool on a PDF; fails (never skips) when poppler-utils is missing.
+pub fn poppler(tool: &str, args: &[&str]) -> String {
+    let out = std::process::Command::new(tool)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| {
+            panic!(
+                "cannot run {tool} ({e}): install poppler-utils (apt-get install -y poppler-utils)"
+            )
+        });
+    assert!(
+        out.status.success(),
+        "{tool} {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn the_pdf_carries_every_title_and_the_error_header_as_text() {
+    let input = sample_input();
+    let report = render(&input).expect("report");
+    let dir = std::env::temp_dir().join(format!("soilbin-report-unit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join("report.pdf");
+    std::fs::write(&path, &report.pdf).expect("write");
+    let p = path.to_str().expect("utf-8 path");
+    if let Ok(d) = std::env::var("SOILBIN_REPORT_DUMP") {
+        std::fs::write(format!("{d}/report.pdf"), &report.pdf).expect("dump");
+        std::fs::write(format!("{d}/report.html"), &report.html).expect("dump");
+    }
+    let info = poppler("pdfinfo", &[p]);
+    let pages: usize = info
+        .lines()
+        .find_map(|l| l.strip_prefix("Pages:"))
+        .and_then(|v| v.trim().parse().ok())
+        .expect("pdfinfo gives Pages");
+    assert_eq!(pages, report.summary.pages);
+    // Title page with provenance, error table and fit, then at least one page per section.
+    assert!(pages >= 2 + 7, "{pages} pages");
+    let text = poppler("pdftotext", &[p, "-"]);
+    for f in &report.figures {
+        assert!(
+            text.contains(&f.title),
+            "PDF text lacks figure title {:?}",
+            f.title
+        );
+        // ... on the page the summary says.
+        let page = report
+            .summary
+            .figures
+            .iter()
+            .find(|e| e.id == f.id)
+            .expect("entry")
+            .page
+            .to_string();
+        let on_page = poppler("pdftotext", &["-f", &page, "-l", &page, p, "-"]);
+        assert!(on_page.contains(&f.title), "{} not on page {page}", f.id);
+    }
+    // Axis titles of the embedded SVGs are text too (the sans-serif mapping works).
+    assert!(text.contains("predicted drawbar pull (N)"));
+    for h in crate::document::ERROR_HEADER {
+        assert!(text.contains(h), "PDF text lacks error-table header {h:?}");
+    }
+    assert!(
+        text.contains(&"ab".repeat(32)),
+        "file hash in the provenance table"
+    );
+    // The HTML embeds every figure.
+    for f in &report.figures {
+        assert!(report.html.contains(&format!("<figure id=\"{}\">", f.id)));
+        assert!(report.html.contains(&f.svg));
+    }
+    assert!(
+        !report.html.contains("http://") || !report.html.contains("<link"),
+        "no external resources"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_error_table_is_computed_from_the_runs() {
+    let input = sample_input();
+    let rows = error_table(&input);
+    // 2 wheels × 2 states × 4 quantities.
+    assert_eq!(rows.len(), 16);
+    // Sinkage: measured values are q(1.0) and q(1.02), classical q(0.8): relative errors 0.2 and
+    // 1 − 0.8/1.02; corrected 0.02 and 1 − 0.98/1.02.
+    let r = rows
+        .iter()
+        .find(|r| r.wheel == "SC" && r.soil_state == "natural" && r.quantity == "sinkage")
+        .expect("row");
+    let c_mean = (0.2 + (1.0 - 0.8 / 1.02)) / 2.0;
+    assert!((r.classical_mean.expect("mean") - c_mean).abs() < 1e-12);
+    assert!((r.classical_worst.expect("worst") - (1.0 - 0.8 / 1.02)).abs() < 1e-12);
+    assert!((r.corrected_mean.expect("mean") - (0.02 + (1.0 - 0.98 / 1.02)) / 2.0).abs() < 1e-12);
+    assert_eq!(r.runs, 12);
+}
