@@ -98,6 +98,25 @@ pub enum CatalogError {
         path.display()
     )]
     UnknownOutputFormat { path: PathBuf, ext: String },
+    /// A cell of a catalog table that no soilbin writes (a table edited or written by hand).
+    #[error("{}: row {} (column {column}): expected {expected}, found {found}", path.display(), row + 1)]
+    BadCell {
+        path: PathBuf,
+        column: String,
+        /// 0-based row.
+        row: usize,
+        found: String,
+        expected: String,
+    },
+    /// A trial id no batch of the catalog holds.
+    #[error("no trial {id:?} in the catalog")]
+    UnknownTrial { id: String },
+    /// A trial id that several batches hold.
+    #[error("trial id {id:?} is in several batches ({}): select one batch", batches.join(", "))]
+    AmbiguousTrial { id: String, batches: Vec<String> },
+    /// A run of a summary table: steady values only, no samples.
+    #[error("trial {id:?} of batch {batch:?} comes from a summary table and has no samples")]
+    NoSamples { id: String, batch: String },
     /// A filter names a batch the catalog does not hold.
     #[error("no batch {name:?} in the catalog (it holds: {})", known.join(", "))]
     UnknownBatch { name: String, known: Vec<String> },

@@ -24,6 +24,7 @@
 //! crash after it leaves the new one. The next writer removes what no manifest lists.
 
 mod error;
+mod load;
 pub mod manifest;
 mod query;
 pub mod tables;
@@ -33,6 +34,7 @@ mod time;
 mod tests;
 
 pub use error::{CatalogError, FileChange};
+pub use load::CatalogData;
 pub use manifest::{
     BatchCounts, BatchEntry, BatchTables, CATALOG_VERSION, Manifest, ManifestFile, TablePart,
     manifest_schema,

@@ -52,6 +52,11 @@ impl CatalogReader {
         })
     }
 
+    /// The catalog's root folder.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
     /// The manifest as read at open.
     pub fn manifest(&self) -> &Manifest {
         &self.manifest

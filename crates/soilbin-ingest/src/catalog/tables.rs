@@ -53,6 +53,25 @@ pub fn trial_columns() -> Vec<&'static str> {
     v
 }
 
+/// m/s → mm/s for a column that leaves the code in mm/s, rounded to 15 significant digits so
+/// that a speed written in mm/s (20 → 0.02 m/s) reads back as written (20, not
+/// 20.000000000000004): the rounding is far below any measurement's resolution.
+pub(crate) fn to_mm(v_m_s: f64) -> f64 {
+    round15(v_m_s * 1e3)
+}
+
+/// mm/s → m/s at the table edge (the inverse of [`to_mm`], to 15 significant digits).
+pub(crate) fn from_mm(v_mm_s: f64) -> f64 {
+    v_mm_s * 1e-3
+}
+
+fn round15(v: f64) -> f64 {
+    if !v.is_finite() || v == 0.0 {
+        return v;
+    }
+    format!("{v:.14e}").parse().unwrap_or(v)
+}
+
 fn f64s<'a, T: 'a>(name: &str, rows: &'a [T], f: impl Fn(&'a T) -> f64) -> Column {
     Column::new(name.into(), rows.iter().map(f).collect::<Vec<f64>>())
 }
@@ -98,9 +117,9 @@ pub fn trials_frame(trials: &[TrialSummary]) -> PolarsResult<DataFrame> {
         strs("soil_state", t, |r| r.soil_state.as_str()),
         f64s("load_N", t, |r| r.load_n),
         opt_f64s("slip_set", t, |r| r.slip_set),
-        opt_f64s("speed_set_mm_s", t, |r| r.speed_set_mm_s),
+        opt_f64s("speed_set_mm_s", t, |r| r.speed_set_m_s.map(to_mm)),
         opt_f64s("slip", t, |r| r.slip),
-        opt_f64s("speed_mm_s", t, |r| r.speed_mm_s),
+        opt_f64s("speed_mm_s", t, |r| r.speed_m_s.map(to_mm)),
         opt_f64s("sinkage_m", t, |r| r.sinkage_m),
         opt_f64s("torque_Nm", t, |r| r.torque_nm),
         opt_f64s("drawbar_N", t, |r| r.drawbar_n),
@@ -109,7 +128,7 @@ pub fn trials_frame(trials: &[TrialSummary]) -> PolarsResult<DataFrame> {
         i64s("samples", t, |r| r.samples),
         i64s("dropped_rows", t, |r| r.dropped_rows),
         opt_f64s("slip_std", t, |r| r.slip_std),
-        opt_f64s("speed_std_mm_s", t, |r| r.speed_std_mm_s),
+        opt_f64s("speed_std_mm_s", t, |r| r.speed_std_m_s.map(to_mm)),
         opt_f64s("sinkage_std_m", t, |r| r.sinkage_std_m),
         opt_f64s("torque_std_Nm", t, |r| r.torque_std_nm),
         opt_f64s("drawbar_std_N", t, |r| r.drawbar_std_n),
@@ -157,16 +176,16 @@ pub fn trials_json_schema() -> schemars::Schema {
         soil_state: soilbin_model::SoilState::Natural,
         load_n: 0.0,
         slip_set: None,
-        speed_set_mm_s: None,
+        speed_set_m_s: None,
         slip: None,
-        speed_mm_s: None,
+        speed_m_s: None,
         sinkage_m: None,
         torque_nm: None,
         drawbar_n: None,
         rolling_resistance_n: None,
         efficiency: None,
         slip_std: None,
-        speed_std_mm_s: None,
+        speed_std_m_s: None,
         sinkage_std_m: None,
         torque_std_nm: None,
         drawbar_std_n: None,

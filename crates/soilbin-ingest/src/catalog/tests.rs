@@ -22,16 +22,16 @@ fn trial(batch: &str, id: &str, wheel: &str, state: SoilState, slip: f64) -> Tri
         soil_state: state,
         load_n: 60.0,
         slip_set: Some(slip),
-        speed_set_mm_s: Some(15.0),
+        speed_set_m_s: Some(0.015),
         slip: Some(slip + 0.004),
-        speed_mm_s: Some(14.9),
+        speed_m_s: Some(0.0149),
         sinkage_m: Some(0.012),
         torque_nm: Some(1.25),
         drawbar_n: Some(8.5),
         rolling_resistance_n: Some(1.25 / 0.15 - 8.5),
         efficiency: Some(0.6),
         slip_std: Some(0.002),
-        speed_std_mm_s: Some(0.1),
+        speed_std_m_s: Some(0.0001),
         sinkage_std_m: Some(0.0003),
         torque_std_nm: Some(0.05),
         drawbar_std_n: Some(0.3),
@@ -54,13 +54,13 @@ fn trial(batch: &str, id: &str, wheel: &str, state: SoilState, slip: f64) -> Tri
 fn summary_trial(batch: &str, id: &str) -> TrialSummary {
     TrialSummary {
         slip_set: None,
-        speed_set_mm_s: None,
-        speed_mm_s: None,
+        speed_set_m_s: None,
+        speed_m_s: None,
         torque_nm: None,
         rolling_resistance_n: None,
         efficiency: None,
         slip_std: None,
-        speed_std_mm_s: None,
+        speed_std_m_s: None,
         sinkage_std_m: None,
         torque_std_nm: None,
         drawbar_std_n: None,
@@ -750,4 +750,200 @@ fn output_formats_by_extension() {
         .filter(|n| n.contains(".tmp-"))
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+/// NaN-aware equality of sample vectors (slip is NaN where the wheel does not turn).
+fn same_f64s(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+}
+
+/// A speed as the catalog gives it back: through the mm/s column and back to m/s.
+fn through_mm(v: Option<f64>) -> Option<f64> {
+    v.map(|v| super::tables::from_mm(super::tables::to_mm(v)))
+}
+
+#[test]
+fn a_real_batch_loads_back_field_by_field() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/2011-05-natural");
+    let b = crate::read_batch(&src).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("cat");
+    let entry = ingest_batch(&root, &b, &IngestSettings::default())
+        .unwrap()
+        .entry()
+        .clone();
+    let reader = CatalogReader::open(&root).unwrap();
+    let data = reader.load(&[]).unwrap();
+
+    assert_eq!(data.batches, vec![entry]);
+    assert_eq!(data.trials.len(), b.trials.len());
+    for (got, want) in data.trials.iter().zip(&b.trials) {
+        // Speeds leave the code in mm/s and come back in m/s: within 1e-15 relative.
+        for (g, w) in [
+            (got.speed_set_m_s, want.speed_set_m_s),
+            (got.speed_m_s, want.speed_m_s),
+            (got.speed_std_m_s, want.speed_std_m_s),
+        ] {
+            let (g, w) = (g.unwrap(), w.unwrap());
+            assert!(
+                (g - w).abs() <= 1e-14 * w.abs(),
+                "{}: {g} vs {w}",
+                want.trial_id
+            );
+        }
+        let want = TrialSummary {
+            speed_set_m_s: through_mm(want.speed_set_m_s),
+            speed_m_s: through_mm(want.speed_m_s),
+            speed_std_m_s: through_mm(want.speed_std_m_s),
+            ..want.clone()
+        };
+        assert_eq!(*got, want);
+    }
+    // The commanded speeds of the batch are whole mm/s in batch.toml and in the table.
+    let df = reader.trials(&TrialsFilter::default()).unwrap();
+    for i in 0..df.height() {
+        let mm = f64_at(&df, "speed_set_mm_s", i).unwrap();
+        assert_eq!(mm, mm.round(), "row {i}: {mm}");
+    }
+    assert_eq!(data.plate_tests, b.plate_tests);
+    assert_eq!(data.shear_tests, b.shear_tests);
+    let params: Vec<(String, SoilState, SoilParams)> = b
+        .soil_parameters
+        .iter()
+        .map(|(s, p)| (b.name.clone(), *s, *p))
+        .collect();
+    assert_eq!(data.soil_parameters, params);
+
+    // Samples of three runs, asked for out of file order, come back in the order asked.
+    let ids: Vec<String> = [40, 3, 17]
+        .iter()
+        .map(|&i| b.samples[i].trial_id.clone())
+        .collect();
+    let runs = reader.samples(&ids).unwrap();
+    assert_eq!(runs.len(), 3);
+    for (got, &i) in runs.iter().zip(&[40, 3, 17]) {
+        let want = &b.samples[i];
+        assert_eq!(got.trial_id, want.trial_id);
+        assert_eq!(got.spike, want.spike);
+        for (name, g, w) in [
+            ("time_s", &got.time_s, &want.time_s),
+            ("carriage_x_m", &got.carriage_x_m, &want.carriage_x_m),
+            ("sinkage_m", &got.sinkage_m, &want.sinkage_m),
+            (
+                "wheel_angle_rad",
+                &got.wheel_angle_rad,
+                &want.wheel_angle_rad,
+            ),
+            ("torque_Nm", &got.torque_nm, &want.torque_nm),
+            ("drawbar_N", &got.drawbar_n, &want.drawbar_n),
+            (
+                "carriage_speed_m_s",
+                &got.carriage_speed_m_s,
+                &want.carriage_speed_m_s,
+            ),
+            (
+                "wheel_speed_rad_s",
+                &got.wheel_speed_rad_s,
+                &want.wheel_speed_rad_s,
+            ),
+            ("slip", &got.slip, &want.slip),
+        ] {
+            assert!(same_f64s(g, w), "{}: {name} differs", want.trial_id);
+        }
+    }
+}
+
+#[test]
+fn load_selects_batches_and_refuses_unknown_names_and_trials() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("cat");
+    ingest_batch(&root, &batch("b1", "v1"), &IngestSettings::default()).unwrap();
+    ingest_batch(&root, &batch("b2", "v1"), &IngestSettings::default()).unwrap();
+    let reader = CatalogReader::open(&root).unwrap();
+    let all = reader.load(&[]).unwrap();
+    assert_eq!(all.batches.len(), 2);
+    assert_eq!(all.trials.len(), 6);
+    assert_eq!(all.plate_tests.len(), 2);
+    let one = reader.load(&["b2".to_string()]).unwrap();
+    assert_eq!(one.batches.len(), 1);
+    assert!(one.trials.iter().all(|t| t.batch == "b2"));
+    assert_eq!(one.trials, batch("b2", "v1").trials);
+    assert_eq!(
+        one.soil_parameters,
+        vec![(
+            "b2".to_string(),
+            SoilState::Natural,
+            batch("b2", "v1").soil_parameters[0].1
+        )]
+    );
+    let e = reader.load(&["b3".to_string()]).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "no batch \"b3\" in the catalog (it holds: b1, b2)"
+    );
+    // The same trial id in both batches: ambiguous. A summary run has no samples.
+    let e = reader.samples(&["N-LC-1".to_string()]).unwrap_err();
+    assert!(matches!(e, CatalogError::AmbiguousTrial { .. }), "{e}");
+    let e = reader.samples(&["nope".to_string()]).unwrap_err();
+    assert_eq!(e.to_string(), "no trial \"nope\" in the catalog");
+    drop(reader);
+    let dir2 = tempfile::tempdir().unwrap();
+    let root2 = dir2.path().join("cat");
+    ingest_batch(&root2, &batch("b1", "v1"), &IngestSettings::default()).unwrap();
+    let reader = CatalogReader::open(&root2).unwrap();
+    let e = reader.samples(&["T-3".to_string()]).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "trial \"T-3\" of batch \"b1\" comes from a summary table and has no samples"
+    );
+    let got = reader.samples(&["N-SD-2".to_string()]).unwrap();
+    let want = run("N-SD-2", 5.0);
+    assert_eq!(got[0].time_s, want.time_s);
+    assert_eq!(got[0].spike, want.spike);
+}
+
+#[test]
+fn replicates_share_a_condition_and_other_settings_do_not() {
+    let a = trial("b", "A", "LC", SoilState::Natural, 0.2);
+    // A replicate: same settings, other measured values.
+    let replicate = TrialSummary {
+        trial_id: "A2".into(),
+        slip: Some(0.23),
+        speed_m_s: Some(0.0151),
+        sinkage_m: Some(0.02),
+        ..a.clone()
+    };
+    assert_eq!(a.condition(), replicate.condition());
+    assert_eq!(a.condition(), "LC|natural|load_N=60|slip=0.2|speed_mm_s=15");
+    let others = [
+        TrialSummary {
+            wheel: "SC".into(),
+            ..a.clone()
+        },
+        TrialSummary {
+            soil_state: SoilState::Loose,
+            ..a.clone()
+        },
+        TrialSummary {
+            load_n: 90.0,
+            ..a.clone()
+        },
+        TrialSummary {
+            slip_set: Some(0.4),
+            ..a.clone()
+        },
+        TrialSummary {
+            speed_set_m_s: Some(0.035),
+            ..a.clone()
+        },
+    ];
+    for o in &others {
+        assert_ne!(a.condition(), o.condition(), "{}", o.condition());
+    }
+    // A summary row has no commanded values: its measured ones key it.
+    let s = summary_trial("b", "S");
+    assert_eq!(s.condition(), "SD|loose|load_N=60|slip=0.304|speed_mm_s=-");
 }
