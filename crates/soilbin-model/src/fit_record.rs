@@ -1,9 +1,15 @@
-//! The `fit` section of a model file, as `soilbin fit` writes it: provenance and statistics of
-//! the fit that produced the model's values. Plain data (file form); the fitting itself lives in
-//! soilbin-fit. `soilbin predict` reads and ignores it.
+//! The `fit` section of a model file, as `soilbin fit` writes it: provenance and lmfit-style
+//! statistics of every least-squares problem that produced the model's values, the error
+//! tables, the sensitivity to soil-test error and the warnings. Plain data (file form); the
+//! fitting itself lives in soilbin-fit. `soilbin predict` reads and ignores it.
+//!
+//! Numbers that can be undefined (a reduced χ² with no degrees of freedom, a standard error of
+//! a parameter at a bound) are `null`, never NaN.
 
+use crate::soil::SoilParams;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Provenance and statistics of a fit (filled in by soilbin-fit).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
@@ -12,4 +18,172 @@ pub struct FitRecord {
     /// soilbin version that wrote the fit.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub soilbin_version: Option<String>,
+    /// Batches of the catalog the fit used.
+    #[serde(default)]
+    pub batches: Vec<String>,
+    /// Effects fitted (ids).
+    #[serde(default)]
+    pub effects: Vec<String>,
+    /// Seed of the Monte Carlo sensitivity and of the bootstrap.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Bootstrap resamples (whole test conditions resampled); 0 or absent: no bootstrap.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bootstrap_samples: Option<u32>,
+    /// Where each soil state's parameters come from.
+    #[serde(default)]
+    pub soils: Vec<SoilSource>,
+    /// One entry per least-squares problem, in the order solved: `plate.<state>`,
+    /// `shear.<state>`, `calibration` (a0, a1), `effects` (a0, a1 and the effect
+    /// coefficients), `corrections.<quantity>`.
+    #[serde(default)]
+    pub problems: Vec<ProblemRecord>,
+    /// Error of the classical and the corrected model per wheel × soil state × quantity.
+    #[serde(default)]
+    pub error_tables: Vec<ErrorRow>,
+    /// How soil-test uncertainty (kc, kphi, n) moves the predictions.
+    #[serde(default)]
+    pub sensitivity: Vec<SensitivityRecord>,
+    /// Things the user should know (a parameter at a bound, points left out, ...).
+    #[serde(default)]
+    pub warnings: Vec<String>,
+}
+
+/// Where the soil parameters of one state come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SoilSource {
+    /// Soil state (`natural`, `loose`).
+    pub soil_state: String,
+    /// `fitted` (soil tests only), `given` (`[soil_parameters]` only, not fitted) or
+    /// `fitted_beside_given` (both: the model uses the fitted values).
+    pub source: String,
+    /// The values used by the model.
+    pub used: SoilParams,
+    /// The given values, when the batch has them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub given: Option<SoilParams>,
+}
+
+/// Statistics and estimates of one least-squares problem.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ProblemRecord {
+    /// Problem name, e.g. `plate.natural`, `effects`, `corrections.sinkage`.
+    pub problem: String,
+    /// What the residuals are (e.g. `ln p_model - ln p_measured`).
+    pub residual: String,
+    pub stats: StatsRecord,
+    /// Points left out of the problem (e.g. not positive in a log-space fit).
+    #[serde(default)]
+    pub left_out: usize,
+    pub estimates: Vec<EstimateRecord>,
+    /// Correlation matrix in `estimates` order (`null` where a parameter has no standard error).
+    pub correlation: Vec<Vec<Option<f64>>>,
+    /// Covariance matrix in `estimates` order, in the parameters' units (0 where a parameter
+    /// has no standard error).
+    pub covariance: Vec<Vec<f64>>,
+}
+
+/// Fit statistics of one problem (lmfit's report).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct StatsRecord {
+    /// Residuals (data points).
+    pub points: usize,
+    /// Free parameters (off their bounds).
+    pub parameters: usize,
+    /// √(Σ r²).
+    pub residual_norm: f64,
+    /// Σ r² / (points − parameters); null without degrees of freedom.
+    pub reduced_chi2: Option<f64>,
+    pub aic: Option<f64>,
+    pub aicc: Option<f64>,
+    pub bic: Option<f64>,
+    /// 1 − Σ r² / Σ (y − ȳ)².
+    pub r2: Option<f64>,
+    /// Solver status (`converged`, `solved`, `iteration_limit`, ...).
+    pub status: String,
+    /// Iterations (Levenberg-Marquardt steps or interior-point iterations).
+    pub iterations: u32,
+}
+
+/// One fitted coefficient.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EstimateRecord {
+    /// Parameter name (`kc`, `a0`, `slip_sinkage.n1`, `level.natural`, `slip[1]`, ...).
+    pub name: String,
+    pub value: f64,
+    /// Standard error from the Jacobian at the solution.
+    pub std_err: Option<f64>,
+    /// 95 % interval from the Jacobian (Student t).
+    pub ci95: Option<[f64; 2]>,
+    /// 95 % percentile interval from the bootstrap over test conditions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bootstrap_ci95: Option<[f64; 2]>,
+    /// The value sits on a bound of the fit.
+    pub at_bound: bool,
+    /// The design determines the value (not in a near-null direction of JᵀJ).
+    pub identifiable: bool,
+    /// Lower bound used by the fit (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lower: Option<f64>,
+    /// Upper bound used by the fit (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub upper: Option<f64>,
+    /// The given value (`[soil_parameters]`) beside a fitted soil parameter.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub given: Option<f64>,
+}
+
+/// One row of the error table: a wheel in a soil state, one quantity.
+///
+/// Relative error = |predicted − measured| / |measured|; for drawbar pull and rolling
+/// resistance, where |measured| is below 5 % of the load (near zero, e.g. drawbar pull near
+/// the self-propelled point), the error is relative to the load instead (counted in
+/// `relative_to_load`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ErrorRow {
+    /// Wheel id.
+    pub wheel: String,
+    pub soil_state: String,
+    /// `sinkage`, `rolling_resistance`, `drawbar`, `torque`.
+    pub quantity: String,
+    /// Runs compared.
+    pub runs: usize,
+    /// Runs whose error is relative to the load.
+    pub relative_to_load: usize,
+    /// Mean relative error of the classical model (fraction).
+    pub classical_mean: f64,
+    /// Worst relative error of the classical model (fraction).
+    pub classical_worst: f64,
+    /// Mean relative error of the corrected model (absent without corrections).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrected_mean: Option<f64>,
+    /// Worst relative error of the corrected model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrected_worst: Option<f64>,
+}
+
+/// Monte Carlo sensitivity of one predicted quantity to the soil-test error of one state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SensitivityRecord {
+    pub soil_state: String,
+    /// `sinkage` or `rolling_resistance`.
+    pub quantity: String,
+    /// Monte Carlo draws of (kc, kphi, n) from their fitted covariance.
+    pub samples: usize,
+    /// Operating points of the data the predictions were made at.
+    pub points: usize,
+    /// Mean over the points of the 90 % quantile of |relative change| (fraction).
+    pub rel_error_90: f64,
+    /// Largest over the points of that quantile.
+    pub worst_rel_error_90: f64,
+    /// One-at-a-time share of the variance per parameter (`kc`, `kphi`, `n`; sums to 1).
+    pub shares: BTreeMap<String, f64>,
+    /// The parameter with the largest share.
+    pub dominant: String,
 }
