@@ -111,31 +111,7 @@ pub fn parse_manifest(file: &str, text: &str) -> Result<Manifest, IngestError> {
     })
 }
 
-/// The hive partition folder of a batch: `batch=<name percent-encoded>` (bytes outside
-/// `A-Z a-z 0-9 - . _ ~` become `%XX`), or why the name cannot be one.
-///
-/// The one rule for batch names: the catalog names its partitions with it, and [`read_batch`]
-/// refuses a batch whose name it refuses, so that such a batch never reaches a catalog.
-pub fn partition_dir_name(name: &str) -> Result<String, &'static str> {
-    if name.is_empty() {
-        return Err("it is empty");
-    }
-    if name.chars().any(char::is_control) {
-        return Err("it holds a control character");
-    }
-    let mut out = String::from("batch=");
-    for b in name.bytes() {
-        if b.is_ascii_alphanumeric() || matches!(b, b'-' | b'.' | b'_' | b'~') {
-            out.push(char::from(b));
-        } else {
-            out.push_str(&format!("%{b:02X}"));
-        }
-    }
-    if out.len() > 255 {
-        return Err("it is too long for a folder name (at most 249 bytes once encoded)");
-    }
-    Ok(out)
-}
+pub use crate::batch_name::partition_dir_name;
 
 /// batch.toml's text, to turn the byte spans of its values into line:column.
 #[derive(Debug, Clone, Copy)]

@@ -6,6 +6,7 @@
 //! - the catalog (`catalog`): an [`IngestedBatch`] → hive-partitioned Parquet, committed whole.
 
 pub mod batch;
+pub mod batch_name;
 #[cfg(feature = "catalog")]
 pub mod catalog;
 mod error;

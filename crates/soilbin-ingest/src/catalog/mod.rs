@@ -374,10 +374,10 @@ pub fn ingest_batch(
 
 /// The hive partition folder name of a batch: `batch=<percent-encoded name>`.
 ///
-/// The rule lives in [`crate::batch::partition_dir_name`], which `read_batch` applies too, so a
-/// batch it accepts always has a partition.
+/// The rule lives in [`crate::batch_name::partition_dir_name`], which `read_batch` applies
+/// too, so a batch it accepts always has a partition, and the manifest check applies it again.
 pub fn partition_dir(name: &str) -> Result<String, CatalogError> {
-    crate::batch::partition_dir_name(name).map_err(|reason| CatalogError::InvalidBatchName {
+    crate::batch_name::partition_dir_name(name).map_err(|reason| CatalogError::InvalidBatchName {
         name: name.to_string(),
         reason,
     })
@@ -480,14 +480,9 @@ fn validate_manifest(m: &Manifest) -> Result<(), String> {
         }
         let partition = partition_dir(&b.name).map_err(|e| e.to_string())?;
         for (table, part) in b.tables.parts() {
-            let prefix = format!("{table}/{partition}/part-");
-            let ok = part.path.starts_with(&prefix)
-                && part.path.ends_with(".parquet")
-                && !part.path[prefix.len()..].contains(['/', '\\'])
-                && !part.path.contains("..");
-            if !ok {
+            if !crate::batch_name::is_part_path(&part.path, table, &partition) {
                 return Err(format!(
-                    "batch {:?}: {table} file {:?} is not of the form {prefix}<id>.parquet",
+                    "batch {:?}: {table} file {:?} is not of the form {table}/{partition}/part-<id>.parquet",
                     b.name, part.path
                 ));
             }

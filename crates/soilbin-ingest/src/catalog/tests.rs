@@ -947,3 +947,127 @@ fn replicates_share_a_condition_and_other_settings_do_not() {
     let s = summary_trial("b", "S");
     assert_eq!(s.condition(), "SD|loose|load_N=60|slip=0.304|speed_mm_s=-");
 }
+
+/// Every file and folder under `dir`, relative, sorted.
+fn tree(dir: &Path) -> Vec<String> {
+    snapshot(dir).into_keys().collect()
+}
+
+#[test]
+fn any_accepted_batch_name_keeps_the_catalog_listing_reading_and_accepting() {
+    let long_ok = "x".repeat(249);
+    let wide_ok = "é".repeat(41); // 41 × %C3%A9 = 246 bytes
+    let cases: Vec<(String, bool)> = [
+        ("run..2", true),
+        ("..", true),
+        (".", true),
+        ("../evil", true),
+        ("../../../../tmp/evil", true),
+        ("a/b", true),
+        ("a\\b", true),
+        ("/abs", true),
+        ("C:\\x", true),
+        ("50%", true),
+        ("%2F..%2F", true),
+        ("a b", true),
+        (" lead", true),
+        ("月の砂 JLU-2a", true),
+        ("🌙", true),
+        ("\u{200b}", true),
+        ("CON", true),
+        ("NUL.txt", true),
+        ("batch=x", true),
+        ("part-0000000000000001.parquet", true),
+        (".staging", true),
+        ("manifest.json", true),
+        ("~", true),
+        ("a\tb", false),
+        ("a\nb", false),
+        ("\u{7f}", false),
+        ("", false),
+        ("   ", false),
+    ]
+    .into_iter()
+    .map(|(n, ok)| (n.to_string(), ok))
+    .chain([
+        (long_ok, true),
+        ("x".repeat(250), false),
+        ("x".repeat(300), false),
+        (wide_ok, true),
+        ("é".repeat(42), false),
+    ])
+    .collect();
+    // One catalog takes every accepted name in turn (each commit is a few fsyncs).
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("cat");
+    ingest_batch(&root, &batch("first", "v1"), &IngestSettings::default()).unwrap();
+    let mut names = vec!["first".to_string()];
+    for (name, accepted) in &cases {
+        assert_eq!(
+            crate::batch_name::partition_dir_name(name).is_ok(),
+            *accepted,
+            "{name:?}: the rule"
+        );
+        let before = snapshot(&root);
+        let result = ingest_batch(&root, &batch(name, "v1"), &IngestSettings::default());
+        if !*accepted {
+            assert!(
+                matches!(result, Err(CatalogError::InvalidBatchName { .. })),
+                "{name:?}: {result:?}"
+            );
+            assert_eq!(
+                snapshot(&root),
+                before,
+                "{name:?}: a refused name changed the catalog"
+            );
+            continue;
+        }
+        result.unwrap_or_else(|e| panic!("{name:?}: {e}"));
+        names.push(name.clone());
+        // The catalog still opens and reads the new batch back (the manifest check applies
+        // the same rule as the writer).
+        let reader = CatalogReader::open(&root).unwrap_or_else(|e| panic!("{name:?}: {e}"));
+        let data = reader.load(std::slice::from_ref(name)).unwrap();
+        assert_eq!(data.trials, batch(name, "v1").trials, "{name:?}");
+    }
+    // Replacing the names that look like paths works too.
+    for name in ["run..2", "..", "../evil", "/abs"] {
+        ingest_batch(&root, &batch(name, "v2"), &IngestSettings { replace: true })
+            .unwrap_or_else(|e| panic!("{name:?}: replace failed: {e}"));
+    }
+    // A later ingest, then everything lists and reads.
+    ingest_batch(&root, &batch("later", "v1"), &IngestSettings::default()).unwrap();
+    names.push("later".to_string());
+    names.sort();
+    let reader = CatalogReader::open(&root).unwrap();
+    let listed: Vec<String> = (reader.manifest().batches.iter())
+        .map(|b| b.name.clone())
+        .collect();
+    assert_eq!(listed, names);
+    let df = reader.trials(&TrialsFilter::default()).unwrap();
+    assert_eq!(df.height(), 3 * names.len());
+    for name in &names {
+        let only = reader
+            .trials(&TrialsFilter {
+                batch: Some(name.clone()),
+                ..TrialsFilter::default()
+            })
+            .unwrap();
+        assert_eq!(only.height(), 3, "{name:?}");
+        assert_eq!(str_at(&only, "batch", 0).as_deref(), Some(name.as_str()));
+    }
+    assert_eq!(reader.load(&[]).unwrap().batches.len(), names.len());
+    // Nothing was written outside the catalog folder, and inside it only the documented layout.
+    let outside: Vec<String> = (tree(dir.path()).into_iter())
+        .filter(|p| !p.starts_with("cat"))
+        .collect();
+    assert!(outside.is_empty(), "written outside: {outside:?}");
+    for p in tree(&root) {
+        let parts: Vec<&str> = p.trim_end_matches('/').split('/').collect();
+        assert!(
+            parts.len() == 1 || parts.get(1).is_some_and(|d| d.starts_with("batch=")),
+            "unexpected path {p}"
+        );
+        assert!(parts.len() <= 3, "unexpected depth {p}");
+    }
+}
