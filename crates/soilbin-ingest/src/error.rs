@@ -215,13 +215,3 @@ pub(crate) fn line_col(text: &str, pos: usize) -> (usize, usize) {
     };
     (line, on_line.chars().count() + 1)
 }
-
-/// Quote a cell for a message, shortened if long.
-pub(crate) fn quote(cell: &[u8]) -> String {
-    let s = String::from_utf8_lossy(cell);
-    let mut out: String = s.chars().take(40).collect();
-    if s.chars().count() > 40 {
-        out.push('…');
-    }
-    format!("{out:?}")
-}
