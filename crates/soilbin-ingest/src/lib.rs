@@ -6,6 +6,7 @@
 //! - the catalog (`catalog`): an [`IngestedBatch`] → hive-partitioned Parquet, committed whole.
 
 pub mod batch;
+pub mod batch_name;
 #[cfg(feature = "catalog")]
 pub mod catalog;
 mod error;
@@ -56,12 +57,13 @@ pub struct TrialSummary {
     pub load_n: f64,
     /// Commanded slip (None for summary rows, which give only the measured slip).
     pub slip_set: Option<f64>,
-    /// Commanded carriage speed, mm/s (None for summary rows).
-    pub speed_set_mm_s: Option<f64>,
+    /// Commanded carriage speed, m/s (None for summary rows). The catalog column is
+    /// `speed_set_mm_s`: mm/s only at the table edge.
+    pub speed_set_m_s: Option<f64>,
     /// Measured slip over the steady window, s = 1 − v/(rω).
     pub slip: Option<f64>,
-    /// Measured carriage speed over the steady window, mm/s.
-    pub speed_mm_s: Option<f64>,
+    /// Measured carriage speed over the steady window, m/s (catalog column `speed_mm_s`).
+    pub speed_m_s: Option<f64>,
     pub sinkage_m: Option<f64>,
     pub torque_nm: Option<f64>,
     pub drawbar_n: Option<f64>,
@@ -71,7 +73,8 @@ pub struct TrialSummary {
     pub efficiency: Option<f64>,
     /// Standard deviations over the steady window.
     pub slip_std: Option<f64>,
-    pub speed_std_mm_s: Option<f64>,
+    /// m/s (catalog column `speed_std_mm_s`).
+    pub speed_std_m_s: Option<f64>,
     pub sinkage_std_m: Option<f64>,
     pub torque_std_nm: Option<f64>,
     pub drawbar_std_n: Option<f64>,
@@ -96,6 +99,34 @@ pub struct TrialSummary {
     /// Test date (YYYY-MM-DD) where the source gives it.
     pub date: Option<String>,
     pub gravity_m_s2: f64,
+}
+
+impl TrialSummary {
+    /// The condition key for grouped cross-validation and bootstrap: the same wheel, soil
+    /// state, load, commanded slip and commanded speed. Replicates share it; runs of summary
+    /// tables, which give no commanded values, are keyed by their measured slip and speed.
+    ///
+    /// Form: `LC|natural|load_N=60|slip=0.1|speed_mm_s=15` (numbers to 6 significant digits).
+    pub fn condition(&self) -> String {
+        let g = |v: Option<f64>| v.map_or_else(|| String::from("-"), sig6);
+        format!(
+            "{}|{}|load_N={}|slip={}|speed_mm_s={}",
+            self.wheel,
+            self.soil_state,
+            sig6(self.load_n),
+            g(self.slip_set.or(self.slip)),
+            g(self.speed_set_m_s.or(self.speed_m_s).map(|v| v * 1e3)),
+        )
+    }
+}
+
+/// `v` to 6 significant digits, without trailing zeros (60 → "60", 0.1 → "0.1").
+fn sig6(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let r: f64 = format!("{v:.5e}").parse().unwrap_or(v);
+    format!("{r}")
 }
 
 /// One logged run normalized to SI, rows with empty cells removed.

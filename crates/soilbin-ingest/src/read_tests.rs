@@ -64,8 +64,8 @@ fn example_natural_batch_reads_fully_with_plausible_values() {
         let z0 = t.static_sinkage_m.unwrap();
         assert!((0.002..0.1).contains(&z), "{}: sinkage {z}", t.trial_id);
         assert!(z0 > 0.0 && z0 < z, "{}: static {z0} vs {z}", t.trial_id);
-        let v = t.speed_mm_s.unwrap();
-        let vset = t.speed_set_mm_s.unwrap();
+        let v = t.speed_m_s.unwrap() * 1e3;
+        let vset = t.speed_set_m_s.unwrap() * 1e3;
         assert!(
             (v - vset).abs() < 0.02 * vset,
             "{}: {v} vs {vset}",
@@ -209,7 +209,7 @@ fn a_good_synthetic_batch_is_accepted() {
     assert_eq!(b.trials.len(), 1);
     let t = &b.trials[0];
     assert!((t.slip.unwrap() - 0.2).abs() < 1e-3, "{:?}", t.slip);
-    assert!((t.speed_mm_s.unwrap() - 20.0).abs() < 0.01);
+    assert!((t.speed_m_s.unwrap() - 0.020).abs() < 1e-5);
 }
 
 #[test]
@@ -792,7 +792,7 @@ fn summary_tables_carry_what_they_give() {
     assert_eq!(b.trials.len(), 3);
     let d1 = &b.trials[1];
     assert_eq!(d1.format, SourceFormat::SummaryV1);
-    assert_eq!(d1.speed_mm_s, None);
+    assert_eq!(d1.speed_m_s, None);
     assert_eq!(d1.sinkage_m, Some(0.012));
     assert!((d1.rolling_resistance_n.unwrap() - (1.5 / 0.15 - 3.0)).abs() < 1e-12);
     assert!((d1.efficiency.unwrap() - 3.0 * 0.15 * 0.8 / 1.5).abs() < 1e-12);
