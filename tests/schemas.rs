@@ -72,7 +72,17 @@ fn model_schema_and_reader_agree_on_the_example_and_on_unknown_keys() {
     let effects = &schema["$defs"]["EffectsSpec"];
     assert_eq!(effects["additionalProperties"], serde_json::json!(false));
     let ids: Vec<&String> = effects["properties"].as_object().unwrap().keys().collect();
-    assert_eq!(ids, ["lug", "slip_sinkage", "speed", "wheel_shape"]);
+    assert_eq!(
+        ids,
+        [
+            "bulldozing",
+            "load_sinkage",
+            "lug",
+            "slip_sinkage",
+            "speed",
+            "wheel_shape"
+        ]
+    );
     let typo = r#"{"soils": {}, "stress": {"a0": 0.4, "a1": 0.3}, "effects": {"slip_sinkge": {"n1": 0.4}}}"#;
     let err = serde_json::from_str::<soilbin_model::ModelFile>(typo).unwrap_err();
     assert!(

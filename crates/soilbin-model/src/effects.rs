@@ -1,4 +1,5 @@
-//! Named, composable modifiers of the classical Wong-Reece model.
+//! Named, composable modifiers of the classical Wong-Reece model: `slip_sinkage`, `lug`,
+//! `wheel_shape`, `speed`, `bulldozing`, `load_sinkage`.
 //!
 //! Each effect has an id (the exact string used in files), coefficients with physical
 //! bounds, and a one-line physical explanation. A [`crate::Model`] holds any subset of
@@ -17,15 +18,21 @@ pub enum EffectId {
     WheelShape,
     /// Rate-dependent shear strength: × (1 + α·ln(v/v_ref)).
     Speed,
+    /// Passive earth pressure on the soil wedge pushed ahead of the rim (Bekker, Wong).
+    Bulldozing,
+    /// Load-dependent sinkage exponent: n + β·ln(W/W_ref).
+    LoadSinkage,
 }
 
 impl EffectId {
     /// Every effect id.
-    pub const ALL: [EffectId; 4] = [
+    pub const ALL: [EffectId; 6] = [
         EffectId::SlipSinkage,
         EffectId::Lug,
         EffectId::WheelShape,
         EffectId::Speed,
+        EffectId::Bulldozing,
+        EffectId::LoadSinkage,
     ];
 
     /// The exact string used in files.
@@ -35,6 +42,8 @@ impl EffectId {
             EffectId::Lug => "lug",
             EffectId::WheelShape => "wheel_shape",
             EffectId::Speed => "speed",
+            EffectId::Bulldozing => "bulldozing",
+            EffectId::LoadSinkage => "load_sinkage",
         }
     }
 
@@ -52,6 +61,12 @@ impl EffectId {
             }
             EffectId::Speed => {
                 "shear strength of the granular simulant depends on the shearing rate, so thrust changes with carriage speed"
+            }
+            EffectId::Bulldozing => {
+                "the rim pushes a wedge of soil ahead of it, and the passive earth pressure on that wedge resists forward motion, lowering the drawbar pull"
+            }
+            EffectId::LoadSinkage => {
+                "light wheels load the soil at pressures below those of the plate tests, where the simulant responds stiffer, so the pressure-sinkage exponent depends on the load"
             }
         }
     }
@@ -239,6 +254,131 @@ impl SpeedEffect {
     }
 }
 
+/// `bulldozing`: a horizontal resistance from the soil wedge pushed ahead of the rim.
+///
+/// After Bekker (1956) and Wong (Theory of Ground Vehicles, ch. 2), with Rankine passive
+/// coefficients on a vertical face of the sinkage depth: per unit width of rim,
+/// R_b = κ·(c·z·K_c + ½·γ·z²·K_γ), K_γ = Nφ = tan²(45° + φ/2), K_c = 2·√Nφ,
+/// with z the (strip) sinkage, c and φ the soil's cohesion and friction angle, γ the simulant's
+/// unit weight, and κ (`coefficient`) the mobilized fraction of that resistance (κ = 1: the
+/// full Rankine passive pressure on a vertical wall; up to 2 for the larger inclined-wedge
+/// coefficients of Bekker's form). On a drum with `wheel_shape` it is summed strip by strip
+/// over the contact width.
+///
+/// It reduces the drawbar pull only: R_b is taken as horizontal (Bekker's convention), so the
+/// vertical balance and the sinkage are unchanged, and the passive pressure acts normal to the
+/// rim, through the axle, so the driving torque is unchanged too (rolling resistance T/r − DP
+/// rises by R_b).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bulldozing {
+    coefficient: f64,
+    unit_weight_n_m3: f64,
+}
+
+impl Bulldozing {
+    /// Bounds of κ.
+    pub const COEFFICIENT: (f64, f64) = (0.0, 2.0);
+    /// Bounds of the unit weight γ, N/m³ (a fixed setting, not fitted).
+    pub const UNIT_WEIGHT: (f64, f64) = (1000.0, 30_000.0);
+    /// JLU-2a in the soil bin: bulk density ≈ 1.6 g/cm³ under Earth gravity (the bin is on
+    /// Earth, so the wedge's weight is terrestrial): 1600 kg/m³ × 9.81 m/s² = 15 696 N/m³.
+    pub const JLU2A_UNIT_WEIGHT_N_M3: f64 = 1600.0 * 9.81;
+    /// Validate 0 ≤ κ ≤ 2 and 1000 ≤ γ ≤ 30 000 N/m³.
+    pub fn new(coefficient: f64, unit_weight_n_m3: f64) -> Result<Self, ModelError> {
+        let coefficient = check(
+            "bulldozing.coefficient",
+            coefficient,
+            |v| (Self::COEFFICIENT.0..=Self::COEFFICIENT.1).contains(&v),
+            "0 <= coefficient <= 2",
+        )?;
+        let unit_weight_n_m3 = check(
+            "bulldozing.unit_weight_N_m3",
+            unit_weight_n_m3,
+            |v| (Self::UNIT_WEIGHT.0..=Self::UNIT_WEIGHT.1).contains(&v),
+            "1000 <= unit_weight_N_m3 <= 30000",
+        )?;
+        Ok(Bulldozing {
+            coefficient,
+            unit_weight_n_m3,
+        })
+    }
+    /// κ.
+    pub fn coefficient(&self) -> f64 {
+        self.coefficient
+    }
+    /// γ, N/m³.
+    pub fn unit_weight_n_m3(&self) -> f64 {
+        self.unit_weight_n_m3
+    }
+    /// (κ·c·K_c, κ·½·γ·K_γ): R_b per unit width = first·z + second·z², N/m.
+    pub fn per_width(&self, cohesion_pa: f64, phi_rad: f64) -> (f64, f64) {
+        let n_phi = (std::f64::consts::FRAC_PI_4 + 0.5 * phi_rad).tan().powi(2);
+        (
+            self.coefficient * cohesion_pa * 2.0 * n_phi.sqrt(),
+            self.coefficient * 0.5 * self.unit_weight_n_m3 * n_phi,
+        )
+    }
+    /// R_b of a rim of width `width_m` at sinkage `z_m`, N.
+    pub fn resistance_n(&self, cohesion_pa: f64, phi_rad: f64, width_m: f64, z_m: f64) -> f64 {
+        let (a, b) = self.per_width(cohesion_pa, phi_rad);
+        let z = z_m.max(0.0);
+        width_m * (a * z + b * z * z)
+    }
+}
+
+/// `load_sinkage`: the sinkage exponent depends on the wheel load,
+/// n_eff = n + β·ln(W / W_ref) (plus `slip_sinkage`'s n1·s), clipped to
+/// [[`LoadSinkage::N_EFF_MIN`], 2.5].
+///
+/// Plate tests press the simulant to pressures above those under a light wheel; at low
+/// pressure the granular skeleton is stiffer than the plate law extrapolated. With β > 0 the
+/// light loads get a lower exponent than the heavy ones (for z < 1 m, a lower n means a
+/// stiffer soil at a given sinkage). At W = W_ref the effect vanishes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoadSinkage {
+    beta: f64,
+    w_ref_n: f64,
+}
+
+impl LoadSinkage {
+    /// Bounds of β.
+    pub const BETA: (f64, f64) = (-0.3, 0.3);
+    /// Reference load, N: the middle of the rig's 0–100 N range.
+    pub const W_REF_N: f64 = 50.0;
+    /// Bounds of the reference load (a fixed setting, not fitted), N.
+    pub const W_REF: (f64, f64) = (1.0, 10_000.0);
+    /// Lowest effective exponent the clipping allows.
+    pub const N_EFF_MIN: f64 = 0.05;
+    /// Validate −0.3 ≤ β ≤ 0.3 and 1 ≤ W_ref ≤ 10 000 N.
+    pub fn new(beta: f64, w_ref_n: f64) -> Result<Self, ModelError> {
+        let beta = check(
+            "load_sinkage.beta",
+            beta,
+            |v| (Self::BETA.0..=Self::BETA.1).contains(&v),
+            "-0.3 <= beta <= 0.3",
+        )?;
+        let w_ref_n = check(
+            "load_sinkage.load_ref_N",
+            w_ref_n,
+            |v| (Self::W_REF.0..=Self::W_REF.1).contains(&v),
+            "1 <= load_ref_N <= 10000",
+        )?;
+        Ok(LoadSinkage { beta, w_ref_n })
+    }
+    /// β.
+    pub fn beta(&self) -> f64 {
+        self.beta
+    }
+    /// Reference load, N.
+    pub fn w_ref_n(&self) -> f64 {
+        self.w_ref_n
+    }
+    /// The exponent shift β·ln(W/W_ref) at load `load_n` (before clipping).
+    pub fn shift(&self, load_n: f64) -> f64 {
+        self.beta * (load_n / self.w_ref_n).ln()
+    }
+}
+
 /// One effect with its coefficients.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Effect {
@@ -250,6 +390,10 @@ pub enum Effect {
     WheelShape(WheelShape),
     /// See [`SpeedEffect`].
     Speed(SpeedEffect),
+    /// See [`Bulldozing`].
+    Bulldozing(Bulldozing),
+    /// See [`LoadSinkage`].
+    LoadSinkage(LoadSinkage),
 }
 
 impl Effect {
@@ -260,6 +404,8 @@ impl Effect {
             Effect::Lug(_) => EffectId::Lug,
             Effect::WheelShape(_) => EffectId::WheelShape,
             Effect::Speed(_) => EffectId::Speed,
+            Effect::Bulldozing(_) => EffectId::Bulldozing,
+            Effect::LoadSinkage(_) => EffectId::LoadSinkage,
         }
     }
 
@@ -281,6 +427,10 @@ impl Effect {
                 vec![c("crown_exponent", e.crown_exponent, WheelShape::EXPONENT)]
             }
             Effect::Speed(e) => vec![c("alpha", e.alpha, SpeedEffect::ALPHA)],
+            Effect::Bulldozing(e) => {
+                vec![c("coefficient", e.coefficient, Bulldozing::COEFFICIENT)]
+            }
+            Effect::LoadSinkage(e) => vec![c("beta", e.beta, LoadSinkage::BETA)],
         }
     }
 
@@ -293,6 +443,10 @@ impl Effect {
             Effect::Lug(_) => Effect::Lug(LugEffect::new(at(0), at(1))?),
             Effect::WheelShape(_) => Effect::WheelShape(WheelShape::new(at(0))?),
             Effect::Speed(e) => Effect::Speed(SpeedEffect::new(at(0), e.v_ref_m_s)?),
+            Effect::Bulldozing(e) => {
+                Effect::Bulldozing(Bulldozing::new(at(0), e.unit_weight_n_m3)?)
+            }
+            Effect::LoadSinkage(e) => Effect::LoadSinkage(LoadSinkage::new(at(0), e.w_ref_n)?),
         })
     }
 }
@@ -304,6 +458,8 @@ pub struct Effects {
     pub(crate) lug: Option<LugEffect>,
     pub(crate) wheel_shape: Option<WheelShape>,
     pub(crate) speed: Option<SpeedEffect>,
+    pub(crate) bulldozing: Option<Bulldozing>,
+    pub(crate) load_sinkage: Option<LoadSinkage>,
 }
 
 impl Effects {
@@ -321,6 +477,8 @@ impl Effects {
                 Effect::Lug(x) => out.lug.replace(x).is_some(),
                 Effect::WheelShape(x) => out.wheel_shape.replace(x).is_some(),
                 Effect::Speed(x) => out.speed.replace(x).is_some(),
+                Effect::Bulldozing(x) => out.bulldozing.replace(x).is_some(),
+                Effect::LoadSinkage(x) => out.load_sinkage.replace(x).is_some(),
             };
             if taken {
                 return Err(ModelError::DuplicateEffect(e.id().as_str()));
@@ -336,6 +494,8 @@ impl Effects {
         v.extend(self.lug.map(Effect::Lug));
         v.extend(self.wheel_shape.map(Effect::WheelShape));
         v.extend(self.speed.map(Effect::Speed));
+        v.extend(self.bulldozing.map(Effect::Bulldozing));
+        v.extend(self.load_sinkage.map(Effect::LoadSinkage));
         v
     }
 
@@ -346,6 +506,8 @@ impl Effects {
             EffectId::Lug => self.lug.is_some(),
             EffectId::WheelShape => self.wheel_shape.is_some(),
             EffectId::Speed => self.speed.is_some(),
+            EffectId::Bulldozing => self.bulldozing.is_some(),
+            EffectId::LoadSinkage => self.load_sinkage.is_some(),
         }
     }
 
@@ -356,6 +518,8 @@ impl Effects {
             Effect::Lug(x) => self.lug = Some(x),
             Effect::WheelShape(x) => self.wheel_shape = Some(x),
             Effect::Speed(x) => self.speed = Some(x),
+            Effect::Bulldozing(x) => self.bulldozing = Some(x),
+            Effect::LoadSinkage(x) => self.load_sinkage = Some(x),
         }
         self
     }
@@ -367,6 +531,8 @@ impl Effects {
             EffectId::Lug => self.lug = None,
             EffectId::WheelShape => self.wheel_shape = None,
             EffectId::Speed => self.speed = None,
+            EffectId::Bulldozing => self.bulldozing = None,
+            EffectId::LoadSinkage => self.load_sinkage = None,
         }
         self
     }
@@ -381,8 +547,11 @@ mod tests {
         for id in EffectId::ALL {
             assert_eq!(id.as_str().parse::<EffectId>().unwrap(), id);
         }
-        let e = "bulldozing".parse::<EffectId>().unwrap_err();
-        assert!(e.to_string().contains("`bulldozing`"));
+        let e = "bulldozer".parse::<EffectId>().unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "unknown effect `bulldozer`: expected one of slip_sinkage, lug, wheel_shape, speed, bulldozing, load_sinkage"
+        );
     }
 
     #[test]

@@ -17,11 +17,32 @@ pub enum ModelError {
     #[error("effect `{0}` is given more than once")]
     DuplicateEffect(&'static str),
     /// An effect id that the model does not know.
-    #[error("unknown effect `{0}`: expected one of slip_sinkage, lug, wheel_shape, speed")]
+    #[error(
+        "unknown effect `{0}`: expected one of slip_sinkage, lug, wheel_shape, speed, bulldozing, load_sinkage"
+    )]
     UnknownEffect(String),
     /// A parameter name that the model does not have (see [`crate::Model::parameters`]).
     #[error("unknown parameter `{0}`: not a parameter of this model")]
     UnknownParameter(String),
+    /// A number in a named place of a file that must be finite.
+    #[error("{field} = {value} is out of range: expected a finite number")]
+    NotFinite {
+        /// Where in the file, e.g. `corrections.torque.slip[1]`.
+        field: String,
+        /// The value given.
+        value: f64,
+    },
+    /// A soil-state key in a named place of a file that is neither `natural` nor `loose`.
+    #[error("{field}: unknown soil state `{key}`: expected `natural` or `loose`")]
+    UnknownStateKey {
+        /// Where in the file, e.g. `corrections.sinkage.level.wet`.
+        field: String,
+        /// The key given.
+        key: String,
+    },
+    /// A per-state section (`states.<state>`) for a state that has no soil parameters.
+    #[error("soil state `{0}` has no soils.{0}: give its soil parameters or drop the section")]
+    MissingSoil(String),
     /// A soil state that is neither `natural` nor `loose`.
     #[error("unknown soil state `{0}`: expected `natural` or `loose`")]
     UnknownSoilState(String),

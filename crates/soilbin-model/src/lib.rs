@@ -12,6 +12,8 @@
 //! drawbar pull is positive forward; slip s = 1 − v/(rω). This crate does no I/O.
 
 pub mod bekker;
+pub mod corrections;
+mod design;
 pub mod effects;
 mod error;
 pub mod fit_record;
@@ -23,8 +25,13 @@ mod solver;
 pub mod spec;
 mod wheel;
 
+pub use corrections::{
+    Corrected, CorrectionFactor, Corrections, Quantity, lug_terms, shape_terms, slip_terms,
+};
+pub use design::Design;
 pub use effects::{
-    Coefficient, Effect, EffectId, Effects, LugEffect, SlipSinkage, SpeedEffect, WheelShape,
+    Bulldozing, Coefficient, Effect, EffectId, Effects, LoadSinkage, LugEffect, SlipSinkage,
+    SpeedEffect, WheelShape,
 };
 pub use error::ModelError;
 pub use params::{Bounds, LinearConstraint, Param};
@@ -34,7 +41,7 @@ pub use solver::{
     ARC_NODES, Forces, Job, LOAD_TOLERANCE, MAX_ITERATIONS, Model, Prediction, Profile, Solve,
     StaticSinkage, WIDTH_NODES, rolling_resistance_n, solve_batch, tractive_efficiency,
 };
-pub use spec::{ModelFile, ModelSet, WheelSpec};
+pub use spec::{ModelFile, ModelSet, SpecError, StateSpec, WheelSpec};
 pub use wheel::{Lugs, OperatingPoint, ShapeKind, Wheel};
 
 #[cfg(test)]

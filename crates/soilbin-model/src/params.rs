@@ -155,6 +155,8 @@ pub(crate) fn effect_param_name(id: EffectId, coefficient: &str) -> Option<&'sta
         (EffectId::Lug, "thrust") => "lug.thrust",
         (EffectId::WheelShape, "crown_exponent") => "wheel_shape.crown_exponent",
         (EffectId::Speed, "alpha") => "speed.alpha",
+        (EffectId::Bulldozing, "coefficient") => "bulldozing.coefficient",
+        (EffectId::LoadSinkage, "beta") => "load_sinkage.beta",
         _ => return None,
     })
 }
@@ -271,7 +273,9 @@ impl Model {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::effects::{LugEffect, SlipSinkage, SpeedEffect, WheelShape};
+    use crate::effects::{
+        Bulldozing, LoadSinkage, LugEffect, SlipSinkage, SpeedEffect, WheelShape,
+    };
 
     fn model(n: f64, a0: f64, a1: f64, b0: f64, b1: f64, n1: f64) -> Model {
         let soil = Soil::new(SoilParams {
@@ -295,6 +299,8 @@ mod tests {
             Effect::Lug(LugEffect::new(0.5, 0.3).unwrap()),
             Effect::WheelShape(WheelShape::new(2.0).unwrap()),
             Effect::Speed(SpeedEffect::new(0.1, 0.015).unwrap()),
+            Effect::Bulldozing(Bulldozing::new(0.5, Bulldozing::JLU2A_UNIT_WEIGHT_N_M3).unwrap()),
+            Effect::LoadSinkage(LoadSinkage::new(0.1, LoadSinkage::W_REF_N).unwrap()),
         ])
         .unwrap();
         Model::new(soil, stress, effects).unwrap()
@@ -337,7 +343,7 @@ mod tests {
         let mut checked = 0;
         for base in &bases {
             let params = base.parameters();
-            assert_eq!(params.len(), 15, "10 soil/stress + 5 effect coefficients");
+            assert_eq!(params.len(), 17, "10 soil/stress + 7 effect coefficients");
             let constraints = base.constraints();
             for p in &params {
                 assert!(p.bounds().contains(p.value), "{p:?} starts inside");
@@ -372,7 +378,7 @@ mod tests {
     #[test]
     fn effect_constructors_enforce_their_constants() {
         type Ctor = fn(f64) -> Result<Effect, ModelError>;
-        let table: [(Ctor, (f64, f64)); 5] = [
+        let table: [(Ctor, (f64, f64)); 9] = [
             (
                 |v| SlipSinkage::new(v).map(Effect::SlipSinkage),
                 SlipSinkage::N1,
@@ -392,6 +398,22 @@ mod tests {
             (
                 |v| SpeedEffect::new(v, 0.015).map(Effect::Speed),
                 SpeedEffect::ALPHA,
+            ),
+            (
+                |v| Bulldozing::new(v, 15_000.0).map(Effect::Bulldozing),
+                Bulldozing::COEFFICIENT,
+            ),
+            (
+                |v| Bulldozing::new(1.0, v).map(Effect::Bulldozing),
+                Bulldozing::UNIT_WEIGHT,
+            ),
+            (
+                |v| LoadSinkage::new(v, 50.0).map(Effect::LoadSinkage),
+                LoadSinkage::BETA,
+            ),
+            (
+                |v| LoadSinkage::new(0.1, v).map(Effect::LoadSinkage),
+                LoadSinkage::W_REF,
             ),
         ];
         for (ctor, (min, max)) in table {

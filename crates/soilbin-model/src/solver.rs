@@ -211,6 +211,10 @@ struct Strip {
     frac_m: f64,
     /// θ2/θ1.
     frac_2: f64,
+    /// Bulldozing resistance per unit width: `bull_lin`·z + `bull_quad`·z², N/m (0 without
+    /// the effect).
+    bull_lin: f64,
+    bull_quad: f64,
 }
 
 /// Per unit width forces of one strip.
@@ -273,9 +277,11 @@ impl Strip {
             fx += wr * (self.r_s * tau_r * cr - self.r * sigma * sr);
             tq += wr * tau_r;
         }
+        // Bulldozing: horizontal, through the axle (see `Bulldozing`): drawbar pull only.
+        let bulldozing = (self.bull_lin + self.bull_quad * z) * z;
         StripForces {
             fz,
-            fx,
+            fx: fx - bulldozing,
             tq: tq * self.r_s * self.r_s,
             theta1,
             theta_m,
@@ -367,9 +373,27 @@ impl Model {
         Model::new(self.soil, self.stress, effects)
     }
 
-    /// Sinkage exponent at slip s (with `slip_sinkage`: n0 + n1·s).
+    /// Sinkage exponent at slip s (with `slip_sinkage`: n0 + n1·s), without the load term of
+    /// `load_sinkage` (see [`Model::sinkage_exponent_at`]).
     pub fn sinkage_exponent(&self, slip: f64) -> f64 {
         self.soil.n() + self.effects.slip_sinkage.map_or(0.0, |e| e.n1() * slip)
+    }
+
+    /// Sinkage exponent at an operating point: [`Model::sinkage_exponent`] at its slip, plus
+    /// with `load_sinkage` β·ln(W/W_ref) at its load, clipped to
+    /// [[`LoadSinkage::N_EFF_MIN`](crate::LoadSinkage::N_EFF_MIN), 2.5].
+    pub fn sinkage_exponent_at(&self, point: &OperatingPoint) -> f64 {
+        self.exponent(point.slip(), point.load_n())
+    }
+
+    fn exponent(&self, slip: f64, load_n: f64) -> f64 {
+        let n = self.sinkage_exponent(slip);
+        match self.effects.load_sinkage {
+            Some(e) => {
+                (n + e.shift(load_n)).clamp(crate::effects::LoadSinkage::N_EFF_MIN, Soil::N_MAX)
+            }
+            None => n,
+        }
     }
 
     fn strip(&self, wheel: &Wheel, point: &OperatingPoint, r: f64) -> Strip {
@@ -394,17 +418,22 @@ impl Model {
             c_eff += spread * 2.0 * soil.cohesion_pa() * n_phi.sqrt() * speed;
             tan_eff += spread * (n_phi - 1.0) * speed;
         }
+        let (bull_lin, bull_quad) = self.effects.bulldozing.map_or((0.0, 0.0), |e| {
+            e.per_width(soil.cohesion_pa(), soil.phi_rad())
+        });
         Strip {
             r,
             r_s,
             s,
-            n: self.sinkage_exponent(s_wheel),
+            n: self.sinkage_exponent_at(point),
             k_eq: soil.kc() / wheel.width_m() + soil.kphi(),
             c_eff,
             tan_eff,
             inv_k: 1.0 / soil.shear_modulus_m(),
             frac_m: self.stress.max_stress_fraction(s_wheel),
             frac_2: self.stress.exit_fraction(s_wheel),
+            bull_lin,
+            bull_quad,
         }
     }
 
@@ -506,7 +535,7 @@ impl Model {
         let target = point.load_n();
         let ln_target = target.ln();
         let z_max = wheel.radius_m();
-        let n = self.sinkage_exponent(point.slip());
+        let n = self.sinkage_exponent_at(point);
         let mut evaluations = 0u32;
         let mut eval = |u: f64| {
             evaluations += 1;
@@ -664,12 +693,20 @@ impl Model {
     /// the normal stress of the front branch, σ = (kc/b + kphi)·(r(cos θ − cos θ1))^n with the
     /// sinkage exponent at zero slip, over the whole symmetric contact −θ1..θ1, and no shear.
     /// A drum with `wheel_shape` is integrated strip by strip over its crown, as in [`Model::forces`].
+    /// With `load_sinkage` the exponent is taken at its reference load (no load term); see
+    /// [`Model::static_sinkage`] for the exponent at the wheel's own load.
     pub fn static_load_n(&self, wheel: &Wheel, sinkage_m: f64) -> f64 {
+        let load_n = self.effects.load_sinkage.map_or(1.0, |e| e.w_ref_n());
+        self.static_load_at(wheel, sinkage_m, load_n)
+    }
+
+    /// [`Model::static_load_n`] with the sinkage exponent at the load `load_n`.
+    fn static_load_at(&self, wheel: &Wheel, sinkage_m: f64, load_n: f64) -> f64 {
         let z = sinkage_m.clamp(0.0, wheel.radius_m());
         if z <= 0.0 {
             return 0.0;
         }
-        let still = OperatingPoint::STILL;
+        let still = OperatingPoint::still(load_n);
         let big_r = wheel.radius_m();
         match self.crown_exponent(wheel) {
             None => self.strip(wheel, &still, big_r).static_load(z, arc_rule()) * wheel.width_m(),
@@ -694,13 +731,13 @@ impl Model {
     }
 
     /// Sinkage of the wheel standing still under `point`'s load (the pre-roll of a run, before
-    /// the carriage moves): the sinkage at which [`Model::static_load_n`] carries the load.
-    /// The point's slip and speed play no part. The static load rises with the sinkage, so a
+    /// the carriage moves): the sinkage at which [`Model::static_load_n`] carries the load
+    /// (with `load_sinkage`, the exponent at this load). The point's slip and speed play no part. The static load rises with the sinkage, so a
     /// bisection in ln z converges to 1e-12 of the sinkage whenever the load can be carried.
     pub fn static_sinkage(&self, wheel: &Wheel, point: &OperatingPoint) -> StaticSinkage {
         let target = point.load_n();
         let z_max = wheel.radius_m();
-        let max_load_n = self.static_load_n(wheel, z_max);
+        let max_load_n = self.static_load_at(wheel, z_max, target);
         if max_load_n < target {
             return StaticSinkage::Infeasible {
                 load_n: target,
@@ -711,7 +748,7 @@ impl Model {
         let (mut lo, mut hi) = ((1e-12 * z_max).ln(), z_max.ln());
         while hi - lo > 1e-12 {
             let mid = 0.5 * (lo + hi);
-            if self.static_load_n(wheel, mid.exp()) < target {
+            if self.static_load_at(wheel, mid.exp(), target) < target {
                 lo = mid;
             } else {
                 hi = mid;

@@ -1,9 +1,13 @@
-//! The model file (MODEL.json): soils per state, stress distribution, effects.
+//! The model file (MODEL.json): soils per state, stress distribution, effects (shared, or per
+//! state in `states`), and the laboratory's correction factors.
 //!
 //! This is the form `soilbin predict` reads and the fit writes; its JSON Schema is generated
 //! from these types (schemas/model.schema.json).
 
-use crate::effects::{Effect, Effects, LugEffect, SlipSinkage, SpeedEffect, WheelShape};
+use crate::corrections::Corrections;
+use crate::effects::{
+    Bulldozing, Effect, Effects, LoadSinkage, LugEffect, SlipSinkage, SpeedEffect, WheelShape,
+};
 use crate::error::{ModelError, check};
 use crate::soil::{Soil, SoilParams, SoilState, Stress, StressParams};
 use crate::solver::Model;
@@ -27,9 +31,30 @@ pub struct ModelFile {
     /// Effects switched on, by id, with their coefficients; `{}` for the classical model.
     #[serde(default)]
     pub effects: EffectsSpec,
+    /// Per soil state: a stress distribution and/or effects that replace the shared `stress`
+    /// and `effects` for that state (each replaces the shared value whole). Each key must also
+    /// be in `soils`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub states: BTreeMap<String, StateSpec>,
+    /// The laboratory's correction factors (from `soilbin fit`); when present, `predict` also
+    /// writes the corrected quantities.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrections: Option<Corrections>,
     /// Fit statistics and provenance written by `soilbin fit`; ignored by `predict`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fit: Option<crate::fit_record::FitRecord>,
+}
+
+/// The stress distribution and effects of one soil state, where they differ from the shared ones.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct StateSpec {
+    /// Replaces the shared `stress` for this state.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stress: Option<StressParams>,
+    /// Replaces the shared `effects` for this state (`{}`: no effects in this state).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effects: Option<EffectsSpec>,
 }
 
 /// A JSON object of soil states, refusing a state given twice (a plain map would silently keep
@@ -80,6 +105,43 @@ pub struct EffectsSpec {
     /// Shear strength × (1 + α·ln(v/v_ref)).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub speed: Option<SpeedSpec>,
+    /// Passive earth pressure of the soil wedge ahead of the rim (drawbar pull only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bulldozing: Option<BulldozingSpec>,
+    /// Sinkage exponent n + β·ln(W/W_ref).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load_sinkage: Option<LoadSinkageSpec>,
+}
+
+/// `bulldozing` coefficients: R_b = κ·b·(c·z·K_c + ½·γ·z²·K_γ), Rankine passive K from φ.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct BulldozingSpec {
+    /// κ, the mobilized fraction of the passive resistance, 0..2.
+    pub coefficient: f64,
+    /// Unit weight γ of the simulant, N/m³, 1000..30000 (default 15696: JLU-2a at 1.6 g/cm³
+    /// under Earth gravity).
+    #[serde(rename = "unit_weight_N_m3", default = "default_unit_weight")]
+    pub unit_weight_n_m3: f64,
+}
+
+fn default_unit_weight() -> f64 {
+    Bulldozing::JLU2A_UNIT_WEIGHT_N_M3
+}
+
+/// `load_sinkage` coefficients: n_eff = n + β·ln(W/W_ref), clipped to [0.05, 2.5].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LoadSinkageSpec {
+    /// β, −0.3..0.3.
+    pub beta: f64,
+    /// Reference load W_ref, N, 1..10000 (default 50).
+    #[serde(rename = "load_ref_N", default = "default_load_ref")]
+    pub load_ref_n: f64,
+}
+
+fn default_load_ref() -> f64 {
+    LoadSinkage::W_REF_N
 }
 
 /// `slip_sinkage` coefficients.
@@ -150,6 +212,15 @@ impl EffectsSpec {
                 e.v_ref_mm_s / 1000.0,
             )?));
         }
+        if let Some(e) = self.bulldozing {
+            list.push(Effect::Bulldozing(Bulldozing::new(
+                e.coefficient,
+                e.unit_weight_n_m3,
+            )?));
+        }
+        if let Some(e) = self.load_sinkage {
+            list.push(Effect::LoadSinkage(LoadSinkage::new(e.beta, e.load_ref_n)?));
+        }
         Effects::new(list)
     }
 
@@ -174,6 +245,18 @@ impl EffectsSpec {
                     out.speed = Some(SpeedSpec {
                         alpha: x.alpha(),
                         v_ref_mm_s: x.v_ref_m_s() * 1000.0,
+                    })
+                }
+                Effect::Bulldozing(x) => {
+                    out.bulldozing = Some(BulldozingSpec {
+                        coefficient: x.coefficient(),
+                        unit_weight_n_m3: x.unit_weight_n_m3(),
+                    })
+                }
+                Effect::LoadSinkage(x) => {
+                    out.load_sinkage = Some(LoadSinkageSpec {
+                        beta: x.beta(),
+                        load_ref_n: x.w_ref_n(),
                     })
                 }
             }
@@ -243,18 +326,22 @@ impl WheelSpec {
     }
 }
 
-/// A validated model file: one [`Model`] per soil state.
+/// A validated model file: one [`Model`] per soil state, and the correction factors if any.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelSet {
     models: BTreeMap<SoilState, Model>,
+    corrections: Option<Corrections>,
 }
 
-/// A refusal while building a model set: which soil (if any) and why.
+/// A refusal while building a model set: where in the file (if it is one place) and why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{}{source}", .soil.as_ref().map(|s| format!("soils.{s}: ")).unwrap_or_default())]
+#[error("{}{source}", .place.as_ref().map(|p| format!("{p}: ")).unwrap_or_default())]
 pub struct SpecError {
-    /// The soil state key the error belongs to.
+    /// The soil state key the error belongs to, if any.
     pub soil: Option<String>,
+    /// The place in the file, e.g. `soils.natural` or `states.loose`; `None` for the shared
+    /// parts (whose errors name their field) and the corrections (whose errors carry the path).
+    pub place: Option<String>,
     /// The refusal.
     pub source: ModelError,
 }
@@ -262,31 +349,79 @@ pub struct SpecError {
 impl ModelFile {
     /// Validate every part into models per soil state.
     pub fn build(&self) -> Result<ModelSet, SpecError> {
-        let general = |source| SpecError { soil: None, source };
+        let general = |source| SpecError {
+            soil: None,
+            place: None,
+            source,
+        };
         let stress = Stress::new(self.stress).map_err(general)?;
         let effects = self.effects.build().map_err(general)?;
-        let mut models = BTreeMap::new();
-        for (key, params) in &self.soils {
+        if let Some(c) = &self.corrections {
+            c.validate().map_err(general)?;
+        }
+        for key in self.states.keys() {
             let at = |source| SpecError {
                 soil: Some(key.clone()),
+                place: Some(format!("states.{key}")),
                 source,
             };
-            let state: SoilState = key.parse().map_err(at)?;
-            let soil = Soil::new(*params).map_err(at)?;
-            models.insert(state, Model::new(soil, stress, effects).map_err(at)?);
+            key.parse::<SoilState>().map_err(at)?;
+            if !self.soils.contains_key(key) {
+                return Err(at(ModelError::MissingSoil(key.clone())));
+            }
         }
-        Ok(ModelSet { models })
+        let mut models = BTreeMap::new();
+        for (key, params) in &self.soils {
+            let at = |place: &'static str| {
+                move |source| SpecError {
+                    soil: Some(key.clone()),
+                    place: Some(format!("{place}.{key}")),
+                    source,
+                }
+            };
+            let state: SoilState = key.parse().map_err(at("soils"))?;
+            let soil = Soil::new(*params).map_err(at("soils"))?;
+            let own = self.states.get(key).copied().unwrap_or_default();
+            let stress = match own.stress {
+                Some(p) => Stress::new(p).map_err(at("states"))?,
+                None => stress,
+            };
+            let effects = match own.effects {
+                Some(e) => e.build().map_err(at("states"))?,
+                None => effects,
+            };
+            let place = if own.stress.is_some() || own.effects.is_some() {
+                "states"
+            } else {
+                "soils"
+            };
+            models.insert(state, Model::new(soil, stress, effects).map_err(at(place))?);
+        }
+        Ok(ModelSet {
+            models,
+            corrections: self.corrections.clone(),
+        })
     }
 
-    /// The file form of a set of models sharing stress and effects.
+    /// The file form of a set of models: the first model's stress and effects are written as
+    /// the shared ones, and any state whose stress or effects differ gets its own in `states`,
+    /// so nothing is lost. No corrections (set `corrections` afterwards).
     pub fn from_models<'a>(
         models: impl IntoIterator<Item = (SoilState, &'a Model)>,
     ) -> Option<Self> {
         let mut soils = BTreeMap::new();
         let mut shared: Option<(Stress, Effects)> = None;
+        let mut states = BTreeMap::new();
         for (state, m) in models {
             soils.insert(state.as_str().to_string(), m.soil().params());
-            shared.get_or_insert((*m.stress(), *m.effects()));
+            let (stress, effects) = *shared.get_or_insert((*m.stress(), *m.effects()));
+            let own = StateSpec {
+                stress: (*m.stress() != stress).then(|| m.stress().params()),
+                effects: (*m.effects() != effects).then(|| EffectsSpec::from_effects(m.effects())),
+            };
+            if own != StateSpec::default() {
+                states.insert(state.as_str().to_string(), own);
+            }
         }
         let (stress, effects) = shared?;
         Some(ModelFile {
@@ -294,6 +429,8 @@ impl ModelFile {
             soils,
             stress: stress.params(),
             effects: EffectsSpec::from_effects(&effects),
+            states,
+            corrections: None,
             fit: None,
         })
     }
@@ -307,6 +444,10 @@ impl ModelSet {
     /// The soil states present.
     pub fn states(&self) -> impl Iterator<Item = SoilState> + '_ {
         self.models.keys().copied()
+    }
+    /// The correction factors, if the file has them.
+    pub fn corrections(&self) -> Option<&Corrections> {
+        self.corrections.as_ref()
     }
 }
 
@@ -348,10 +489,10 @@ mod tests {
             err.to_string().starts_with("soils.natural: n = -1"),
             "{err}"
         );
-        let unknown = ISSUE_EXAMPLE.replace("slip_sinkage", "bulldozing");
+        let unknown = ISSUE_EXAMPLE.replace("slip_sinkage", "bulldozer");
         let err = serde_json::from_str::<ModelFile>(&unknown).unwrap_err();
         assert!(
-            err.to_string().contains("unknown field `bulldozing`"),
+            err.to_string().contains("unknown field `bulldozer`"),
             "{err}"
         );
         let twice = ISSUE_EXAMPLE.replace(

@@ -785,6 +785,8 @@ mod sensitivities {
             Effect::Lug(LugEffect::new(0.5, 0.3).unwrap()),
             Effect::WheelShape(WheelShape::new(2.5).unwrap()),
             Effect::Speed(SpeedEffect::new(0.1, 0.01).unwrap()),
+            Effect::Bulldozing(Bulldozing::new(0.6, Bulldozing::JLU2A_UNIT_WEIGHT_N_M3).unwrap()),
+            Effect::LoadSinkage(LoadSinkage::new(0.1, LoadSinkage::W_REF_N).unwrap()),
         ])
         .unwrap();
         Model::new(soil, stress, effects).unwrap()
@@ -863,7 +865,7 @@ mod sensitivities {
                 }
             }
         }
-        assert_eq!(compared, 2 * 4 * 3 * 15 * 3);
+        assert_eq!(compared, 2 * 4 * 3 * 17 * 3);
     }
 
     /// At a bound (b0 = 0, kc = 0, lug thrust 0) the derivative is one-sided and still agrees
@@ -942,5 +944,149 @@ mod sensitivities {
             model.solve_from(&wheel, &pt, -1.0),
             model.solve(&wheel, &pt)
         );
+    }
+}
+
+/// The two effects added for the discovery, and `acts_on` of every effect.
+mod new_effects {
+    use super::*;
+
+    fn lugged_drum() -> Wheel {
+        Wheel::new(
+            0.15,
+            0.11,
+            ShapeKind::Drum,
+            Some(0.135),
+            Some(Lugs::new(16, 0.01, 0.003).unwrap()),
+        )
+        .unwrap()
+    }
+
+    fn bulldozing(k: f64) -> Effect {
+        Effect::Bulldozing(Bulldozing::new(k, Bulldozing::JLU2A_UNIT_WEIGHT_N_M3).unwrap())
+    }
+
+    /// R_b by hand at a fixed sinkage: φ = 35°, c = 170 Pa, γ = 15 696 N/m³, b = 0.11 m,
+    /// z = 0.02 m, κ = 0.8. Nφ = tan²(62.5°) = 3.690172; R_b = κ·b·(2c·z·√Nφ + ½γz²Nφ)
+    /// = 0.8·0.11·(13.062 + 11.584) = 2.16887 N. The forces at that sinkage lose exactly R_b in
+    /// drawbar pull and nothing in load or torque.
+    #[test]
+    fn bulldozing_force_by_hand_at_a_fixed_sinkage() {
+        let n_phi = 62.5f64.to_radians().tan().powi(2);
+        assert!((n_phi - 3.690172).abs() < 1e-6);
+        let hand = 0.8 * 0.11 * (2.0 * 170.0 * 0.02 * n_phi.sqrt() + 0.5 * 15_696.0 * 4e-4 * n_phi);
+        assert!((hand - 2.16887).abs() < 1e-4, "{hand}");
+        let base = Model::classical(lunar(), stress(0.4, 0.3));
+        let bull = base
+            .with_effects(Effects::new([bulldozing(0.8)]).unwrap())
+            .unwrap();
+        let wheel = smooth();
+        let p = point(60.0, 0.3);
+        let (a, b) = (base.forces(&wheel, &p, 0.02), bull.forces(&wheel, &p, 0.02));
+        assert!(((a.drawbar_n - b.drawbar_n) - hand).abs() < 1e-12 * hand.max(1.0));
+        assert_eq!(a.load_n, b.load_n);
+        assert_eq!(a.torque_nm, b.torque_nm);
+        let Effect::Bulldozing(e) = bulldozing(0.8) else {
+            unreachable!()
+        };
+        let direct = e.resistance_n(170.0, 35f64.to_radians(), 0.11, 0.02);
+        assert!((direct - hand).abs() < 1e-12);
+        // On a drum with wheel_shape it is summed over the strips that touch: less than the
+        // full-width value of the centre-plane sinkage, more than nothing.
+        let shape = Effect::WheelShape(WheelShape::default());
+        let drum = Wheel::new(0.15, 0.11, ShapeKind::Drum, Some(0.135), None).unwrap();
+        let with_shape = base.with_effects(Effects::new([shape]).unwrap()).unwrap();
+        let both = base
+            .with_effects(Effects::new([shape, bulldozing(0.8)]).unwrap())
+            .unwrap();
+        let loss =
+            with_shape.forces(&drum, &p, 0.02).drawbar_n - both.forces(&drum, &p, 0.02).drawbar_n;
+        assert!(loss > 0.2 * hand && loss < hand, "{loss} vs {hand}");
+    }
+
+    /// load_sinkage: n_eff = n + β·ln(W/W_ref), nothing at W_ref, deeper above it for β > 0,
+    /// and clipped into (0, 2.5].
+    #[test]
+    fn load_sinkage_exponent_and_its_effect() {
+        let ls = |beta| {
+            Model::new(
+                lunar(),
+                stress(0.4, 0.3),
+                Effects::new([Effect::LoadSinkage(LoadSinkage::new(beta, 50.0).unwrap())]).unwrap(),
+            )
+            .unwrap()
+        };
+        let base = Model::classical(lunar(), stress(0.4, 0.3));
+        let m = ls(0.2);
+        let at = |w| OperatingPoint::new(w, 0.2, 0.01).unwrap();
+        assert!((m.sinkage_exponent_at(&at(100.0)) - (1.0 + 0.2 * 2f64.ln())).abs() < 1e-15);
+        assert_eq!(m.sinkage_exponent_at(&at(50.0)), 1.0);
+        assert_eq!(
+            m.solve(&smooth(), &at(50.0)),
+            base.solve(&smooth(), &at(50.0))
+        );
+        // β > 0: heavier than W_ref, larger exponent, deeper (z < 1 m); lighter, shallower.
+        let z = |m: &Model, w| solved(m, &smooth(), &at(w)).sinkage_m;
+        assert!(z(&m, 90.0) > z(&base, 90.0));
+        assert!(z(&m, 20.0) < z(&base, 20.0));
+        // Clipping: a tiny n with a light load stays above N_EFF_MIN.
+        let soft = Model::new(
+            Soil::new(SoilParams {
+                n: 0.1,
+                ..lunar().params()
+            })
+            .unwrap(),
+            stress(0.4, 0.3),
+            Effects::new([Effect::LoadSinkage(LoadSinkage::new(0.3, 50.0).unwrap())]).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(soft.sinkage_exponent_at(&at(1.0)), LoadSinkage::N_EFF_MIN);
+        // Standing still, the exponent is taken at the wheel's own load.
+        let still = |m: &Model, w| match m.static_sinkage(&smooth(), &at(w)) {
+            StaticSinkage::Converged { sinkage_m } => sinkage_m,
+            other => panic!("{other:?}"),
+        };
+        assert!(still(&m, 90.0) > still(&base, 90.0));
+        assert_eq!(still(&m, 50.0), still(&base, 50.0));
+    }
+
+    /// Each effect, added to the classical model at a point where it applies, changes exactly
+    /// the quantities `acts_on` names (by more than 1e-6 relative) and leaves the others equal.
+    #[test]
+    fn each_effect_changes_exactly_what_acts_on_says() {
+        let base = Model::classical(lunar(), stress(0.4, 0.3));
+        let wheel = lugged_drum();
+        // Away from every effect's neutral point: slip ≠ 0, speed ≠ v_ref, load ≠ W_ref.
+        let p = OperatingPoint::new(80.0, 0.4, 0.03).unwrap();
+        let b = solved(&base, &wheel, &p);
+        for id in EffectId::ALL {
+            let m = base
+                .with_effects(Effects::new([id.default_effect()]).unwrap())
+                .unwrap();
+            let e = solved(&m, &wheel, &p);
+            let moved = |a: f64, c: f64| ((a - c) / a).abs() > 1e-6;
+            let changed = [
+                (Quantity::Sinkage, moved(b.sinkage_m, e.sinkage_m)),
+                (Quantity::Drawbar, moved(b.drawbar_n, e.drawbar_n)),
+                (Quantity::Torque, moved(b.torque_nm, e.torque_nm)),
+            ];
+            for (q, c) in changed {
+                assert_eq!(
+                    c,
+                    id.acts_on().contains(&q),
+                    "{id} on {q}: base {b:?} vs with effect {e:?}"
+                );
+            }
+            // Unchanged means equal to rounding, not merely small.
+            for q in [Quantity::Sinkage, Quantity::Torque] {
+                if !id.acts_on().contains(&q) {
+                    let (x, y) = match q {
+                        Quantity::Sinkage => (b.sinkage_m, e.sinkage_m),
+                        _ => (b.torque_nm, e.torque_nm),
+                    };
+                    assert!(((x - y) / x).abs() < 1e-12, "{id} on {q}: {x} vs {y}");
+                }
+            }
+        }
     }
 }

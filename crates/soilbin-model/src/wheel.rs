@@ -182,13 +182,15 @@ pub struct OperatingPoint {
 }
 
 impl OperatingPoint {
-    /// A wheel standing still (zero slip and speed), for the static strip geometry; its load is
-    /// a placeholder that nothing reads.
-    pub(crate) const STILL: OperatingPoint = OperatingPoint {
-        load_n: 1.0,
-        slip: 0.0,
-        speed_m_s: 0.0,
-    };
+    /// A wheel standing still (zero slip and speed) under `load_n`, for the static strip
+    /// geometry (the load sets only `load_sinkage`'s exponent).
+    pub(crate) const fn still(load_n: f64) -> OperatingPoint {
+        OperatingPoint {
+            load_n,
+            slip: 0.0,
+            speed_m_s: 0.0,
+        }
+    }
 
     /// Validate: load > 0 N, 0 ≤ slip < 1, 0 ≤ speed (m/s).
     pub fn new(load_n: f64, slip: f64, speed_m_s: f64) -> Result<Self, ModelError> {

@@ -985,6 +985,8 @@ impl Campaign {
                 .collect(),
             stress: self.stress,
             effects: self.effects,
+            states: Default::default(),
+            corrections: None,
             fit: None,
         };
         Ok(Plan {
