@@ -564,3 +564,138 @@ mod tests {
         );
     }
 }
+
+#[cfg(test)]
+mod state_tests {
+    use super::*;
+    use crate::corrections::CorrectionFactor;
+
+    fn soil(phi_deg: f64, n: f64) -> Soil {
+        Soil::new(SoilParams {
+            kc: 1400.0,
+            kphi: 820_000.0,
+            n,
+            c: 170.0,
+            phi_deg,
+            k: 0.018,
+        })
+        .unwrap()
+    }
+
+    fn stress(a0: f64, b0: Option<f64>) -> Stress {
+        Stress::new(StressParams {
+            a0,
+            a1: 0.2,
+            b0,
+            b1: None,
+        })
+        .unwrap()
+    }
+
+    /// Two states with different stress and effects: written and read back, the models are
+    /// equal, the first state's values are the shared ones and only the other state gets its
+    /// own section; φ = 30° comes back as exactly 30.0.
+    #[test]
+    fn differing_states_round_trip_through_the_file() {
+        let natural = Model::new(
+            soil(30.0, 1.0),
+            stress(0.4, None),
+            Effects::new([Effect::SlipSinkage(SlipSinkage::new(0.3).unwrap())]).unwrap(),
+        )
+        .unwrap();
+        let loose = Model::new(
+            soil(33.3, 1.2),
+            stress(0.35, Some(-0.1)),
+            Effects::new([
+                Effect::Bulldozing(Bulldozing::new(0.7, 15_000.0).unwrap()),
+                Effect::LoadSinkage(LoadSinkage::new(-0.1, 40.0).unwrap()),
+            ])
+            .unwrap(),
+        )
+        .unwrap();
+        let file =
+            ModelFile::from_models([(SoilState::Natural, &natural), (SoilState::Loose, &loose)])
+                .unwrap();
+        // The first model given (natural) holds the shared values.
+        assert_eq!(file.states.len(), 1);
+        assert_eq!(file.stress, natural.stress().params());
+        let own = file.states["loose"];
+        assert_eq!(own.stress, Some(loose.stress().params()));
+        assert!(own.effects.unwrap().bulldozing.is_some());
+        let text = serde_json::to_string_pretty(&file).unwrap();
+        let back: ModelFile = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, file);
+        let set = back.build().unwrap();
+        assert_eq!(set.get(SoilState::Natural), Some(&natural));
+        assert_eq!(set.get(SoilState::Loose), Some(&loose));
+        assert_eq!(
+            set.get(SoilState::Natural).unwrap().soil().params().phi_deg,
+            30.0
+        );
+        assert_eq!(back.soils["natural"].phi_deg, 30.0);
+        // When all states agree nothing per-state is written.
+        let same =
+            ModelFile::from_models([(SoilState::Natural, &natural), (SoilState::Loose, &natural)])
+                .unwrap();
+        assert!(same.states.is_empty());
+        assert!(!serde_json::to_string(&same).unwrap().contains("states"));
+    }
+
+    #[test]
+    fn states_and_corrections_are_validated_naming_the_place() {
+        let base = r#"{"soils": {"natural": {"kc": 1400, "kphi": 820000, "n": 1.0, "c": 170, "phi_deg": 35, "K": 0.018}}, "stress": {"a0": 0.4, "a1": 0.3}"#;
+        let build = |tail: &str| {
+            serde_json::from_str::<ModelFile>(&format!("{base}{tail}}}"))
+                .unwrap()
+                .build()
+        };
+        assert_eq!(
+            build(r#", "states": {"loose": {"stress": {"a0": 0.4, "a1": 0.3}}}"#)
+                .unwrap_err()
+                .to_string(),
+            "states.loose: soil state `loose` has no soils.loose: give its soil parameters or drop the section"
+        );
+        assert_eq!(
+            build(r#", "states": {"wet": {}}"#).unwrap_err().to_string(),
+            "states.wet: unknown soil state `wet`: expected `natural` or `loose`"
+        );
+        assert_eq!(
+            build(r#", "states": {"natural": {"stress": {"a0": 0.9, "a1": 0.3}}}"#)
+                .unwrap_err()
+                .to_string(),
+            "states.natural: a1 = 0.3 is out of range: expected 0 <= a0 + a1 <= 1 (θm stays inside the contact at every slip)"
+        );
+        assert_eq!(
+            build(r#", "states": {"natural": {"effects": {"load_sinkage": {"beta": 0.5}}}}"#)
+                .unwrap_err()
+                .to_string(),
+            "states.natural: load_sinkage.beta = 0.5 is out of range: expected -0.3 <= beta <= 0.3"
+        );
+        // A per-state section replaces the shared effects whole.
+        let set = build(
+            r#", "effects": {"slip_sinkage": {"n1": 0.4}}, "states": {"natural": {"effects": {"bulldozing": {"coefficient": 1.0}}}}"#,
+        )
+        .unwrap();
+        let m = set.get(SoilState::Natural).unwrap();
+        assert_eq!(m.effect_list().len(), 1);
+        assert_eq!(
+            m.effects().bulldozing.unwrap().unit_weight_n_m3(),
+            Bulldozing::JLU2A_UNIT_WEIGHT_N_M3
+        );
+        // Corrections: read, validated, exposed.
+        let c = build(
+            r#", "corrections": {"sinkage": {"level": {"natural": 0.1}, "slip": [0.2, -0.05]}, "torque": {"lug": [1.0]}}"#,
+        )
+        .unwrap();
+        let corr = c.corrections().unwrap();
+        assert_eq!(corr.sinkage.slip, vec![0.2, -0.05]);
+        assert_eq!(corr.rolling_resistance, CorrectionFactor::default());
+        assert_eq!(
+            build(r#", "corrections": {"torque": {"level": {"lose": 0.1}}}"#)
+                .unwrap_err()
+                .to_string(),
+            "corrections.torque.level.lose: unknown soil state `lose`: expected `natural` or `loose`"
+        );
+        assert!(build("").unwrap().corrections().is_none());
+    }
+}
