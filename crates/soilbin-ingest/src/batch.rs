@@ -489,13 +489,23 @@ fn read_trial(
                 .collect(),
         });
     };
+    let r = w.wheel.radius_m();
+    crate::plausible::check_log(
+        file,
+        fmt,
+        &parsed,
+        &crate::plausible::RunLimits {
+            radius_m: r,
+            load_n: meta.load_n,
+            speed_set_m_s: meta.speed_set_mm_s * 1e-3,
+        },
+    )?;
     let ParsedTable {
         mut slots,
         dropped_rows,
         ..
     } = parsed;
     let mut samples = run_samples(meta.trial_id.clone(), &mut slots);
-    let r = w.wheel.radius_m();
     let st = steady::extract(&mut samples, r, w.lug_count).map_err(|message| IngestError::Run {
         file: file.clone(),
         message,
@@ -644,8 +654,11 @@ fn summary_trials(
                 )
             },
         )?;
-        // torque_Nm and drawbar_N take either sign (a braked wheel, a wheel that is pulled);
-        // the parser has already refused non-finite cells.
+        // torque_Nm and drawbar_N take either sign (a braked wheel, a wheel that is pulled),
+        // within the limits every format's runs are held to; the parser has already refused
+        // non-finite cells.
+        crate::plausible::check_summary_forces(r, load_n, row.torque_nm, row.drawbar_n)
+            .map_err(|(name, expected, found)| cell_err(&row, name, expected, found))?;
         if let Some(first) = ids.get(&row.trial_id) {
             return Err(IngestError::DuplicateTrialId {
                 file: file.to_string(),

@@ -173,6 +173,19 @@ pub enum IngestError {
         manifest_column: usize,
         manifest: String,
     },
+    /// A well-formed value no rig can produce (see `plausible`): the cell, what is wrong
+    /// and, where a factor of 10ⁿ explains it, the unit it was probably logged in.
+    ///
+    /// Display: `run.csv:57:3 (column sinkage_m): sinkage 17 m exceeds the wheel diameter
+    /// 0.3 m; was it logged in mm?`.
+    #[error("{file}:{line}:{column} (column {column_name}): {message}")]
+    Implausible {
+        file: String,
+        line: usize,
+        column: usize,
+        column_name: String,
+        message: String,
+    },
     /// A run whose data do not allow steady-state extraction (e.g. the carriage never moves).
     #[error("{file}: {message}")]
     Run { file: String, message: String },
@@ -195,6 +208,7 @@ impl IngestError {
             | IngestError::BatchName { file, .. }
             | IngestError::Model { file, .. }
             | IngestError::Disagree { file, .. }
+            | IngestError::Implausible { file, .. }
             | IngestError::Run { file, .. } => file,
         }
     }

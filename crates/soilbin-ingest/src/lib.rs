@@ -12,6 +12,7 @@ pub mod catalog;
 mod error;
 pub mod formats;
 pub mod fuzz;
+pub mod plausible;
 pub mod steady;
 
 pub use batch::read_batch;

@@ -1140,3 +1140,167 @@ fn batch_names_follow_the_catalog_rule_with_their_position() {
         "batch=a%2Fb%3Dc%20d"
     );
 }
+
+// ---------------------------------------------------------------- plausibility
+
+/// `generic_rows(300)` with column `col` (0-based) of every data row passed through `f`.
+fn generic_with_column(col: usize, f: impl Fn(f64) -> f64) -> String {
+    let rows = generic_rows(300);
+    let mut out = String::new();
+    for (i, line) in rows.lines().enumerate() {
+        if i == 0 {
+            out.push_str(line);
+        } else {
+            let cells: Vec<String> = line
+                .split(',')
+                .enumerate()
+                .map(|(k, c)| {
+                    if k == col {
+                        format!("{}", f(c.parse::<f64>().unwrap()))
+                    } else {
+                        c.to_string()
+                    }
+                })
+                .collect();
+            out.push_str(&cells.join(","));
+        }
+        out.push('\n');
+    }
+    out
+}
+
+#[test]
+fn channels_in_the_wrong_unit_are_refused_with_the_likely_unit() {
+    let cases: [(usize, f64, &str); 4] = [
+        (
+            2,
+            1e3,
+            "run.csv:2:3 (column sinkage_m): sinkage 10 m exceeds the wheel diameter 0.3 m; was it logged in mm?",
+        ),
+        (
+            4,
+            1e3,
+            "run.csv:2:5 (column torque_Nm): torque 1000 N·m exceeds 3 × load × radius = 13.5 N·m; was it logged in N·mm?",
+        ),
+        (
+            5,
+            1e3,
+            "run.csv:2:6 (column drawbar_N): drawbar pull 500 N exceeds 3 × load = 90 N; was it logged in mN?",
+        ),
+        (
+            0,
+            1e3,
+            "run.csv:301:1 (column time_s): carriage travel 0.0498 m in 2990 s is 0.0000167 m/s, 0.000833 times the commanded 0.02 m/s (expected within a factor of 10); was time_s logged in ms?",
+        ),
+    ];
+    for (col, factor, want) in cases {
+        let log = generic_with_column(col, |v| v * factor);
+        let e = refuse(MANIFEST, &[("run.csv", log.as_bytes())]);
+        assert_eq!(e, want);
+    }
+    // Travel in mm under carriage_x_m: the speed 1000 times too high.
+    let log = generic_with_column(1, |v| v * 1e3);
+    let e = refuse(MANIFEST, &[("run.csv", log.as_bytes())]);
+    assert!(
+        e.starts_with("run.csv:301:2 (column carriage_x_m): carriage travel 49.8 m in 2.99 s")
+            && e.ends_with("; was carriage_x_m logged in mm?"),
+        "{e}"
+    );
+    // Heave: sinkage far below zero.
+    let log = generic_with_column(2, |v| v - 0.05);
+    let e = refuse(MANIFEST, &[("run.csv", log.as_bytes())]);
+    assert_eq!(
+        e,
+        "run.csv:2:3 (column sinkage_m): sinkage -0.04 m is more heave than -0.03 m (0.2 of the wheel radius)"
+    );
+}
+
+#[test]
+fn a_jlu_log_scaled_by_1000_is_refused_in_its_own_units() {
+    // Every value channel ×1000 (a DAQ export with the wrong gain): 12 mm of sinkage becomes
+    // 12000 "mm", 12 m.
+    let mut log = String::new();
+    for line in jlu_log("30", "自然").split("\r\n") {
+        if line.starts_with(|c: char| c.is_ascii_digit()) {
+            let cells: Vec<String> = line
+                .split(',')
+                .enumerate()
+                .map(|(k, c)| {
+                    if k >= 2 {
+                        format!("{}", c.parse::<f64>().unwrap() * 1e3)
+                    } else {
+                        c.to_string()
+                    }
+                })
+                .collect();
+            log.push_str(&cells.join(","));
+        } else {
+            log.push_str(line);
+        }
+        log.push_str("\r\n");
+    }
+    let e = refuse(JLU_MANIFEST, &[("j.txt", log.trim_end().as_bytes())]);
+    assert_eq!(
+        e,
+        "j.txt:12:3 (column 垂直位移(mm)): sinkage 12 m exceeds the wheel diameter 0.3 m; was it logged in µm?"
+    );
+}
+
+#[test]
+fn spikes_alone_do_not_make_a_run_implausible() {
+    // Five samples of 300 (under a tenth) far outside every limit: spikes, not a unit mistake.
+    let mut log = generic_rows(300);
+    for line_no in [40, 90, 150, 200, 260] {
+        let rows: Vec<&str> = log.lines().collect();
+        let cells: Vec<&str> = rows[line_no - 1].split(',').collect();
+        let spiked = format!("{},{},5.0,{},900.0,800.0", cells[0], cells[1], cells[3]);
+        log = log_with_line_in(&log, line_no, &spiked);
+    }
+    let d = batch_with(MANIFEST, &[("run.csv", log.as_bytes())]);
+    let b = read_batch(d.path()).unwrap();
+    assert!(
+        b.trials[0].spikes_removed >= 5,
+        "{}",
+        b.trials[0].spikes_removed
+    );
+}
+
+fn log_with_line_in(text: &str, line_no: usize, replacement: &str) -> String {
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| if i + 1 == line_no { replacement } else { l })
+        .collect::<Vec<_>>()
+        .join("\n")
+        + "\n"
+}
+
+#[test]
+fn summary_forces_are_held_to_the_same_limits() {
+    let manifest = format!(
+        "{}\n[[summary]]\nfile = \"s.csv\"\nformat = \"summary-v1\"\n",
+        MANIFEST.split("[[trial]]").next().unwrap()
+    );
+    let head = "trial_id,wheel,soil_state,load_N,slip,speed_mm_s,sinkage_m,torque_Nm,drawbar_N\n";
+    let e = refuse(
+        &manifest,
+        &[(
+            "s.csv",
+            format!("{head}S1,SC,loose,60,0.2,20,0.012,1500,3.0\n").as_bytes(),
+        )],
+    );
+    assert_eq!(
+        e,
+        "s.csv:2:8 (column torque_Nm): expected |torque_Nm| <= 3 × load_N × radius = 27 N·m, found 1500; was it logged in N·mm?"
+    );
+    let e = refuse(
+        &manifest,
+        &[(
+            "s.csv",
+            format!("{head}S1,SC,loose,60,0.2,20,0.012,1.5,-3000\n").as_bytes(),
+        )],
+    );
+    assert_eq!(
+        e,
+        "s.csv:2:9 (column drawbar_N): expected |drawbar_N| <= 3 × load_N = 180 N, found -3000; was it logged in mN?"
+    );
+}
