@@ -41,7 +41,7 @@ pub use solver::{
     ARC_NODES, Forces, Job, LOAD_TOLERANCE, MAX_ITERATIONS, Model, Prediction, Profile, Solve,
     StaticSinkage, WIDTH_NODES, rolling_resistance_n, solve_batch, tractive_efficiency,
 };
-pub use spec::{ModelFile, ModelSet, SpecError, StateSpec, WheelSpec};
+pub use spec::{ModelFile, ModelSet, PointError, PointSpec, SpecError, StateSpec, WheelSpec};
 pub use wheel::{Lugs, OperatingPoint, ShapeKind, Wheel};
 
 #[cfg(test)]

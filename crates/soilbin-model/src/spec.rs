@@ -11,7 +11,7 @@ use crate::effects::{
 use crate::error::{ModelError, check};
 use crate::soil::{Soil, SoilParams, SoilState, Stress, StressParams};
 use crate::solver::Model;
-use crate::wheel::{Lugs, ShapeKind, Wheel};
+use crate::wheel::{Lugs, OperatingPoint, ShapeKind, Wheel};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -323,6 +323,74 @@ impl WheelSpec {
             self.edge_radius_m,
             lugs,
         )
+    }
+}
+
+/// One operating point as a table row (predict's points file, a catalog's trial row): the
+/// wheel, the soil state and the operating point, in SI units. [`PointSpec::resolve`] applies
+/// the same wheel rule as batch files and campaigns ([`WheelSpec::wheel`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointSpec {
+    /// The wheel (its `id` may be empty for a points file).
+    pub wheel: WheelSpec,
+    /// `natural` or `loose`.
+    pub soil_state: String,
+    /// Vertical load, N.
+    pub load_n: f64,
+    /// Slip s = 1 − v/(rω).
+    pub slip: f64,
+    /// Carriage speed, m/s.
+    pub speed_m_s: f64,
+}
+
+/// A row that does not resolve: the field at fault (as the row's column names it:
+/// `radius_m`, `width_m`, `edge_radius_m`, `lug_count`, `lug_height_m`, `lug_thickness_m`,
+/// `soil_state`, `load_N`, `slip`, `speed_m_s`) and the model's refusal.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {source}")]
+pub struct PointError {
+    /// The field at fault.
+    pub field: &'static str,
+    /// The refusal, with the value.
+    pub source: ModelError,
+}
+
+impl PointSpec {
+    /// The fields a refusal can name, in row order.
+    pub const FIELDS: [&'static str; 10] = [
+        "radius_m",
+        "width_m",
+        "edge_radius_m",
+        "lug_count",
+        "lug_height_m",
+        "lug_thickness_m",
+        "soil_state",
+        "load_N",
+        "slip",
+        "speed_m_s",
+    ];
+
+    /// Validate the row into a soil state, a wheel and an operating point.
+    pub fn resolve(&self) -> Result<(SoilState, Wheel, OperatingPoint), PointError> {
+        // The refusal's own name is the field wherever it is one of ours; `fallback` otherwise.
+        let at = |fallback: &'static str| {
+            move |source: ModelError| {
+                let field = match &source {
+                    ModelError::OutOfRange { name, .. } => Self::FIELDS
+                        .into_iter()
+                        .find(|f| f == name)
+                        .unwrap_or(fallback),
+                    _ => fallback,
+                };
+                PointError { field, source }
+            }
+        };
+        let wheel = self.wheel.wheel().map_err(at("radius_m"))?;
+        let state: SoilState = self.soil_state.parse().map_err(at("soil_state"))?;
+        // OperatingPoint names its speed `speed_m_s` and its load `load_N`, as the fields are.
+        let point =
+            OperatingPoint::new(self.load_n, self.slip, self.speed_m_s).map_err(at("load_N"))?;
+        Ok((state, wheel, point))
     }
 }
 
@@ -697,5 +765,91 @@ mod state_tests {
             "corrections.torque.level.lose: unknown soil state `lose`: expected `natural` or `loose`"
         );
         assert!(build("").unwrap().corrections().is_none());
+    }
+}
+
+#[cfg(test)]
+mod point_tests {
+    use super::*;
+
+    fn row() -> PointSpec {
+        PointSpec {
+            wheel: WheelSpec {
+                id: String::new(),
+                name: None,
+                shape: ShapeKind::Drum,
+                radius_m: 0.15,
+                width_m: 0.11,
+                edge_radius_m: Some(0.135),
+                lug_count: 16,
+                lug_height_m: 0.01,
+                lug_thickness_m: 0.003,
+            },
+            soil_state: "loose".into(),
+            load_n: 60.0,
+            slip: 0.3,
+            speed_m_s: 0.02,
+        }
+    }
+
+    #[test]
+    fn a_row_resolves_through_the_wheel_rule() {
+        let (state, wheel, point) = row().resolve().unwrap();
+        assert_eq!(state, SoilState::Loose);
+        assert_eq!(wheel, row().wheel.wheel().unwrap());
+        // Lug thickness is kept (the points file used to drop it).
+        assert_eq!(wheel.lugs().unwrap().thickness_m(), 0.003);
+        assert_eq!(point, OperatingPoint::new(60.0, 0.3, 0.02).unwrap());
+    }
+
+    /// Each bad field is refused naming that field and carrying the value.
+    #[test]
+    fn refusals_name_the_field() {
+        type Edit = fn(&mut PointSpec);
+        let cases: [(Edit, &str, &str); 11] = [
+            (|r| r.wheel.radius_m = 0.0, "radius_m", "radius_m = 0 is"),
+            (|r| r.wheel.width_m = 3.0, "width_m", "width_m = 3 is"),
+            (
+                |r| r.wheel.edge_radius_m = Some(0.2),
+                "edge_radius_m",
+                "edge_radius_m = 0.2",
+            ),
+            (|r| r.wheel.lug_count = 300, "lug_count", "lug_count = 300"),
+            (
+                |r| r.wheel.lug_height_m = -0.01,
+                "lug_height_m",
+                "lug_height_m = -0.01",
+            ),
+            (
+                |r| r.wheel.lug_thickness_m = 1.5,
+                "lug_thickness_m",
+                "lug_thickness_m = 1.5",
+            ),
+            (
+                |r| {
+                    r.wheel.lug_count = 0;
+                    r.wheel.lug_thickness_m = 0.0;
+                },
+                "lug_height_m",
+                "0 on a smooth wheel",
+            ),
+            (
+                |r| r.soil_state = "wet".into(),
+                "soil_state",
+                "unknown soil state `wet`",
+            ),
+            (|r| r.load_n = -5.0, "load_N", "load_N = -5"),
+            (|r| r.slip = 1.0, "slip", "slip = 1 is"),
+            (|r| r.speed_m_s = f64::NAN, "speed_m_s", "speed_m_s = NaN"),
+        ];
+        for (edit, field, fragment) in cases {
+            let mut r = row();
+            edit(&mut r);
+            let err = r.resolve().unwrap_err();
+            assert_eq!(err.field, field, "{err}");
+            let text = err.to_string();
+            assert!(text.starts_with(&format!("{field}: ")), "{text}");
+            assert!(text.contains(fragment), "{text} lacks {fragment}");
+        }
     }
 }
