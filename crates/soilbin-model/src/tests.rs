@@ -1090,3 +1090,176 @@ mod new_effects {
         }
     }
 }
+
+/// The exit-angle branch (θ2 = (b0 + b1·s)·θ1 < 0) against an independent computation: the
+/// Wong-Reece integrals written out directly and integrated by composite 5-point
+/// Gauss-Legendre (nodes typed in, not computed) on panels graded as t⁴ towards both ends of
+/// each branch, where σ behaves like a power of the distance to θ1 or θ2.
+mod exit_angle {
+    use super::*;
+
+    const GL5: [(f64, f64); 5] = [
+        (0.0, 0.568_888_888_888_888_9),
+        (-0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+        (0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+        (-0.906_179_845_938_664, 0.236_926_885_056_189_1),
+        (0.906_179_845_938_664, 0.236_926_885_056_189_1),
+    ];
+
+    /// ∫_a^b f on 2·64 panels graded as t⁴ from both ends towards the middle.
+    fn integrate(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> f64 {
+        let half = 0.5 * (b - a);
+        let m = 64;
+        let edge = |k: usize| half * (k as f64 / m as f64).powi(4);
+        let mut sum = 0.0;
+        for k in 0..m {
+            let (u0, u1) = (edge(k), edge(k + 1));
+            for (lo, hi) in [(a + u0, a + u1), (b - u1, b - u0)] {
+                let (c, h) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+                sum += GL5.iter().map(|&(x, w)| w * h * f(c + h * x)).sum::<f64>();
+            }
+        }
+        sum
+    }
+
+    struct Case {
+        n: f64,
+        s: f64,
+        b0: f64,
+        b1: f64,
+        z: f64,
+    }
+
+    /// (W, DP, T) of a smooth cylinder r = 0.15 m, b = 0.11 m on lunar soil, a0 = 0.4, a1 = 0.3.
+    fn reference(c: &Case) -> (f64, f64, f64) {
+        let (r, b, kc, kphi, coh, phi, k) = (0.15, 0.11, 1400.0, 820_000.0, 170.0, 35f64, 0.018);
+        let th1 = (1.0 - c.z / r).acos();
+        let thm = (0.4 + 0.3 * c.s) * th1;
+        let th2 = (c.b0 + c.b1 * c.s) * th1;
+        let keq = kc / b + kphi;
+        let front = |t: f64| keq * (r * (t.cos() - th1.cos())).max(0.0).powf(c.n);
+        let rear = |t: f64| {
+            let eq = th1 - (t - th2) / (thm - th2) * (th1 - thm);
+            keq * (r * (eq.cos() - th1.cos())).max(0.0).powf(c.n)
+        };
+        let tau = |t: f64, sigma: f64| {
+            let j = r * ((th1 - t) - (1.0 - c.s) * (th1.sin() - t.sin()));
+            (coh + sigma * phi.to_radians().tan()) * (1.0 - (-j / k).exp())
+        };
+        let sum = |g: &dyn Fn(f64, f64) -> f64| {
+            integrate(&|t| g(t, front(t)), thm, th1) + integrate(&|t| g(t, rear(t)), th2, thm)
+        };
+        let w = r * b * sum(&|t, sg| sg * t.cos() + tau(t, sg) * t.sin());
+        let dp = r * b * sum(&|t, sg| tau(t, sg) * t.cos() - sg * t.sin());
+        let tq = r * r * b * sum(&|t, sg| tau(t, sg));
+        (w, dp, tq)
+    }
+
+    /// Forces at fixed sinkage to 1e-6 of the load (torque: of load × radius) over n = 0.8,
+    /// 1.0, 1.3, slips 0.1–0.7 and exit angles from −0.05·θ1 to −0.6·θ1 (seen: 1e-13 for
+    /// n = 1, 1e-7 for n = 0.8, the solver's 8-node arc rule being least accurate there); the
+    /// reference integrator itself agrees with the θ2 = 0 tanh-sinh reference of this file to
+    /// 1e-12 (seen: 2e-16).
+    #[test]
+    fn exit_branch_matches_an_independent_quadrature() {
+        let cases = [
+            Case {
+                n: 1.0,
+                s: 0.1,
+                b0: -0.05,
+                b1: 0.0,
+                z: 0.01,
+            },
+            Case {
+                n: 1.0,
+                s: 0.4,
+                b0: -0.2,
+                b1: -0.1,
+                z: 0.02,
+            },
+            Case {
+                n: 0.8,
+                s: 0.7,
+                b0: -0.1,
+                b1: -0.5,
+                z: 0.03,
+            },
+            Case {
+                n: 1.3,
+                s: 0.3,
+                b0: -0.3,
+                b1: 0.2,
+                z: 0.015,
+            },
+            Case {
+                n: 1.0,
+                s: 0.6,
+                b0: -0.6,
+                b1: 0.0,
+                z: 0.025,
+            },
+        ];
+        for c in &cases {
+            let model = Model::classical(
+                lunar_n(c.n),
+                Stress::new(StressParams {
+                    a0: 0.4,
+                    a1: 0.3,
+                    b0: Some(c.b0),
+                    b1: Some(c.b1),
+                })
+                .unwrap(),
+            );
+            let p = point(60.0, c.s);
+            let f = model.forces(&smooth(), &p, c.z);
+            let (w, dp, tq) = reference(c);
+            assert!(f.exit_angle_rad < 0.0);
+            let tol = 1e-6 * w;
+            assert!(
+                (f.load_n - w).abs() < tol,
+                "n={} s={}: W {} vs {w}",
+                c.n,
+                c.s,
+                f.load_n
+            );
+            assert!(
+                (f.drawbar_n - dp).abs() < tol,
+                "n={} s={}: DP {} vs {dp}",
+                c.n,
+                c.s,
+                f.drawbar_n
+            );
+            assert!(
+                (f.torque_nm - tq).abs() < tol * 0.15,
+                "n={} s={}: T {} vs {tq}",
+                c.n,
+                c.s,
+                f.torque_nm
+            );
+            // The exit branch matters: the same point without it differs by far more.
+            let no_exit =
+                Model::classical(lunar_n(c.n), stress(0.4, 0.3)).forces(&smooth(), &p, c.z);
+            assert!((no_exit.load_n - w).abs() > 100.0 * tol);
+        }
+        // Cross-check of the integrator against the tanh-sinh reference at θ2 = 0.
+        let z = 0.02;
+        let mine = reference(&Case {
+            n: 1.0,
+            s: 0.3,
+            b0: 0.0,
+            b1: 0.0,
+            z,
+        });
+        let theirs = reference::forces(&lunar_case(0.3), z);
+        assert!((mine.0 - theirs.0).abs() < 1e-12 * theirs.0);
+        assert!((mine.1 - theirs.1).abs() < 1e-12 * theirs.0);
+    }
+
+    fn lunar_n(n: f64) -> Soil {
+        Soil::new(SoilParams {
+            n,
+            ..lunar().params()
+        })
+        .unwrap()
+    }
+}
