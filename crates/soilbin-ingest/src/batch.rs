@@ -243,6 +243,12 @@ fn read_raw(dir: &Path, rel: &str, listed_in: String) -> Result<(Vec<u8>, RawFil
         listed_in,
         source,
     })?;
+    if let Some(encoding) = utf16_guess(&bytes) {
+        return Err(IngestError::NotUtf8Like {
+            file: rel.to_string(),
+            encoding,
+        });
+    }
     let sha = Sha256::digest(&bytes);
     let mut hex = String::with_capacity(64);
     for b in sha.iter() {
@@ -255,6 +261,62 @@ fn read_raw(dir: &Path, rel: &str, listed_in: String) -> Result<(Vec<u8>, RawFil
         sha256: hex,
     };
     Ok((bytes, raw))
+}
+
+/// `Some("UTF-16LE")` (or BE) when `bytes` look like UTF-16 text: a UTF-16 byte-order mark, or
+/// a NUL in every other byte of the first line, which ASCII in UTF-16 gives.
+fn utf16_guess(bytes: &[u8]) -> Option<&'static str> {
+    match bytes {
+        [0xFF, 0xFE, ..] => return Some("UTF-16LE"),
+        [0xFE, 0xFF, ..] => return Some("UTF-16BE"),
+        _ => {}
+    }
+    let head = &bytes[..bytes.len().min(200)];
+    if head.len() < 8 {
+        return None;
+    }
+    let nul_at = |parity: usize| {
+        head.iter()
+            .enumerate()
+            .filter(|(i, b)| i % 2 == parity && **b == 0)
+            .count()
+    };
+    let half = head.len() / 2;
+    if nul_at(1) * 10 >= half * 9 {
+        Some("UTF-16LE")
+    } else if nul_at(0) * 10 >= half * 9 {
+        Some("UTF-16BE")
+    } else {
+        None
+    }
+}
+
+/// Whether `s` is a real calendar date written `YYYY-MM-DD` (proleptic Gregorian).
+pub fn is_calendar_date(s: &str) -> bool {
+    let b = s.as_bytes();
+    if b.len() != 10 || b[4] != b'-' || b[7] != b'-' {
+        return false;
+    }
+    let digits = |r: std::ops::Range<usize>| -> Option<u32> {
+        let part = s.get(r)?;
+        if part.bytes().all(|c| c.is_ascii_digit()) {
+            part.parse().ok()
+        } else {
+            None
+        }
+    };
+    let (Some(y), Some(m), Some(d)) = (digits(0..4), digits(5..7), digits(8..10)) else {
+        return false;
+    };
+    let leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+    let days = match m {
+        1 | 3 | 5 | 7 | 8 | 10 | 12 => 31,
+        4 | 6 | 9 | 11 => 30,
+        2 if leap => 29,
+        2 => 28,
+        _ => return false,
+    };
+    (1..=days).contains(&d)
 }
 
 /// Read a file that batch.toml lists at `file` (a path inside the batch folder).
@@ -361,7 +423,18 @@ fn reconcile(
         text(MetaField::TrialId, &entry.id)?.ok_or_else(|| missing("id"))?;
     let (wheel, wheel_at) =
         text(MetaField::Wheel, &entry.wheel)?.ok_or_else(|| missing("wheel"))?;
-    let date = text(MetaField::Date, &entry.date)?.map(|(d, _)| d);
+    let date = match text(MetaField::Date, &entry.date)? {
+        Some((d, at)) if !is_calendar_date(&d) => {
+            return Err(IngestError::BadDate {
+                file: at.file,
+                line: at.line,
+                column: at.column,
+                entry: at.entry,
+                value: d,
+            });
+        }
+        d => d.map(|(d, _)| d),
+    };
     if let Some(h) = get(MetaField::Simulant)
         && h.text != *soil.get_ref()
     {
@@ -733,6 +806,21 @@ fn xy(parsed: ParsedTable) -> (Vec<f64>, Vec<f64>) {
 /// Every listed file is read and hashed once; logs are parsed in parallel. The first
 /// refusal (in manifest order) is returned. Refusals in batch.toml name its line and column.
 pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) => {
+            return Err(IngestError::NoBatchFolder {
+                path: dir.to_path_buf(),
+                reason: "it is a file, not a folder",
+            });
+        }
+        Err(_) => {
+            return Err(IngestError::NoBatchFolder {
+                path: dir.to_path_buf(),
+                reason: "it does not exist",
+            });
+        }
+    }
     let (mbytes, mraw) = read_raw(dir, MANIFEST, format!("the batch folder {}", dir.display()))?;
     let text = std::str::from_utf8(&mbytes).map_err(|e| IngestError::NotUtf8 {
         file: MANIFEST.to_string(),

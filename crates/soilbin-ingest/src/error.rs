@@ -186,13 +186,42 @@ pub enum IngestError {
         column_name: String,
         message: String,
     },
+    /// A file that is text in another encoding than UTF-8.
+    #[error(
+        "{file}: not UTF-8 (looks like {encoding}): expected UTF-8 text; save the file as UTF-8"
+    )]
+    NotUtf8Like {
+        file: String,
+        /// The encoding it looks like, e.g. `UTF-16LE`.
+        encoding: &'static str,
+    },
+    /// A date that is not a calendar date.
+    #[error(
+        "{file}:{line}:{column}: {entry}: date {value:?} is not a calendar date: expected YYYY-MM-DD (e.g. 2011-05-14)"
+    )]
+    BadDate {
+        /// batch.toml or the log whose header holds the date.
+        file: String,
+        line: usize,
+        column: usize,
+        entry: String,
+        /// The date as written.
+        value: String,
+    },
+    /// The batch folder given is not there (or is a file).
+    #[error("batch folder {}: {reason}", path.display())]
+    NoBatchFolder {
+        path: std::path::PathBuf,
+        reason: &'static str,
+    },
     /// A run whose data do not allow steady-state extraction (e.g. the carriage never moves).
     #[error("{file}: {message}")]
     Run { file: String, message: String },
 }
 
 impl IngestError {
-    /// The file the error is about (relative to the batch folder).
+    /// The file the error is about (relative to the batch folder; empty when the batch folder
+    /// itself is missing).
     pub fn file(&self) -> &str {
         match self {
             IngestError::Cell { file, .. }
@@ -209,7 +238,10 @@ impl IngestError {
             | IngestError::Model { file, .. }
             | IngestError::Disagree { file, .. }
             | IngestError::Implausible { file, .. }
+            | IngestError::NotUtf8Like { file, .. }
+            | IngestError::BadDate { file, .. }
             | IngestError::Run { file, .. } => file,
+            IngestError::NoBatchFolder { .. } => "",
         }
     }
 }

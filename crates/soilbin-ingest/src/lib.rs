@@ -190,6 +190,51 @@ pub struct IngestedBatch {
     pub soil_parameters: Vec<(SoilState, SoilParams)>,
 }
 
+/// The rated vertical load of the laboratory's rig, N. A run above it is accepted (other rigs
+/// exist) with an [`IngestWarning`].
+pub const RATED_LOAD_N: f64 = 100.0;
+
+/// Something about an accepted batch worth telling its user.
+#[derive(Debug, Clone, PartialEq)]
+pub enum IngestWarning {
+    /// A run's load is above [`RATED_LOAD_N`].
+    LoadAboveRated {
+        trial_id: String,
+        file: String,
+        load_n: f64,
+    },
+}
+
+impl std::fmt::Display for IngestWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            IngestWarning::LoadAboveRated {
+                trial_id,
+                file,
+                load_n,
+            } => write!(
+                f,
+                "{file}: trial {trial_id:?}: load_N = {load_n} is above the rig's rated {RATED_LOAD_N} N (accepted; check the load if this batch is from the light-load rig)"
+            ),
+        }
+    }
+}
+
+impl IngestedBatch {
+    /// What is worth a warning in this accepted batch, in run order.
+    pub fn warnings(&self) -> Vec<IngestWarning> {
+        self.trials
+            .iter()
+            .filter(|t| t.load_n > RATED_LOAD_N)
+            .map(|t| IngestWarning::LoadAboveRated {
+                trial_id: t.trial_id.clone(),
+                file: t.file.clone(),
+                load_n: t.load_n,
+            })
+            .collect()
+    }
+}
+
 /// JSON Schemas of the files this crate reads or writes: (file name in schemas/, schema).
 pub fn json_schemas() -> Vec<(&'static str, schemars::Schema)> {
     #[cfg(feature = "catalog")]

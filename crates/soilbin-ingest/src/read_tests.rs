@@ -1304,3 +1304,115 @@ fn summary_forces_are_held_to_the_same_limits() {
         "s.csv:2:9 (column drawbar_N): expected |drawbar_N| <= 3 × load_N = 180 N, found -3000; was it logged in mN?"
     );
 }
+
+// ---------------------------------------------------------------- unchecked values, messages
+
+#[test]
+fn dates_must_be_calendar_dates_in_headers_and_in_batch_toml() {
+    let good = jlu_log("30", "自然");
+    let bad = good.replace("# 日期: 2011-05-14", "# 日期: 2011-13-45");
+    let e = refuse(JLU_MANIFEST, &[("j.txt", bad.as_bytes())]);
+    assert_eq!(
+        e,
+        "j.txt:3:7: header \"日期: 2011-13-45\": date \"2011-13-45\" is not a calendar date: expected YYYY-MM-DD (e.g. 2011-05-14)"
+    );
+    let log = generic_rows(300);
+    let files: &[(&str, &[u8])] = &[("run.csv", log.as_bytes())];
+    for (date, ok) in [
+        ("2011-02-29", false),
+        ("2012-02-29", true),
+        ("2000-02-29", true),
+        ("1900-02-29", false),
+        ("2011-04-31", false),
+        ("2011-5-14", false),
+        ("14/05/2011", false),
+        ("2011-05-14", true),
+    ] {
+        let m = format!("{MANIFEST}date = \"{date}\"\n");
+        let d = batch_with(&m, files);
+        match read_batch(d.path()) {
+            Ok(b) => {
+                assert!(ok, "{date} accepted");
+                assert_eq!(b.trials[0].date.as_deref(), Some(date));
+            }
+            Err(e) => {
+                assert!(!ok, "{date} refused: {e}");
+                assert_eq!(
+                    e.to_string(),
+                    format!(
+                        "batch.toml:19:8: [[trial]] #1 (file = \"run.csv\"): date \"{date}\" is not a calendar date: expected YYYY-MM-DD (e.g. 2011-05-14)"
+                    )
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_utf16_file_is_named_as_such() {
+    let text = jlu_log("30", "自然");
+    let le: Vec<u8> = text.encode_utf16().flat_map(u16::to_le_bytes).collect();
+    let mut with_bom = vec![0xFF, 0xFE];
+    with_bom.extend(
+        text.trim_start_matches('\u{feff}')
+            .encode_utf16()
+            .flat_map(u16::to_le_bytes),
+    );
+    for bytes in [le, with_bom] {
+        let e = refuse(JLU_MANIFEST, &[("j.txt", &bytes)]);
+        assert_eq!(
+            e,
+            "j.txt: not UTF-8 (looks like UTF-16LE): expected UTF-8 text; save the file as UTF-8"
+        );
+    }
+    let log: Vec<u8> = generic_rows(50)
+        .encode_utf16()
+        .flat_map(u16::to_be_bytes)
+        .collect();
+    let e = refuse(MANIFEST, &[("run.csv", &log)]);
+    assert!(
+        e.starts_with("run.csv: not UTF-8 (looks like UTF-16BE)"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_missing_batch_folder_is_not_a_missing_batch_toml() {
+    let d = tempfile::tempdir().unwrap();
+    let missing = d.path().join("no-such-batch");
+    let e = read_batch(&missing).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        format!("batch folder {}: it does not exist", missing.display())
+    );
+    let file = d.path().join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let e = read_batch(&file).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        format!(
+            "batch folder {}: it is a file, not a folder",
+            file.display()
+        )
+    );
+    // A folder without batch.toml is still that.
+    let e = read_batch(d.path()).unwrap_err().to_string();
+    assert!(e.starts_with("batch.toml: cannot read"), "{e}");
+}
+
+#[test]
+fn a_load_above_the_rated_100_n_is_accepted_with_a_warning_naming_the_trial() {
+    let log = generic_rows(300);
+    let files: &[(&str, &[u8])] = &[("run.csv", log.as_bytes())];
+    let d = batch_with(&MANIFEST.replace("load_N = 30.0", "load_N = 120.0"), files);
+    let b = read_batch(d.path()).unwrap();
+    let w: Vec<String> = b.warnings().iter().map(ToString::to_string).collect();
+    assert_eq!(
+        w,
+        [
+            "run.csv: trial \"A\": load_N = 120 is above the rig's rated 100 N (accepted; check the load if this batch is from the light-load rig)"
+        ]
+    );
+    let d = batch_with(&MANIFEST.replace("load_N = 30.0", "load_N = 100.0"), files);
+    assert!(read_batch(d.path()).unwrap().warnings().is_empty());
+}

@@ -60,6 +60,9 @@ pub enum CatalogError {
         #[source]
         source: polars::error::PolarsError,
     },
+    /// The catalog path (or a folder on the way to it) is a file.
+    #[error("catalog {}: {} is a file, not a folder: expected a catalog folder (or a path where one can be created)", path.display(), file.display())]
+    NotAFolder { path: PathBuf, file: PathBuf },
     /// The folder has no manifest.json.
     #[error("{} is not a soilbin catalog (no manifest.json)", path.display())]
     NotACatalog { path: PathBuf },

@@ -133,6 +133,7 @@ impl CatalogWriter {
     /// exclusive lock, then removes what an interrupted commit left (staging, files no
     /// manifest lists). A catalog in a consistent state is not modified.
     pub fn open(root: &Path) -> Result<Self, CatalogError> {
+        check_folder_path(root)?;
         fs::create_dir_all(root).map_err(CatalogError::io("create catalog folder", root))?;
         let lock_path = root.join(LOCK_FILE);
         let lock = fs::OpenOptions::new()
@@ -361,6 +362,26 @@ impl CatalogWriter {
         }
         Ok(())
     }
+}
+
+/// Refuses a catalog path that is a file, or that goes through one (`File exists`, `Not a
+/// directory` say nothing about which).
+pub(crate) fn check_folder_path(root: &Path) -> Result<(), CatalogError> {
+    for p in root.ancestors() {
+        if p.as_os_str().is_empty() {
+            break;
+        }
+        if let Ok(m) = fs::metadata(p) {
+            if m.is_dir() {
+                return Ok(());
+            }
+            return Err(CatalogError::NotAFolder {
+                path: root.to_path_buf(),
+                file: p.to_path_buf(),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Opens the catalog at `root` for writing and ingests `batch` (see [`CatalogWriter::ingest`]).

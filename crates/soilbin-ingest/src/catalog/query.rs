@@ -34,6 +34,7 @@ impl CatalogReader {
     /// Opens the catalog at `root`: waits for a writer to finish its commit, then reads the
     /// manifest. A catalog without a lock file (e.g. on read-only media) is read unlocked.
     pub fn open(root: &Path) -> Result<Self, CatalogError> {
+        super::check_folder_path(root)?;
         let lock_path = root.join(LOCK_FILE);
         let lock = match File::open(&lock_path) {
             Ok(f) => {

@@ -1071,3 +1071,28 @@ fn any_accepted_batch_name_keeps_the_catalog_listing_reading_and_accepting() {
         assert!(parts.len() <= 3, "unexpected depth {p}");
     }
 }
+
+#[test]
+fn a_catalog_path_that_is_a_file_is_named_as_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cat.txt");
+    std::fs::write(&file, "not a catalog").unwrap();
+    let want = format!(
+        "catalog {}: {} is a file, not a folder: expected a catalog folder (or a path where one can be created)",
+        file.display(),
+        file.display()
+    );
+    assert_eq!(CatalogWriter::open(&file).unwrap_err().to_string(), want);
+    assert_eq!(CatalogReader::open(&file).unwrap_err().to_string(), want);
+    let under = file.join("sub");
+    let e = CatalogWriter::open(&under).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        format!(
+            "catalog {}: {} is a file, not a folder: expected a catalog folder (or a path where one can be created)",
+            under.display(),
+            file.display()
+        )
+    );
+    assert_eq!(std::fs::read(&file).unwrap(), b"not a catalog");
+}
