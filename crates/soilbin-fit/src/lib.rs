@@ -3,17 +3,23 @@
 
 // Dense numerical kernels index several arrays by the same loop variable.
 #![allow(clippy::needless_range_loop)]
+pub mod corrections;
 mod error;
 pub mod linalg;
 pub mod lm;
+pub mod pipeline;
 pub mod qp;
 pub mod rng;
+pub mod sensitivity;
 pub mod soiltests;
 pub mod stats;
+pub mod tables;
 pub mod wheel;
 
+pub use corrections::{CorrectionFit, CorrectionOptions, fit_correction, fit_corrections};
 pub use error::FitError;
 pub use lm::{LmOptions, LmStatus, VarBound};
+pub use pipeline::{EffectsChoice, FitInput, FitOptions, FitOutcome, fit_all};
 pub use qp::{Qp, QpError, QpSolution, QpStatus, Row};
 pub use soiltests::{PlateData, ProblemFit, ShearData, fit_plate, fit_shear};
 pub use stats::{Estimate, FitStats};

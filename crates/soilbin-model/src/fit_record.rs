@@ -137,7 +137,10 @@ pub struct EstimateRecord {
     pub given: Option<f64>,
 }
 
-/// One row of the error table: a wheel in a soil state, one quantity.
+/// One row of the error table: a wheel in a soil state, one quantity. `classical` is the
+/// Wong-Reece model with the soil-test parameters and the calibrated a0, a1; `model` adds the
+/// fitted effects (the model of this file); `corrected` is this file's model times its
+/// correction factors.
 ///
 /// Relative error = |predicted − measured| / |measured|; for drawbar pull and rolling
 /// resistance, where |measured| is below 5 % of the load (near zero, e.g. drawbar pull near
@@ -159,6 +162,13 @@ pub struct ErrorRow {
     pub classical_mean: f64,
     /// Worst relative error of the classical model (fraction).
     pub classical_worst: f64,
+    /// Mean relative error of the fitted model (calibration and effects; absent when no
+    /// effect was fitted, then it is the classical model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_mean: Option<f64>,
+    /// Worst relative error of the fitted model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_worst: Option<f64>,
     /// Mean relative error of the corrected model (absent without corrections).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub corrected_mean: Option<f64>,

@@ -1,0 +1,702 @@
+//! The whole fit of `soilbin fit`: soil parameters per state from the soil tests (or given),
+//! stress calibration, effect coefficients, correction factors, statistics, error tables,
+//! sensitivity to soil-test error and the bootstrap; the result is a model file with a typed
+//! `fit` section.
+
+use crate::corrections::{CorrectionFit, CorrectionOptions, fit_corrections};
+use crate::error::FitError;
+use crate::lm::{LmOptions, VarBound};
+use crate::rng::Rng;
+use crate::sensitivity::{SensitivityOptions, soil_sensitivity};
+use crate::soiltests::{PlateData, ProblemFit, ShearData, fit_plate, fit_shear};
+use crate::stats::{Analysis, Estimate, FitStats};
+use crate::tables;
+use crate::wheel::{RunData, Scales, StateModels, WheelFit, fit_wheel_runs, predict_runs};
+use soilbin_model::fit_record::{
+    EstimateRecord, FitRecord, ProblemRecord, SoilSource, StatsRecord,
+};
+use soilbin_model::{
+    Corrections, Design, EffectId, Effects, Model, ModelFile, Soil, SoilParams, SoilState, Solve,
+    Stress,
+};
+use std::collections::BTreeMap;
+
+/// Everything the fit reads (the CLI builds it from the catalog).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FitInput {
+    pub runs: Vec<RunData>,
+    pub plate_tests: Vec<PlateData>,
+    pub shear_tests: Vec<ShearData>,
+    /// `[soil_parameters.<state>]` of the batches.
+    pub given: Vec<(SoilState, SoilParams)>,
+    /// Batch names (for the record).
+    pub batches: Vec<String>,
+}
+
+/// Which effects to fit.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum EffectsChoice {
+    None,
+    /// Every effect the design can identify (`EffectId::identifiable`).
+    #[default]
+    All,
+    /// These effects; one the design cannot identify is refused.
+    List(Vec<EffectId>),
+}
+
+impl std::str::FromStr for EffectsChoice {
+    type Err = FitError;
+    fn from_str(s: &str) -> Result<Self, FitError> {
+        match s.trim() {
+            "none" => Ok(EffectsChoice::None),
+            "all" => Ok(EffectsChoice::All),
+            list => list
+                .split(',')
+                .map(|id| {
+                    id.trim()
+                        .parse::<EffectId>()
+                        .map_err(|_| FitError::UnknownEffect(id.trim().to_string()))
+                })
+                .collect::<Result<Vec<_>, _>>()
+                .map(EffectsChoice::List),
+        }
+    }
+}
+
+/// Settings of the whole fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitOptions {
+    pub effects: EffectsChoice,
+    pub corrections: bool,
+    /// Bootstrap resamples (0: none).
+    pub bootstrap: u32,
+    pub seed: u64,
+    pub lm: LmOptions,
+    pub correction: CorrectionOptions,
+    pub sensitivity_samples: usize,
+    /// soilbin version for the record.
+    pub version: Option<String>,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            effects: EffectsChoice::All,
+            corrections: true,
+            bootstrap: 0,
+            seed: 1,
+            lm: LmOptions {
+                max_iterations: 60,
+                ftol: 1e-9,
+                xtol: 1e-8,
+                lambda0: 1e-3,
+            },
+            correction: CorrectionOptions::default(),
+            sensitivity_samples: 200,
+            version: None,
+        }
+    }
+}
+
+/// The result: the model file (with corrections and the fit record) and the pieces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitOutcome {
+    pub model_file: ModelFile,
+    /// Soil-test parameters and calibrated a0, a1, no effects.
+    pub classical: StateModels,
+    /// The model of the file (effects fitted).
+    pub fitted: StateModels,
+    pub calibration: WheelFit,
+    pub effects_fit: Option<WheelFit>,
+    pub effects: Vec<EffectId>,
+    pub corrections: Option<(Corrections, Vec<CorrectionFit>)>,
+    /// Soil-test problems per state (absent where the state's parameters were given).
+    pub soil_fits: Vec<ProblemFit>,
+}
+
+impl FitOutcome {
+    pub fn record(&self) -> Option<&FitRecord> {
+        self.model_file.fit.as_ref()
+    }
+}
+
+fn opt(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+fn stats_record(s: &FitStats) -> StatsRecord {
+    StatsRecord {
+        points: s.points,
+        parameters: s.parameters,
+        residual_norm: s.residual_norm,
+        reduced_chi2: opt(s.reduced_chi2),
+        aic: opt(s.aic),
+        aicc: opt(s.aicc),
+        bic: opt(s.bic),
+        r2: opt(s.r2),
+        status: s.status.clone(),
+        iterations: s.iterations,
+    }
+}
+
+fn estimate_record(e: &Estimate, b: Option<&VarBound>) -> EstimateRecord {
+    EstimateRecord {
+        name: e.name.clone(),
+        value: e.value,
+        std_err: e.std_err.and_then(opt),
+        ci95: e
+            .ci95
+            .and_then(|(a, b)| (a.is_finite() && b.is_finite()).then_some([a, b])),
+        bootstrap_ci95: None,
+        at_bound: e.at_bound,
+        identifiable: e.identifiable,
+        lower: b.and_then(|b| opt(b.lower)),
+        upper: b.and_then(|b| opt(b.upper)),
+        given: None,
+    }
+}
+
+/// A problem's record from its estimates, covariance and correlation.
+#[allow(clippy::too_many_arguments)]
+pub fn problem_record(
+    problem: &str,
+    residual: &str,
+    estimates: &[Estimate],
+    bounds: &[VarBound],
+    covariance: &[Vec<f64>],
+    correlation: &[Vec<f64>],
+    stats: &FitStats,
+    left_out: usize,
+) -> ProblemRecord {
+    let has: Vec<bool> = estimates.iter().map(|e| e.std_err.is_some()).collect();
+    ProblemRecord {
+        problem: problem.to_string(),
+        residual: residual.to_string(),
+        stats: stats_record(stats),
+        left_out,
+        estimates: estimates
+            .iter()
+            .enumerate()
+            .map(|(i, e)| estimate_record(e, bounds.get(i)))
+            .collect(),
+        correlation: correlation
+            .iter()
+            .enumerate()
+            .map(|(a, row)| {
+                row.iter()
+                    .enumerate()
+                    .map(|(b, v)| (has[a] && has[b] && v.is_finite()).then_some(*v))
+                    .collect()
+            })
+            .collect(),
+        covariance: covariance
+            .iter()
+            .map(|row| {
+                row.iter()
+                    .map(|v| if v.is_finite() { *v } else { 0.0 })
+                    .collect()
+            })
+            .collect(),
+    }
+}
+
+fn analysis_record(
+    problem: &str,
+    residual: &str,
+    a: &Analysis,
+    b: &[VarBound],
+    left_out: usize,
+) -> ProblemRecord {
+    problem_record(
+        problem,
+        residual,
+        &a.estimates,
+        b,
+        &a.covariance,
+        &a.correlation,
+        &a.stats,
+        left_out,
+    )
+}
+
+fn wheel_record(problem: &str, w: &WheelFit) -> ProblemRecord {
+    problem_record(
+        problem,
+        "(predicted - measured) / RMS(measured), per quantity (sinkage, drawbar pull, torque)",
+        &w.estimates,
+        &w.bounds,
+        &w.covariance,
+        &w.correlation,
+        &w.stats,
+        0,
+    )
+}
+
+/// Soil parameters of one state: fitted where tests exist, else given.
+struct StateSoil {
+    params: SoilParams,
+    source: &'static str,
+    given: Option<SoilParams>,
+    plate: Option<ProblemFit>,
+    shear: Option<ProblemFit>,
+}
+
+fn state_soil(
+    state: SoilState,
+    input: &FitInput,
+    lm: &LmOptions,
+    warnings: &mut Vec<String>,
+) -> Result<StateSoil, FitError> {
+    let given_all: Vec<SoilParams> = input
+        .given
+        .iter()
+        .filter(|(s, _)| *s == state)
+        .map(|(_, p)| *p)
+        .collect();
+    let given = given_all.first().copied();
+    if given_all.iter().any(|g| Some(*g) != given) {
+        warnings.push(format!(
+            "soil state '{state}': the batches give different [soil_parameters.{state}]; the first is used where soil tests are missing"
+        ));
+    }
+    let has_plate = input.plate_tests.iter().any(|t| t.state == state);
+    let has_shear = input.shear_tests.iter().any(|t| t.state == state);
+    let plate = if has_plate {
+        Some(fit_plate(state, &input.plate_tests, lm)?)
+    } else {
+        None
+    };
+    let shear = if has_shear {
+        Some(fit_shear(state, &input.shear_tests, lm)?)
+    } else {
+        None
+    };
+    let value = |f: &Option<ProblemFit>, name: &str| f.as_ref().and_then(|f| f.value(name));
+    let (kc, kphi, n) = match (&plate, given) {
+        (Some(_), _) => (
+            value(&plate, "kc").unwrap_or(0.0),
+            value(&plate, "kphi").unwrap_or(0.0),
+            value(&plate, "n").unwrap_or(0.0),
+        ),
+        (None, Some(g)) => (g.kc, g.kphi, g.n),
+        (None, None) => return Err(FitError::NoPlateData { state }),
+    };
+    let (c, phi_deg, k) = match (&shear, given) {
+        (Some(_), _) => (
+            value(&shear, "c").unwrap_or(0.0),
+            value(&shear, "phi_deg").unwrap_or(0.0),
+            value(&shear, "K").unwrap_or(0.0),
+        ),
+        (None, Some(g)) => (g.c, g.phi_deg, g.k),
+        (None, None) => return Err(FitError::NoShearData { state }),
+    };
+    let source = match (plate.is_some() || shear.is_some(), given.is_some()) {
+        (true, true) => "fitted_beside_given",
+        (true, false) => "fitted",
+        _ => "given",
+    };
+    if plate.is_none() && given.is_some() {
+        warnings.push(format!(
+            "soil state '{state}': no plate tests; kc, kphi, n are the given values (not fitted)"
+        ));
+    }
+    if shear.is_none() && given.is_some() {
+        warnings.push(format!(
+            "soil state '{state}': no shear tests; c, phi, K are the given values (not fitted)"
+        ));
+    }
+    Ok(StateSoil {
+        params: SoilParams {
+            kc,
+            kphi,
+            n,
+            c,
+            phi_deg,
+            k,
+        },
+        source,
+        given,
+        plate,
+        shear,
+    })
+}
+
+/// The effect ids to fit.
+pub fn choose_effects(choice: &EffectsChoice, runs: &[RunData]) -> Result<Vec<EffectId>, FitError> {
+    let design = Design::of(runs.iter().map(|r| (&r.wheel, &r.point)));
+    match choice {
+        EffectsChoice::None => Ok(Vec::new()),
+        EffectsChoice::All => Ok(EffectId::ALL
+            .into_iter()
+            .filter(|id| id.identifiable(&design).is_ok())
+            .collect()),
+        EffectsChoice::List(ids) => {
+            for id in ids {
+                id.identifiable(&design)
+                    .map_err(|why| FitError::EffectNotIdentifiable {
+                        id: id.as_str().to_string(),
+                        why: why.to_string(),
+                    })?;
+            }
+            let mut v = ids.clone();
+            v.sort();
+            v.dedup();
+            Ok(v)
+        }
+    }
+}
+
+/// The free parameter names of the effects in `model`.
+fn effect_params(model: &Model, ids: &[EffectId]) -> Vec<&'static str> {
+    model
+        .parameters()
+        .into_iter()
+        .map(|p| p.name)
+        .filter(|n| {
+            ids.iter()
+                .any(|id| n.split('.').next() == Some(id.as_str()))
+        })
+        .collect()
+}
+
+fn warn_estimates(problem: &str, est: &[Estimate], warnings: &mut Vec<String>) {
+    for e in est {
+        if e.at_bound {
+            warnings.push(format!("{problem}: {} = {} is at a bound", e.name, e.value));
+        }
+        if !e.identifiable {
+            warnings.push(format!(
+                "{problem}: {} is not identifiable from this design (a near-singular direction of the Jacobian)",
+                e.name
+            ));
+        }
+    }
+}
+
+/// Percentile interval.
+fn percentile_ci(mut v: Vec<f64>) -> Option<[f64; 2]> {
+    v.retain(|x| x.is_finite());
+    if v.len() < 2 {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| {
+        let pos = p * (v.len() - 1) as f64;
+        let lo = pos.floor() as usize;
+        let hi = pos.ceil() as usize;
+        v[lo] + (v[hi] - v[lo]) * (pos - lo as f64)
+    };
+    Some([q(0.025), q(0.975)])
+}
+
+/// The whole fit.
+pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitError> {
+    if input.runs.is_empty() {
+        return Err(FitError::NoRuns);
+    }
+    let mut warnings = Vec::new();
+    let mut problems = Vec::new();
+    let mut states: Vec<SoilState> = input.runs.iter().map(|r| r.state).collect();
+    states.sort();
+    states.dedup();
+
+    // 1. Soil parameters per state.
+    let mut soils = Vec::new();
+    let mut soil_fits = Vec::new();
+    let mut base = BTreeMap::new();
+    for &state in &states {
+        let s = state_soil(state, input, &opts.lm, &mut warnings)?;
+        for (fit, residual) in [
+            (&s.plate, "ln p_model - ln p_measured"),
+            (
+                &s.shear,
+                "(tau_model - tau_measured) / shear strength of the test",
+            ),
+        ] {
+            if let Some(f) = fit {
+                let mut rec =
+                    analysis_record(&f.problem, residual, &f.analysis, &f.bounds, f.left_out);
+                if let Some(g) = s.given {
+                    for e in &mut rec.estimates {
+                        e.given = match e.name.as_str() {
+                            "kc" => Some(g.kc),
+                            "kphi" => Some(g.kphi),
+                            "n" => Some(g.n),
+                            "c" => Some(g.c),
+                            "phi_deg" => Some(g.phi_deg),
+                            "K" => Some(g.k),
+                            _ => None,
+                        };
+                    }
+                }
+                warn_estimates(&f.problem, &f.analysis.estimates, &mut warnings);
+                if f.left_out > 0 {
+                    warnings.push(format!(
+                        "{}: {} points left out (not positive)",
+                        f.problem, f.left_out
+                    ));
+                }
+                problems.push(rec);
+                soil_fits.push(f.clone());
+            }
+        }
+        let soil = Soil::new(s.params)?;
+        base.insert(
+            state,
+            Model::new(soil, Stress::classical(), Effects::none())?,
+        );
+        soils.push(SoilSource {
+            soil_state: state.as_str().to_string(),
+            source: s.source.to_string(),
+            used: s.params,
+            given: s.given,
+        });
+    }
+    let base = StateModels(base);
+    let scales = Scales::of(&input.runs);
+
+    // 2. Stress calibration with the soil held.
+    let calibration = fit_wheel_runs(&input.runs, &base, &["a0", "a1"], &scales, &opts.lm)?;
+    warn_estimates("calibration", &calibration.estimates, &mut warnings);
+    problems.push(wheel_record("calibration", &calibration));
+    let classical = calibration.models.clone();
+
+    // 3. Effect coefficients (a0, a1 free too).
+    let effects = choose_effects(&opts.effects, &input.runs)?;
+    let (fitted, effects_fit) = if effects.is_empty() {
+        (classical.clone(), None)
+    } else {
+        let mut start = BTreeMap::new();
+        for (&s, m) in &classical.0 {
+            let mut e = Effects::none();
+            for id in &effects {
+                e = e.with(id.default_effect());
+            }
+            start.insert(s, m.with_effects(e)?);
+        }
+        let start = StateModels(start);
+        let first = start.0.values().next().ok_or(FitError::NoRuns)?;
+        let mut free: Vec<&str> = vec!["a0", "a1"];
+        free.extend(effect_params(first, &effects));
+        let fit = fit_wheel_runs(&input.runs, &start, &free, &scales, &opts.lm)?;
+        warn_estimates("effects", &fit.estimates, &mut warnings);
+        problems.push(wheel_record("effects", &fit));
+        (fit.models.clone(), Some(fit))
+    };
+
+    // 4. Correction factors against the file's model.
+    let classical_solves = predict_runs(&input.runs, &classical);
+    let model_solves: Vec<Solve> = if effects_fit.is_some() {
+        predict_runs(&input.runs, &fitted)
+    } else {
+        classical_solves.clone()
+    };
+    let corrections = if opts.corrections {
+        let (c, fits) = fit_corrections(&input.runs, &model_solves, &opts.correction)?;
+        for f in &fits {
+            problems.push(analysis_record(
+                &f.fit.problem,
+                "ln measured - ln predicted - ln factor",
+                &f.fit.analysis,
+                &f.fit.bounds,
+                f.fit.left_out,
+            ));
+            if f.fit.left_out > 0 {
+                warnings.push(format!(
+                    "{}: {} runs left out (measured or predicted value not positive)",
+                    f.fit.problem, f.fit.left_out
+                ));
+            }
+            warn_estimates(&f.fit.problem, &f.fit.analysis.estimates, &mut warnings);
+        }
+        Some((c, fits))
+    } else {
+        None
+    };
+
+    // 5. Error tables.
+    let corr = corrections
+        .as_ref()
+        .map(|(c, _)| tables::corrected(&input.runs, &model_solves, c));
+    let error_tables = tables::error_table(
+        &input.runs,
+        &classical_solves,
+        effects_fit.as_ref().map(|_| model_solves.as_slice()),
+        corr.as_deref(),
+    );
+    let failed = model_solves
+        .iter()
+        .filter(|s| s.converged().is_none())
+        .count();
+    if failed > 0 {
+        warnings.push(format!(
+            "{failed} runs do not converge with the fitted model and are left out of the error table"
+        ));
+    }
+
+    // 6. Sensitivity to soil-test error.
+    let mut sensitivity = Vec::new();
+    for &state in &states {
+        let plate = soil_fits
+            .iter()
+            .find(|f| f.problem == format!("plate.{state}"));
+        let (Some(plate), Some(model)) = (plate, fitted.get(state)) else {
+            continue;
+        };
+        let so = SensitivityOptions {
+            samples: opts.sensitivity_samples,
+            seed: opts.seed,
+            ..SensitivityOptions::default()
+        };
+        match soil_sensitivity(state, model, plate, &input.runs, &so) {
+            Some(v) => sensitivity.extend(v),
+            None => warnings.push(format!(
+                "soil state '{state}': no sensitivity to soil-test error (kc, kphi or n has no standard error)"
+            )),
+        }
+    }
+
+    // 7. Bootstrap over test conditions.
+    if opts.bootstrap > 0 {
+        bootstrap(
+            input,
+            opts,
+            &classical,
+            effects_fit.as_ref(),
+            &fitted,
+            &scales,
+            &mut problems,
+            &mut warnings,
+        );
+    }
+
+    let mut model_file =
+        ModelFile::from_models(fitted.0.iter().map(|(s, m)| (*s, m))).ok_or(FitError::NoRuns)?;
+    model_file.description = Some(format!(
+        "soilbin fit of {} runs ({}); effects: {}",
+        input.runs.len(),
+        if input.batches.is_empty() {
+            "no batch names".to_string()
+        } else {
+            input.batches.join(", ")
+        },
+        if effects.is_empty() {
+            "none".to_string()
+        } else {
+            effects
+                .iter()
+                .map(|e| e.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    ));
+    model_file.corrections = corrections.as_ref().map(|(c, _)| c.clone());
+    model_file.fit = Some(FitRecord {
+        soilbin_version: opts.version.clone(),
+        batches: input.batches.clone(),
+        effects: effects.iter().map(|e| e.as_str().to_string()).collect(),
+        seed: Some(opts.seed),
+        bootstrap_samples: (opts.bootstrap > 0).then_some(opts.bootstrap),
+        soils,
+        problems,
+        error_tables,
+        sensitivity,
+        warnings,
+    });
+    Ok(FitOutcome {
+        model_file,
+        classical,
+        fitted,
+        calibration,
+        effects_fit,
+        effects,
+        corrections,
+        soil_fits,
+    })
+}
+
+/// Resample whole test conditions with replacement, refit the wheel-run problems (from the
+/// fitted values) and the corrections, and attach percentile intervals to the records.
+#[allow(clippy::too_many_arguments)]
+fn bootstrap(
+    input: &FitInput,
+    opts: &FitOptions,
+    classical: &StateModels,
+    effects_fit: Option<&WheelFit>,
+    fitted: &StateModels,
+    scales: &Scales,
+    problems: &mut [ProblemRecord],
+    warnings: &mut Vec<String>,
+) {
+    let mut conditions: Vec<&str> = input.runs.iter().map(|r| r.condition.as_str()).collect();
+    conditions.sort();
+    conditions.dedup();
+    let by_cond: BTreeMap<&str, Vec<&RunData>> =
+        conditions.iter().map(|c| (*c, Vec::new())).collect();
+    let mut by_cond = by_cond;
+    for r in &input.runs {
+        if let Some(v) = by_cond.get_mut(r.condition.as_str()) {
+            v.push(r);
+        }
+    }
+    let mut rng = Rng::new(opts.seed.wrapping_add(0xB007));
+    let mut samples: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
+    let mut failures = 0;
+    let lm = LmOptions {
+        max_iterations: opts.lm.max_iterations.min(30),
+        ..opts.lm
+    };
+    let free_calib = ["a0", "a1"];
+    let free_eff: Vec<String> = effects_fit
+        .map(|f| f.estimates.iter().map(|e| e.name.clone()).collect())
+        .unwrap_or_default();
+    let free_eff: Vec<&str> = free_eff.iter().map(String::as_str).collect();
+    for _ in 0..opts.bootstrap {
+        let runs: Vec<RunData> = (0..conditions.len())
+            .flat_map(|_| {
+                let c = conditions[rng.index(conditions.len())];
+                by_cond[c].iter().map(|r| (*r).clone()).collect::<Vec<_>>()
+            })
+            .collect();
+        let mut push = |problem: &str, est: &[Estimate]| {
+            for e in est {
+                samples
+                    .entry((problem.to_string(), e.name.clone()))
+                    .or_default()
+                    .push(e.value);
+            }
+        };
+        match fit_wheel_runs(&runs, classical, &free_calib, scales, &lm) {
+            Ok(f) => push("calibration", &f.estimates),
+            Err(_) => failures += 1,
+        }
+        if effects_fit.is_some() {
+            match fit_wheel_runs(&runs, fitted, &free_eff, scales, &lm) {
+                Ok(f) => push("effects", &f.estimates),
+                Err(_) => failures += 1,
+            }
+        }
+        if opts.corrections {
+            let solves = predict_runs(&runs, fitted);
+            if let Ok((_, fits)) = fit_corrections(&runs, &solves, &opts.correction) {
+                for f in fits {
+                    push(&f.fit.problem, &f.fit.analysis.estimates);
+                }
+            } else {
+                failures += 1;
+            }
+        }
+    }
+    if failures > 0 {
+        warnings.push(format!(
+            "bootstrap: {failures} refits failed and were skipped"
+        ));
+    }
+    for p in problems.iter_mut() {
+        for e in &mut p.estimates {
+            if let Some(v) = samples.remove(&(p.problem.clone(), e.name.clone())) {
+                e.bootstrap_ci95 = percentile_ci(v);
+            }
+        }
+    }
+}
