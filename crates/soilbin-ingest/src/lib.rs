@@ -21,7 +21,8 @@ pub use error::IngestError;
 #[cfg(test)]
 mod read_tests;
 
-use soilbin_model::{ShapeKind, SoilParams, SoilState};
+use soilbin_model::spec::PointSpec;
+use soilbin_model::{ShapeKind, SoilParams, SoilState, WheelSpec};
 use std::path::PathBuf;
 
 /// One raw file of a batch as delivered (provenance).
@@ -103,6 +104,29 @@ pub struct TrialSummary {
 }
 
 impl TrialSummary {
+    /// The run as an operating point of the model: its wheel, soil state, load, and its
+    /// measured slip and carriage speed (what the wheel really ran at). `None` when the run has
+    /// no measured slip or speed (summary rows may omit them).
+    pub fn point_spec(&self) -> Option<PointSpec> {
+        Some(PointSpec {
+            wheel: WheelSpec {
+                id: self.wheel.clone(),
+                name: None,
+                shape: self.shape,
+                radius_m: self.radius_m,
+                width_m: self.width_m,
+                edge_radius_m: Some(self.edge_radius_m),
+                lug_count: self.lug_count,
+                lug_height_m: self.lug_height_m,
+                lug_thickness_m: self.lug_thickness_m,
+            },
+            soil_state: self.soil_state.as_str().to_string(),
+            load_n: self.load_n,
+            slip: self.slip?,
+            speed_m_s: self.speed_m_s?,
+        })
+    }
+
     /// The condition key for grouped cross-validation and bootstrap: the same wheel, soil
     /// state, load, commanded slip and commanded speed. Replicates share it; runs of summary
     /// tables, which give no commanded values, are keyed by their measured slip and speed.

@@ -1096,3 +1096,42 @@ fn a_catalog_path_that_is_a_file_is_named_as_one() {
     );
     assert_eq!(std::fs::read(&file).unwrap(), b"not a catalog");
 }
+
+#[test]
+fn point_specs_of_loaded_runs_resolve_to_the_batch_toml_wheels_at_the_measured_point() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/2011-06-loose");
+    let b = crate::read_batch(&src).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("cat");
+    ingest_batch(&root, &b, &IngestSettings::default()).unwrap();
+    let data = CatalogReader::open(&root).unwrap().load(&[]).unwrap();
+    let text = std::fs::read_to_string(src.join("batch.toml")).unwrap();
+    let manifest = crate::batch::parse_manifest("batch.toml", &text).unwrap();
+    assert!(!data.trials.is_empty());
+    for t in &data.trials {
+        let spec = t.point_spec().unwrap();
+        let (state, wheel, point) = spec.resolve().unwrap();
+        let declared = manifest
+            .wheel
+            .iter()
+            .find(|w| w.get_ref().id == t.wheel)
+            .unwrap()
+            .get_ref()
+            .wheel()
+            .unwrap();
+        assert_eq!(wheel, declared, "{}", t.trial_id);
+        assert_eq!(state, t.soil_state);
+        assert_eq!(point.load_n(), t.load_n);
+        assert_eq!(point.slip(), t.slip.unwrap());
+        assert_eq!(point.speed_m_s(), t.speed_m_s.unwrap());
+    }
+    // A summary row without a speed is no operating point.
+    let s = summary_trial("b", "S");
+    assert_eq!(s.speed_m_s, None);
+    assert!(s.point_spec().is_none());
+    let with_speed = TrialSummary {
+        speed_m_s: Some(0.02),
+        ..s
+    };
+    assert_eq!(with_speed.point_spec().unwrap().speed_m_s, 0.02);
+}
