@@ -8,6 +8,7 @@ use crate::error::SimError;
 use crate::forms::TruthForms;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
+use soilbin_formats::number_text;
 use soilbin_model::spec::EffectsSpec;
 use soilbin_model::{
     ModelFile, Soil, SoilParams, SoilState, Stress, StressParams, Wheel, WheelSpec,
@@ -434,10 +435,7 @@ pub enum LogFormat {
 impl LogFormat {
     /// The exact string used in batch.toml.
     pub fn as_str(self) -> &'static str {
-        match self {
-            LogFormat::JluDaqV1 => "jlu-daq-v1",
-            LogFormat::GenericV1 => "generic-v1",
-        }
+        self.source().as_str()
     }
 }
 
@@ -513,13 +511,6 @@ fn one_line(key: &str, s: &str) -> Result<(), SimError> {
         ));
     }
     Ok(())
-}
-
-/// Clean decimal text of a percentage (no binary noise like 5.000000000000001).
-pub(crate) fn percent_text(slip: f64) -> String {
-    let p = slip * 100.0;
-    let r = (p * 1e6).round() / 1e6;
-    format!("{r}")
 }
 
 impl Campaign {
@@ -1013,18 +1004,16 @@ fn unique_names(key: &str, names: impl Iterator<Item = String>) -> Result<(), Si
     Ok(())
 }
 
-/// File of a plate test: plate/<state>-b<width in mm>.csv.
+/// File of a plate test: plate/<state>-b<width in mm>.csv (numbers as headers write them).
 pub(crate) fn plate_file(state: SoilState, width_m: f64) -> String {
-    format!("plate/{}-b{}.csv", state.as_str(), clean(width_m * 1000.0))
+    format!(
+        "plate/{}-b{}.csv",
+        state.as_str(),
+        number_text(width_m * 1000.0)
+    )
 }
 
 /// File of a shear test: shear/<state>-s<normal stress in Pa>.csv.
 pub(crate) fn shear_file(state: SoilState, sigma_pa: f64) -> String {
-    format!("shear/{}-s{}.csv", state.as_str(), clean(sigma_pa))
-}
-
-/// A number without binary noise, for file names and headers (e.g. 30.000000000000004 → 30).
-pub(crate) fn clean(x: f64) -> String {
-    let r = (x * 1e6).round() / 1e6;
-    format!("{r}")
+    format!("shear/{}-s{}.csv", state.as_str(), number_text(sigma_pa))
 }

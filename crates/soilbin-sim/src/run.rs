@@ -4,9 +4,8 @@ use crate::campaign::{Campaign, LogFormat, Plan, PlannedRun, SpikeChannel};
 use crate::error::SimError;
 use crate::rng::{Domain, Rng};
 use crate::truth::RunTruth;
-use crate::write::jlu_header;
-use soilbin_model::{Model, OperatingPoint, Soil, SoilParams, SoilState, StaticSinkage};
-use std::fmt::Write as _;
+use crate::write::{log_header, log_row};
+use soilbin_model::{Model, OperatingPoint, Soil, SoilParams, StaticSinkage};
 
 /// A simulated run: its truth and the bytes of its log.
 #[derive(Debug, Clone)]
@@ -147,20 +146,8 @@ pub(crate) fn simulate_run(
     if bom {
         text.push('\u{feff}');
     }
-    match run.format {
-        LogFormat::JluDaqV1 => text.push_str(&jlu_header(c, run, &pw.spec.id)),
-        LogFormat::GenericV1 => {
-            text.push_str("time_s,carriage_x_m,sinkage_m,wheel_angle_rad,torque_Nm,drawbar_N\n")
-        }
-    }
+    log_header(&mut text, c, run, &pw.spec.id);
     let (mut n_spikes, mut n_dropped) = (0u64, 0u64);
-    let mut cells = [
-        String::new(),
-        String::new(),
-        String::new(),
-        String::new(),
-        String::new(),
-    ];
     for k in 0..rows {
         let t = k as f64 / fs;
         let tau = t - d.pre_roll_s;
@@ -216,31 +203,10 @@ pub(crate) fn simulate_run(
             None
         };
         let [z, tq, dp] = vals;
-        for cell in cells.iter_mut() {
-            cell.clear();
-        }
-        // Infallible: writing to a String.
-        let _ = match run.format {
-            LogFormat::JluDaqV1 => write!(text, "{}", k * ms_per_sample)
-                .and(write!(cells[0], "{:.3}", xv * 1000.0))
-                .and(write!(cells[1], "{:.3}", z * 1000.0))
-                .and(write!(cells[2], "{:.2}", th.to_degrees()))
-                .and(write!(cells[3], "{tq:.4}"))
-                .and(write!(cells[4], "{dp:.3}")),
-            LogFormat::GenericV1 => write!(text, "{:.3}", (k * ms_per_sample) as f64 / 1000.0)
-                .and(write!(cells[0], "{xv:.6}"))
-                .and(write!(cells[1], "{z:.6}"))
-                .and(write!(cells[2], "{th:.5}"))
-                .and(write!(cells[3], "{tq:.4}"))
-                .and(write!(cells[4], "{dp:.3}")),
-        };
-        for (i, cell) in cells.iter().enumerate() {
-            text.push(',');
-            if dropped != Some(i) {
-                text.push_str(cell);
-            }
-        }
-        text.push('\n');
+        // The dropped channel is one of the five after time (slots 1..=5).
+        let t_s = (k * ms_per_sample) as f64 / 1000.0;
+        let row = [t_s, xv, z, th, tq, dp];
+        log_row(&mut text, run.format, row, dropped.map(|i| i + 1));
     }
 
     let truth = RunTruth {
@@ -274,12 +240,4 @@ pub(crate) fn simulate_run(
         truth,
         bytes: text.into_bytes(),
     })
-}
-
-/// `自然` / `松软` for the jlu-daq-v1 header.
-pub(crate) fn state_zh(state: SoilState) -> &'static str {
-    match state {
-        SoilState::Natural => "自然",
-        SoilState::Loose => "松软",
-    }
 }

@@ -1,30 +1,55 @@
 //! The laboratory's text formats (FORMATS.md), written byte for byte like the example batches.
 
-use crate::campaign::{Campaign, LogFormat, PlannedRun, clean, percent_text};
-use crate::run::state_zh;
+use crate::campaign::{Campaign, LogFormat, PlannedRun};
 use crate::truth::{PlateTruth, RunTruth, ShearTruth};
+use soilbin_formats::{
+    Cell, FieldValue, GENERIC_V1, JLU_DAQ_V1, MetaField, PLATE_V1, SHEAR_V1, SourceFormat,
+};
 use std::fmt::Write as _;
 
-/// The first line of every jlu-daq-v1 file.
-pub(crate) const JLU_TITLE: &str = "# 轻载荷月壤—车轮土槽测试系统 数据文件";
-/// The column row of jlu-daq-v1.
-pub(crate) const JLU_COLUMNS: &str =
-    "时间(ms),水平位移(mm),垂直位移(mm),轮转角(°),驱动扭矩(N·m),挂钩牵引力(N)";
+impl LogFormat {
+    /// The laboratory's format this is.
+    pub fn source(self) -> SourceFormat {
+        match self {
+            LogFormat::JluDaqV1 => SourceFormat::JluDaqV1,
+            LogFormat::GenericV1 => SourceFormat::GenericV1,
+        }
+    }
 
-/// Header lines and column row of a jlu-daq-v1 log.
-pub(crate) fn jlu_header(c: &Campaign, run: &PlannedRun, wheel_id: &str) -> String {
-    format!(
-        "{JLU_TITLE}\n# 试验编号: {}\n# 日期: {}\n# 车轮编号: {}\n# 月壤: {}\n# 整备状态: {}\n# 垂直载荷(N): {}\n# 设定滑转率(%): {}\n# 设定速度(mm/s): {}\n# 采样频率(Hz): {}\n{JLU_COLUMNS}\n",
-        run.trial_id,
-        c.date,
-        wheel_id,
-        c.soil,
-        state_zh(run.state),
-        clean(run.load_n),
-        percent_text(run.slip_set),
-        clean(run.speed_set_mm_s),
-        c.design.sample_rate_hz,
-    )
+    /// The format's table (soilbin-formats): what the simulator writes and ingest reads.
+    pub fn table(self) -> &'static soilbin_formats::LogFormat {
+        match self {
+            LogFormat::JluDaqV1 => &JLU_DAQ_V1,
+            LogFormat::GenericV1 => &GENERIC_V1,
+        }
+    }
+}
+
+/// The header lines (formats that have them) and the column row of a run's log.
+pub(crate) fn log_header(out: &mut String, c: &Campaign, run: &PlannedRun, wheel_id: &str) {
+    let table = run.format.table();
+    table.write_header(out, |field| match field {
+        MetaField::TrialId => FieldValue::Text(&run.trial_id),
+        MetaField::Date => FieldValue::Text(&c.date),
+        MetaField::Wheel => FieldValue::Text(wheel_id),
+        MetaField::Simulant => FieldValue::Text(&c.soil),
+        MetaField::SoilState => FieldValue::SoilState(run.state),
+        MetaField::LoadN => FieldValue::Number(run.load_n),
+        MetaField::SlipSet => FieldValue::Number(run.slip_set),
+        MetaField::SpeedSetMmS => FieldValue::Number(run.speed_set_mm_s),
+        MetaField::SampleRateHz => FieldValue::Number(f64::from(c.design.sample_rate_hz)),
+    });
+    table.write_column_row(out);
+}
+
+/// One row of a run's log, in SI: time, carriage travel, sinkage, wheel angle, torque, drawbar
+/// pull; `dropped` is the slot written empty (a channel that dropped out).
+pub(crate) fn log_row(out: &mut String, format: LogFormat, si: [f64; 6], dropped: Option<usize>) {
+    let mut cells = si.map(Cell::Number);
+    if let Some(cell) = dropped.and_then(|s| cells.get_mut(s)) {
+        *cell = Cell::Empty;
+    }
+    format.table().write_row(out, &cells);
 }
 
 /// A TOML basic string.
@@ -102,34 +127,46 @@ pub(crate) fn batch_toml(
         let _ = writeln!(s, "[[trial]]");
         let _ = writeln!(s, "file = {}", toml_str(&r.file));
         let _ = writeln!(s, "format = {}", toml_str(r.format.as_str()));
-        if r.format == LogFormat::GenericV1 {
-            let _ = writeln!(s, "id = {}", toml_str(&r.trial_id));
-            let _ = writeln!(s, "wheel = {}", toml_str(&r.wheel));
-            let _ = writeln!(s, "soil_state = {}", toml_str(&r.soil_state));
-            let _ = writeln!(s, "load_N = {}", toml_f64(r.load_n));
-            let _ = writeln!(s, "slip_set = {}", toml_f64(r.slip_set));
-            let _ = writeln!(s, "speed_set_mm_s = {}", toml_f64(r.speed_set_mm_s));
-            let _ = writeln!(s, "sample_rate_Hz = {}", r.sample_rate_hz);
+        // A log without header lines has its metadata here, under batch.toml's names.
+        if r.format.table().header_keys.is_empty() {
+            let text = |f: MetaField, v: &str| (f.manifest_name(), toml_str(v));
+            let number = |f: MetaField, v: f64| (f.manifest_name(), toml_f64(v));
+            for (key, value) in [
+                text(MetaField::TrialId, &r.trial_id),
+                text(MetaField::Wheel, &r.wheel),
+                text(MetaField::SoilState, &r.soil_state),
+                number(MetaField::LoadN, r.load_n),
+                number(MetaField::SlipSet, r.slip_set),
+                number(MetaField::SpeedSetMmS, r.speed_set_mm_s),
+                // An integer, like the examples.
+                (
+                    MetaField::SampleRateHz.manifest_name(),
+                    r.sample_rate_hz.to_string(),
+                ),
+            ] {
+                let _ = writeln!(s, "{key} = {value}");
+            }
         }
         s.push('\n');
     }
     s
 }
 
-/// A plate test file: `sinkage_m,pressure_Pa`.
+/// A plate test file (`sinkage_m,pressure_Pa`): points (sinkage, pressure) in SI.
 pub(crate) fn plate_csv(points: &[(f64, f64)]) -> String {
-    let mut s = String::from("sinkage_m,pressure_Pa\n");
-    for (z, p) in points {
-        let _ = writeln!(s, "{z:.6},{p:.2}");
-    }
-    s
+    xy_csv(&PLATE_V1, points)
 }
 
-/// A shear test file: `shear_disp_m,shear_stress_Pa`.
+/// A shear test file (`shear_disp_m,shear_stress_Pa`): points (displacement, stress) in SI.
 pub(crate) fn shear_csv(points: &[(f64, f64)]) -> String {
-    let mut s = String::from("shear_disp_m,shear_stress_Pa\n");
-    for (j, t) in points {
-        let _ = writeln!(s, "{j:.6},{t:.2}");
+    xy_csv(&SHEAR_V1, points)
+}
+
+fn xy_csv(table: &soilbin_formats::LogFormat, points: &[(f64, f64)]) -> String {
+    let mut s = String::new();
+    table.write_column_row(&mut s);
+    for &(x, y) in points {
+        table.write_row(&mut s, &[Cell::Number(x), Cell::Number(y)]);
     }
     s
 }
@@ -147,8 +184,5 @@ mod tests {
         let parsed: toml::Table =
             toml::from_str(&format!("k = {}", toml_str("x\"\\\u{1}"))).unwrap();
         assert_eq!(parsed["k"].as_str(), Some("x\"\\\u{1}"));
-        assert_eq!(percent_text(0.05), "5");
-        assert_eq!(percent_text(0.125), "12.5");
-        assert_eq!(clean(0.03 * 1000.0), "30");
     }
 }
