@@ -120,6 +120,17 @@ pub enum CatalogError {
     /// A run of a summary table: steady values only, no samples.
     #[error("trial {id:?} of batch {batch:?} comes from a summary table and has no samples")]
     NoSamples { id: String, batch: String },
+    /// A filter that matches no trial of the selection.
+    #[error(
+        "no trial has {column} {value:?} (the selected trials have: {})",
+        if present.is_empty() { String::from("no trials at all") } else { present.join(", ") }
+    )]
+    NoMatch {
+        column: &'static str,
+        value: String,
+        /// The values the column has in the selection.
+        present: Vec<String>,
+    },
     /// A filter names a batch the catalog does not hold.
     #[error("no batch {name:?} in the catalog (it holds: {})", known.join(", "))]
     UnknownBatch { name: String, known: Vec<String> },

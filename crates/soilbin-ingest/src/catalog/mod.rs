@@ -288,6 +288,19 @@ impl CatalogWriter {
         manifest.batches.retain(|b| b.name != batch.name);
         manifest.batches.push(entry.clone());
         manifest.batches.sort_by(|a, b| a.name.cmp(&b.name));
+        self.commit_manifest(manifest, &staging, &batch.name)?;
+        Ok(entry)
+    }
+
+    /// Step 3 of a commit: `manifest` written into `staging`, made durable and renamed over
+    /// manifest.json (this rename is the commit), then the root folder synced. `what` names the
+    /// committed change in a [`CatalogError::CommittedNotDurable`].
+    fn commit_manifest(
+        &mut self,
+        manifest: Manifest,
+        staging: &Path,
+        what: &str,
+    ) -> Result<(), CatalogError> {
         let staged_manifest = staging.join(MANIFEST_FILE);
         write_durable(&staged_manifest, &manifest_bytes(&manifest)?)?;
         let manifest_path = self.root.join(MANIFEST_FILE);
@@ -301,10 +314,67 @@ impl CatalogWriter {
         fail_point("sync-after-commit", &self.root)
             .and_then(|()| sync_dir(&self.root))
             .map_err(|e| CatalogError::CommittedNotDurable {
-                batch: batch.name.clone(),
+                batch: what.to_string(),
                 source: Box::new(e),
-            })?;
-        Ok(entry)
+            })
+    }
+
+    /// Removes the batches `names` through the same commit as an ingest: the new manifest,
+    /// which no longer lists them, replaces the old one first; only then are their parts
+    /// deleted (a crash in between leaves files no manifest lists, which the next writer
+    /// removes). A name the catalog does not hold is [`CatalogError::UnknownBatch`] and nothing
+    /// is changed. Returns the removed entries, in name order.
+    pub fn remove(&mut self, names: &[String]) -> Result<Vec<BatchEntry>, CatalogError> {
+        if let Some(unknown) = names.iter().find(|n| self.manifest.batch(n).is_none()) {
+            return Err(CatalogError::UnknownBatch {
+                name: unknown.clone(),
+                known: self
+                    .manifest
+                    .batches
+                    .iter()
+                    .map(|b| b.name.clone())
+                    .collect(),
+            });
+        }
+        let (removed, kept): (Vec<BatchEntry>, Vec<BatchEntry>) = (self.manifest.batches.iter())
+            .cloned()
+            .partition(|b| names.contains(&b.name));
+        if removed.is_empty() {
+            return Ok(removed);
+        }
+        let id = self.fresh_id("");
+        let staging = self.root.join(STAGING_DIR).join(&id);
+        fs::create_dir_all(&staging).map_err(CatalogError::io("create folder", &staging))?;
+        let manifest = Manifest {
+            batches: kept,
+            ..self.manifest.clone()
+        };
+        let what = removed
+            .iter()
+            .map(|b| b.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ");
+        if let Err(e) = self.commit_manifest(manifest, &staging, &what) {
+            let _ = self.recover();
+            return Err(e);
+        }
+        crash_point("manifest");
+        // The manifest no longer lists them: delete their parts, then their emptied folders.
+        // A failure here leaves only unlisted files, which the next writer removes.
+        for b in &removed {
+            for (_, part) in b.tables.parts() {
+                let path = self.root.join(&part.path);
+                let _ = fs::remove_file(&path);
+                if let Some(dir) = path.parent() {
+                    let _ = remove_dir_if_empty(dir);
+                    if let Some(table) = dir.parent() {
+                        let _ = remove_dir_if_empty(table);
+                    }
+                }
+            }
+        }
+        let _ = remove_staging(&self.root);
+        Ok(removed)
     }
 
     /// A part id not used by any file of this partition, increasing with time.

@@ -65,8 +65,24 @@ impl CatalogReader {
 
     /// The trials table of the selected batches (column order of
     /// [`super::tables::trial_columns`]: `trial_id, batch, wheel, …`), batches in name order,
-    /// runs in file order. Only the trials files are read.
+    /// runs in file order. Only the trials files are read. A wheel or soil state no run has
+    /// gives an empty table (see [`CatalogReader::trials_matching`] for a refusal instead).
     pub fn trials(&self, filter: &TrialsFilter) -> Result<DataFrame, CatalogError> {
+        self.select_trials(filter, false)
+    }
+
+    /// As [`CatalogReader::trials`], but a wheel or soil-state filter that matches no run of
+    /// the selected batches is [`CatalogError::NoMatch`], listing the values present (a typo in
+    /// `--wheel` is then an error, not an empty table).
+    pub fn trials_matching(&self, filter: &TrialsFilter) -> Result<DataFrame, CatalogError> {
+        self.select_trials(filter, true)
+    }
+
+    fn select_trials(
+        &self,
+        filter: &TrialsFilter,
+        must_match: bool,
+    ) -> Result<DataFrame, CatalogError> {
         let batches: Vec<&BatchEntry> = match &filter.batch {
             None => self.manifest.batches.iter().collect(),
             Some(name) => match self.manifest.batch(name) {
@@ -107,17 +123,40 @@ impl CatalogReader {
                 .with_column(lit(b.name.as_str()).alias("batch"));
             frames.push(lf);
         }
-        let mut lf = concat(frames, UnionArgs::default())
-            .map_err(CatalogError::table("read", &self.root))?;
-        if let Some(w) = &filter.wheel {
-            lf = lf.filter(col("wheel").eq(lit(w.as_str())));
+        let all = concat(frames, UnionArgs::default())
+            .and_then(|lf| lf.select(columns).collect())
+            .map_err(CatalogError::table("read", self.root.join("trials")))?;
+        // A filter that matches nothing is an error listing what there is, as for batches.
+        let mut df = all;
+        let filters = [
+            ("wheel", filter.wheel.clone()),
+            (
+                "soil_state",
+                filter.soil_state.map(|s| s.as_str().to_string()),
+            ),
+        ];
+        for (column, value) in filters {
+            let Some(value) = value else { continue };
+            let err = CatalogError::table("read", self.root.join("trials"));
+            let ca = df
+                .column(column)
+                .and_then(|c| c.str().cloned())
+                .map_err(err)?;
+            let mask = ca.equal(value.as_str());
+            if must_match && !mask.any() {
+                let present: std::collections::BTreeSet<String> =
+                    ca.iter().flatten().map(String::from).collect();
+                return Err(CatalogError::NoMatch {
+                    column,
+                    value,
+                    present: present.into_iter().collect(),
+                });
+            }
+            df = df
+                .filter(&mask)
+                .map_err(CatalogError::table("read", self.root.join("trials")))?;
         }
-        if let Some(s) = filter.soil_state {
-            lf = lf.filter(col("soil_state").eq(lit(s.as_str())));
-        }
-        lf.select(columns)
-            .collect()
-            .map_err(CatalogError::table("read", self.root.join("trials")))
+        Ok(df)
     }
 }
 

@@ -1135,3 +1135,75 @@ fn point_specs_of_loaded_runs_resolve_to_the_batch_toml_wheels_at_the_measured_p
     };
     assert_eq!(with_speed.point_spec().unwrap().speed_m_s, 0.02);
 }
+
+#[test]
+fn filters_that_match_nothing_list_the_values_present() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    ingest_batch(root, &batch("b1", "v"), &IngestSettings::default()).unwrap();
+    let reader = CatalogReader::open(root).unwrap();
+    let f = |wheel: Option<&str>, soil_state: Option<SoilState>| TrialsFilter {
+        wheel: wheel.map(String::from),
+        soil_state,
+        ..Default::default()
+    };
+    let e = reader.trials_matching(&f(Some("lc"), None)).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "no trial has wheel \"lc\" (the selected trials have: LC, SD)"
+    );
+    // Each filter is checked on what the earlier ones left: SD runs are natural... and loose.
+    let e = reader
+        .trials_matching(&f(Some("LC"), Some(SoilState::Loose)))
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "no trial has soil_state \"loose\" (the selected trials have: natural)"
+    );
+    assert_eq!(
+        reader
+            .trials_matching(&f(Some("SD"), Some(SoilState::Loose)))
+            .unwrap()
+            .height(),
+        2
+    );
+    // The plain query still gives an empty table.
+    assert_eq!(reader.trials(&f(Some("lc"), None)).unwrap().height(), 0);
+}
+
+#[test]
+fn remove_commits_a_manifest_without_the_batches_then_deletes_their_parts() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("cat");
+    for name in ["a", "b", "c"] {
+        ingest_batch(&root, &batch(name, "v"), &IngestSettings::default()).unwrap();
+    }
+    let before = read_manifest(&root).unwrap();
+    let mut w = CatalogWriter::open(&root).unwrap();
+    let e = w.remove(&["b".into(), "zz".into()]).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "no batch \"zz\" in the catalog (it holds: a, b, c)"
+    );
+    assert_eq!(read_manifest(&root).unwrap(), before);
+    let removed = w.remove(&["c".into(), "a".into()]).unwrap();
+    drop(w);
+    let names: Vec<&str> = removed.iter().map(|b| b.name.as_str()).collect();
+    assert_eq!(names, ["a", "c"]);
+    let after = read_manifest(&root).unwrap();
+    assert_eq!(after.batches, vec![before.batch("b").unwrap().clone()]);
+    // Their parts and partition folders are gone; b's are untouched.
+    let files = tree(&root);
+    assert!(
+        files
+            .iter()
+            .all(|p| !p.contains("batch=a") && !p.contains("batch=c")),
+        "{files:?}"
+    );
+    for (_, part) in before.batch("b").unwrap().tables.parts() {
+        assert!(root.join(&part.path).is_file());
+    }
+    assert!(!root.join(STAGING_DIR).exists());
+    let data = CatalogReader::open(&root).unwrap().load(&[]).unwrap();
+    assert_eq!(data.trials, batch("b", "v").trials);
+}
