@@ -5,7 +5,7 @@
 //! wheel-shape factor × lug factor, for sinkage, torque and rolling resistance. In log space
 //! each quantity's factor is linear in its coefficients:
 //!
-//! ln(factor) = level[state] + Σ slip_i·s^i + Σ shape_i·κ^i + Σ lug_i·ℓ_i,
+//! `ln(factor) = level[state] + Σ slip_i·s^i + Σ shape_i·κ^i + Σ lug_i·ℓ_i`,
 //!
 //! with s the slip (so the slip factor is 1 at s = 0: the level carries the constant),
 //! κ = (r − r_edge)/r the crown of a drum (0 on a cylinder), and ℓ the lug terms
@@ -63,8 +63,8 @@ impl std::fmt::Display for Quantity {
     }
 }
 
-/// One quantity's correction factor: ln(factor) = level[state] + slip·[s, s², ...] +
-/// shape·[κ, κ², ...] + lug·[`lug_terms`]. Empty lists (the default) contribute nothing.
+/// One quantity's correction factor: `ln(factor) = level[state] + slip·[s, s², ...] +
+/// shape·[κ, κ², ...] + lug·lug_terms` (see [`lug_terms`]). Empty lists (the default) contribute nothing.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CorrectionFactor {

@@ -1,19 +1,36 @@
 //! soilbin-model: the physics of a rigid wheel in lunar soil simulant.
 //!
 //! - [`Soil`] (Bekker pressure-sinkage, Mohr-Coulomb and Janosi-Hanamoto shear) and [`Stress`]
-//!   (Wong-Reece stress distribution), validated once from [`SoilParams`] / [`StressParams`].
-//! - [`Wheel`] and [`OperatingPoint`], validated once.
-//! - [`Effect`]s: named, composable modifiers (`slip_sinkage`, `lug`, `wheel_shape`, `speed`).
-//! - [`Model`]: soil + stress + effects; [`Model::solve`] balances the vertical load and returns a
-//!   [`Solve`] status with a [`Prediction`].
-//! - [`bekker`]: closed forms; [`spec`]: the model file.
+//!   (Wong-Reece stress distribution, with the optional exit angle θ2 = (b0 + b1·s)·θ1),
+//!   validated once from [`SoilParams`] / [`StressParams`]; φ is kept in degrees as given, so
+//!   a model file round-trips exactly.
+//! - [`Wheel`] and [`OperatingPoint`], validated once; [`WheelSpec`] (a batch's wheel table)
+//!   and [`PointSpec`] (one table row: wheel, soil state, load, slip, speed) resolve through
+//!   the same rule, refusals naming the field ([`PointError`]).
+//! - [`Effect`]s: named, composable modifiers applied inside the one solver: `slip_sinkage`,
+//!   `lug`, `wheel_shape`, `speed`, `bulldozing` (passive earth pressure on the soil wedge ahead
+//!   of the rim, drawbar pull only) and `load_sinkage` (n + β·ln(W/W_ref)). Each [`EffectId`]
+//!   has an explanation, the quantities it acts on ([`EffectId::acts_on`]), whether a
+//!   [`Design`] of runs can identify it ([`EffectId::identifiable`]), and a fit's starting
+//!   value ([`EffectId::default_effect`]).
+//! - [`Model`]: soil + stress + effects; [`Model::solve`] (or [`Model::solve_from`], warm
+//!   started) balances the vertical load and returns a [`Solve`] status with a [`Prediction`].
+//! - The parameter-vector view for fits: [`Model::parameters`] (names, values and the bounds
+//!   the constructors enforce, [`Param`]), [`Model::constraints`] (linear rows such as
+//!   `0 <= a0 + a1 <= 1`, [`LinearConstraint`]), [`Model::with_parameters`] (values in →
+//!   validated model out), and [`Model::sensitivities`]: ∂(sinkage, drawbar pull, torque)/∂param
+//!   by implicit differentiation through the load balance ([`sensitivity`]).
+//! - [`corrections`]: the laboratory's multiplicative correction factors (file form and
+//!   evaluation; corrected drawbar pull = T_c/r − RR_c).
+//! - [`bekker`]: closed forms; [`spec`]: the model file (shared stress and effects, per-state
+//!   overrides in `states`, optional `corrections`, the `fit` record).
 //!
 //! Conventions: SI units throughout; θ is measured from the bottom dead centre toward the front;
 //! drawbar pull is positive forward; slip s = 1 − v/(rω). This crate does no I/O.
 
 pub mod bekker;
 pub mod corrections;
-mod design;
+pub mod design;
 pub mod effects;
 mod error;
 pub mod fit_record;
@@ -38,8 +55,9 @@ pub use params::{Bounds, LinearConstraint, Param};
 pub use sensitivity::{Sensitivity, SensitivityError};
 pub use soil::{Soil, SoilParams, SoilState, Stress, StressParams};
 pub use solver::{
-    ARC_NODES, Forces, Job, LOAD_TOLERANCE, MAX_ITERATIONS, Model, Prediction, Profile, Solve,
-    StaticSinkage, WIDTH_NODES, rolling_resistance_n, solve_batch, tractive_efficiency,
+    ARC_NODES, FINAL_STEP_BELOW, Forces, Job, LOAD_TOLERANCE, MAX_ITERATIONS, Model, Prediction,
+    Profile, Solve, StaticSinkage, WIDTH_NODES, rolling_resistance_n, solve_batch,
+    tractive_efficiency,
 };
 pub use spec::{ModelFile, ModelSet, PointError, PointSpec, SpecError, StateSpec, WheelSpec};
 pub use wheel::{Lugs, OperatingPoint, ShapeKind, Wheel};

@@ -853,3 +853,45 @@ mod point_tests {
         }
     }
 }
+
+#[cfg(test)]
+mod example_tests {
+    use super::*;
+    use crate::solver::Solve;
+
+    /// The shipped example with every part of the file form builds, solves on all four wheel
+    /// kinds, and its per-state and correction sections take effect.
+    #[test]
+    fn the_full_example_model_file_builds_and_solves() {
+        let text = include_str!("../../../datasets/predict/lunar-model-full.json");
+        let set = serde_json::from_str::<ModelFile>(text)
+            .unwrap()
+            .build()
+            .unwrap();
+        let natural = set.get(SoilState::Natural).unwrap();
+        let loose = set.get(SoilState::Loose).unwrap();
+        assert_eq!(natural.effect_list().len(), 6);
+        assert_eq!(loose.stress().b0(), -0.1);
+        assert_eq!(natural.stress().b0(), 0.0);
+        let corrections = set.corrections().unwrap();
+        let lugs = Some(Lugs::new(16, 0.01, 0.003).unwrap());
+        for wheel in [
+            Wheel::cylinder(0.15, 0.11).unwrap(),
+            Wheel::new(0.15, 0.11, ShapeKind::Cylinder, None, lugs).unwrap(),
+            Wheel::new(0.15, 0.11, ShapeKind::Drum, Some(0.135), None).unwrap(),
+            Wheel::new(0.15, 0.11, ShapeKind::Drum, Some(0.135), lugs).unwrap(),
+        ] {
+            for (state, m) in [(SoilState::Natural, natural), (SoilState::Loose, loose)] {
+                let pt = OperatingPoint::new(60.0, 0.3, 0.02).unwrap();
+                let Solve::Converged(p) = m.solve(&wheel, &pt) else {
+                    panic!("{state}: no convergence")
+                };
+                let c = corrections.apply(state, &wheel, &pt, &p);
+                assert!(
+                    c.sinkage_m > p.sinkage_m,
+                    "{state}: every sinkage level is > 0 here"
+                );
+            }
+        }
+    }
+}
