@@ -82,14 +82,16 @@ fn derivative<E>(
     };
     match (plus, minus) {
         (Ok(p), Ok(m)) => Ok(combine(p, m, m, 1.0, -1.0, 0.0, 2.0 * h)),
-        (Ok(p), Err(_)) => {
-            let p2 = eval(2.0 * h)?;
-            Ok(combine(base(), p, p2, -3.0, 4.0, -1.0, 2.0 * h))
-        }
-        (Err(_), Ok(m)) => {
-            let m2 = eval(-2.0 * h)?;
-            Ok(combine(base(), m, m2, 3.0, -4.0, 1.0, 2.0 * h))
-        }
+        // One-sided; first order where even the second step is refused (a range narrower
+        // than 2h).
+        (Ok(p), Err(_)) => Ok(match eval(2.0 * h) {
+            Ok(p2) => combine(base(), p, p2, -3.0, 4.0, -1.0, 2.0 * h),
+            Err(_) => combine(base(), p, p, -1.0, 1.0, 0.0, h),
+        }),
+        (Err(_), Ok(m)) => Ok(match eval(-2.0 * h) {
+            Ok(m2) => combine(base(), m, m2, 3.0, -4.0, 1.0, 2.0 * h),
+            Err(_) => combine(base(), m, m, 1.0, -1.0, 0.0, h),
+        }),
         (Err(e), Err(_)) => Err(e),
     }
 }
@@ -109,6 +111,21 @@ impl Model {
         let base = *solve
             .converged()
             .ok_or(SensitivityError::NotConverged(solve))?;
+        self.sensitivities_at(wheel, point, &base, names)
+    }
+
+    /// [`Model::sensitivities`] at an already converged prediction of this model at this point
+    /// (e.g. from a warm-started [`Model::solve_from`]), without solving again. The derivatives
+    /// are taken at `base.sinkage_m`; a prediction of another model or point gives derivatives
+    /// of a state that is not in balance.
+    pub fn sensitivities_at(
+        &self,
+        wheel: &Wheel,
+        point: &OperatingPoint,
+        base: &Prediction,
+        names: &[&str],
+    ) -> Result<Sensitivity, SensitivityError> {
+        let base = *base;
         let params = self.parameters();
         let z = base.sinkage_m;
         let at_z = || triple(&self.forces(wheel, point, z));
@@ -126,7 +143,7 @@ impl Model {
             at_z,
             hz,
         )
-        .map_err(|()| SensitivityError::NotConverged(solve))?;
+        .map_err(|()| SensitivityError::NotConverged(Solve::IterationLimit(base)))?;
         let mut out = Sensitivity {
             base,
             d_sinkage_m: Vec::with_capacity(names.len()),

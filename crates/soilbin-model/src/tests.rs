@@ -936,6 +936,14 @@ mod sensitivities {
             warm.evaluations,
             cold.evaluations
         );
+        // Sensitivities at the warm prediction equal those of a cold solve to the solve's
+        // tolerance.
+        let names = ["a0", "n", "lug.thrust"];
+        let a = model.sensitivities(&wheel, &pt, &names).unwrap();
+        let b = model.sensitivities_at(&wheel, &pt, &warm, &names).unwrap();
+        for i in 0..names.len() {
+            assert!((a.d_drawbar_n[i] - b.d_drawbar_n[i]).abs() < 1e-6 * a.d_drawbar_n[i].abs());
+        }
         assert_eq!(
             model.solve_from(&wheel, &pt, f64::NAN),
             model.solve(&wheel, &pt)
