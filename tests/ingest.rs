@@ -619,14 +619,28 @@ fn readers_never_see_a_half_written_state_while_writers_replace() {
     assert_eq!(parts, 8);
 }
 
-/// A missing batch folder is refused naming batch.toml, and the OS reason is said once: the CLI
-/// does not repeat a cause that the library's message already quotes.
+/// A missing batch folder is refused as such (not as a missing batch.toml), a folder without
+/// batch.toml naming batch.toml, and the OS reason is said once: the CLI does not repeat a
+/// cause that the library's message already quotes.
 #[test]
 fn a_missing_batch_folder_is_refused_saying_the_reason_once() {
     let tmp = tempfile::tempdir().unwrap();
     let missing = tmp.path().join("no-such-batch");
     let cat = tmp.path().join("cat");
     let out = soilbin(&[&"ingest", &missing, &"--catalog", &cat]);
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    assert_eq!(
+        err,
+        format!(
+            "error: batch {} refused: batch folder {}: it does not exist\n",
+            missing.display(),
+            missing.display()
+        )
+    );
+    let empty = tmp.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let out = soilbin(&[&"ingest", &empty, &"--catalog", &cat]);
     assert!(!out.status.success());
     let err = text(&out.stderr);
     assert!(err.contains("batch.toml: cannot read"), "{err}");

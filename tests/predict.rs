@@ -293,9 +293,9 @@ fn refuses_bad_model_files_naming_the_place() {
     check_refusal(
         &row,
         Some(
-            r#"{"soils": {"natural": {"kc": 1400, "kphi": 820000, "n": 1.0, "c": 170, "phi_deg": 35, "K": 0.018}}, "stress": {"a0": 0.4, "a1": 0.3}, "effects": {"bulldozing": {}}}"#,
+            r#"{"soils": {"natural": {"kc": 1400, "kphi": 820000, "n": 1.0, "c": 170, "phi_deg": 35, "K": 0.018}}, "stress": {"a0": 0.4, "a1": 0.3}, "effects": {"bulldozer": {}}}"#,
         ),
-        "unknown field `bulldozing`",
+        "unknown field `bulldozer`",
     );
     check_refusal(
         &row,

@@ -240,9 +240,38 @@ fn filters_by_batch_wheel_and_soil_state() {
     let df = run(&["--batch", "2011-05-natural", "--wheel", "SC"]);
     assert_eq!(df.height(), expected);
     assert!(expected > 0);
-    let df = run(&["--wheel", "no-such-wheel"]);
-    assert_eq!(df.height(), 0);
-    assert_eq!(names(&df), COLUMNS);
+    // A filter that matches nothing is an error listing the values present, as --batch is.
+    for (flag, value, present) in [
+        ("--wheel", "no-such-wheel", "LC, LD, SC, SD"),
+        ("--wheel", "lc", "LC, LD, SC, SD"),
+    ] {
+        let out = soilbin(&[&"trials", &"--catalog", &catalog(), &flag, &value]);
+        assert!(!out.status.success());
+        assert!(out.stdout.is_empty());
+        assert_eq!(
+            String::from_utf8_lossy(&out.stderr),
+            format!(
+                "error: catalog {}: no trial has wheel {value:?} (the selected trials have: {present})\n",
+                catalog().display()
+            )
+        );
+    }
+    let out = soilbin(&[
+        &"trials",
+        &"--catalog",
+        &catalog(),
+        &"--batch",
+        &"2011-06-loose",
+        &"--soil-state",
+        &"natural",
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("no trial has soil_state \"natural\" (the selected trials have: loose)"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 
     let out = soilbin(&[
         &"trials",

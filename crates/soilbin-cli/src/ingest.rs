@@ -1,10 +1,10 @@
-//! `soilbin ingest` and `soilbin trials` (issue 3): flags → settings → soilbin_ingest.
+//! `soilbin ingest` and `soilbin trials`: flags → settings → soilbin_ingest.
 
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use soilbin_ingest::catalog::{
     BatchEntry, CatalogError, CatalogReader, CatalogWriter, IngestOutcome, IngestSettings,
-    TableFormat, TrialsFilter, write_table, write_table_file,
+    TableFormat, TrialsFilter, write_table,
 };
 use soilbin_model::SoilState;
 use std::io::{IsTerminal, Write};
@@ -13,16 +13,26 @@ use std::process::ExitCode;
 
 /// Flags of `soilbin ingest`.
 #[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Examples:\n  soilbin ingest --catalog catalog/ datasets/2011-05-natural datasets/2011-06-loose\n  soilbin ingest --check datasets/2011-05-natural"
+)]
 pub struct IngestArgs {
     /// Batch folders (each with a batch.toml).
     #[arg(required = true)]
     pub batches: Vec<PathBuf>,
-    /// Catalog folder.
-    #[arg(long)]
-    pub catalog: PathBuf,
+    /// Catalog folder (created if missing); not needed with --check.
+    #[arg(long, required_unless_present = "check")]
+    pub catalog: Option<PathBuf>,
     /// Replace a batch of the same name with different content.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "check")]
     pub replace: bool,
+    /// Read and validate each batch whole and extract the steady state, write nothing, and
+    /// print the per-file quality table.
+    #[arg(long)]
+    pub check: bool,
+    /// After ingesting, print the per-file quality table too.
+    #[arg(long)]
+    pub verbose: bool,
 }
 
 /// Flags of `soilbin trials`.
@@ -49,9 +59,12 @@ pub struct TrialsArgs {
 #[derive(Debug)]
 struct IngestPlan {
     batches: Vec<PathBuf>,
-    catalog: PathBuf,
+    /// `None`: `--check`, nothing is written.
+    catalog: Option<PathBuf>,
     settings: IngestSettings,
     progress: bool,
+    /// Print the quality table of each batch.
+    table: bool,
 }
 
 /// `soilbin trials`, resolved.
@@ -65,11 +78,12 @@ struct TrialsPlan {
 pub fn run_ingest(args: IngestArgs) -> anyhow::Result<ExitCode> {
     let plan = IngestPlan {
         batches: args.batches,
-        catalog: args.catalog,
+        catalog: if args.check { None } else { args.catalog },
         settings: IngestSettings {
             replace: args.replace,
         },
         progress: std::io::stderr().is_terminal(),
+        table: args.check || args.verbose,
     };
     let bar = if plan.progress {
         let bar = ProgressBar::new(plan.batches.len() as u64);
@@ -100,22 +114,45 @@ pub fn run_ingest(args: IngestArgs) -> anyhow::Result<ExitCode> {
     }
     if plan.batches.len() > 1 {
         eprintln!(
-            "error: {} of {} batches refused ({}); the others were ingested",
+            "error: {} of {} batches refused ({}); the others were {}",
             refused.len(),
             plan.batches.len(),
-            refused.join(", ")
+            refused.join(", "),
+            if plan.catalog.is_some() {
+                "ingested"
+            } else {
+                "valid"
+            }
         );
     }
     Ok(ExitCode::FAILURE)
 }
 
-/// Reads and validates one batch whole, then commits it: an invalid file refuses the batch
-/// before the catalog is opened.
+/// Reads and validates one batch whole, then commits it (unless `--check`): an invalid file
+/// refuses the batch before the catalog is opened.
 fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<String> {
     let batch = soilbin_ingest::read_batch(dir)
         .with_context(|| format!("batch {} refused", dir.display()))?;
-    let mut writer = CatalogWriter::open(&plan.catalog)
-        .with_context(|| format!("catalog {}", plan.catalog.display()))?;
+    let mut out = String::new();
+    for w in batch.warnings() {
+        out.push_str(&format!("warning: batch {}: {w}\n", dir.display()));
+    }
+    if plan.table {
+        out.push_str(&quality_table(&batch));
+    }
+    let Some(catalog) = &plan.catalog else {
+        out.push_str(&format!(
+            "checked {}: batch {:?} is valid: {} runs, {} plate tests, {} shear tests; nothing written",
+            dir.display(),
+            batch.name,
+            batch.trials.len(),
+            batch.plate_tests.len(),
+            batch.shear_tests.len()
+        ));
+        return Ok(out);
+    };
+    let mut writer =
+        CatalogWriter::open(catalog).with_context(|| format!("catalog {}", catalog.display()))?;
     let outcome = match writer.ingest(&batch, &plan.settings) {
         Ok(o) => o,
         Err(e @ CatalogError::BatchChanged { .. }) => {
@@ -129,12 +166,12 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<String> {
                 format!(
                     "batch {}: cannot commit to catalog {}",
                     dir.display(),
-                    plan.catalog.display()
+                    catalog.display()
                 )
             });
         }
     };
-    Ok(match &outcome {
+    out.push_str(&match &outcome {
         IngestOutcome::Added(e) => format!("ingested {}: {}", e.name, counts(e)),
         IngestOutcome::Replaced { entry, changes } => format!(
             "replaced {} ({}): {}",
@@ -151,7 +188,79 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<String> {
             e.name,
             e.files.len()
         ),
-    })
+    });
+    Ok(out)
+}
+
+/// The per-file quality table of a batch: runs, samples kept, rows dropped (empty cells),
+/// spikes removed, the steady window and the measured against the commanded slip.
+fn quality_table(batch: &soilbin_ingest::IngestedBatch) -> String {
+    let fmt =
+        |v: Option<f64>, d: usize| v.map_or_else(|| String::from("-"), |v| format!("{v:.d$}"));
+    let mut rows: Vec<[String; 8]> = Vec::new();
+    let mut files: Vec<&str> = Vec::new();
+    for t in &batch.trials {
+        if !files.contains(&t.file.as_str()) {
+            files.push(&t.file);
+        }
+    }
+    for f in files {
+        let runs: Vec<_> = batch.trials.iter().filter(|t| t.file == f).collect();
+        let sum =
+            |g: fn(&soilbin_ingest::TrialSummary) -> u64| runs.iter().map(|t| g(t)).sum::<u64>();
+        let one = runs.len() == 1;
+        let t = runs[0];
+        let window = match (t.steady_start_s, t.steady_end_s) {
+            (Some(a), Some(b)) if one => format!("{a:.2}-{b:.2}"),
+            _ => String::from("-"),
+        };
+        let slip = |v: Option<f64>| if one { fmt(v, 3) } else { String::from("-") };
+        rows.push([
+            f.to_string(),
+            runs.len().to_string(),
+            sum(|t| t.samples).to_string(),
+            sum(|t| t.dropped_rows).to_string(),
+            sum(|t| t.spikes_removed).to_string(),
+            window,
+            slip(t.slip_set),
+            slip(t.slip),
+        ]);
+    }
+    let header = [
+        "file",
+        "runs",
+        "samples",
+        "dropped_rows",
+        "spikes_removed",
+        "steady_window_s",
+        "slip_set",
+        "slip",
+    ];
+    let mut width = header.map(str::len);
+    for r in &rows {
+        for (w, c) in width.iter_mut().zip(r) {
+            *w = (*w).max(c.chars().count());
+        }
+    }
+    let mut out = format!("batch {:?} ({}):\n", batch.name, batch.source_dir.display());
+    let line = |cells: &[&str], out: &mut String| {
+        let mut s = String::from("  ");
+        for (i, (c, w)) in cells.iter().zip(width).enumerate() {
+            // Numbers right-aligned, the file name left-aligned.
+            if i == 0 {
+                s.push_str(&format!("{c:<w$}  "));
+            } else {
+                s.push_str(&format!("{c:>w$}  "));
+            }
+        }
+        out.push_str(s.trim_end());
+        out.push('\n');
+    };
+    line(&header, &mut out);
+    for r in &rows {
+        line(&r.iter().map(String::as_str).collect::<Vec<_>>(), &mut out);
+    }
+    out
 }
 
 fn counts(e: &BatchEntry) -> String {
@@ -189,12 +298,15 @@ pub fn run_trials(args: TrialsArgs) -> anyhow::Result<ExitCode> {
     let reader = CatalogReader::open(&plan.catalog)
         .with_context(|| format!("catalog {}", plan.catalog.display()))?;
     let mut df = reader
-        .trials(&plan.filter)
+        .trials_matching(&plan.filter)
         .with_context(|| format!("catalog {}", plan.catalog.display()))?;
     drop(reader);
     match &plan.out {
-        Some((path, _)) => {
-            write_table_file(&mut df, path)?;
+        Some((path, format)) => {
+            crate::output::write_atomic(path, |w| {
+                write_table(&mut df, *format, w, path)?;
+                Ok(())
+            })?;
             eprintln!("wrote {} trials to {}", df.height(), path.display());
         }
         None => {

@@ -6,7 +6,9 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+mod batches;
 mod ingest;
+mod output;
 mod predict;
 mod simulate;
 
@@ -26,6 +28,10 @@ enum Command {
     Ingest(ingest::IngestArgs),
     /// List the trials of a catalog.
     Trials(ingest::TrialsArgs),
+    /// List the batches of a catalog.
+    Batches(batches::BatchesArgs),
+    /// Remove batches from a catalog.
+    Remove(batches::RemoveArgs),
     /// Write a synthetic batch in the laboratory's formats.
     Simulate(simulate::Args),
 }
@@ -36,6 +42,8 @@ fn main() -> ExitCode {
         Command::Predict(a) => predict::run(a),
         Command::Ingest(a) => ingest::run_ingest(a),
         Command::Trials(a) => ingest::run_trials(a),
+        Command::Batches(a) => batches::run_batches(a),
+        Command::Remove(a) => batches::run_remove(a),
         Command::Simulate(a) => simulate::run(a),
     };
     match result {

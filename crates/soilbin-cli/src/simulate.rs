@@ -1,4 +1,5 @@
-//! `soilbin simulate` (issue 4): parse the flags, resolve the seed, call soilbin-sim.
+//! `soilbin simulate`: parse the flags, resolve the seed and check every output path, call
+//! soilbin-sim, write.
 
 use anyhow::Context;
 use std::path::PathBuf;
@@ -33,9 +34,14 @@ struct Settings {
 fn resolve(args: Args) -> anyhow::Result<Settings> {
     let campaign = soilbin_sim::Campaign::from_path(&args.config)?;
     let seed = args.seed.or(campaign.seed).unwrap_or(0);
+    // Every output is checked before anything is written: a truth that cannot be written must
+    // not leave a written batch behind.
     if let Some(truth) = &args.truth {
         // The truth must never be delivered with the batch it describes.
-        let (t, o) = (resolved(truth)?, resolved(&args.out)?);
+        let (t, o) = (
+            crate::output::resolved(truth)?,
+            crate::output::resolved(&args.out)?,
+        );
         if t.starts_with(&o) {
             anyhow::bail!(
                 "--truth {} is inside the batch folder {}: expected a path outside it (the truth is kept out of the batch)",
@@ -43,6 +49,9 @@ fn resolve(args: Args) -> anyhow::Result<Settings> {
                 args.out.display()
             );
         }
+    }
+    if let Some(truth) = &args.truth {
+        crate::output::check_output("--truth", truth)?;
     }
     Ok(Settings {
         campaign,
@@ -59,7 +68,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .write(&s.out)
         .with_context(|| format!("writing the batch to {}", s.out.display()))?;
     if let Some(path) = &s.truth {
-        batch.write_truth(path)?;
+        let json = batch.truth_json();
+        crate::output::write_atomic(path, |w| Ok(w.write_all(json.as_bytes())?))
+            .context("writing the truth (--truth)")?;
     }
     let t = batch.truth();
     eprintln!(
@@ -72,49 +83,4 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         s.seed
     );
     Ok(ExitCode::SUCCESS)
-}
-
-/// `path` as the file system will resolve it, whether or not it exists yet: its deepest existing
-/// ancestor canonicalized (links and `..` resolved; a dangling link followed by hand), the rest
-/// appended with `.` and `..` applied (they name no link, since nothing there exists).
-fn resolved(path: &std::path::Path) -> std::io::Result<PathBuf> {
-    resolved_within(path, 0)
-}
-
-fn resolved_within(path: &std::path::Path, depth: u32) -> std::io::Result<PathBuf> {
-    let abs = std::path::absolute(path)?;
-    let mut base = abs.as_path();
-    let mut rest = Vec::new();
-    // symlink_metadata: a dangling link exists as a link.
-    while base.symlink_metadata().is_err() {
-        match (base.parent(), base.file_name()) {
-            (Some(parent), Some(name)) => {
-                rest.push(name.to_os_string());
-                base = parent;
-            }
-            // A path ending in `..`: step up without a name.
-            (Some(parent), None) => {
-                rest.push("..".into());
-                base = parent;
-            }
-            (None, _) => break,
-        }
-    }
-    let mut out = match std::fs::canonicalize(base) {
-        Ok(p) => p,
-        Err(_) if base.is_symlink() && depth < 40 => {
-            let to = std::fs::read_link(base)?;
-            let to = base.parent().map_or(to.clone(), |p| p.join(&to));
-            resolved_within(&to, depth + 1)?
-        }
-        Err(e) => return Err(e),
-    };
-    for part in rest.iter().rev() {
-        if part == ".." {
-            out.pop();
-        } else if part != "." {
-            out.push(part);
-        }
-    }
-    Ok(out)
 }

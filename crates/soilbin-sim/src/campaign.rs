@@ -517,7 +517,7 @@ impl Campaign {
     /// Parse a campaign from TOML text: syntax errors and unknown keys come with their line and
     /// column; the values are then checked with [`Campaign::validate`].
     pub fn from_toml_str(text: &str) -> Result<Campaign, SimError> {
-        let c: Campaign = toml::from_str(text).map_err(|e| SimError::Parse(e.to_string()))?;
+        let c: Campaign = toml::from_str(text).map_err(|e| SimError::parse(text, e))?;
         c.validate()?;
         Ok(c)
     }
@@ -528,10 +528,7 @@ impl Campaign {
             path: path.to_path_buf(),
             source,
         })?;
-        Campaign::from_toml_str(&text).map_err(|e| match e {
-            SimError::Parse(m) => SimError::Parse(format!("{}: {m}", path.display())),
-            other => other,
-        })
+        Campaign::from_toml_str(&text).map_err(|e| e.in_file(path))
     }
 
     /// Check every value; refusals name the key.

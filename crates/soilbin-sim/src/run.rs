@@ -1,7 +1,7 @@
 //! One run: its draws (soil, rig error), its steady state from the model, and its log.
 
 use crate::campaign::{Campaign, LogFormat, Plan, PlannedRun, SpikeChannel};
-use crate::error::SimError;
+use crate::error::{RunFailure, SimError};
 use crate::rng::{Domain, Rng};
 use crate::truth::RunTruth;
 use crate::write::{log_header, log_row};
@@ -37,16 +37,16 @@ pub(crate) fn simulate_run(
     run: &PlannedRun,
     seed: u64,
 ) -> Result<SimulatedRun, SimError> {
-    let fail = |message: String| SimError::Run {
+    let fail = |failure: RunFailure| SimError::Run {
         trial_id: run.trial_id.clone(),
-        message,
+        failure: Box::new(failure),
     };
     let pw = &plan.wheels[run.wheel];
     let wheel = &pw.wheel;
     let nominal = plan
         .soils
         .get(&run.state)
-        .ok_or_else(|| fail(format!("no soil state {}", run.state)))?
+        .ok_or_else(|| fail(RunFailure::NoSoilState(run.state)))?
         .params();
 
     // Draws of the set-up: soil, actual slip and speed.
@@ -65,16 +65,16 @@ pub(crate) fn simulate_run(
         slip,
         speed_mm_s / 1000.0,
     )
-    .map_err(|e| fail(format!("truth forms: {e}")))?;
-    let soil = Soil::new(formed.soil).map_err(|e| fail(format!("the run's soil: {e}")))?;
-    let model = Model::new(soil, plan.stress, formed.effects)
-        .map_err(|e| fail(format!("the run's model: {e}")))?;
+    .map_err(|e| fail(RunFailure::TruthForms(e)))?;
+    let soil = Soil::new(formed.soil).map_err(|e| fail(RunFailure::Soil(e)))?;
+    let model =
+        Model::new(soil, plan.stress, formed.effects).map_err(|e| fail(RunFailure::Model(e)))?;
     let point = OperatingPoint::new(run.load_n, slip, speed_mm_s / 1000.0)
-        .map_err(|e| fail(format!("operating point: {e}")))?;
+        .map_err(|e| fail(RunFailure::OperatingPoint(e)))?;
     let solve = model.solve(&formed.wheel, &point);
     let p = *solve
         .converged()
-        .ok_or_else(|| fail(format!("the model gives no steady state: {solve}")))?;
+        .ok_or_else(|| fail(RunFailure::NoSteadyState(solve)))?;
     // The pre-roll: the wheel standing still under its load, from the same model (a drum's
     // crown is integrated when the truth has wheel_shape on).
     // Standing still the slip is zero: the forms' laws at s = 0.
@@ -86,17 +86,13 @@ pub(crate) fn simulate_run(
         0.0,
         speed_mm_s / 1000.0,
     )
-    .map_err(|e| fail(format!("truth forms: {e}")))?;
+    .map_err(|e| fail(RunFailure::TruthForms(e)))?;
     let still_model = Soil::new(still.soil)
         .and_then(|soil| Model::new(soil, plan.stress, still.effects))
-        .map_err(|e| fail(format!("the run's model at rest: {e}")))?;
+        .map_err(|e| fail(RunFailure::ModelAtRest(e)))?;
     let z0 = match still_model.static_sinkage(&still.wheel, &point) {
         StaticSinkage::Converged { sinkage_m } => sinkage_m,
-        other => {
-            return Err(fail(format!(
-                "the model gives no static sinkage: {other:?}"
-            )));
-        }
+        other => return Err(fail(RunFailure::NoStaticSinkage(other))),
     };
 
     // The log.

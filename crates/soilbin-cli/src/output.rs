@@ -1,0 +1,175 @@
+//! The one way the CLI replaces a file: a temporary file beside it, written, flushed and
+//! fsynced, renamed over the target, then the folder fsynced. A reader sees the old file or the
+//! new one, never a part; after a crash the new file is either wholly there or not at all.
+//!
+//! Every command that writes a file goes through [`write_atomic`] (libraries write to an
+//! `impl Write`); errors name the file the user asked for, never the temporary name.
+//! [`check_output`] checks a path before anything is written, so that a command with several
+//! outputs refuses a bad one before writing the others.
+
+use anyhow::{Context, Result, bail};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// The folder `path` is written into (`.` for a bare file name).
+fn folder_of(path: &Path) -> &Path {
+    path.parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+}
+
+/// An I/O error without the path some libraries put into its text (the temporary file's).
+fn plain(e: &std::io::Error) -> std::io::Error {
+    match e.raw_os_error() {
+        Some(code) => std::io::Error::from_raw_os_error(code),
+        None => std::io::Error::new(e.kind(), e.kind().to_string()),
+    }
+}
+
+/// Refuses an output path that cannot be written: its folder missing or not a folder, or the
+/// path itself a folder. `what` names the flag in the message (e.g. `--truth`).
+pub(crate) fn check_output(what: &str, path: &Path) -> Result<()> {
+    let dir = folder_of(path);
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) => bail!(
+            "{what} {}: {} is a file, not a folder",
+            path.display(),
+            dir.display()
+        ),
+        Err(_) => bail!(
+            "{what} {}: the folder {} does not exist: expected an existing folder",
+            path.display(),
+            dir.display()
+        ),
+    }
+    if path.is_dir() {
+        bail!(
+            "{what} {}: it is a folder: expected a file name",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// Writes `path` atomically with what `write` produces (see the module documentation).
+pub(crate) fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> Result<()>,
+) -> Result<()> {
+    let dir = folder_of(path);
+    let fail =
+        |e: &std::io::Error| anyhow::anyhow!("cannot write {}: {}", path.display(), plain(e));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let prefix = format!(".{name}.");
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(".tmp");
+    // A temporary file is private (0600); an output is an ordinary file (0666 less the umask).
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let tmp = builder.tempfile_in(dir).map_err(|e| fail(&e))?;
+    {
+        let mut w = BufWriter::new(tmp.as_file());
+        write(&mut w).with_context(|| format!("cannot write {}", path.display()))?;
+        w.flush().map_err(|e| fail(&e))?;
+    }
+    tmp.as_file().sync_all().map_err(|e| fail(&e))?;
+    tmp.persist(path).map_err(|e| fail(&e.error))?;
+    File::open(dir)
+        .and_then(|d| d.sync_all())
+        .map_err(|e| fail(&e))?;
+    Ok(())
+}
+
+/// `path` as the file system will resolve it, whether or not it exists yet: its deepest existing
+/// ancestor canonicalized (links and `..` resolved; a dangling link followed by hand), the rest
+/// appended with `.` and `..` applied (they name no link, since nothing there exists).
+pub(crate) fn resolved(path: &std::path::Path) -> std::io::Result<PathBuf> {
+    resolved_within(path, 0)
+}
+
+fn resolved_within(path: &std::path::Path, depth: u32) -> std::io::Result<PathBuf> {
+    let abs = std::path::absolute(path)?;
+    let mut base = abs.as_path();
+    let mut rest = Vec::new();
+    // symlink_metadata: a dangling link exists as a link.
+    while base.symlink_metadata().is_err() {
+        match (base.parent(), base.file_name()) {
+            (Some(parent), Some(name)) => {
+                rest.push(name.to_os_string());
+                base = parent;
+            }
+            // A path ending in `..`: step up without a name.
+            (Some(parent), None) => {
+                rest.push("..".into());
+                base = parent;
+            }
+            (None, _) => break,
+        }
+    }
+    let mut out = match std::fs::canonicalize(base) {
+        Ok(p) => p,
+        Err(_) if base.is_symlink() && depth < 40 => {
+            let to = std::fs::read_link(base)?;
+            let to = base.parent().map_or(to.clone(), |p| p.join(&to));
+            resolved_within(&to, depth + 1)?
+        }
+        Err(e) => return Err(e),
+    };
+    for part in rest.iter().rev() {
+        if part == ".." {
+            out.pop();
+        } else if part != "." {
+            out.push(part);
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn replaces_whole_and_names_the_target_not_the_temporary_file() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("x.csv");
+        std::fs::write(&out, "old").unwrap();
+        write_atomic(&out, |w: &mut dyn Write| Ok(w.write_all(b"new")?)).unwrap();
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), "new");
+        // A failing writer leaves the old file and no temporary file.
+        std::fs::write(&out, "old").unwrap();
+        let e = write_atomic(&out, |_| bail!("the data ran out")).unwrap_err();
+        assert_eq!(
+            crate::render(&e),
+            format!("cannot write {}: the data ran out", out.display())
+        );
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), "old");
+        let names: Vec<_> = std::fs::read_dir(d.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, [std::ffi::OsString::from("x.csv")]);
+        // A folder that does not exist: the message names the file asked for only.
+        let missing = d.path().join("no/such/x.csv");
+        let e = crate::render(&write_atomic(&missing, |_| Ok(())).unwrap_err());
+        assert_eq!(
+            e,
+            format!(
+                "cannot write {}: No such file or directory (os error 2)",
+                missing.display()
+            )
+        );
+        assert!(!e.contains(".tmp"), "{e}");
+        let e = crate::render(&check_output("--truth", &missing).unwrap_err());
+        assert!(e.contains("does not exist"), "{e}");
+    }
+}
