@@ -424,8 +424,8 @@ fn bad_campaigns_are_refused_naming_the_place() {
         e.contains("unknown field `slipz`") && e.contains("line"),
         "{e}"
     );
-    let e = refusal(&good.replace("[effects.lug]", "[effects.bulldozing]"));
-    assert!(e.contains("unknown field `bulldozing`"), "{e}");
+    let e = refusal(&good.replace("[effects.lug]", "[effects.bulldozer]"));
+    assert!(e.contains("unknown field `bulldozer`"), "{e}");
     let e = refusal(&good.replace("slips = [0.1, 0.5]", "slips = [0.1, 1.5]"));
     assert_eq!(
         e,
