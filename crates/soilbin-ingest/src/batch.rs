@@ -2,8 +2,8 @@
 
 use crate::error::{IngestError, line_col};
 use crate::formats::{
-    self, HeaderValue, LogFormat, MetaField, PLATE_V1, ParsedTable, SHEAR_V1, SummaryRow,
-    run_samples,
+    self, FormatError, HeaderValue, LogFormat, MetaField, PLATE_V1, ParsedTable, SHEAR_V1,
+    SummaryRow, run_samples,
 };
 use crate::steady;
 use crate::{IngestedBatch, PlateTest, RawFile, RunSamples, ShearTest, SourceFormat, TrialSummary};
@@ -647,15 +647,16 @@ fn summary_trials(
     ids: &mut HashMap<String, String>,
 ) -> Result<Vec<TrialSummary>, IngestError> {
     // Every refusal names the cell by the column's position in this file.
-    let cell_err =
-        |row: &SummaryRow, name: &str, expected: String, found: String| IngestError::Cell {
+    let cell_err = |row: &SummaryRow, name: &str, expected: String, found: String| {
+        IngestError::Format(FormatError::Cell {
             file: file.to_string(),
             line: row.line,
             column: row.column(name),
             column_name: name.to_string(),
             expected,
             found,
-        };
+        })
+    };
     let check = |row: &SummaryRow,
                  name: &str,
                  v: Option<f64>,
@@ -822,7 +823,7 @@ pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
         }
     }
     let (mbytes, mraw) = read_raw(dir, MANIFEST, format!("the batch folder {}", dir.display()))?;
-    let text = std::str::from_utf8(&mbytes).map_err(|e| IngestError::NotUtf8 {
+    let text = std::str::from_utf8(&mbytes).map_err(|e| FormatError::NotUtf8 {
         file: MANIFEST.to_string(),
         line: line_col(
             &String::from_utf8_lossy(&mbytes[..e.valid_up_to()]),

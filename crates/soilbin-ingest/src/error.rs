@@ -1,45 +1,18 @@
 //! Typed refusals of the reading half: each names the file and, where it applies, the line
 //! and column (both 1-based; lines count header lines), what was found and what was expected.
 
+use soilbin_formats::FormatError;
 use soilbin_model::ModelError;
 
 /// Why a batch (or one of its files) is refused.
 #[derive(Debug, thiserror::Error)]
 pub enum IngestError {
-    /// A cell, a row or a header row that breaks the format.
+    /// A file that breaks its format: a cell, a row, the column row, a header line, no rows,
+    /// text that is not UTF-8 (the parser's refusal, with file, line and column).
     ///
     /// Display: `run-0002.csv:17:3 (column sinkage_m): expected a number, found "abc"`.
-    #[error("{file}:{line}:{column} (column {column_name}): expected {expected}, found {found}")]
-    Cell {
-        /// File, relative to the batch folder.
-        file: String,
-        /// 1-based line, counting header lines.
-        line: usize,
-        /// 1-based column.
-        column: usize,
-        /// Column name as the file (or its format) spells it.
-        column_name: String,
-        /// What the format requires there.
-        expected: String,
-        /// What is there (quoted text, or a description).
-        found: String,
-    },
-    /// A line-level problem that has no single column (e.g. a header line that is not `key: value`).
-    #[error("{file}:{line}: expected {expected}, found {found}")]
-    Line {
-        file: String,
-        line: usize,
-        expected: String,
-        found: String,
-    },
-    /// A file with no data rows.
-    #[error("{file}:{line}: empty file: expected {expected}")]
-    Empty {
-        file: String,
-        /// Line where data rows were expected.
-        line: usize,
-        expected: String,
-    },
+    #[error(transparent)]
+    Format(#[from] FormatError),
     /// batch.toml is not valid TOML, or does not have the manifest's shape.
     #[error("{file}:{line}:{column}: {message}")]
     Toml {
@@ -56,9 +29,6 @@ pub enum IngestError {
         #[source]
         source: std::io::Error,
     },
-    /// A file that is not UTF-8 text.
-    #[error("{file}:{line}: expected UTF-8 text, found invalid bytes")]
-    NotUtf8 { file: String, line: usize },
     /// An entry of batch.toml that is refused: unknown format, missing field, bad path, a file
     /// listed twice...
     ///
@@ -224,12 +194,9 @@ impl IngestError {
     /// itself is missing).
     pub fn file(&self) -> &str {
         match self {
-            IngestError::Cell { file, .. }
-            | IngestError::Line { file, .. }
-            | IngestError::Empty { file, .. }
-            | IngestError::Toml { file, .. }
+            IngestError::Format(e) => e.file(),
+            IngestError::Toml { file, .. }
             | IngestError::Io { file, .. }
-            | IngestError::NotUtf8 { file, .. }
             | IngestError::Manifest { file, .. }
             | IngestError::OutOfRange { file, .. }
             | IngestError::UnknownWheel { file, .. }

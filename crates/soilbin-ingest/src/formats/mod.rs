@@ -1,6 +1,6 @@
 //! The laboratory's formats, read: the tables and the one byte-level parser are
 //! `soilbin-formats` (shared with the simulator, which writes them); this module turns what the
-//! parser gives into ingest's types and errors.
+//! parser gives into ingest's types (its refusals are [`IngestError::Format`]).
 //!
 //! A new DAQ export is a new [`LogFormat`] table in soilbin-formats, not new parsing code.
 
@@ -18,49 +18,6 @@ use crate::IngestError;
 /// Parse `bytes` (the whole file) as `fmt`; `file` names the file in refusals.
 pub fn parse_table(file: &str, bytes: &[u8], fmt: &LogFormat) -> Result<ParsedTable, IngestError> {
     Ok(soilbin_formats::parse_table(file, bytes, fmt)?)
-}
-
-impl From<FormatError> for IngestError {
-    fn from(e: FormatError) -> Self {
-        match e {
-            FormatError::Cell {
-                file,
-                line,
-                column,
-                column_name,
-                expected,
-                found,
-            } => IngestError::Cell {
-                file,
-                line,
-                column,
-                column_name,
-                expected,
-                found,
-            },
-            FormatError::Line {
-                file,
-                line,
-                expected,
-                found,
-            } => IngestError::Line {
-                file,
-                line,
-                expected,
-                found,
-            },
-            FormatError::Empty {
-                file,
-                line,
-                expected,
-            } => IngestError::Empty {
-                file,
-                line,
-                expected,
-            },
-            FormatError::NotUtf8 { file, line } => IngestError::NotUtf8 { file, line },
-        }
-    }
 }
 
 /// A parsed log's channels as the run's samples (the slots are taken, leaving them empty); the
