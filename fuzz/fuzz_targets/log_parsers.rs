@@ -5,5 +5,5 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    soilbin_ingest::formats::fuzz_parsers(data);
+    soilbin_ingest::fuzz::fuzz_parsers(data);
 });
