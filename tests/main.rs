@@ -7,6 +7,7 @@
 mod ingest;
 mod ingest_accuracy;
 mod predict;
+mod report;
 mod schemas;
 mod simulate;
 mod trials;

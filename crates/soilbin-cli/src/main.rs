@@ -7,9 +7,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 mod batches;
+mod demo;
 mod ingest;
 mod output;
 mod predict;
+mod report;
 mod simulate;
 
 /// Single-wheel soil-bin experiments on lunar-rover wheels.
@@ -34,6 +36,10 @@ enum Command {
     Remove(batches::RemoveArgs),
     /// Write a synthetic batch in the laboratory's formats.
     Simulate(simulate::Args),
+    /// Write the report (PDF, HTML, SVG figures, summary.json) of a catalog's runs.
+    Report(report::Args),
+    /// Simulate a campaign, ingest it and report on it, printing each stage.
+    Demo(demo::Args),
 }
 
 fn main() -> ExitCode {
@@ -45,6 +51,8 @@ fn main() -> ExitCode {
         Command::Batches(a) => batches::run_batches(a),
         Command::Remove(a) => batches::run_remove(a),
         Command::Simulate(a) => simulate::run(a),
+        Command::Report(a) => report::run(a),
+        Command::Demo(a) => demo::run(a),
     };
     match result {
         Ok(code) => code,

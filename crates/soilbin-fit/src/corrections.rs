@@ -61,17 +61,25 @@ pub struct CorrectionFit {
     pub fit: ProblemFit,
 }
 
+/// Distinct vectors (to 1e-9) among `values`: sort, then count changes (n log n).
 fn distinct_count(values: impl Iterator<Item = Vec<f64>>) -> usize {
-    let mut seen: Vec<Vec<f64>> = Vec::new();
-    for v in values {
-        if !seen
-            .iter()
-            .any(|s| s.iter().zip(&v).all(|(a, b)| (a - b).abs() <= 1e-9))
-        {
-            seen.push(v);
+    let mut v: Vec<Vec<f64>> = values.collect();
+    let cmp = |a: &Vec<f64>, b: &Vec<f64>| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    };
+    v.sort_by(cmp);
+    let same = |a: &Vec<f64>, b: &Vec<f64>| a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-9);
+    let mut n = 0;
+    for i in 0..v.len() {
+        if i == 0 || !same(&v[i - 1], &v[i]) {
+            n += 1;
         }
     }
-    seen.len()
+    n
 }
 
 /// Fit the factor of one quantity.
