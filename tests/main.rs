@@ -4,6 +4,7 @@
 //!
 //! Run one command's tests with a filter, e.g. `cargo test --test cli ingest::`.
 
+mod catalog_commands;
 mod ingest;
 mod ingest_accuracy;
 mod predict;

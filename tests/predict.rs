@@ -358,3 +358,270 @@ fn unnamed_extra_columns_pass_through() {
     assert_eq!(&h[10..12], ["", ""]);
     assert_eq!(&rows[0][10..12], ["a", "b"]);
 }
+
+#[test]
+fn empty_cells_and_fractional_lug_counts_say_what_was_expected() {
+    let cases = [
+        (
+            format!("{HEADER}0.15,0.11,drum,,0,0,natural,60,0.2,15\n"),
+            "points.csv:2:4 (column edge_radius_m): expected the edge radius of a drum (m, less than radius_m), found an empty cell",
+        ),
+        (
+            format!("{HEADER}0.15,0.11,cylinder,0.15,16,,natural,60,0.2,15\n"),
+            "points.csv:2:6 (column lug_height_m): expected the lug height of a wheel with lug_count 16 (m), found an empty cell",
+        ),
+        (
+            format!("{HEADER}0.15,0.11,cylinder,0.15,2.5,0.01,natural,60,0.2,15\n"),
+            "points.csv:2:5 (column lug_count): expected a whole number of lugs (0 for a smooth wheel), found \"2.5\"",
+        ),
+    ];
+    for (points, expected) in cases {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("points.csv");
+        std::fs::write(&p, &points).unwrap();
+        let out = dir.path().join("pred.csv");
+        let run = predict(&root().join("datasets/predict/lunar-model.json"), &p, &out);
+        assert!(!run.ok);
+        // The whole message, so that no NaN, no 0 and no Rust parse error trails it.
+        assert_eq!(
+            run.stderr.trim_end(),
+            format!("error: {}/{expected}", dir.path().display())
+        );
+        assert!(!out.exists());
+    }
+}
+
+#[test]
+fn lug_thickness_is_read_when_given() {
+    // A thicker lug is a different wheel: the optional column reaches the model.
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("points.csv");
+    std::fs::write(
+        &p,
+        "radius_m,width_m,shape,edge_radius_m,lug_count,lug_height_m,lug_thickness_m,soil_state,load_N,slip,speed_mm_s\n\
+         0.15,0.11,cylinder,0.15,16,0.01,0.003,natural,60,0.3,15\n\
+         0.15,0.11,cylinder,0.15,16,0.01,-1,natural,60,0.3,15\n",
+    )
+    .unwrap();
+    let out = dir.path().join("pred.csv");
+    let run = predict(&root().join("datasets/predict/lunar-model.json"), &p, &out);
+    assert!(!run.ok);
+    assert!(
+        run.stderr
+            .contains("points.csv:3:7 (column lug_thickness_m): lug_thickness_m = -1"),
+        "{}",
+        run.stderr
+    );
+}
+
+#[test]
+fn out_equal_to_points_is_refused_and_the_points_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("points.csv");
+    let body = format!("{HEADER}0.15,0.11,cylinder,0.15,0,0,natural,60,0.2,15\n");
+    std::fs::write(&p, &body).unwrap();
+    let model = root().join("datasets/predict/lunar-model.json");
+    // The same file spelt another way is the same file.
+    let other_spelling = dir.path().join(".").join("sub/../points.csv");
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    for out in [p.clone(), other_spelling] {
+        let run = predict(&model, &p, &out);
+        assert!(!run.ok);
+        assert_eq!(
+            run.stderr.trim_end(),
+            format!(
+                "error: --out {} is the --points file: expected another file (the input would be overwritten)",
+                out.display()
+            )
+        );
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), body);
+    }
+    let run = predict(&model, &p, &model);
+    assert!(!run.ok);
+    assert!(run.stderr.contains("is the --model file"), "{}", run.stderr);
+}
+
+/// The example batches in a fresh catalog.
+fn catalog_of_examples(dir: &Path) -> PathBuf {
+    let cat = dir.join("cat");
+    let o = Command::new(env!("CARGO_BIN_EXE_soilbin"))
+        .arg("ingest")
+        .arg(root().join("datasets/2011-05-natural"))
+        .arg(root().join("datasets/2011-06-loose"))
+        .arg("--catalog")
+        .arg(&cat)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    cat
+}
+
+fn predict_catalog(model: &Path, cat: &Path, batches: &[&str], out: &Path) -> Run {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_soilbin"));
+    c.args(["predict", "--model"])
+        .arg(model)
+        .arg("--catalog")
+        .arg(cat)
+        .arg("--out")
+        .arg(out);
+    for b in batches {
+        c.args(["--batch", b]);
+    }
+    let o = c.output().unwrap();
+    Run {
+        ok: o.status.success(),
+        stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
+    }
+}
+
+#[test]
+fn catalog_mode_puts_measured_beside_predicted_for_every_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let cat = catalog_of_examples(dir.path());
+    let out = dir.path().join("pred.csv");
+    let model = root().join("datasets/predict/lunar-model.json");
+    let run = predict_catalog(&model, &cat, &["2011-05-natural"], &out);
+    assert!(run.ok, "{}", run.stderr);
+    let (h, rows) = read_csv(&out);
+    assert_eq!(
+        h,
+        [
+            "trial_id",
+            "batch",
+            "wheel",
+            "shape",
+            "radius_m",
+            "width_m",
+            "edge_radius_m",
+            "lug_count",
+            "lug_height_m",
+            "lug_thickness_m",
+            "soil_state",
+            "load_N",
+            "slip",
+            "speed_mm_s",
+            "measured_sinkage_m",
+            "measured_drawbar_N",
+            "measured_torque_Nm",
+            "measured_rolling_resistance_N",
+            "file",
+            "sinkage_m",
+            "drawbar_N",
+            "torque_Nm",
+            "efficiency",
+            "rolling_resistance_N",
+            "entry_angle_rad",
+            "theta_v_rad",
+            "status"
+        ]
+    );
+    // Cross-checked against the catalog read through the library and the model solved there.
+    let data = soilbin_ingest::catalog::CatalogReader::open(&cat)
+        .unwrap()
+        .load(&["2011-05-natural".to_string()])
+        .unwrap();
+    assert_eq!(rows.len(), data.trials.len());
+    assert_eq!(rows.len(), 48);
+    let file: soilbin_model::ModelFile =
+        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    let set = file.build().unwrap();
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let f = |row: &[String], name: &str| row[col(name)].parse::<f64>().unwrap();
+    for (row, t) in rows.iter().zip(&data.trials) {
+        assert_eq!(row[0], t.trial_id);
+        assert_eq!(row[1], "2011-05-natural");
+        assert_eq!(f(row, "load_N"), t.load_n);
+        assert_eq!(f(row, "slip"), t.slip.unwrap());
+        assert!((f(row, "speed_mm_s") - t.speed_m_s.unwrap() * 1e3).abs() < 1e-12);
+        assert_eq!(f(row, "measured_sinkage_m"), t.sinkage_m.unwrap());
+        assert_eq!(f(row, "measured_drawbar_N"), t.drawbar_n.unwrap());
+        assert_eq!(f(row, "measured_torque_Nm"), t.torque_nm.unwrap());
+        assert_eq!(
+            f(row, "measured_rolling_resistance_N"),
+            t.rolling_resistance_n.unwrap()
+        );
+        let (state, wheel, point) = t.point_spec().unwrap().resolve().unwrap();
+        match set.get(state).unwrap().solve(&wheel, &point) {
+            soilbin_model::Solve::Converged(p) => {
+                assert_eq!(row.last().unwrap(), "converged");
+                assert_eq!(f(row, "sinkage_m"), p.sinkage_m);
+                assert_eq!(f(row, "torque_Nm"), p.torque_nm);
+                assert_eq!(f(row, "drawbar_N"), p.drawbar_n);
+            }
+            other => assert_eq!(row.last().unwrap(), other.status()),
+        }
+    }
+    // An unknown batch: refused with the names present, nothing written.
+    let out2 = dir.path().join("pred2.csv");
+    let run = predict_catalog(&model, &cat, &["1999-x"], &out2);
+    assert!(!run.ok);
+    assert!(
+        run.stderr.contains(
+            "no batch \"1999-x\" in the catalog (it holds: 2011-05-natural, 2011-06-loose)"
+        ),
+        "{}",
+        run.stderr
+    );
+    assert!(!out2.exists());
+}
+
+#[test]
+fn a_model_with_corrections_adds_the_corrected_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let cat = catalog_of_examples(dir.path());
+    let out = dir.path().join("pred.csv");
+    let model = root().join("datasets/predict/lunar-model-full.json");
+    let run = predict_catalog(&model, &cat, &[], &out);
+    assert!(run.ok, "{}", run.stderr);
+    let (h, rows) = read_csv(&out);
+    let n = h.len();
+    assert_eq!(
+        h[n - 5..],
+        [
+            "sinkage_corrected_m",
+            "torque_corrected_Nm",
+            "rolling_resistance_corrected_N",
+            "drawbar_corrected_N",
+            "status"
+        ]
+    );
+    let file: soilbin_model::ModelFile =
+        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    let set = file.build().unwrap();
+    let corrections = set.corrections().unwrap();
+    let data = soilbin_ingest::catalog::CatalogReader::open(&cat)
+        .unwrap()
+        .load(&[])
+        .unwrap();
+    assert_eq!(rows.len(), data.trials.len());
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let mut converged = 0;
+    for (row, t) in rows.iter().zip(&data.trials) {
+        let (state, wheel, point) = t.point_spec().unwrap().resolve().unwrap();
+        let soilbin_model::Solve::Converged(p) = set.get(state).unwrap().solve(&wheel, &point)
+        else {
+            assert_eq!(row[col("sinkage_corrected_m")], "");
+            continue;
+        };
+        converged += 1;
+        let c = corrections.apply(state, &wheel, &point, &p);
+        let f = |name: &str| row[col(name)].parse::<f64>().unwrap();
+        assert_eq!(f("sinkage_corrected_m"), c.sinkage_m);
+        assert_eq!(f("torque_corrected_Nm"), c.torque_nm);
+        assert_eq!(f("rolling_resistance_corrected_N"), c.rolling_resistance_n);
+        assert_eq!(f("drawbar_corrected_N"), c.drawbar_n);
+        // The factors do something: a corrected value is not the classical one.
+        assert_ne!(c.sinkage_m, p.sinkage_m);
+        // Drawbar pull keeps its definition: T_c/r − RR_c.
+        assert!(
+            (c.drawbar_n - (c.torque_nm / wheel.radius_m() - c.rolling_resistance_n)).abs() < 1e-9
+        );
+    }
+    assert!(converged > 40, "{converged}");
+    // The points mode gets them too.
+    let pred = dir.path().join("points-pred.csv");
+    let run = predict(&model, &root().join("datasets/predict/points.csv"), &pred);
+    assert!(run.ok, "{}", run.stderr);
+    let (h, _) = read_csv(&pred);
+    assert!(h.iter().any(|c| c == "drawbar_corrected_N"));
+}

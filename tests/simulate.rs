@@ -408,3 +408,27 @@ fn simulated_batches_pass_ingest_and_give_back_the_truth() {
         );
     }
 }
+
+#[test]
+fn a_truth_path_in_a_missing_folder_is_refused_before_anything_is_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("batch");
+    let truth = tmp.path().join("missing-folder/t.json");
+    let o = simulate(&campaign("smoke.toml"), &out, Some(&truth), None);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        err.trim_end(),
+        format!(
+            "error: --truth {}: the folder {} does not exist: expected an existing folder",
+            truth.display(),
+            tmp.path().join("missing-folder").display()
+        )
+    );
+    assert!(
+        !out.exists(),
+        "a batch was written although the truth cannot be"
+    );
+    let left: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().collect();
+    assert!(left.is_empty(), "{left:?}");
+}

@@ -19,12 +19,15 @@ fn folder_of(path: &Path) -> &Path {
         .unwrap_or(Path::new("."))
 }
 
-/// An I/O error without the path some libraries put into its text (the temporary file's).
+/// An I/O error without the path some libraries put into its text (tempfile appends
+/// ` at path "<temporary file>"`): the OS error's own words.
 fn plain(e: &std::io::Error) -> std::io::Error {
-    match e.raw_os_error() {
-        Some(code) => std::io::Error::from_raw_os_error(code),
-        None => std::io::Error::new(e.kind(), e.kind().to_string()),
+    if let Some(code) = e.raw_os_error() {
+        return std::io::Error::from_raw_os_error(code);
     }
+    let text = e.get_ref().map_or_else(|| e.to_string(), ToString::to_string);
+    let text = text.find(" at path ").map_or(text.as_str(), |i| &text[..i]);
+    std::io::Error::new(e.kind(), text.to_string())
 }
 
 /// Refuses an output path that cannot be written: its folder missing or not a folder, or the
