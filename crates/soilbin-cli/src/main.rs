@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 mod batches;
 mod demo;
+mod fit;
 mod ingest;
 mod output;
 mod predict;
@@ -34,6 +35,8 @@ enum Command {
     Batches(batches::BatchesArgs),
     /// Remove batches from a catalog.
     Remove(batches::RemoveArgs),
+    /// Fit soil parameters, stress calibration, effects and correction factors to a catalog.
+    Fit(fit::Args),
     /// Write a synthetic batch in the laboratory's formats.
     Simulate(simulate::Args),
     /// Write the report (PDF, HTML, SVG figures, summary.json) of a catalog's runs.
@@ -50,6 +53,7 @@ fn main() -> ExitCode {
         Command::Trials(a) => ingest::run_trials(a),
         Command::Batches(a) => batches::run_batches(a),
         Command::Remove(a) => batches::run_remove(a),
+        Command::Fit(a) => fit::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Report(a) => report::run(a),
         Command::Demo(a) => demo::run(a),

@@ -530,3 +530,57 @@ fn ill_posed_designs_give_clear_messages() {
         Err(FitError::UnknownEffect(s)) if s == "wobble"
     ));
 }
+
+#[test]
+fn given_soil_parameters_are_used_when_tests_are_missing_and_reported_beside_fitted_ones() {
+    let c = campaign(
+        "",
+        &design("[\"SC\"]", "[40.0, 80.0]", "[0.1, 0.3]", "[20.0]"),
+    );
+    let batch = simulate(&c, 2).unwrap();
+    let mut inp = input(&c, &batch, 0.01, 2);
+    // Loose: given only (its tests removed); natural: tests and given values.
+    inp.plate_tests.retain(|p| p.state == SoilState::Natural);
+    inp.shear_tests.retain(|p| p.state == SoilState::Natural);
+    let loose = truth_soil(&c, SoilState::Loose);
+    let natural_given = soilbin_model::SoilParams {
+        n: 0.9,
+        ..truth_soil(&c, SoilState::Natural)
+    };
+    inp.given = vec![
+        (SoilState::Loose, loose),
+        (SoilState::Natural, natural_given),
+    ];
+    let opts = FitOptions {
+        effects: EffectsChoice::None,
+        sensitivity_samples: 20,
+        ..FitOptions::default()
+    };
+    let out = fit_all(&inp, &opts).unwrap();
+    let rec = out.record().unwrap();
+    let src = |s: &str| rec.soils.iter().find(|x| x.soil_state == s).unwrap();
+    assert_eq!(src("loose").source, "given");
+    assert_eq!(src("loose").used, loose);
+    assert_eq!(src("natural").source, "fitted_beside_given");
+    let plate = rec
+        .problems
+        .iter()
+        .find(|p| p.problem == "plate.natural")
+        .unwrap();
+    let n = plate.estimates.iter().find(|e| e.name == "n").unwrap();
+    assert_eq!(n.given, Some(0.9));
+    assert!(
+        (n.value - 1.0).abs() < 0.03,
+        "the fitted value is used: {}",
+        n.value
+    );
+    assert_eq!(src("natural").used.n, n.value);
+    assert!(!rec.problems.iter().any(|p| p.problem == "plate.loose"));
+    assert!(
+        rec.warnings
+            .iter()
+            .any(|w| w.contains("'loose': no plate tests"))
+    );
+    // The model file carries the given loose soil exactly.
+    assert_eq!(out.model_file.soils["loose"], loose);
+}

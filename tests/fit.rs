@@ -1,0 +1,372 @@
+//! End-to-end tests of `soilbin fit`: simulate a campaign, ingest it, fit the catalog, and use
+//! the fit file with `soilbin predict`.
+
+#![allow(clippy::unwrap_used)] // test helpers outside #[test] fns
+
+use soilbin_model::{ModelFile, OperatingPoint, SoilState};
+use std::path::Path;
+use std::process::Command;
+
+struct Run {
+    ok: bool,
+    stdout: String,
+    stderr: String,
+}
+
+fn soilbin(args: &[&str]) -> Run {
+    let o = Command::new(env!("CARGO_BIN_EXE_soilbin"))
+        .args(args)
+        .output()
+        .expect("run soilbin");
+    Run {
+        ok: o.status.success(),
+        stdout: String::from_utf8_lossy(&o.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
+    }
+}
+
+/// 2 wheels × 2 soil states × 2 loads × 4 slips, all effects in the truth, soil tests for both
+/// states; short, coarse logs so the test stays fast.
+const CAMPAIGN: &str = r#"
+campaign = "fit-e2e"
+soil = "JLU-2a"
+date = "2011-05-14"
+
+[stress]
+a0 = 0.4
+a1 = 0.3
+
+[effects.slip_sinkage]
+n1 = 0.4
+
+[effects.lug]
+lambda = 0.5
+thrust = 0.3
+
+[[wheel]]
+id = "SC"
+name = "smooth cylinder"
+shape = "cylinder"
+radius_m = 0.15
+width_m = 0.11
+
+[[wheel]]
+id = "LD"
+name = "lugged drum"
+shape = "drum"
+radius_m = 0.15
+width_m = 0.11
+edge_radius_m = 0.135
+lug_count = 16
+lug_height_m = 0.01
+lug_thickness_m = 0.003
+
+[soil_states.natural.parameters]
+kc = 1400.0
+kphi = 820000.0
+n = 1.0
+c = 170.0
+phi_deg = 35.0
+K = 0.018
+
+[soil_states.natural.plate_tests]
+widths_m = [0.03, 0.05]
+points = 30
+
+[soil_states.natural.shear_tests]
+normal_stresses_Pa = [1000.0, 4000.0, 8000.0]
+points = 40
+
+[soil_states.loose.parameters]
+kc = 1000.0
+kphi = 520000.0
+n = 1.1
+c = 110.0
+phi_deg = 32.0
+K = 0.022
+
+[soil_states.loose.plate_tests]
+widths_m = [0.03, 0.05]
+points = 30
+
+[soil_states.loose.shear_tests]
+normal_stresses_Pa = [1000.0, 4000.0, 8000.0]
+points = 40
+
+[design]
+loads_N = [40.0, 80.0]
+slips = [0.1, 0.25, 0.4, 0.6]
+speeds_mm_s = [20.0]
+travel_m = 0.3
+pre_roll_s = 0.5
+sample_rate_Hz = 50
+"#;
+
+/// Simulate and ingest the campaign into `dir/cat`; returns the catalog path.
+fn catalog(dir: &Path, campaign: &str) -> std::path::PathBuf {
+    let cfg = dir.join("campaign.toml");
+    std::fs::write(&cfg, campaign).unwrap();
+    let batch = dir.join("batch");
+    let r = soilbin(&[
+        "simulate",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        batch.to_str().unwrap(),
+        "--seed",
+        "5",
+    ]);
+    assert!(r.ok, "simulate: {}", r.stderr);
+    let cat = dir.join("cat");
+    let r = soilbin(&[
+        "ingest",
+        batch.to_str().unwrap(),
+        "--catalog",
+        cat.to_str().unwrap(),
+    ]);
+    assert!(r.ok, "ingest: {}", r.stderr);
+    cat
+}
+
+#[test]
+fn fits_a_catalog_and_predict_reproduces_the_corrected_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let cat = catalog(dir.path(), CAMPAIGN);
+    let before = dir_listing(&cat);
+    let fit = dir.path().join("fit.json");
+    let r = soilbin(&[
+        "fit",
+        "--catalog",
+        cat.to_str().unwrap(),
+        "--effects",
+        "none",
+        "--bootstrap",
+        "5",
+        "--seed",
+        "3",
+        "--out",
+        fit.to_str().unwrap(),
+    ]);
+    assert!(r.ok, "fit: {}\n{}", r.stderr, r.stdout);
+    // The catalog is only read.
+    assert_eq!(dir_listing(&cat), before);
+    assert!(r.stdout.contains("error table"), "{}", r.stdout);
+    assert!(r.stdout.contains("[plate.natural]"), "{}", r.stdout);
+    assert!(r.stdout.contains("[corrections.sinkage]"), "{}", r.stdout);
+
+    let text = std::fs::read_to_string(&fit).unwrap();
+    let file: ModelFile = serde_json::from_str(&text).unwrap();
+    let set = file.build().unwrap();
+    let rec = file.fit.as_ref().unwrap();
+    assert_eq!(rec.batches, ["fit-e2e"]);
+    assert_eq!(rec.bootstrap_samples, Some(5));
+    for state in ["natural", "loose"] {
+        let so = rec.soils.iter().find(|s| s.soil_state == state).unwrap();
+        // The simulator keeps the true parameters out of batch.toml when it writes soil tests.
+        assert_eq!(so.source, "fitted");
+        let plate = rec
+            .problems
+            .iter()
+            .find(|p| p.problem == format!("plate.{state}"))
+            .unwrap();
+        let n = plate.estimates.iter().find(|e| e.name == "n").unwrap();
+        let truth = if state == "natural" { 1.0 } else { 1.1 };
+        assert!((n.value - truth).abs() < 0.03, "{state}: n = {}", n.value);
+        assert_eq!(n.given, None);
+    }
+    let cal = rec
+        .problems
+        .iter()
+        .find(|p| p.problem == "calibration")
+        .unwrap();
+    assert!(cal.estimates.iter().all(|e| e.bootstrap_ci95.is_some()));
+    assert_eq!(
+        rec.error_tables.len(),
+        2 * 2 * 4,
+        "wheels × states × quantities"
+    );
+    assert_eq!(
+        rec.sensitivity.len(),
+        4,
+        "2 states × sinkage, rolling resistance"
+    );
+
+    // Points file of every catalog run; predict with the fit file.
+    let trials = dir.path().join("trials.csv");
+    let r = soilbin(&[
+        "trials",
+        "--catalog",
+        cat.to_str().unwrap(),
+        "--out",
+        trials.to_str().unwrap(),
+    ]);
+    assert!(r.ok, "trials: {}", r.stderr);
+    let mut rd = csv::Reader::from_path(&trials).unwrap();
+    let h: Vec<String> = rd.headers().unwrap().iter().map(String::from).collect();
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let points = dir.path().join("points.csv");
+    let mut w = csv::Writer::from_path(&points).unwrap();
+    w.write_record([
+        "radius_m",
+        "width_m",
+        "shape",
+        "edge_radius_m",
+        "lug_count",
+        "lug_height_m",
+        "soil_state",
+        "load_N",
+        "slip",
+        "speed_mm_s",
+    ])
+    .unwrap();
+    let mut specs = Vec::new();
+    for rec in rd.records() {
+        let rec = rec.unwrap();
+        let g = |n: &str| rec[col(n)].to_string();
+        w.write_record([
+            g("radius_m"),
+            g("width_m"),
+            g("shape"),
+            g("edge_radius_m"),
+            g("lug_count"),
+            g("lug_height_m"),
+            g("soil_state"),
+            g("load_N"),
+            g("slip"),
+            g("speed_mm_s"),
+        ])
+        .unwrap();
+        specs.push(rec);
+    }
+    w.flush().unwrap();
+    drop(w);
+    let pred = dir.path().join("pred.csv");
+    let r = soilbin(&[
+        "predict",
+        "--model",
+        fit.to_str().unwrap(),
+        "--points",
+        points.to_str().unwrap(),
+        "--out",
+        pred.to_str().unwrap(),
+    ]);
+    assert!(r.ok, "predict: {}", r.stderr);
+
+    // The fit's own corrected predictions (soilbin-fit's path: predict_runs + tables::corrected)
+    // equal predict's corrected columns.
+    let mut rd = csv::Reader::from_path(&pred).unwrap();
+    let ph: Vec<String> = rd.headers().unwrap().iter().map(String::from).collect();
+    let pcol = |name: &str| {
+        ph.iter()
+            .position(|c| c == name)
+            .unwrap_or_else(|| panic!("PRED.csv has no {name} column: {ph:?}"))
+    };
+    let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
+    let mut runs = Vec::new();
+    for row in &rows {
+        let f = |n: &str| row[pcol(n)].parse::<f64>().unwrap();
+        let shape: soilbin_model::ShapeKind = row[pcol("shape")].parse().unwrap();
+        let lugs = (f("lug_count") > 0.0).then(|| {
+            soilbin_model::Lugs::new(f("lug_count") as u32, f("lug_height_m"), 0.0).unwrap()
+        });
+        let wheel = soilbin_model::Wheel::new(
+            f("radius_m"),
+            f("width_m"),
+            shape,
+            Some(f("edge_radius_m")),
+            lugs,
+        )
+        .unwrap();
+        let state: SoilState = row[pcol("soil_state")].parse().unwrap();
+        runs.push(soilbin_fit::RunData {
+            trial_id: String::new(),
+            condition: String::new(),
+            wheel_id: String::new(),
+            wheel,
+            state,
+            point: OperatingPoint::new(f("load_N"), f("slip"), f("speed_mm_s") / 1000.0).unwrap(),
+            sinkage_m: None,
+            drawbar_n: None,
+            torque_nm: None,
+        });
+    }
+    let models = soilbin_fit::StateModels(
+        set.states()
+            .map(|s| (s, set.get(s).unwrap().clone()))
+            .collect(),
+    );
+    let solves = soilbin_fit::predict_runs(&runs, &models);
+    let own = soilbin_fit::tables::corrected(&runs, &solves, set.corrections().unwrap());
+    for (i, row) in rows.iter().enumerate() {
+        let q = own[i].unwrap();
+        for (k, name) in [
+            (0, "sinkage_corrected_m"),
+            (1, "rolling_resistance_corrected_N"),
+            (2, "drawbar_corrected_N"),
+            (3, "torque_corrected_Nm"),
+        ] {
+            let v: f64 = row[pcol(name)].parse().unwrap();
+            assert!(
+                (v - q[k]).abs() <= 1e-9 * q[k].abs().max(1e-6),
+                "row {i} {name}: predict {v} vs fit {}",
+                q[k]
+            );
+        }
+    }
+}
+
+fn dir_listing(p: &Path) -> Vec<(String, u64)> {
+    let mut out = Vec::new();
+    let mut stack = vec![p.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let e = e.unwrap();
+            let m = e.metadata().unwrap();
+            if m.is_dir() {
+                stack.push(e.path());
+            } else {
+                out.push((e.path().display().to_string(), m.len()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn refuses_one_plate_width_and_unknown_effects_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let one_width = CAMPAIGN.replacen("widths_m = [0.03, 0.05]", "widths_m = [0.03]", 1);
+    let cat = catalog(dir.path(), &one_width);
+    let fit = dir.path().join("fit.json");
+    let r = soilbin(&[
+        "fit",
+        "--catalog",
+        cat.to_str().unwrap(),
+        "--out",
+        fit.to_str().unwrap(),
+    ]);
+    assert!(!r.ok);
+    assert!(
+        r.stderr
+            .contains("soil state 'natural': the plate tests have one plate width only (0.03 m)"),
+        "{}",
+        r.stderr
+    );
+    assert!(!fit.exists(), "nothing written on a refusal");
+    let r = soilbin(&[
+        "fit",
+        "--catalog",
+        cat.to_str().unwrap(),
+        "--effects",
+        "lug,wobble",
+        "--out",
+        fit.to_str().unwrap(),
+    ]);
+    assert!(!r.ok);
+    assert!(
+        r.stderr.contains("effect 'wobble' is not an effect id"),
+        "{}",
+        r.stderr
+    );
+}
