@@ -55,6 +55,14 @@ pub fn render(input: &ReportInput) -> Result<Report, ReportError> {
     })
 }
 
+/// Parse an SVG the way the PDF writer does (DejaVu fonts, sans-serif = DejaVu Sans); returns
+/// its size in px. For checking written figures.
+pub fn parse_svg(svg: &str) -> Result<(f32, f32), ReportError> {
+    let tree = usvg::Tree::from_str(svg, &pdf::svg_options())
+        .map_err(|e| ReportError::Svg(String::new(), e.to_string()))?;
+    Ok((tree.size().width(), tree.size().height()))
+}
+
 /// JSON Schemas of the files this crate writes: (file name in schemas/, schema).
 pub fn json_schemas() -> Vec<(&'static str, schemars::Schema)> {
     vec![("report-summary.schema.json", schemars::schema_for!(Summary))]

@@ -46,21 +46,16 @@ pub fn parse_figure(f: &Figure, opts: &usvg::Options) -> Result<usvg::Tree, Repo
     usvg::Tree::from_str(&f.svg, opts).map_err(|e| ReportError::Svg(f.id.clone(), e.to_string()))
 }
 
-/// Text widths measured by laying the text out with usvg (the same fonts as the PDF).
+/// Text widths from per-character advances measured once by laying text out with usvg (the
+/// same DejaVu fonts as the PDF). Kerning is ignored; the tables leave padding for it.
 struct Measure {
     opts: usvg::Options<'static>,
-    cache: HashMap<(String, bool), f32>,
+    /// Advance per 100 pt of each (character, bold).
+    cache: HashMap<(char, bool), f32>,
 }
 
 impl Measure {
-    /// Width in pt of `text` at `size` pt.
-    fn width(&mut self, text: &str, size: f32, bold: bool) -> f32 {
-        if text.is_empty() {
-            return 0.0;
-        }
-        if let Some(w) = self.cache.get(&(text.to_string(), bold)) {
-            return w * size / 100.0;
-        }
+    fn right_edge(&self, text: &str, bold: bool) -> Option<f32> {
         let esc = text
             .replace('&', "&amp;")
             .replace('<', "&lt;")
@@ -70,14 +65,32 @@ impl Measure {
              <text x='0' y='150' font-family='DejaVu Sans' font-size='100'{}>{esc}</text></svg>",
             if bold { " font-weight='bold'" } else { "" }
         );
-        // Fall back to a generous estimate if the layout fails (it does not with DejaVu).
-        let w = usvg::Tree::from_str(&svg, &self.opts)
+        usvg::Tree::from_str(&svg, &self.opts)
             .ok()
             .map(|t| t.root().abs_bounding_box().right())
             .filter(|w| w.is_finite() && *w > 0.0)
-            .unwrap_or(text.chars().count() as f32 * 62.0);
-        self.cache.insert((text.to_string(), bold), w);
-        w * size / 100.0
+    }
+
+    /// Advance of `c` at 100 pt: right edge of "|c|" minus that of "||" (inside the bars, so
+    /// SVG whitespace handling keeps a space).
+    fn advance(&mut self, c: char, bold: bool) -> f32 {
+        if let Some(w) = self.cache.get(&(c, bold)) {
+            return *w;
+        }
+        let bar = self.right_edge("||", bold);
+        let with = self.right_edge(&format!("|{c}|"), bold);
+        // Fall back to a generous estimate if the layout fails (it does not with DejaVu).
+        let w = match (with, bar) {
+            (Some(a), Some(b)) if a >= b => a - b,
+            _ => 62.0,
+        };
+        self.cache.insert((c, bold), w);
+        w
+    }
+
+    /// Width in pt of `text` at `size` pt.
+    fn width(&mut self, text: &str, size: f32, bold: bool) -> f32 {
+        text.chars().map(|c| self.advance(c, bold)).sum::<f32>() * size / 100.0
     }
 }
 

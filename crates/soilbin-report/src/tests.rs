@@ -504,3 +504,14 @@ fn the_error_table_is_computed_from_the_runs() {
     assert!((r.corrected_mean.expect("mean") - (0.02 + (1.0 - 0.98 / 1.02)) / 2.0).abs() < 1e-12);
     assert_eq!(r.runs, 12);
 }
+
+/// `SOILBIN_REPORT_DUMP=DIR cargo test -p soilbin-report schema_dump` writes this crate's schemas.
+#[test]
+fn schema_dump() {
+    if let Ok(dir) = std::env::var("SOILBIN_REPORT_DUMP") {
+        for (name, schema) in json_schemas() {
+            let text = serde_json::to_string_pretty(&schema).expect("schema") + "\n";
+            std::fs::write(format!("{dir}/{name}"), text).expect("write");
+        }
+    }
+}

@@ -1,0 +1,334 @@
+//! End-to-end tests of `soilbin report` and `soilbin demo`, and the staleness check of the
+//! committed example in reports/example (the report of the example batches in datasets/).
+//! Regenerate the example with `SOILBIN_BLESS=1 cargo test --test cli report::`.
+//!
+//! The PDF checks need poppler-utils (pdfinfo, pdftotext); without them they fail and say so.
+
+#![allow(clippy::unwrap_used)] // test helpers outside #[test] fns
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
+}
+
+struct Run {
+    ok: bool,
+    stdout: String,
+    stderr: String,
+}
+
+/// Run soilbin from the repository root (so paths in the report are relative to it).
+fn soilbin(args: &[&str]) -> Run {
+    let o = Command::new(env!("CARGO_BIN_EXE_soilbin"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .expect("run soilbin");
+    Run {
+        ok: o.status.success(),
+        stdout: String::from_utf8_lossy(&o.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
+    }
+}
+
+fn poppler(tool: &str, args: &[&str]) -> String {
+    let out = Command::new(tool).args(args).output().unwrap_or_else(|e| {
+        panic!("cannot run {tool} ({e}): install poppler-utils (apt-get install -y poppler-utils)")
+    });
+    assert!(
+        out.status.success(),
+        "{tool} {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn pages(pdf: &Path) -> usize {
+    poppler("pdfinfo", &[pdf.to_str().unwrap()])
+        .lines()
+        .find_map(|l| l.strip_prefix("Pages:"))
+        .and_then(|v| v.trim().parse().ok())
+        .expect("pdfinfo gives Pages")
+}
+
+/// Checks every report folder must pass: pages, text layer, SVGs, HTML, summary.
+fn check_report(dir: &Path) -> serde_json::Value {
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let pdf = dir.join("report.pdf");
+    let n = pages(&pdf);
+    assert_eq!(
+        n as u64,
+        summary["pages"].as_u64().unwrap(),
+        "pages of report.pdf vs summary.json"
+    );
+    let text = poppler("pdftotext", &[pdf.to_str().unwrap(), "-"]);
+    for h in [
+        "Wheel",
+        "Soil",
+        "Quantity",
+        "Runs",
+        "Classical mean",
+        "Classical worst",
+        "Corrected mean",
+        "Corrected worst",
+    ] {
+        assert!(
+            text.contains(h),
+            "PDF text lacks the error-table header {h:?}"
+        );
+    }
+    assert!(text.contains("Error table") && text.contains("Provenance"));
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(
+        !html.contains("<script") && !html.contains("<link"),
+        "report.html loads nothing"
+    );
+    let figures = summary["figures"].as_array().unwrap();
+    assert!(!figures.is_empty());
+    let mut on_disk: Vec<String> = std::fs::read_dir(dir.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    on_disk.sort();
+    let mut listed: Vec<String> = figures
+        .iter()
+        .map(|f| {
+            f["file"]
+                .as_str()
+                .unwrap()
+                .trim_start_matches("figures/")
+                .to_string()
+        })
+        .collect();
+    listed.sort();
+    assert_eq!(on_disk, listed, "figures/ holds exactly the listed figures");
+    for f in figures {
+        let title = f["title"].as_str().unwrap();
+        let svg = std::fs::read_to_string(dir.join(f["file"].as_str().unwrap())).unwrap();
+        let (w, h) = soilbin_report::parse_svg(&svg).unwrap_or_else(|e| panic!("{title}: {e}"));
+        assert!(w >= 400.0 && h >= 200.0, "{title}: {w} x {h}");
+        assert!(
+            text.contains(title),
+            "PDF text lacks the figure title {title:?}"
+        );
+        let page = f["page"].as_u64().unwrap().to_string();
+        let on_page = poppler(
+            "pdftotext",
+            &["-f", &page, "-l", &page, pdf.to_str().unwrap(), "-"],
+        );
+        assert!(on_page.contains(title), "{title:?} is not on page {page}");
+        assert!(
+            html.contains(svg.trim()),
+            "report.html does not embed {title:?}"
+        );
+    }
+    summary
+}
+
+fn ingest(catalog: &Path) {
+    let run = soilbin(&[
+        "ingest",
+        "datasets/2011-05-natural",
+        "datasets/2011-06-loose",
+        "--catalog",
+        catalog.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+}
+
+#[test]
+fn report_of_the_example_batches_is_complete_and_the_committed_example_is_fresh() {
+    let tmp = tempfile::tempdir().unwrap();
+    let catalog = tmp.path().join("catalog");
+    let out = tmp.path().join("report");
+    ingest(&catalog);
+    let run = soilbin(&[
+        "report",
+        "--catalog",
+        catalog.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    assert!(run.stdout.contains("report: 60 runs"), "{}", run.stdout);
+    let summary = check_report(&out);
+    assert_eq!(summary["runs"], 60);
+    let batches: Vec<&str> = summary["batches"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(batches, ["2011-05-natural", "2011-06-loose"]);
+    // The classical predictions exist for every run: the error table has both soil states.
+    let rows = summary["error_table"].as_array().unwrap();
+    assert!(
+        rows.iter().any(|r| r["soil_state"] == "loose")
+            && rows.iter().any(|r| r["soil_state"] == "natural")
+    );
+    assert!(
+        rows.iter().all(|r| r["classical_mean"].is_number()),
+        "{rows:?}"
+    );
+    // Without --discovery the report says the section is left out.
+    assert_eq!(summary["discovery_included"], false);
+    let text = poppler(
+        "pdftotext",
+        &[out.join("report.pdf").to_str().unwrap(), "-"],
+    );
+    assert!(text.contains("No discovery was given"));
+
+    // The committed example is what this code writes now.
+    let example = root().join("reports/example");
+    if std::env::var_os("SOILBIN_BLESS").is_some() {
+        let _ = std::fs::remove_dir_all(&example);
+        std::fs::create_dir_all(example.join("figures")).unwrap();
+        for f in ["report.pdf", "report.html", "summary.json"] {
+            std::fs::copy(out.join(f), example.join(f)).unwrap();
+        }
+        for e in std::fs::read_dir(out.join("figures")).unwrap() {
+            let e = e.unwrap();
+            std::fs::copy(e.path(), example.join("figures").join(e.file_name())).unwrap();
+        }
+        return;
+    }
+    let stale = |what: &str| -> String {
+        format!(
+            "reports/example/{what} is stale: regenerate with SOILBIN_BLESS=1 cargo test --test cli report::"
+        )
+    };
+    let fresh = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    let committed = std::fs::read_to_string(example.join("summary.json")).unwrap_or_default();
+    assert!(committed == fresh, "{}", stale("summary.json"));
+    let mut committed_figs: Vec<String> = std::fs::read_dir(example.join("figures"))
+        .map(|d| {
+            d.map(|e| e.unwrap().file_name().into_string().unwrap())
+                .collect()
+        })
+        .unwrap_or_default();
+    committed_figs.sort();
+    let mut figs: Vec<String> = std::fs::read_dir(out.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    figs.sort();
+    assert_eq!(committed_figs, figs, "{}", stale("figures/"));
+    for f in figs {
+        let a = std::fs::read(out.join("figures").join(&f)).unwrap();
+        let b = std::fs::read(example.join("figures").join(&f)).unwrap();
+        assert!(a == b, "{}", stale(&format!("figures/{f}")));
+    }
+}
+
+#[test]
+fn report_of_one_batch_leaves_the_other_out() {
+    let tmp = tempfile::tempdir().unwrap();
+    let catalog = tmp.path().join("catalog");
+    let out = tmp.path().join("report");
+    ingest(&catalog);
+    let run = soilbin(&[
+        "report",
+        "--catalog",
+        catalog.to_str().unwrap(),
+        "--batch",
+        "2011-06-loose",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    assert!(
+        run.stdout.is_empty(),
+        "--quiet prints nothing: {}",
+        run.stdout
+    );
+    let summary = check_report(&out);
+    assert_eq!(summary["runs"], 12);
+    assert!(
+        summary["error_table"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|r| r["soil_state"] == "loose")
+    );
+}
+
+#[test]
+fn report_refuses_a_missing_catalog_and_a_missing_discovery() {
+    let tmp = tempfile::tempdir().unwrap();
+    let missing = tmp.path().join("no-such-catalog");
+    let run = soilbin(&[
+        "report",
+        "--catalog",
+        missing.to_str().unwrap(),
+        "--out",
+        tmp.path().join("r").to_str().unwrap(),
+    ]);
+    assert!(!run.ok);
+    assert!(run.stderr.contains("no-such-catalog"), "{}", run.stderr);
+    let catalog = tmp.path().join("catalog");
+    ingest(&catalog);
+    let run = soilbin(&[
+        "report",
+        "--catalog",
+        catalog.to_str().unwrap(),
+        "--discovery",
+        tmp.path().join("no-discovery").to_str().unwrap(),
+        "--out",
+        tmp.path().join("r").to_str().unwrap(),
+    ]);
+    assert!(!run.ok);
+    assert!(run.stderr.contains("discovery.json"), "{}", run.stderr);
+    assert!(
+        !tmp.path().join("r/report.pdf").exists(),
+        "nothing written on a refusal"
+    );
+}
+
+#[test]
+fn demo_runs_end_to_end_on_a_small_campaign() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("demo");
+    let run = soilbin(&[
+        "demo",
+        "--config",
+        "datasets/campaigns/smoke.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    for stage in [
+        "1/3 simulate: 8 runs",
+        "2/3 ingest: 8 runs",
+        "3/3 report:",
+        "demo done",
+    ] {
+        assert!(
+            run.stdout.contains(stage),
+            "demo output lacks {stage:?}: {}",
+            run.stdout
+        );
+    }
+    let summary = check_report(&out);
+    assert_eq!(summary["runs"], 8);
+    assert!(out.join("truth.json").exists() && out.join("catalog/manifest.json").exists());
+    // A second run replaces the first (fresh batch, re-ingest, same report).
+    let again = soilbin(&[
+        "demo",
+        "--config",
+        "datasets/campaigns/smoke.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(again.ok, "{}", again.stderr);
+    let summary2: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary, summary2, "the demo is deterministic");
+}
