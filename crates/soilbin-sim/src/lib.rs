@@ -23,6 +23,7 @@
 mod campaign;
 mod error;
 mod forms;
+mod plan;
 pub mod rng;
 mod run;
 mod truth;

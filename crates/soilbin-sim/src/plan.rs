@@ -1,0 +1,579 @@
+//! [`Campaign::plan`]: a campaign checked value by value and its runs named, one step per
+//! function, in the order the first refusal is looked for.
+
+use crate::campaign::{
+    Campaign, LogFormat, Plan, PlannedRun, PlannedWheel, SpeedPlan, plate_file, shear_file,
+};
+use crate::error::SimError;
+use soilbin_model::{Effects, ModelFile, Soil, SoilState, Stress};
+use std::collections::BTreeMap;
+
+impl Campaign {
+    /// Check every value and name every run. Each step is a function below, in the order the
+    /// first refusal is looked for.
+    pub(crate) fn plan(&self) -> Result<Plan, SimError> {
+        let (stress, effects) = self.check_header()?;
+        let wheels = self.plan_wheels()?;
+        let soils = self.plan_soils(stress, effects)?;
+        let states = self.design_states(&soils)?;
+        let wheel_order = self.design_wheels(&wheels)?;
+        self.check_design()?;
+        self.check_variability()?;
+        self.check_signal()?;
+        let runs = self.plan_runs(&states, &wheel_order, &wheels)?;
+        self.check_truth_forms(&soils)?;
+        if runs.len() > 100_000 {
+            return Err(SimError::invalid(
+                "design",
+                format!("{} runs: at most 100000", runs.len()),
+            ));
+        }
+        let model_file = self.model_file(&soils);
+        Ok(Plan {
+            wheels,
+            soils,
+            stress,
+            effects,
+            runs,
+            model_file,
+        })
+    }
+
+    /// The names, gravity, date, stress and effects.
+    fn check_header(&self) -> Result<(Stress, Effects), SimError> {
+        one_line("campaign", &self.campaign)?;
+        one_line("soil", &self.soil)?;
+        finite_in("gravity_m_s2", self.gravity_m_s2, |g| g > 0.0, "> 0")?;
+        if !valid_date(&self.date) {
+            return Err(SimError::range(
+                "date",
+                format!("{:?}", self.date),
+                "a date YYYY-MM-DD",
+            ));
+        }
+        let stress = Stress::new(self.stress).map_err(|source| SimError::Model {
+            key: "stress".into(),
+            source,
+        })?;
+        let effects = self.effects.build().map_err(|source| SimError::Model {
+            key: "effects".into(),
+            source,
+        })?;
+        Ok((stress, effects))
+    }
+
+    /// Every wheel validated (through `WheelSpec::wheel`), ids unique and fit for trial ids.
+    fn plan_wheels(&self) -> Result<Vec<PlannedWheel>, SimError> {
+        if self.wheels.is_empty() {
+            return Err(SimError::invalid(
+                "wheel",
+                "at least one [[wheel]] is needed",
+            ));
+        }
+        let mut wheels = Vec::new();
+        for (i, w) in self.wheels.iter().enumerate() {
+            let key = format!("wheel[{i}]");
+            if w.id.is_empty() || !w.id.chars().all(|c| c.is_ascii_alphanumeric()) {
+                return Err(SimError::invalid(
+                    format!("{key}.id"),
+                    format!(
+                        "{:?} must be letters and digits only (it goes into trial ids)",
+                        w.id
+                    ),
+                ));
+            }
+            if let Some(name) = &w.name {
+                one_line(&format!("{key}.name"), name)?;
+            }
+            if wheels.iter().any(|p: &PlannedWheel| p.spec.id == w.id) {
+                return Err(SimError::invalid(
+                    format!("{key}.id"),
+                    format!("wheel id {:?} is given twice", w.id),
+                ));
+            }
+            let wheel = w.wheel().map_err(|source| SimError::Model {
+                key: key.clone(),
+                source,
+            })?;
+            wheels.push(PlannedWheel {
+                spec: w.clone(),
+                wheel,
+            });
+        }
+        Ok(wheels)
+    }
+
+    /// The nominal soil of every state, with its plate and shear test designs checked.
+    fn plan_soils(
+        &self,
+        stress: Stress,
+        effects: Effects,
+    ) -> Result<BTreeMap<SoilState, Soil>, SimError> {
+        let mut soils = BTreeMap::new();
+        for (name, spec) in &self.soil_states {
+            let key = format!("soil_states.{name}");
+            let state: SoilState = name.parse().map_err(|source| SimError::Model {
+                key: key.clone(),
+                source,
+            })?;
+            let soil = Soil::new(spec.parameters).map_err(|source| SimError::Model {
+                key: format!("{key}.parameters"),
+                source,
+            })?;
+            soilbin_model::Model::new(soil, stress, effects).map_err(|source| SimError::Model {
+                key: format!("{key}.parameters"),
+                source,
+            })?;
+            if let Some(p) = &spec.plate_tests {
+                let k = format!("{key}.plate_tests");
+                for (i, b) in p.widths_m.iter().enumerate() {
+                    finite_in(
+                        &format!("{k}.widths_m[{i}]"),
+                        *b,
+                        |x| x > 0.0 && x <= 1.0,
+                        "0 < width <= 1 m",
+                    )?;
+                }
+                finite_in(
+                    &format!("{k}.sinkage_min_m"),
+                    p.sinkage_min_m,
+                    |x| x >= 0.0,
+                    ">= 0",
+                )?;
+                finite_in(
+                    &format!("{k}.sinkage_max_m"),
+                    p.sinkage_max_m,
+                    |x| x > p.sinkage_min_m && x <= 0.5,
+                    "sinkage_min_m < sinkage_max_m <= 0.5",
+                )?;
+                if p.points < 2 {
+                    return Err(SimError::range(format!("{k}.points"), p.points, ">= 2"));
+                }
+                finite_in(
+                    &format!("{k}.noise_rel"),
+                    p.noise_rel,
+                    |x| (0.0..=0.5).contains(&x),
+                    "0 <= noise_rel <= 0.5",
+                )?;
+                unique_names(&k, p.widths_m.iter().map(|b| plate_file(state, *b)))?;
+            }
+            if let Some(s) = &spec.shear_tests {
+                let k = format!("{key}.shear_tests");
+                for (i, sigma) in s.normal_stresses_pa.iter().enumerate() {
+                    finite_in(
+                        &format!("{k}.normal_stresses_Pa[{i}]"),
+                        *sigma,
+                        |x| x > 0.0,
+                        "> 0 Pa",
+                    )?;
+                }
+                finite_in(
+                    &format!("{k}.disp_max_m"),
+                    s.disp_max_m,
+                    |x| x > 0.0 && x <= 1.0,
+                    "0 < disp_max_m <= 1",
+                )?;
+                if s.points < 2 {
+                    return Err(SimError::range(format!("{k}.points"), s.points, ">= 2"));
+                }
+                finite_in(
+                    &format!("{k}.noise_rel"),
+                    s.noise_rel,
+                    |x| (0.0..=0.5).contains(&x),
+                    "0 <= noise_rel <= 0.5",
+                )?;
+                unique_names(
+                    &k,
+                    s.normal_stresses_pa.iter().map(|x| shear_file(state, *x)),
+                )?;
+            }
+            soils.insert(state, soil);
+        }
+        if soils.is_empty() {
+            return Err(SimError::invalid(
+                "soil_states",
+                "at least one soil state is needed",
+            ));
+        }
+        Ok(soils)
+    }
+
+    /// The soil states the design runs, in order (all of them by default).
+    fn design_states(&self, soils: &BTreeMap<SoilState, Soil>) -> Result<Vec<SoilState>, SimError> {
+        let d = &self.design;
+        let states: Vec<SoilState> = match &d.soil_states {
+            None => soils.keys().copied().collect(),
+            Some(list) => {
+                let mut out = Vec::new();
+                for (i, s) in list.iter().enumerate() {
+                    let key = format!("design.soil_states[{i}]");
+                    let st: SoilState = s.parse().map_err(|source| SimError::Model {
+                        key: key.clone(),
+                        source,
+                    })?;
+                    if !soils.contains_key(&st) {
+                        return Err(SimError::invalid(
+                            key,
+                            format!("soil state {s:?} has no [soil_states.{s}]"),
+                        ));
+                    }
+                    if out.contains(&st) {
+                        return Err(SimError::invalid(
+                            key,
+                            format!("soil state {s:?} is given twice"),
+                        ));
+                    }
+                    out.push(st);
+                }
+                out
+            }
+        };
+        Ok(states)
+    }
+
+    /// The wheels the design runs, as indices into `wheels`, in order (all by default).
+    fn design_wheels(&self, wheels: &[PlannedWheel]) -> Result<Vec<usize>, SimError> {
+        let d = &self.design;
+        let wheel_order: Vec<usize> = match &d.wheels {
+            None => (0..wheels.len()).collect(),
+            Some(list) => {
+                let mut out = Vec::new();
+                for (i, id) in list.iter().enumerate() {
+                    let key = format!("design.wheels[{i}]");
+                    let w = wheels
+                        .iter()
+                        .position(|w| &w.spec.id == id)
+                        .ok_or_else(|| {
+                            SimError::invalid(&key, format!("no [[wheel]] has id {id:?}"))
+                        })?;
+                    if out.contains(&w) {
+                        return Err(SimError::invalid(
+                            key,
+                            format!("wheel {id:?} is given twice"),
+                        ));
+                    }
+                    out.push(w);
+                }
+                out
+            }
+        };
+        Ok(wheel_order)
+    }
+
+    /// Loads, slips, speeds, replicates, travel, pre-roll, sample rate, fractions, log length.
+    fn check_design(&self) -> Result<(), SimError> {
+        let d = &self.design;
+        for (key, list) in [
+            ("design.loads_N", &d.loads_n),
+            ("design.slips", &d.slips),
+            ("design.speeds_mm_s", &d.speeds_mm_s),
+        ] {
+            if list.is_empty() {
+                return Err(SimError::invalid(key, "needs at least one value"));
+            }
+        }
+        for (i, w) in d.loads_n.iter().enumerate() {
+            finite_in(
+                &format!("design.loads_N[{i}]"),
+                *w,
+                |x| (0.5..=999.5).contains(&x),
+                "0.5 <= load_N < 999.5 (three digits in trial ids)",
+            )?;
+        }
+        for (i, s) in d.slips.iter().enumerate() {
+            finite_in(
+                &format!("design.slips[{i}]"),
+                *s,
+                |x| (0.0..0.995).contains(&x),
+                "0 <= slip < 0.995",
+            )?;
+        }
+        for (i, v) in d.speeds_mm_s.iter().enumerate() {
+            finite_in(
+                &format!("design.speeds_mm_s[{i}]"),
+                *v,
+                |x| (0.5..=1000.0).contains(&x),
+                "0.5 <= speed <= 1000 mm/s",
+            )?;
+        }
+        if !(1..=99).contains(&d.replicates) {
+            return Err(SimError::range(
+                "design.replicates",
+                d.replicates,
+                "1 <= replicates <= 99",
+            ));
+        }
+        finite_in(
+            "design.travel_m",
+            d.travel_m,
+            |x| x > 0.0 && x <= 20.0,
+            "0 < travel_m <= 20",
+        )?;
+        finite_in(
+            "design.pre_roll_s",
+            d.pre_roll_s,
+            |x| (0.5..=60.0).contains(&x),
+            "0.5 <= pre_roll_s <= 60",
+        )?;
+        if d.sample_rate_hz == 0 || 1000 % d.sample_rate_hz != 0 {
+            return Err(SimError::range(
+                "design.sample_rate_Hz",
+                d.sample_rate_hz,
+                "a divisor of 1000 (the logs have 1 ms resolution), e.g. 100, 200, 500, 1000",
+            ));
+        }
+        probability("design.generic_fraction", d.generic_fraction)?;
+        probability("design.bom_fraction", d.bom_fraction)?;
+        let longest_s = d.pre_roll_s
+            + d.travel_m / (d.speeds_mm_s.iter().fold(f64::INFINITY, |a, b| a.min(*b)) / 1000.0);
+        if longest_s * f64::from(d.sample_rate_hz) > 5e6 {
+            return Err(SimError::invalid(
+                "design",
+                format!(
+                    "the slowest run would last {longest_s:.0} s: more than 5 million samples per log"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Run-to-run spreads.
+    fn check_variability(&self) -> Result<(), SimError> {
+        let v = &self.variability;
+        for (k, x) in [
+            ("variability.kphi_log_sd", v.kphi_log_sd),
+            ("variability.kc_log_sd", v.kc_log_sd),
+            ("variability.n_sd", v.n_sd),
+            ("variability.c_log_sd", v.c_log_sd),
+            ("variability.phi_sd_deg", v.phi_sd_deg),
+            ("variability.K_log_sd", v.k_log_sd),
+            ("variability.slip_sd", v.slip_sd),
+            ("variability.speed_rel_sd", v.speed_rel_sd),
+        ] {
+            finite_in(k, x, |x| (0.0..=1.0).contains(&x), "0 <= sd <= 1")?;
+        }
+        Ok(())
+    }
+
+    /// Transient, noise, spikes, dropouts and lug oscillation.
+    fn check_signal(&self) -> Result<(), SimError> {
+        let s = &self.signal;
+        finite_in("signal.transient_m", s.transient_m, |x| x > 0.0, "> 0")?;
+        for (k, x) in [
+            ("signal.noise.carriage_x_m", s.noise.carriage_x_m),
+            ("signal.noise.sinkage_m", s.noise.sinkage_m),
+            ("signal.noise.wheel_angle_rad", s.noise.wheel_angle_rad),
+            ("signal.noise.torque_Nm", s.noise.torque_nm),
+            ("signal.noise.drawbar_N", s.noise.drawbar_n),
+            ("signal.spikes.floor.sinkage_m", s.spikes.floor.sinkage_m),
+            ("signal.spikes.floor.torque_Nm", s.spikes.floor.torque_nm),
+            ("signal.spikes.floor.drawbar_N", s.spikes.floor.drawbar_n),
+            (
+                "signal.lug_oscillation.sinkage_per_lug_height",
+                s.lug_oscillation.sinkage_per_lug_height,
+            ),
+            (
+                "signal.lug_oscillation.torque_rel",
+                s.lug_oscillation.torque_rel,
+            ),
+            (
+                "signal.lug_oscillation.drawbar_rel",
+                s.lug_oscillation.drawbar_rel,
+            ),
+            (
+                "signal.lug_oscillation.drawbar_abs_N",
+                s.lug_oscillation.drawbar_abs_n,
+            ),
+        ] {
+            non_negative(k, x)?;
+        }
+        for (k, x) in [
+            (
+                "signal.lug_oscillation.sinkage_phase_rad",
+                s.lug_oscillation.sinkage_phase_rad,
+            ),
+            (
+                "signal.lug_oscillation.torque_phase_rad",
+                s.lug_oscillation.torque_phase_rad,
+            ),
+            (
+                "signal.lug_oscillation.drawbar_phase_rad",
+                s.lug_oscillation.drawbar_phase_rad,
+            ),
+        ] {
+            finite_in(k, x, |_| true, "a finite angle")?;
+        }
+        probability("signal.spikes.rate_per_sample", s.spikes.rate_per_sample)?;
+        probability("signal.dropouts.rate_per_row", s.dropouts.rate_per_row)?;
+        let [lo, hi] = s.spikes.relative;
+        non_negative("signal.spikes.relative[0]", lo)?;
+        finite_in(
+            "signal.spikes.relative[1]",
+            hi,
+            |x| x >= lo,
+            ">= relative[0]",
+        )?;
+        Ok(())
+    }
+
+    /// Every run, named: states × wheels × loads × slips × speeds × replicates, generic-v1
+    /// runs spread evenly by `generic_fraction`.
+    fn plan_runs(
+        &self,
+        states: &[SoilState],
+        wheel_order: &[usize],
+        wheels: &[PlannedWheel],
+    ) -> Result<Vec<PlannedRun>, SimError> {
+        let d = &self.design;
+        let mut runs = Vec::new();
+        let n_speeds = d.speeds_mm_s.len();
+        let mut index = 0u64;
+        let mut generic_so_far = 0u64;
+        let mut ids = std::collections::HashSet::new();
+        for &state in states {
+            for &w in wheel_order {
+                for (li, &load) in d.loads_n.iter().enumerate() {
+                    for (si, &slip) in d.slips.iter().enumerate() {
+                        let speeds: Vec<f64> = match d.speed_plan {
+                            SpeedPlan::Crossed => d.speeds_mm_s.clone(),
+                            SpeedPlan::Cycled => vec![d.speeds_mm_s[(li + si) % n_speeds]],
+                        };
+                        for speed in speeds {
+                            for rep in 1..=d.replicates {
+                                index += 1;
+                                let letter = match state {
+                                    SoilState::Natural => 'N',
+                                    SoilState::Loose => 'L',
+                                };
+                                let trial_id = format!(
+                                    "{letter}-{}-{:03}-{:02}-{:02}-r{rep}",
+                                    wheels[w].spec.id,
+                                    load.round() as u32,
+                                    (slip * 100.0).round() as u32,
+                                    speed.round() as u32,
+                                );
+                                if !ids.insert(trial_id.clone()) {
+                                    return Err(SimError::invalid(
+                                        "design",
+                                        format!(
+                                            "two runs get the trial id {trial_id}: loads, slips (in %) and speeds must differ after rounding to whole N, % and mm/s"
+                                        ),
+                                    ));
+                                }
+                                // Spread generic runs evenly: run k is generic when
+                                // floor(k·f) grows at k.
+                                let target =
+                                    ((index as f64) * d.generic_fraction + 1e-9).floor() as u64;
+                                let format = if target > generic_so_far {
+                                    generic_so_far = target;
+                                    LogFormat::GenericV1
+                                } else {
+                                    LogFormat::JluDaqV1
+                                };
+                                let file = match format {
+                                    LogFormat::JluDaqV1 => format!("{trial_id}.txt"),
+                                    LogFormat::GenericV1 => format!("run-{index:04}.csv"),
+                                };
+                                runs.push(PlannedRun {
+                                    index,
+                                    trial_id,
+                                    file,
+                                    format,
+                                    wheel: w,
+                                    state,
+                                    load_n: load,
+                                    slip_set: slip,
+                                    speed_set_mm_s: speed,
+                                });
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Ok(runs)
+    }
+
+    /// The truth forms against the campaign's effects, soils and speeds.
+    fn check_truth_forms(&self, soils: &BTreeMap<SoilState, Soil>) -> Result<(), SimError> {
+        let d = &self.design;
+        let n0: Vec<f64> = soils.values().map(Soil::n).collect();
+        let speeds_m_s: Vec<f64> = d.speeds_mm_s.iter().map(|v| v / 1000.0).collect();
+        self.truth_forms
+            .check(&self.effects, &n0, &speeds_m_s)
+            .map_err(|(key, value, expected)| SimError::OutOfRange {
+                key,
+                value,
+                expected,
+            })?;
+        Ok(())
+    }
+
+    /// The truth model file: the nominal soils of the states in the campaign.
+    fn model_file(&self, soils: &BTreeMap<SoilState, Soil>) -> ModelFile {
+        ModelFile {
+            description: self.description.clone(),
+            soils: soils
+                .iter()
+                .map(|(st, soil)| (st.as_str().to_string(), soil.params()))
+                .collect(),
+            stress: self.stress,
+            effects: self.effects,
+            states: Default::default(),
+            corrections: None,
+            fit: None,
+        }
+    }
+}
+
+fn finite_in(key: &str, v: f64, ok: impl Fn(f64) -> bool, expected: &str) -> Result<f64, SimError> {
+    if v.is_finite() && ok(v) {
+        Ok(v)
+    } else {
+        Err(SimError::range(key, v, expected))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<f64, SimError> {
+    finite_in(key, v, |x| x >= 0.0, ">= 0")
+}
+
+fn probability(key: &str, v: f64) -> Result<f64, SimError> {
+    finite_in(key, v, |x| (0.0..=1.0).contains(&x), "0 <= value <= 1")
+}
+
+fn valid_date(s: &str) -> bool {
+    let b = s.as_bytes();
+    b.len() == 10
+        && b[4] == b'-'
+        && b[7] == b'-'
+        && b.iter()
+            .enumerate()
+            .all(|(i, c)| i == 4 || i == 7 || c.is_ascii_digit())
+        && matches!(s[5..7].parse::<u32>(), Ok(1..=12))
+        && matches!(s[8..10].parse::<u32>(), Ok(1..=31))
+}
+
+/// A name that is safe on one line of a header and in a TOML basic string.
+fn one_line(key: &str, s: &str) -> Result<(), SimError> {
+    if s.trim().is_empty() || s.chars().any(char::is_control) {
+        return Err(SimError::invalid(
+            key,
+            format!("{s:?} must be non-empty text on one line"),
+        ));
+    }
+    Ok(())
+}
+
+fn unique_names(key: &str, names: impl Iterator<Item = String>) -> Result<(), SimError> {
+    let mut seen = std::collections::HashSet::new();
+    for n in names {
+        if !seen.insert(n.clone()) {
+            return Err(SimError::invalid(
+                key,
+                format!("two tests would both be written to {n}"),
+            ));
+        }
+    }
+    Ok(())
+}
