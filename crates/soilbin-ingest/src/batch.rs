@@ -579,9 +579,9 @@ fn read_trial(
         ..
     } = parsed;
     let mut samples = run_samples(meta.trial_id.clone(), &mut slots);
-    let st = steady::extract(&mut samples, r, w.lug_count).map_err(|message| IngestError::Run {
+    let st = steady::extract(&mut samples, r, w.lug_count).map_err(|source| IngestError::Run {
         file: file.clone(),
-        message,
+        source,
     })?;
     let efficiency = soilbin_model::tractive_efficiency(st.drawbar_n, st.torque_nm, r, st.slip);
     let summary = TrialSummary {

@@ -37,6 +37,7 @@ pub fn partition_dir_name(name: &str) -> Result<String, &'static str> {
 
 /// Whether `path` is a part file of `table` in the partition folder `partition`:
 /// `<table>/<partition>/part-<hex id>.parquet`, exactly.
+#[cfg(feature = "catalog")]
 pub(crate) fn is_part_path(path: &str, table: &str, partition: &str) -> bool {
     let mut it = path.split('/');
     let (Some(t), Some(p), Some(f), None) = (it.next(), it.next(), it.next(), it.next()) else {

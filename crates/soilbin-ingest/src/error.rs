@@ -184,9 +184,14 @@ pub enum IngestError {
         path: std::path::PathBuf,
         reason: &'static str,
     },
-    /// A run whose data do not allow steady-state extraction (e.g. the carriage never moves).
-    #[error("{file}: {message}")]
-    Run { file: String, message: String },
+    /// A run whose data do not allow steady-state extraction (e.g. the carriage never moves),
+    /// with the values that show it.
+    #[error("{file}: {source}")]
+    Run {
+        file: String,
+        #[source]
+        source: crate::steady::SteadyError,
+    },
 }
 
 impl IngestError {

@@ -1,7 +1,7 @@
 //! Tests of the reading half: the example batches, every refusal with its message, synthetic
 //! runs with known truth (accuracy), the fuzz corpus, and a release-build timing.
 
-use crate::formats::{self, GENERIC_V1, JLU_DAQ_V1, slot};
+use crate::formats::{self, GENERIC_V1, JLU_DAQ_V1};
 use crate::{IngestError, RunSamples, SourceFormat, read_batch, steady};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -613,16 +613,7 @@ pub(crate) fn synthetic_run(seed: u64, lugs: u32, jlu: bool) -> (String, Truth) 
 fn run_from(text: &str, jlu: bool) -> RunSamples {
     let fmt = if jlu { &JLU_DAQ_V1 } else { &GENERIC_V1 };
     let mut p = formats::parse_table("synthetic", text.as_bytes(), fmt).unwrap();
-    let mut take = |i: usize| std::mem::take(&mut p.slots[i]);
-    RunSamples {
-        time_s: take(slot::TIME),
-        carriage_x_m: take(slot::CARRIAGE_X),
-        sinkage_m: take(slot::SINKAGE),
-        wheel_angle_rad: take(slot::WHEEL_ANGLE),
-        torque_nm: take(slot::TORQUE),
-        drawbar_n: take(slot::DRAWBAR),
-        ..RunSamples::default()
-    }
+    formats::run_samples(String::new(), &mut p.slots)
 }
 
 #[test]
@@ -764,7 +755,7 @@ fn timing_read_batch() {
 fn error_file_accessor() {
     let e = IngestError::Run {
         file: "a.csv".into(),
-        message: "m".into(),
+        source: steady::SteadyError::NoMotion,
     };
     assert_eq!(e.file(), "a.csv");
 }

@@ -223,16 +223,57 @@ fn harmonic_amplitude(t: &[f64], theta: &[f64], y: &[f64], k: f64) -> f64 {
     (a * a + bb * bb).sqrt()
 }
 
-/// Fill derived channels and spike flags of `run`, and extract its steady values.
-///
-/// `Err` carries a message (the caller adds the file name).
-pub fn extract(run: &mut RunSamples, radius_m: f64, lug_count: u32) -> Result<Steady, String> {
+/// Why a run has no steady state, with the values that show it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SteadyError {
+    /// Too few complete rows.
+    #[error("expected at least {needed} complete rows to find a steady state, found {found}")]
+    TooFewRows { found: usize, needed: usize },
+    /// Neither the carriage nor the wheel ever leaves its initial level.
+    #[error("expected the carriage or the wheel to start moving, found no motion")]
+    NoMotion,
+    /// Motion from the first samples: no stationary pre-roll for the static sinkage.
+    #[error(
+        "expected a stationary pre-roll before the carriage and wheel move, found motion from t = {motion_start_s:.3} s"
+    )]
+    NoPreRoll { motion_start_s: f64 },
+    /// Less than one smoothing window (a lug period, or a second) of motion.
+    #[error(
+        "expected the run to last at least one {} after the motion start, found {motion_s:.3} s of motion",
+        if *.lugged { "lug period" } else { "second" }
+    )]
+    TooShort { lugged: bool, motion_s: f64 },
+    /// The wheel does not turn forward over the steady window.
+    #[error(
+        "expected the wheel to turn forward over the steady window, found wheel speed {wheel_speed_rad_s:.4} rad/s"
+    )]
+    WheelNotTurning { wheel_speed_rad_s: f64 },
+}
+
+/// Fewest complete rows a steady state is looked for in.
+pub const MIN_ROWS: usize = 20;
+
+/// Fill derived channels and spike flags of `run`, and extract its steady values: the five
+/// steps of the module documentation, one function each.
+pub fn extract(run: &mut RunSamples, radius_m: f64, lug_count: u32) -> Result<Steady, SteadyError> {
     let n = run.time_s.len();
-    if n < 20 {
-        return Err(format!(
-            "expected at least 20 complete rows to find a steady state, found {n}"
-        ));
+    if n < MIN_ROWS {
+        return Err(SteadyError::TooFewRows {
+            found: n,
+            needed: MIN_ROWS,
+        });
     }
+    let spikes = remove_spikes(run);
+    derive_channels(run, radius_m);
+    let pre = pre_roll(run)?;
+    let settle = settling(run, pre.i_move, lug_count)?;
+    let start = window_start(run, pre.i_move, settle, lug_count);
+    values(run, radius_m, lug_count, &pre, start, spikes)
+}
+
+/// Step 1: spikes removed from every channel but time; returns how many.
+fn remove_spikes(run: &mut RunSamples) -> u64 {
+    let n = run.time_s.len();
     run.spike = vec![false; n];
     let mut scratch = Vec::with_capacity(n);
     let mut spikes = 0;
@@ -245,11 +286,14 @@ pub fn extract(run: &mut RunSamples, radius_m: f64, lug_count: u32) -> Result<St
     ] {
         spikes += despike(ch, &mut run.spike, &mut scratch);
     }
-    let t = &run.time_s;
-    let x = &run.carriage_x_m;
-    let th = &run.wheel_angle_rad;
+    spikes
+}
 
-    // Derived channels.
+/// The derived channels: carriage speed, wheel speed (central differences over
+/// ±[`SPEED_HALF_SPAN`] samples) and instantaneous slip.
+fn derive_channels(run: &mut RunSamples, radius_m: f64) {
+    let n = run.time_s.len();
+    let (t, x, th) = (&run.time_s, &run.carriage_x_m, &run.wheel_angle_rad);
     let k = SPEED_HALF_SPAN;
     run.carriage_speed_m_s = Vec::with_capacity(n);
     run.wheel_speed_rad_s = Vec::with_capacity(n);
@@ -268,8 +312,21 @@ pub fn extract(run: &mut RunSamples, radius_m: f64, lug_count: u32) -> Result<St
             f64::NAN
         });
     }
+}
 
-    // Pre-roll and motion start.
+/// The stationary start of a run.
+#[derive(Debug, Clone, Copy)]
+struct PreRoll {
+    /// First sample of motion.
+    i_move: usize,
+    /// Mean sinkage before it, m.
+    static_sinkage_m: f64,
+}
+
+/// Step 2: the motion start and the static sinkage over the pre-roll.
+fn pre_roll(run: &RunSamples) -> Result<PreRoll, SteadyError> {
+    let (t, x, th) = (&run.time_s, &run.carriage_x_m, &run.wheel_angle_rad);
+    let n = t.len();
     let t0 = t[0];
     let n_level = t.iter().take_while(|&&ti| ti - t0 <= 0.2).count().max(5);
     let level = |v: &[f64]| {
@@ -283,34 +340,32 @@ pub fn extract(run: &mut RunSamples, radius_m: f64, lug_count: u32) -> Result<St
     let thr_x = (8.0 * sx).max(1e-5);
     let thr_a = (8.0 * sa).max(0.03_f64.to_radians());
     let moved = |i: usize| (x[i] - x0).abs() > thr_x || (th[i] - a0).abs() > thr_a;
-    let mut i_move = None;
-    for i in 0..n.saturating_sub(2) {
-        if moved(i) && moved(i + 1) && moved(i + 2) {
-            i_move = Some(i);
-            break;
-        }
-    }
-    let Some(i_move) = i_move else {
-        return Err("expected the carriage or the wheel to start moving, found no motion".into());
-    };
+    let i_move = (0..n.saturating_sub(2))
+        .find(|&i| moved(i) && moved(i + 1) && moved(i + 2))
+        .ok_or(SteadyError::NoMotion)?;
     if i_move < 3 {
-        return Err(format!(
-            "expected a stationary pre-roll before the carriage and wheel move, found motion from t = {:.3} s",
-            t[i_move]
-        ));
+        return Err(SteadyError::NoPreRoll {
+            motion_start_s: t[i_move],
+        });
     }
-    let static_sinkage_m = mean(&run.sinkage_m[..i_move]);
+    Ok(PreRoll {
+        i_move,
+        static_sinkage_m: mean(&run.sinkage_m[..i_move]),
+    })
+}
 
-    // Settling: trailing moving averages from the motion start.
-    let moving = i_move..n;
+/// Step 3: the last sample at which a smoothed channel is still outside its band around its
+/// value at the end of the run.
+fn settling(run: &RunSamples, i_move: usize, lug_count: u32) -> Result<usize, SteadyError> {
+    let (t, x, th) = (&run.time_s, &run.carriage_x_m, &run.wheel_angle_rad);
+    let n = t.len();
     let lugged = lug_count > 0;
-    let pitch = if lugged {
+    let key: &[f64] = if lugged { th } else { t };
+    let width = if lugged {
         std::f64::consts::TAU / f64::from(lug_count)
     } else {
-        0.0
+        SMOOTH_WINDOW_S
     };
-    let key: &[f64] = if lugged { th } else { t };
-    let width = if lugged { pitch } else { SMOOTH_WINDOW_S };
     let chans: [&[f64]; 3] = [&run.sinkage_m, &run.torque_nm, &run.drawbar_n];
     let mut prefix: [Vec<f64>; 3] = Default::default();
     for (p, c) in prefix.iter_mut().zip(chans) {
@@ -326,7 +381,7 @@ pub fn extract(run: &mut RunSamples, radius_m: f64, lug_count: u32) -> Result<St
     let mut smoothed: Vec<[f64; 5]> = Vec::with_capacity(n - i_move);
     let mut first = None;
     let mut j = i_move;
-    for i in moving.clone() {
+    for i in i_move..n {
         while j < i && key[j] < key[i] - width {
             j += 1;
         }
@@ -347,15 +402,12 @@ pub fn extract(run: &mut RunSamples, radius_m: f64, lug_count: u32) -> Result<St
             (th[i] - th[j]) / dt,
         ]);
     }
-    let Some(first) = first else {
-        return Err(format!(
-            "expected the run to last at least one {} after the motion start, found {:.3} s of motion",
-            if lugged { "lug period" } else { "second" },
-            t[n - 1] - t[i_move]
-        ));
+    let too_short = SteadyError::TooShort {
+        lugged,
+        motion_s: t[n - 1] - t[i_move],
     };
-    let Some(&last) = smoothed.last() else {
-        return Err("no smoothed samples".into());
+    let (Some(first), Some(&last)) = (first, smoothed.last()) else {
+        return Err(too_short);
     };
     let band = [
         1e-4,
@@ -375,20 +427,43 @@ pub fn extract(run: &mut RunSamples, radius_m: f64, lug_count: u32) -> Result<St
             break;
         }
     }
-    // Window never shorter than a quarter of the moving part nor one lug period.
-    let end = n - 1;
+    Ok(settle)
+}
+
+/// The window start: the settling point, no later than the last quarter of the moving part;
+/// step 4, on a lugged wheel, moved so that the window spans whole lug periods ending at the
+/// last sample.
+fn window_start(run: &RunSamples, i_move: usize, settle: usize, lug_count: u32) -> usize {
+    let (t, th) = (&run.time_s, &run.wheel_angle_rad);
+    let end = t.len() - 1;
     let t_end = t[end];
     let latest_start_t = t_end - 0.25 * (t_end - t[i_move]);
     let mut start = settle;
     if t[start] > latest_start_t {
         start = t.partition_point(|&ti| ti < latest_start_t).min(end);
     }
-    if lugged {
+    if lug_count > 0 {
+        let pitch = std::f64::consts::TAU / f64::from(lug_count);
         // Whole lug periods ending at the last sample (at least one, reaching back if needed).
         let periods = ((th[end] - th[start]) / pitch).floor().max(1.0);
         let from = th[end] - periods * pitch;
         start = th[..=end].partition_point(|&a| a < from).max(i_move);
     }
+    start
+}
+
+/// Step 5: means, standard deviations, slopes, slip and lug amplitudes over the window.
+fn values(
+    run: &RunSamples,
+    radius_m: f64,
+    lug_count: u32,
+    pre: &PreRoll,
+    start: usize,
+    spikes: u64,
+) -> Result<Steady, SteadyError> {
+    let (t, x, th) = (&run.time_s, &run.carriage_x_m, &run.wheel_angle_rad);
+    let end = t.len() - 1;
+    let lugged = lug_count > 0;
     let w = start..=end;
     let (tw, xw, aw) = (&t[w.clone()], &x[w.clone()], &th[w.clone()]);
     let (zw, tqw, dpw) = (
@@ -399,9 +474,9 @@ pub fn extract(run: &mut RunSamples, radius_m: f64, lug_count: u32) -> Result<St
     let v = slope(tw, xw);
     let om = slope(tw, aw);
     if !(om.is_finite() && om > 0.0) {
-        return Err(format!(
-            "expected the wheel to turn forward over the steady window, found wheel speed {om:.4} rad/s"
-        ));
+        return Err(SteadyError::WheelNotTurning {
+            wheel_speed_rad_s: om,
+        });
     }
     let slip = 1.0 - v / (radius_m * om);
     let slips: Vec<f64> = run.slip[w.clone()]
@@ -411,8 +486,8 @@ pub fn extract(run: &mut RunSamples, radius_m: f64, lug_count: u32) -> Result<St
         .collect();
     let amp = |y: &[f64]| lugged.then(|| harmonic_amplitude(tw, aw, y, f64::from(lug_count)));
     Ok(Steady {
-        motion_start_s: t[i_move],
-        static_sinkage_m,
+        motion_start_s: t[pre.i_move],
+        static_sinkage_m: pre.static_sinkage_m,
         start_s: t[start],
         end_s: t[end],
         window_samples: end + 1 - start,
@@ -682,5 +757,61 @@ mod tests {
                 clean[i]
             );
         }
+    }
+
+    /// A run of `n` samples at 100 Hz: still until `move_at` s, then carriage and wheel at
+    /// 20 mm/s and 20 % slip on a 0.15 m wheel.
+    fn simple_run(n: usize, move_at: f64) -> RunSamples {
+        let time_s: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
+        let m: Vec<f64> = time_s.iter().map(|t| (t - move_at).max(0.0)).collect();
+        RunSamples {
+            trial_id: "r".into(),
+            carriage_x_m: m.iter().map(|m| 0.02 * m).collect(),
+            wheel_angle_rad: m.iter().map(|m| 0.02 * m / 0.15 / 0.8).collect(),
+            sinkage_m: vec![0.01; n],
+            torque_nm: vec![1.0; n],
+            drawbar_n: vec![0.5; n],
+            time_s,
+            ..RunSamples::default()
+        }
+    }
+
+    #[test]
+    fn refusals_are_typed_and_carry_their_values() {
+        let e = extract(&mut simple_run(12, 0.02), 0.15, 0).unwrap_err();
+        assert_eq!(
+            e,
+            SteadyError::TooFewRows {
+                found: 12,
+                needed: 20
+            }
+        );
+        let mut still = simple_run(300, 0.0);
+        still.carriage_x_m = vec![0.0; 300];
+        still.wheel_angle_rad = vec![0.0; 300];
+        assert_eq!(
+            extract(&mut still, 0.15, 0).unwrap_err(),
+            SteadyError::NoMotion
+        );
+        // 0.5 s of motion is less than the 1 s smoothing window of a smooth wheel.
+        let e = extract(&mut simple_run(150, 0.99), 0.15, 0).unwrap_err();
+        let SteadyError::TooShort {
+            lugged: false,
+            motion_s,
+        } = e
+        else {
+            panic!("{e:?}");
+        };
+        assert!((motion_s - 0.5).abs() < 0.02, "{motion_s}");
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "expected the run to last at least one second after the motion start, found {motion_s:.3} s of motion"
+            )
+        );
+        // The same run long enough: a steady state at the slip it was made with.
+        let st = extract(&mut simple_run(600, 0.5), 0.15, 0).unwrap();
+        assert!((st.slip - 0.2).abs() < 1e-9, "{}", st.slip);
+        assert!((st.speed_m_s - 0.02).abs() < 1e-12);
     }
 }
