@@ -159,14 +159,7 @@ impl ColumnSpec {
         scale: Scale,
         decimals: usize,
     ) -> Self {
-        ColumnSpec {
-            name,
-            slot,
-            unit,
-            scale,
-            kind: CellKind::Number,
-            decimals: Some(decimals),
-        }
+        Self::with(name, slot, unit, scale, CellKind::Number, Some(decimals))
     }
 
     /// A number column whose cells may be empty (summary tables).
@@ -176,25 +169,29 @@ impl ColumnSpec {
         unit: &'static str,
         scale: Scale,
     ) -> Self {
+        Self::with(name, slot, unit, scale, CellKind::NumberOrEmpty, None)
+    }
+
+    /// A text column.
+    pub const fn text(name: &'static str, slot: usize) -> Self {
+        Self::with(name, slot, "", Scale::One, CellKind::Text, None)
+    }
+
+    const fn with(
+        name: &'static str,
+        slot: usize,
+        unit: &'static str,
+        scale: Scale,
+        kind: CellKind,
+        decimals: Option<usize>,
+    ) -> Self {
         ColumnSpec {
             name,
             slot,
             unit,
             scale,
-            kind: CellKind::NumberOrEmpty,
-            decimals: None,
-        }
-    }
-
-    /// A text column.
-    pub const fn text(name: &'static str, slot: usize) -> Self {
-        ColumnSpec {
-            name,
-            slot,
-            unit: "",
-            scale: Scale::One,
-            kind: CellKind::Text,
-            decimals: None,
+            kind,
+            decimals,
         }
     }
 }
