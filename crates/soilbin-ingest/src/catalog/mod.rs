@@ -39,7 +39,7 @@ pub use manifest::{
     BatchCounts, BatchEntry, BatchTables, CATALOG_VERSION, Manifest, ManifestFile, TablePart,
     manifest_schema,
 };
-pub use query::{CatalogReader, TableFormat, TrialsFilter, write_table, write_table_file};
+pub use query::{CatalogReader, TableFormat, TrialsFilter, write_table};
 
 use crate::IngestedBatch;
 use polars::prelude::{DataFrame, ParquetCompression, ParquetWriter};

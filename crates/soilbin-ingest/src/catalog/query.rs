@@ -7,7 +7,7 @@ use super::{LOCK_FILE, read_manifest};
 use polars::prelude::*;
 use soilbin_model::SoilState;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// A catalog open for reading: holds a shared lock (when the catalog has a lock file), so no
@@ -194,7 +194,8 @@ impl TableFormat {
     }
 }
 
-/// Writes `df` to `out` in `format` (`what` names the destination in errors).
+/// Writes `df` to `out` in `format` (`what` names the destination in errors). The library
+/// writes to any `Write`; replacing a file atomically is the CLI's one helper.
 pub fn write_table(
     df: &mut DataFrame,
     format: TableFormat,
@@ -213,27 +214,4 @@ pub fn write_table(
             .map(|_| ()),
     }
     .map_err(err)
-}
-
-/// Writes `df` to the file `path` in the format of its extension, atomically (a temporary
-/// file beside it, renamed over it): an existing file is either kept or fully replaced.
-pub fn write_table_file(df: &mut DataFrame, path: &Path) -> Result<(), CatalogError> {
-    let format = TableFormat::from_path(path)?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let file = File::create(&tmp).map_err(CatalogError::io("create", &tmp))?;
-        let mut w = BufWriter::new(file);
-        write_table(df, format, &mut w, path)?;
-        w.flush().map_err(CatalogError::io("write", &tmp))?;
-        drop(w);
-        std::fs::rename(&tmp, path).map_err(CatalogError::io("write", path))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
 }

@@ -719,8 +719,14 @@ fn output_formats_by_extension() {
     let mut df = all_trials(&root);
     for ext in ["csv", "json", "parquet"] {
         let out = dir.path().join(format!("t.{ext}"));
-        write_table_file(&mut df, &out).unwrap();
-        let bytes = std::fs::read(&out).unwrap();
+        let mut bytes = Vec::new();
+        write_table(
+            &mut df,
+            TableFormat::from_path(&out).unwrap(),
+            &mut bytes,
+            &out,
+        )
+        .unwrap();
         match ext {
             "csv" => {
                 let text = String::from_utf8(bytes).unwrap();
