@@ -411,3 +411,25 @@ fn conforms_to_the_trials_schema(rows: &[serde_json::Value]) {
         }
     }
 }
+
+/// ARCHITECTURE.md lists the trials columns once ("trials columns: `…`"); that list is the
+/// table builder's, in order.
+#[test]
+fn architecture_lists_the_trials_columns_of_the_table_builder() {
+    let doc = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../ARCHITECTURE.md"),
+    )
+    .unwrap();
+    let start = doc
+        .find("trials columns: `")
+        .expect("ARCHITECTURE.md names the trials columns")
+        + "trials columns: `".len();
+    let end = start + doc[start..].find('`').unwrap();
+    let listed: Vec<String> = doc[start..end]
+        .split(',')
+        .map(|c| c.trim().to_string())
+        .collect();
+    assert_eq!(listed, soilbin_ingest::catalog::tables::trial_columns());
+    // And the binary writes exactly those.
+    assert_eq!(listed, COLUMNS);
+}
