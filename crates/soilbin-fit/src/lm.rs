@@ -268,9 +268,35 @@ pub fn minimize(
             status = LmStatus::Converged;
             break;
         }
-        let xn: Vec<f64> = (0..n)
+        // Interior-point steps stop a hair inside an active bound: snap to it (unless that
+        // would break a row).
+        let plain: Vec<f64> = (0..n)
             .map(|i| (x[i] + delta[i]).clamp(lo[i], hi[i]))
             .collect();
+        let snapped: Vec<f64> = (0..n)
+            .map(|i| {
+                let v = (x[i] + delta[i]).clamp(lo[i], hi[i]);
+                let tol = 1e-8 * x0[i].abs().max(1e-3);
+                if v - lo[i] <= tol {
+                    lo[i]
+                } else if hi[i] - v <= tol {
+                    hi[i]
+                } else {
+                    v
+                }
+            })
+            .collect();
+        let holds = |v: &[f64]| {
+            rows.iter().all(|r| {
+                let a: f64 = r.coefs.iter().zip(v).map(|(c, x)| c * x).sum();
+                a >= r.lower && a <= r.upper
+            })
+        };
+        let xn = if holds(&snapped) || !holds(&plain) {
+            snapped
+        } else {
+            plain
+        };
         let trial = f.eval(&xn, false);
         let accepted = match trial {
             Ok((rn, _)) => {

@@ -177,3 +177,118 @@ pub fn soil_sensitivity(
     }
     Some(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lm::LmOptions;
+    use crate::soiltests::{PlateData, fit_plate};
+    use soilbin_model::{Effects, OperatingPoint, Soil, SoilParams, Stress, Wheel};
+
+    fn plates(noise: f64) -> Vec<PlateData> {
+        let mut rng = Rng::new(9);
+        [0.03, 0.05, 0.08]
+            .iter()
+            .map(|&b| {
+                let z: Vec<f64> = (0..30).map(|i| 0.001 + 0.001 * i as f64).collect();
+                let p = z
+                    .iter()
+                    .map(|z| (1400.0 / b + 820_000.0) * z * (1.0 + noise * rng.normal()))
+                    .collect();
+                PlateData {
+                    file: String::new(),
+                    state: SoilState::Natural,
+                    plate_width_m: b,
+                    sinkage_m: z,
+                    pressure_pa: p,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn monte_carlo_agrees_with_the_delta_method_and_shares_sum_to_one() {
+        let plate = fit_plate(SoilState::Natural, &plates(0.05), &LmOptions::default()).unwrap();
+        let soil = Soil::new(SoilParams {
+            kc: plate.value("kc").unwrap(),
+            kphi: plate.value("kphi").unwrap(),
+            n: plate.value("n").unwrap(),
+            c: 170.0,
+            phi_deg: 35.0,
+            k: 0.018,
+        })
+        .unwrap();
+        let model = Model::new(soil, Stress::classical(), Effects::none()).unwrap();
+        let wheel = Wheel::cylinder(0.15, 0.11).unwrap();
+        let runs: Vec<RunData> = [30.0, 60.0, 90.0]
+            .iter()
+            .map(|&w| RunData {
+                trial_id: String::new(),
+                condition: String::new(),
+                wheel_id: "SC".into(),
+                wheel,
+                state: SoilState::Natural,
+                point: OperatingPoint::new(w, 0.2, 0.02).unwrap(),
+                sinkage_m: None,
+                drawbar_n: None,
+                torque_nm: None,
+            })
+            .collect();
+        let opts = SensitivityOptions {
+            samples: 2000,
+            max_points: 10,
+            seed: 4,
+        };
+        let rec = soil_sensitivity(SoilState::Natural, &model, &plate, &runs, &opts).unwrap();
+        let sink = &rec[0];
+        assert_eq!(sink.quantity, "sinkage");
+        let total: f64 = sink.shares.values().sum();
+        assert!((total - 1.0).abs() < 1e-12);
+        // Delta method: σ_z² = gᵀΣg with g from central differences; the 90 % quantile of
+        // |N(0, σ²)| is 1.645 σ.
+        let names = ["kc", "kphi", "n"];
+        let est = &plate.analysis.estimates;
+        let idx: Vec<usize> = names
+            .iter()
+            .map(|n| est.iter().position(|e| e.name == *n).unwrap())
+            .collect();
+        let mut expect = 0.0;
+        for r in &runs {
+            let z0 = model
+                .solve(&r.wheel, &r.point)
+                .converged()
+                .unwrap()
+                .sinkage_m;
+            let g: Vec<f64> = idx
+                .iter()
+                .enumerate()
+                .map(|(j, &i)| {
+                    let h = 1e-4 * est[i].value.abs();
+                    let at = |d: f64| {
+                        model
+                            .with_parameters(&[(names[j], est[i].value + d)])
+                            .unwrap()
+                            .solve(&r.wheel, &r.point)
+                            .converged()
+                            .unwrap()
+                            .sinkage_m
+                    };
+                    (at(h) - at(-h)) / (2.0 * h)
+                })
+                .collect();
+            let mut var = 0.0;
+            for a in 0..3 {
+                for b in 0..3 {
+                    var += g[a] * plate.analysis.covariance[idx[a]][idx[b]] * g[b];
+                }
+            }
+            expect += 1.645 * var.sqrt() / z0;
+        }
+        expect /= runs.len() as f64;
+        assert!(
+            (sink.rel_error_90 / expect - 1.0).abs() < 0.1,
+            "Monte Carlo {} vs delta method {expect}",
+            sink.rel_error_90
+        );
+    }
+}

@@ -584,3 +584,58 @@ fn given_soil_parameters_are_used_when_tests_are_missing_and_reported_beside_fit
     // The model file carries the given loose soil exactly.
     assert_eq!(out.model_file.soils["loose"], loose);
 }
+
+#[test]
+fn bootstrap_intervals_are_seeded_and_agree_with_the_jacobian_ones() {
+    let c = campaign(
+        "",
+        &design(
+            "[\"SC\", \"SD\"]",
+            "[30.0, 60.0, 90.0]",
+            "[0.05, 0.2, 0.4, 0.6]",
+            "[20.0]",
+        ),
+    );
+    let batch = simulate(&c, 4).unwrap();
+    let inp = input(&c, &batch, 0.01, 4);
+    let opts = FitOptions {
+        effects: EffectsChoice::None,
+        corrections: false,
+        bootstrap: 40,
+        seed: 11,
+        sensitivity_samples: 10,
+        ..FitOptions::default()
+    };
+    let a = fit_all(&inp, &opts).unwrap();
+    let b = fit_all(&inp, &opts).unwrap();
+    assert_eq!(a.model_file, b.model_file, "same seed, same file");
+    let rec = a.record().unwrap();
+    let cal = rec
+        .problems
+        .iter()
+        .find(|p| p.problem == "calibration")
+        .unwrap();
+    for e in &cal.estimates {
+        let [blo, bhi] = e.bootstrap_ci95.unwrap();
+        let [lo, hi] = e.ci95.unwrap();
+        assert!(blo <= e.value && e.value <= bhi, "{e:?}");
+        let ratio = (bhi - blo) / (hi - lo);
+        assert!(
+            (0.3..3.0).contains(&ratio),
+            "{}: bootstrap/Jacobian width {ratio}",
+            e.name
+        );
+    }
+    let other = fit_all(&inp, &FitOptions { seed: 12, ..opts }).unwrap();
+    let o = other.record().unwrap();
+    assert_ne!(
+        o.problems
+            .iter()
+            .find(|p| p.problem == "calibration")
+            .unwrap()
+            .estimates[0]
+            .bootstrap_ci95,
+        cal.estimates[0].bootstrap_ci95,
+        "another seed draws other resamples"
+    );
+}
