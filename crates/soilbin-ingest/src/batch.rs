@@ -806,7 +806,52 @@ fn xy(parsed: ParsedTable) -> (Vec<f64>, Vec<f64>) {
 ///
 /// Every listed file is read and hashed once; logs are parsed in parallel. The first
 /// refusal (in manifest order) is returned. Refusals in batch.toml name its line and column.
+///
+/// The phases, one function each: the folder and batch.toml ([`read_batch_toml`]); the batch's
+/// own values ([`check_batch_values`]); wheels and soil parameters; the entries' formats and
+/// files before any file is read ([`check_entries`]); plate and shear tests; the logged trials
+/// in parallel ([`read_logged_trials`]); the summary tables.
 pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
+    let (text, mraw) = read_batch_toml(dir)?;
+    let src = Source(&text);
+    let manifest = parse_manifest(MANIFEST, &text)?;
+    check_batch_values(src, &manifest)?;
+    let wheels = validate_wheels(src, &manifest)?;
+    let soil_parameters = validate_soil_parameters(src, &manifest)?;
+    let trial_formats = check_entries(src, &manifest)?;
+    let mut files = vec![mraw];
+    let plate_tests = read_plate_tests(dir, src, &manifest, &mut files)?;
+    let shear_tests = read_shear_tests(dir, src, &manifest, &mut files)?;
+    let mut ids: HashMap<String, String> = HashMap::new();
+    let (mut trials, samples) = read_logged_trials(
+        dir,
+        src,
+        &manifest,
+        &trial_formats,
+        &wheels,
+        &mut ids,
+        &mut files,
+    )?;
+    trials.extend(read_summaries(
+        dir, src, &manifest, &wheels, &mut ids, &mut files,
+    )?);
+    // Files in manifest order: batch.toml, plate, shear, trials, summaries (as read).
+    Ok(IngestedBatch {
+        name: manifest.batch.get_ref().clone(),
+        source_dir: dir.to_path_buf(),
+        soil: manifest.soil.get_ref().clone(),
+        gravity_m_s2: *manifest.gravity_m_s2.get_ref(),
+        files,
+        trials,
+        samples,
+        plate_tests,
+        shear_tests,
+        soil_parameters,
+    })
+}
+
+/// The batch folder (it must be one) and its batch.toml as UTF-8 text, hashed.
+fn read_batch_toml(dir: &Path) -> Result<(String, RawFile), IngestError> {
     match std::fs::metadata(dir) {
         Ok(m) if m.is_dir() => {}
         Ok(_) => {
@@ -823,17 +868,20 @@ pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
         }
     }
     let (mbytes, mraw) = read_raw(dir, MANIFEST, format!("the batch folder {}", dir.display()))?;
-    let text = std::str::from_utf8(&mbytes).map_err(|e| FormatError::NotUtf8 {
-        file: MANIFEST.to_string(),
-        line: line_col(
-            &String::from_utf8_lossy(&mbytes[..e.valid_up_to()]),
-            e.valid_up_to(),
-        )
-        .0,
+    let text = String::from_utf8(mbytes).map_err(|e| {
+        let bytes = e.as_bytes();
+        let valid = e.utf8_error().valid_up_to();
+        FormatError::NotUtf8 {
+            file: MANIFEST.to_string(),
+            line: line_col(&String::from_utf8_lossy(&bytes[..valid]), valid).0,
+        }
     })?;
-    let src = Source(text);
-    let manifest = parse_manifest(MANIFEST, text)?;
-    // The batch name: the catalog's rule, checked here so a refused name never reaches it.
+    Ok((text, mraw))
+}
+
+/// The batch name (the catalog's rule, checked here so a refused name never reaches it) and
+/// gravity.
+fn check_batch_values(src: Source<'_>, manifest: &Manifest) -> Result<(), IngestError> {
     let name = manifest.batch.get_ref();
     let name_at = src.pos(manifest.batch.span());
     if name.trim().is_empty() {
@@ -856,9 +904,14 @@ pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
         *manifest.gravity_m_s2.get_ref(),
         |v| v > 0.0 && v < 100.0,
         "0 < gravity_m_s2 < 100",
-    )?;
+    )
+}
 
-    // Wheels.
+/// Every `[[wheel]]`, validated, by id (each id once).
+fn validate_wheels(
+    src: Source<'_>,
+    manifest: &Manifest,
+) -> Result<HashMap<String, WheelInfo>, IngestError> {
     let mut wheels = HashMap::new();
     for (i, w) in manifest.wheel.iter().enumerate() {
         let info = validate_wheel(src, i, w)?;
@@ -870,7 +923,14 @@ pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
             ));
         }
     }
-    // Soil parameters.
+    Ok(wheels)
+}
+
+/// `[soil_parameters.<state>]`, validated by the model.
+fn validate_soil_parameters(
+    src: Source<'_>,
+    manifest: &Manifest,
+) -> Result<Vec<(SoilState, SoilParams)>, IngestError> {
     let mut soil_parameters = Vec::new();
     for (state, p) in &manifest.soil_parameters {
         let entry = format!("[soil_parameters.{state}]");
@@ -881,7 +941,15 @@ pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
         Soil::new(*p.get_ref()).map_err(|e| model_err(at, &entry, e))?;
         soil_parameters.push((s, *p.get_ref()));
     }
-    // Formats and duplicate files, before any reading.
+    Ok(soil_parameters)
+}
+
+/// The formats of every entry and each file listed once, before any file is read; the log
+/// format of each `[[trial]]`.
+fn check_entries(
+    src: Source<'_>,
+    manifest: &Manifest,
+) -> Result<Vec<&'static LogFormat>, IngestError> {
     let mut trial_formats = Vec::with_capacity(manifest.trial.len());
     for (i, t) in manifest.trial.iter().enumerate() {
         let t = t.get_ref();
@@ -926,9 +994,16 @@ pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
             ));
         }
     }
+    Ok(trial_formats)
+}
 
-    // Plate and shear tests.
-    let mut files = vec![mraw];
+/// Every `[[plate_test]]`, read; its raw file appended to `files`.
+fn read_plate_tests(
+    dir: &Path,
+    src: Source<'_>,
+    manifest: &Manifest,
+    files: &mut Vec<RawFile>,
+) -> Result<Vec<PlateTest>, IngestError> {
     let mut plate_tests = Vec::new();
     for (i, p) in manifest.plate_test.iter().enumerate() {
         let p = p.get_ref();
@@ -953,6 +1028,16 @@ pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
             pressure_pa,
         });
     }
+    Ok(plate_tests)
+}
+
+/// Every `[[shear_test]]`, read; its raw file appended to `files`.
+fn read_shear_tests(
+    dir: &Path,
+    src: Source<'_>,
+    manifest: &Manifest,
+    files: &mut Vec<RawFile>,
+) -> Result<Vec<ShearTest>, IngestError> {
     let mut shear_tests = Vec::new();
     for (i, s) in manifest.shear_test.iter().enumerate() {
         let s = s.get_ref();
@@ -977,18 +1062,29 @@ pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
             shear_stress_pa,
         });
     }
+    Ok(shear_tests)
+}
 
-    // Logged trials, in parallel; the first error in manifest order wins.
+/// Every `[[trial]]`, read in parallel; the first error in manifest order wins. Trial ids go
+/// into `ids` (each once), raw files into `files`.
+fn read_logged_trials(
+    dir: &Path,
+    src: Source<'_>,
+    manifest: &Manifest,
+    trial_formats: &[&'static LogFormat],
+    wheels: &HashMap<String, WheelInfo>,
+    ids: &mut HashMap<String, String>,
+    files: &mut Vec<RawFile>,
+) -> Result<(Vec<TrialSummary>, Vec<RunSamples>), IngestError> {
     let results: Vec<Result<LoggedRun, IngestError>> = manifest
         .trial
         .par_iter()
         .zip(trial_formats.par_iter())
         .enumerate()
-        .map(|(i, (t, fmt))| read_trial(dir, src, i, t, fmt, &manifest, &wheels))
+        .map(|(i, (t, fmt))| read_trial(dir, src, i, t, fmt, manifest, wheels))
         .collect();
     let mut trials = Vec::new();
     let mut samples = Vec::new();
-    let mut ids: HashMap<String, String> = HashMap::new();
     for r in results {
         let run = r?;
         if let Some(first) = ids.get(&run.summary.trial_id) {
@@ -1007,7 +1103,19 @@ pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
         trials.push(run.summary);
         samples.push(run.samples);
     }
-    // Summary tables.
+    Ok((trials, samples))
+}
+
+/// Every `[[summary]]` table's runs.
+fn read_summaries(
+    dir: &Path,
+    src: Source<'_>,
+    manifest: &Manifest,
+    wheels: &HashMap<String, WheelInfo>,
+    ids: &mut HashMap<String, String>,
+    files: &mut Vec<RawFile>,
+) -> Result<Vec<TrialSummary>, IngestError> {
+    let mut trials = Vec::new();
     for s in &manifest.summary {
         let s = s.get_ref();
         let (bytes, raw) = read_listed(dir, src, &s.file)?;
@@ -1015,23 +1123,11 @@ pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
         trials.extend(summary_trials(
             s.file.get_ref(),
             rows,
-            &manifest,
-            &wheels,
-            &mut ids,
+            manifest,
+            wheels,
+            ids,
         )?);
         files.push(raw);
     }
-    // Files in manifest order: batch.toml, plate, shear, trials, summaries (as read).
-    Ok(IngestedBatch {
-        name: manifest.batch.get_ref().clone(),
-        source_dir: dir.to_path_buf(),
-        soil: manifest.soil.get_ref().clone(),
-        gravity_m_s2: *manifest.gravity_m_s2.get_ref(),
-        files,
-        trials,
-        samples,
-        plate_tests,
-        shear_tests,
-        soil_parameters,
-    })
+    Ok(trials)
 }
