@@ -73,7 +73,7 @@ pub enum RunFailure {
     NoSoilState(SoilState),
     /// The campaign's truth forms give no model for this run.
     #[error("truth forms: {0}")]
-    TruthForms(String),
+    TruthForms(#[source] FormError),
     /// The run's varied soil parameters are refused by the model.
     #[error("the run's soil: {0}")]
     Soil(#[source] ModelError),
@@ -92,6 +92,27 @@ pub enum RunFailure {
     /// The static-sinkage outcome, when it is not converged.
     #[error("the model gives no static sinkage: {0:?}")]
     NoStaticSinkage(StaticSinkage),
+}
+
+/// Why the truth forms give no model for one run.
+#[derive(Debug, thiserror::Error)]
+pub enum FormError {
+    /// A coefficient the forms generate (lug or speed effect) that the model refuses.
+    #[error("{0}")]
+    Effect(#[source] ModelError),
+    /// The effective cylinder of a drum (its width scaled) that the model refuses.
+    #[error("the drum's effective cylinder: {0}")]
+    EffectiveCylinder(#[source] ModelError),
+    /// The speed law needs a rate factor beyond what the model's speed effect can give.
+    #[error(
+        "speed law (v/v_ref)^{exponent} at {speed_mm_s:.1} mm/s is beyond the model's rate factor"
+    )]
+    SpeedLaw {
+        /// The law's exponent.
+        exponent: f64,
+        /// The run's carriage speed, mm/s.
+        speed_mm_s: f64,
+    },
 }
 
 impl SimError {

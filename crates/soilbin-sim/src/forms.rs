@@ -18,6 +18,7 @@
 //! The run's effective model is recorded in the truth ([`crate::RunTruthForm`]), so a test can
 //! re-solve any run.
 
+use crate::error::FormError;
 use crate::truth::RunTruthForm;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -250,7 +251,7 @@ pub(crate) fn apply(
     wheel: &Wheel,
     slip: f64,
     speed_m_s: f64,
-) -> Result<RunModel, String> {
+) -> Result<RunModel, FormError> {
     let mut out = RunModel {
         soil,
         effects,
@@ -281,7 +282,7 @@ pub(crate) fn apply(
         let added = gain * height_scale_m * (1.0 - (-h / height_scale_m).exp());
         let lambda = (added / h).clamp(LugEffect::LAMBDA.0, LugEffect::LAMBDA.1);
         let kappa = thrust * (1.0 - (-slip / slip_scale).exp());
-        let e = LugEffect::new(lambda, kappa).map_err(|e| e.to_string())?;
+        let e = LugEffect::new(lambda, kappa).map_err(FormError::Effect)?;
         out.effects = out.effects.with(Effect::Lug(e));
     }
     if let Some(WheelShapeForm::EffectiveWidth { width_fraction }) = forms.wheel_shape
@@ -294,7 +295,7 @@ pub(crate) fn apply(
             None,
             wheel.lugs().copied(),
         )
-        .map_err(|e| format!("the drum's effective cylinder: {e}"))?;
+        .map_err(FormError::EffectiveCylinder)?;
     }
     if let Some(SpeedForm::Power {
         exponent,
@@ -302,13 +303,11 @@ pub(crate) fn apply(
     }) = forms.speed
     {
         let v_ref = v_ref_mm_s / 1000.0;
-        let alpha = speed_alpha(exponent, v_ref, speed_m_s).ok_or_else(|| {
-            format!(
-                "speed law (v/v_ref)^{exponent} at {:.1} mm/s is beyond the model's rate factor",
-                speed_m_s * 1000.0
-            )
+        let alpha = speed_alpha(exponent, v_ref, speed_m_s).ok_or(FormError::SpeedLaw {
+            exponent,
+            speed_mm_s: speed_m_s * 1000.0,
         })?;
-        let e = SpeedEffect::new(alpha, v_ref).map_err(|e| e.to_string())?;
+        let e = SpeedEffect::new(alpha, v_ref).map_err(FormError::Effect)?;
         out.effects = out.effects.with(Effect::Speed(e));
     }
     out.record = Some(RunTruthForm {
