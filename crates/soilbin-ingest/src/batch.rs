@@ -1,4 +1,5 @@
-//! batch.toml and [`read_batch`]: a batch folder → a validated, normalized [`IngestedBatch`].
+//! [`read_batch`]: a batch folder → a validated, normalized [`IngestedBatch`] (batch.toml's
+//! form is `batch_toml`, the batch-name rule `batch_name`).
 
 use crate::error::{IngestError, line_col};
 use crate::formats::{
@@ -8,110 +9,17 @@ use crate::formats::{
 use crate::steady;
 use crate::{IngestedBatch, PlateTest, RawFile, RunSamples, ShearTest, SourceFormat, TrialSummary};
 use rayon::prelude::*;
-use serde::Deserialize;
 use sha2::{Digest, Sha256};
 use soilbin_model::{ModelError, Soil, SoilParams, SoilState, Wheel, WheelSpec};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::HashMap;
 use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
 
-/// The manifest file name.
-pub const MANIFEST: &str = "batch.toml";
-
-fn default_gravity() -> Spanned<f64> {
-    Spanned::new(0..0, 9.81)
-}
-
-/// batch.toml as written, with the byte span of every value that is checked after parsing
-/// (see [`Spanned::span`]; [`read_batch`] turns spans into line:column for its messages).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Manifest {
-    pub batch: Spanned<String>,
-    pub soil: Spanned<String>,
-    #[serde(default = "default_gravity")]
-    pub gravity_m_s2: Spanned<f64>,
-    /// Spans of tables are their headers (`[[wheel]]`).
-    #[serde(default)]
-    pub wheel: Vec<Spanned<WheelSpec>>,
-    #[serde(default)]
-    pub plate_test: Vec<Spanned<PlateEntry>>,
-    #[serde(default)]
-    pub shear_test: Vec<Spanned<ShearEntry>>,
-    #[serde(default)]
-    pub trial: Vec<Spanned<TrialEntry>>,
-    #[serde(default)]
-    pub summary: Vec<Spanned<SummaryEntry>>,
-    #[serde(default)]
-    pub soil_parameters: BTreeMap<String, Spanned<SoilParams>>,
-}
-
-/// `[[plate_test]]`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PlateEntry {
-    pub file: Spanned<String>,
-    pub soil_state: Spanned<String>,
-    pub plate_width_m: Spanned<f64>,
-}
-
-/// `[[shear_test]]`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ShearEntry {
-    pub file: Spanned<String>,
-    pub soil_state: Spanned<String>,
-    #[serde(rename = "normal_stress_Pa")]
-    pub normal_stress_pa: Spanned<f64>,
-}
-
-/// `[[trial]]`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TrialEntry {
-    pub file: Spanned<String>,
-    pub format: Spanned<String>,
-    #[serde(default)]
-    pub id: Option<Spanned<String>>,
-    #[serde(default)]
-    pub wheel: Option<Spanned<String>>,
-    #[serde(default)]
-    pub soil_state: Option<Spanned<String>>,
-    #[serde(default, rename = "load_N")]
-    pub load_n: Option<Spanned<f64>>,
-    #[serde(default)]
-    pub slip_set: Option<Spanned<f64>>,
-    #[serde(default)]
-    pub speed_set_mm_s: Option<Spanned<f64>>,
-    #[serde(default, rename = "sample_rate_Hz")]
-    pub sample_rate_hz: Option<Spanned<f64>>,
-    #[serde(default)]
-    pub date: Option<Spanned<String>>,
-}
-
-/// `[[summary]]`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SummaryEntry {
-    pub file: Spanned<String>,
-    pub format: Spanned<String>,
-}
-
-/// Parse batch.toml text; `file` names it in errors.
-pub fn parse_manifest(file: &str, text: &str) -> Result<Manifest, IngestError> {
-    toml::from_str::<Manifest>(text).map_err(|e| {
-        let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
-        IngestError::Toml {
-            file: file.to_string(),
-            line,
-            column,
-            message: e.message().trim().to_string(),
-        }
-    })
-}
-
 pub use crate::batch_name::partition_dir_name;
+pub use crate::batch_toml::{
+    MANIFEST, Manifest, PlateEntry, ShearEntry, SummaryEntry, TrialEntry, parse_manifest,
+};
 
 /// batch.toml's text, to turn the byte spans of its values into line:column.
 #[derive(Debug, Clone, Copy)]

@@ -7,6 +7,7 @@
 
 pub mod batch;
 pub mod batch_name;
+pub mod batch_toml;
 #[cfg(feature = "catalog")]
 pub mod catalog;
 mod error;
