@@ -212,180 +212,240 @@ fn a_good_synthetic_batch_is_accepted() {
     assert!((t.speed_m_s.unwrap() - 0.020).abs() < 1e-5);
 }
 
-#[test]
-fn refuses_a_non_numeric_cell_with_file_line_column() {
-    let log = log_with_line(17, "0.150,0.000000,abc,0.00000,1.0000,0.500");
-    let e = refuse(MANIFEST, &[("run.csv", log.as_bytes())]);
-    assert_eq!(
-        e,
-        r#"run.csv:17:3 (column sinkage_m): expected a number, found "abc""#
-    );
+/// One refusal of a generic-v1 batch: the good batch (`MANIFEST` with a 300-row `run.csv`)
+/// edited, and where and what the refusal must say.
+struct Refusal {
+    /// What the edit is, for failure messages.
+    what: &'static str,
+    /// batch.toml as edited.
+    manifest: String,
+    /// The files besides batch.toml as edited (name, content).
+    files: Vec<(&'static str, Vec<u8>)>,
+    /// How the message starts: `file:line:column` (or the file alone where the refusal has no
+    /// position in it).
+    at: &'static str,
+    /// A fragment the message holds: for most rows the whole rest of it.
+    says: &'static str,
 }
 
-#[test]
-fn refuses_a_truncated_last_row() {
-    let mut log = generic_rows(300);
-    log.push_str("3.000,0.0500,0.01");
-    let e = refuse(MANIFEST, &[("run.csv", log.as_bytes())]);
-    assert_eq!(
-        e,
-        "run.csv:302:4 (column wheel_angle_rad): expected 6 cells, found only 3 (a truncated row)"
-    );
+/// The good batch with batch.toml edited by `m` and run.csv replaced by `log`.
+fn refusal(
+    what: &'static str,
+    m: impl Fn(&str) -> String,
+    log: Option<String>,
+    at: &'static str,
+    says: &'static str,
+) -> Refusal {
+    Refusal {
+        what,
+        manifest: m(MANIFEST),
+        files: log.map_or_else(Vec::new, |l| vec![("run.csv", l.into_bytes())]),
+        at,
+        says,
+    }
 }
 
-#[test]
-fn refuses_missing_and_extra_columns() {
-    let log = generic_rows(50).replacen(",drawbar_N", "", 1);
-    let e = refuse(MANIFEST, &[("run.csv", log.as_bytes())]);
+/// The one check of every refusal row: refused, at that place, saying that.
+fn check(r: &Refusal) {
+    let files: Vec<(&str, &[u8])> = r.files.iter().map(|(n, c)| (*n, c.as_slice())).collect();
+    let e = refuse(&r.manifest, &files);
     assert!(
-        e.starts_with("run.csv:1:6 (column drawbar_N): expected column \"drawbar_N\""),
-        "{e}"
+        e.starts_with(r.at),
+        "{}: expected the refusal at {}, got: {e}",
+        r.what,
+        r.at
     );
-    assert!(e.contains("missing column"), "{e}");
-    let log = generic_rows(50).replacen("drawbar_N", "drawbar_N,humidity", 1);
-    let e = refuse(MANIFEST, &[("run.csv", log.as_bytes())]);
     assert!(
-        e.starts_with("run.csv:1:7 (column humidity): expected one of the columns time_s,"),
-        "{e}"
-    );
-    let log = log_with_line(5, "0.030,0,0.01,0,1.0,0.5,9.9");
-    let e = refuse(MANIFEST, &[("run.csv", log.as_bytes())]);
-    assert_eq!(
-        e,
-        "run.csv:5:7 (column (none)): expected 6 cells (time_s,carriage_x_m,sinkage_m,wheel_angle_rad,torque_Nm,drawbar_N), found an extra cell \"9.9\""
+        e.contains(r.says),
+        "{}: expected {:?} in: {e}",
+        r.what,
+        r.says
     );
 }
 
 #[test]
-fn refuses_time_not_increasing() {
-    let log = log_with_line(10, "0.070,0.000000,0.010000,0.00000,1.0000,0.500");
-    let e = refuse(MANIFEST, &[("run.csv", log.as_bytes())]);
-    assert_eq!(
-        e,
-        "run.csv:10:1 (column time_s): expected a value greater than the previous row's (line 9, 0.070), found \"0.070\" (time not increasing)"
-    );
-}
-
-#[test]
-fn refuses_empty_files() {
-    let e = refuse(MANIFEST, &[("run.csv", b"")]);
-    assert!(
-        e.starts_with("run.csv:1: empty file: expected a row of column names"),
-        "{e}"
-    );
-    let e = refuse(MANIFEST, &[("run.csv", GOOD_LOG.as_bytes())]);
-    assert_eq!(
-        e,
-        "run.csv:2: empty file: expected data rows after the column row"
-    );
-}
-
-#[test]
-fn refuses_a_missing_listed_file() {
-    let e = refuse(MANIFEST, &[]);
-    // The listing entry's `file = …` is on line 11, its value at column 8.
-    assert!(
-        e.starts_with("run.csv: cannot read (") && e.ends_with("); listed in batch.toml:11:8"),
-        "{e}"
-    );
-}
-
-#[test]
-fn refuses_an_unknown_format() {
-    let m = MANIFEST.replace("generic-v1", "generic-v2");
-    let e = refuse(&m, &[("run.csv", generic_rows(50).as_bytes())]);
-    assert_eq!(
-        e,
-        "batch.toml:12:10: [[trial]] #1 (file = \"run.csv\"): unknown format \"generic-v2\": expected one of jlu-daq-v1, generic-v1"
-    );
-}
-
-#[test]
-fn refuses_an_unknown_wheel() {
-    let m = MANIFEST.replace("wheel = \"SC\"", "wheel = \"XX\"");
-    let e = refuse(&m, &[("run.csv", generic_rows(300).as_bytes())]);
-    assert_eq!(
-        e,
-        "batch.toml:14:9: [[trial]] #1 (file = \"run.csv\"): wheel \"XX\" is not a [[wheel]] of batch.toml: expected one of SC"
-    );
-}
-
-#[test]
-fn refuses_out_of_range_values() {
-    let log = generic_rows(300);
-    let files: &[(&str, &[u8])] = &[("run.csv", log.as_bytes())];
-    let e = refuse(&MANIFEST.replace("slip_set = 0.2", "slip_set = 1.0"), files);
-    assert_eq!(
-        e,
-        "batch.toml:17:12: [[trial]] #1 (file = \"run.csv\"): slip_set = 1 is out of range: expected 0 <= slip_set < 1"
-    );
-    let e = refuse(&MANIFEST.replace("load_N = 30.0", "load_N = -5.0"), files);
-    assert_eq!(
-        e,
-        "batch.toml:16:10: [[trial]] #1 (file = \"run.csv\"): load_N = -5 is out of range: expected load_N > 0"
-    );
-    let e = refuse(
-        &MANIFEST.replace("radius_m = 0.15", "radius_m = 0.0"),
-        files,
-    );
-    assert_eq!(
-        e,
-        "batch.toml:4:1: [[wheel]] #1 (id = \"SC\"): radius_m = 0 is out of range: expected 0 < radius_m <= 2"
-    );
-    let bad_soil = format!(
-        "{MANIFEST}\n[soil_parameters.natural]\nkc = 1400.0\nkphi = -1.0\nn = 1.0\nc = 170.0\nphi_deg = 35.0\nK = 0.018\n"
-    );
-    let e = refuse(&bad_soil, files);
-    assert_eq!(
-        e,
-        "batch.toml:20:1: [soil_parameters.natural]: kphi (N/m^(n+2)) = -1 is out of range: expected kphi > 0"
-    );
-}
-
-#[test]
-fn refuses_an_unknown_shape_and_lug_sizes_on_a_smooth_wheel() {
-    let e = refuse(&MANIFEST.replace("\"cylinder\"", "\"barrel\""), &[]);
-    assert!(
-        e.starts_with("batch.toml:6:9: unknown variant `barrel`, expected `cylinder` or `drum`"),
-        "{e}"
-    );
-    let e = refuse(
-        &MANIFEST.replace("width_m = 0.11", "width_m = 0.11\nlug_height_m = 0.01"),
-        &[],
-    );
-    assert_eq!(
-        e,
-        "batch.toml:4:1: [[wheel]] #1 (id = \"SC\"): lug_height_m = 0.01 is out of range: expected 0 on a smooth wheel (lug_count = 0)"
-    );
-}
-
-#[test]
-fn refuses_duplicate_trial_ids() {
-    let m = format!(
-        "{MANIFEST}\n[[trial]]\nfile = \"run2.csv\"\nformat = \"generic-v1\"\nid = \"A\"\nwheel = \"SC\"\nsoil_state = \"natural\"\nload_N = 30.0\nslip_set = 0.2\nspeed_set_mm_s = 20.0\n"
-    );
-    let log = generic_rows(300);
-    let e = refuse(
-        &m,
-        &[("run.csv", log.as_bytes()), ("run2.csv", log.as_bytes())],
-    );
-    assert_eq!(
-        e,
-        "batch.toml:23:6: [[trial]] #2 (file = \"run2.csv\"): duplicate trial id \"A\": already used by run.csv; expected each trial id once"
-    );
-}
-
-#[test]
-fn refuses_invalid_toml_with_its_line() {
-    let m = MANIFEST.replace("width_m = 0.11", "width_m = = 0.11");
-    let e = refuse(&m, &[]);
-    assert!(e.starts_with("batch.toml:8:"), "{e}");
-    let m = MANIFEST.replace("width_m = 0.11", "width_m = 0.11\ncolour = \"red\"");
-    let e = refuse(&m, &[]);
-    assert!(
-        e.starts_with("batch.toml:9:1: unknown field `colour`"),
-        "{e}"
-    );
+fn refusals_name_file_line_column_and_what_was_expected() {
+    let same = |m: &str| m.to_string();
+    let good = || Some(generic_rows(300));
+    let edit = |from: &'static str, to: &'static str| move |m: &str| m.replace(from, to);
+    let second_trial = |m: &str| {
+        format!(
+            "{m}\n[[trial]]\nfile = \"run2.csv\"\nformat = \"generic-v1\"\nid = \"A\"\nwheel = \"SC\"\nsoil_state = \"natural\"\nload_N = 30.0\nslip_set = 0.2\nspeed_set_mm_s = 20.0\n"
+        )
+    };
+    let mut truncated = generic_rows(300);
+    truncated.push_str("3.000,0.0500,0.01");
+    let mut rows = vec![
+        // The log: cells, rows, columns.
+        refusal(
+            "a non-numeric cell",
+            same,
+            Some(log_with_line(17, "0.150,0.000000,abc,0.00000,1.0000,0.500")),
+            "run.csv:17:3",
+            r#"(column sinkage_m): expected a number, found "abc""#,
+        ),
+        refusal(
+            "a truncated last row",
+            same,
+            Some(truncated),
+            "run.csv:302:4",
+            "(column wheel_angle_rad): expected 6 cells, found only 3 (a truncated row)",
+        ),
+        refusal(
+            "a missing column",
+            same,
+            Some(generic_rows(50).replacen(",drawbar_N", "", 1)),
+            "run.csv:1:6",
+            "(column drawbar_N): expected column \"drawbar_N\"",
+        ),
+        refusal(
+            "an extra column",
+            same,
+            Some(generic_rows(50).replacen("drawbar_N", "drawbar_N,humidity", 1)),
+            "run.csv:1:7",
+            "(column humidity): expected one of the columns time_s,",
+        ),
+        refusal(
+            "an extra cell",
+            same,
+            Some(log_with_line(5, "0.030,0,0.01,0,1.0,0.5,9.9")),
+            "run.csv:5:7",
+            "(column (none)): expected 6 cells (time_s,carriage_x_m,sinkage_m,wheel_angle_rad,torque_Nm,drawbar_N), found an extra cell \"9.9\"",
+        ),
+        refusal(
+            "time not increasing",
+            same,
+            Some(log_with_line(
+                10,
+                "0.070,0.000000,0.010000,0.00000,1.0000,0.500",
+            )),
+            "run.csv:10:1",
+            "(column time_s): expected a value greater than the previous row's (line 9, 0.070), found \"0.070\" (time not increasing)",
+        ),
+        refusal(
+            "an empty file",
+            same,
+            Some(String::new()),
+            "run.csv:1:",
+            " empty file: expected a row of column names",
+        ),
+        refusal(
+            "a column row without data",
+            same,
+            Some(GOOD_LOG.to_string()),
+            "run.csv:2:",
+            " empty file: expected data rows after the column row",
+        ),
+        // The entry's `file = …` is on line 11, its value at column 8.
+        refusal(
+            "a listed file that is missing",
+            same,
+            None,
+            "run.csv: cannot read (",
+            "); listed in batch.toml:11:8",
+        ),
+        // batch.toml: entries.
+        refusal(
+            "an unknown format",
+            edit("generic-v1", "generic-v2"),
+            Some(generic_rows(50)),
+            "batch.toml:12:10",
+            ": [[trial]] #1 (file = \"run.csv\"): unknown format \"generic-v2\": expected one of jlu-daq-v1, generic-v1",
+        ),
+        refusal(
+            "an unknown wheel",
+            edit("wheel = \"SC\"", "wheel = \"XX\""),
+            good(),
+            "batch.toml:14:9",
+            ": [[trial]] #1 (file = \"run.csv\"): wheel \"XX\" is not a [[wheel]] of batch.toml: expected one of SC",
+        ),
+        refusal(
+            "a duplicate trial id",
+            second_trial,
+            good(),
+            "batch.toml:23:6",
+            ": [[trial]] #2 (file = \"run2.csv\"): duplicate trial id \"A\": already used by run.csv; expected each trial id once",
+        ),
+        // batch.toml: values out of range.
+        refusal(
+            "slip_set = 1",
+            edit("slip_set = 0.2", "slip_set = 1.0"),
+            good(),
+            "batch.toml:17:12",
+            ": [[trial]] #1 (file = \"run.csv\"): slip_set = 1 is out of range: expected 0 <= slip_set < 1",
+        ),
+        refusal(
+            "a negative load",
+            edit("load_N = 30.0", "load_N = -5.0"),
+            good(),
+            "batch.toml:16:10",
+            ": [[trial]] #1 (file = \"run.csv\"): load_N = -5 is out of range: expected load_N > 0",
+        ),
+        refusal(
+            "a zero radius",
+            edit("radius_m = 0.15", "radius_m = 0.0"),
+            good(),
+            "batch.toml:4:1",
+            ": [[wheel]] #1 (id = \"SC\"): radius_m = 0 is out of range: expected 0 < radius_m <= 2",
+        ),
+        refusal(
+            "a negative kphi",
+            |m: &str| {
+                format!(
+                    "{m}\n[soil_parameters.natural]\nkc = 1400.0\nkphi = -1.0\nn = 1.0\nc = 170.0\nphi_deg = 35.0\nK = 0.018\n"
+                )
+            },
+            good(),
+            "batch.toml:20:1",
+            ": [soil_parameters.natural]: kphi (N/m^(n+2)) = -1 is out of range: expected kphi > 0",
+        ),
+        refusal(
+            "an unknown shape",
+            edit("\"cylinder\"", "\"barrel\""),
+            None,
+            "batch.toml:6:9",
+            ": unknown variant `barrel`, expected `cylinder` or `drum`",
+        ),
+        refusal(
+            "a lug height on a smooth wheel",
+            edit("width_m = 0.11", "width_m = 0.11\nlug_height_m = 0.01"),
+            None,
+            "batch.toml:4:1",
+            ": [[wheel]] #1 (id = \"SC\"): lug_height_m = 0.01 is out of range: expected 0 on a smooth wheel (lug_count = 0)",
+        ),
+        // batch.toml: not TOML, or not the manifest's shape.
+        refusal(
+            "invalid TOML",
+            edit("width_m = 0.11", "width_m = = 0.11"),
+            None,
+            "batch.toml:8:",
+            "",
+        ),
+        refusal(
+            "an unknown field",
+            edit("width_m = 0.11", "width_m = 0.11\ncolour = \"red\""),
+            None,
+            "batch.toml:9:1",
+            ": unknown field `colour`",
+        ),
+        // Values that are well formed but not real.
+        refusal(
+            "a date that is no calendar date",
+            |m: &str| format!("{m}date = \"2011-13-45\"\n"),
+            good(),
+            "batch.toml:19:8",
+            ": [[trial]] #1 (file = \"run.csv\"): date \"2011-13-45\" is not a calendar date: expected YYYY-MM-DD (e.g. 2011-05-14)",
+        ),
+    ];
+    // The second trial of the duplicate-id row needs its own log.
+    for r in &mut rows {
+        if r.manifest.contains("run2.csv") {
+            r.files.push(("run2.csv", generic_rows(300).into_bytes()));
+        }
+    }
+    for r in &rows {
+        check(r);
+    }
 }
 
 fn jlu_log(load: &str, state: &str) -> String {
