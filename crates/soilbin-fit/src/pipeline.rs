@@ -219,10 +219,15 @@ fn analysis_record(
     )
 }
 
-fn wheel_record(problem: &str, w: &WheelFit) -> ProblemRecord {
+fn wheel_record(problem: &str, w: &WheelFit, soil_propagated: bool) -> ProblemRecord {
+    let residual = if soil_propagated {
+        "(predicted - measured) / RMS(measured), per quantity (sinkage, drawbar pull, torque); standard errors include the soil-test covariance propagated through the fit"
+    } else {
+        "(predicted - measured) / RMS(measured), per quantity (sinkage, drawbar pull, torque)"
+    };
     problem_record(
         problem,
-        "(predicted - measured) / RMS(measured), per quantity (sinkage, drawbar pull, torque)",
+        residual,
         &w.estimates,
         &w.bounds,
         &w.covariance,
@@ -230,6 +235,109 @@ fn wheel_record(problem: &str, w: &WheelFit) -> ProblemRecord {
         &w.stats,
         0,
     )
+}
+
+/// Add the soil-test uncertainty to a wheel-run fit's covariance: the wheel-run estimates β̂
+/// depend on the soil parameters θ held at their soil-test values through
+/// ∂β̂/∂θ = −(JᵀJ)⁻¹ JᵀJ_θ, so Cov(β̂) = s²(JᵀJ)⁻¹ + G Σ_θ Gᵀ with Σ_θ the soil fits'
+/// covariance (plate and shear fits independent, states independent). Returns whether
+/// anything was added.
+fn propagate_soil(
+    fit: &mut WheelFit,
+    runs: &[RunData],
+    soil_fits: &[ProblemFit],
+    scales: &Scales,
+) -> Result<bool, FitError> {
+    let s2 = fit.stats.reduced_chi2;
+    if !(s2.is_finite() && s2 > 0.0) || soil_fits.is_empty() {
+        return Ok(false);
+    }
+    let mut cols: Vec<(Option<SoilState>, &str)> = Vec::new();
+    let mut sigma_idx: Vec<(usize, usize)> = Vec::new(); // (soil fit, estimate index)
+    for (fi, f) in soil_fits.iter().enumerate() {
+        let Some(state) = f
+            .problem
+            .split('.')
+            .nth(1)
+            .and_then(|s| s.parse::<SoilState>().ok())
+        else {
+            continue;
+        };
+        for (ei, e) in f.analysis.estimates.iter().enumerate() {
+            if e.std_err.is_some() {
+                cols.push((Some(state), e.name.as_str()));
+                sigma_idx.push((fi, ei));
+            }
+        }
+    }
+    if cols.is_empty() {
+        return Ok(false);
+    }
+    let q = cols.len();
+    let k = fit.estimates.len();
+    let free: Vec<(Option<SoilState>, &str)> = fit
+        .estimates
+        .iter()
+        .map(|e| (None, e.name.as_str()))
+        .collect();
+    let j = crate::wheel::residual_jacobian(runs, &fit.models, &free, scales)?;
+    let js = crate::wheel::residual_jacobian(runs, &fit.models, &cols, scales)?;
+    // A = JᵀJ_θ (k × q); G = −(cov/s²)·A.
+    let mut a = vec![vec![0.0; q]; k];
+    for (rj, rs) in j.iter().zip(&js) {
+        for x in 0..k {
+            if rj[x] == 0.0 {
+                continue;
+            }
+            for y in 0..q {
+                a[x][y] += rj[x] * rs[y];
+            }
+        }
+    }
+    let mut g = vec![vec![0.0; q]; k];
+    for x in 0..k {
+        for y in 0..q {
+            g[x][y] = -(0..k).map(|z| fit.covariance[x][z] * a[z][y]).sum::<f64>() / s2;
+        }
+    }
+    let sigma = |u: usize, v: usize| -> f64 {
+        let (fu, eu) = sigma_idx[u];
+        let (fv, ev) = sigma_idx[v];
+        if fu == fv {
+            soil_fits[fu].analysis.covariance[eu][ev]
+        } else {
+            0.0
+        }
+    };
+    let mut gs = vec![vec![0.0; q]; k];
+    for x in 0..k {
+        for v in 0..q {
+            gs[x][v] = (0..q).map(|u| g[x][u] * sigma(u, v)).sum();
+        }
+    }
+    for x in 0..k {
+        for z in 0..k {
+            let add: f64 = (0..q).map(|v| gs[x][v] * g[z][v]).sum();
+            fit.covariance[x][z] += add;
+        }
+    }
+    let t = crate::stats::t975(fit.stats.points.saturating_sub(fit.stats.parameters));
+    for (x, e) in fit.estimates.iter_mut().enumerate() {
+        if e.std_err.is_some() {
+            let se = fit.covariance[x][x].max(0.0).sqrt();
+            e.std_err = Some(se);
+            e.ci95 = Some((e.value - t * se, e.value + t * se));
+        }
+    }
+    for x in 0..k {
+        for z in 0..k {
+            if fit.estimates[x].std_err.is_some() && fit.estimates[z].std_err.is_some() {
+                fit.correlation[x][z] =
+                    fit.covariance[x][z] / (fit.covariance[x][x] * fit.covariance[z][z]).sqrt();
+            }
+        }
+    }
+    Ok(true)
 }
 
 /// Soil parameters of one state: fitted where tests exist, else given.
@@ -478,9 +586,10 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
     let scales = Scales::of(&input.runs);
 
     // 2. Stress calibration with the soil held.
-    let calibration = fit_wheel_runs(&input.runs, &base, &["a0", "a1"], &scales, &opts.lm)?;
+    let mut calibration = fit_wheel_runs(&input.runs, &base, &["a0", "a1"], &scales, &opts.lm)?;
+    let prop = propagate_soil(&mut calibration, &input.runs, &soil_fits, &scales)?;
     warn_estimates("calibration", &calibration.estimates, &mut warnings);
-    problems.push(wheel_record("calibration", &calibration));
+    problems.push(wheel_record("calibration", &calibration, prop));
     let classical = calibration.models.clone();
 
     // 3. Effect coefficients (a0, a1 free too).
@@ -500,9 +609,10 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
         let first = start.0.values().next().ok_or(FitError::NoRuns)?;
         let mut free: Vec<&str> = vec!["a0", "a1"];
         free.extend(effect_params(first, &effects));
-        let fit = fit_wheel_runs(&input.runs, &start, &free, &scales, &opts.lm)?;
+        let mut fit = fit_wheel_runs(&input.runs, &start, &free, &scales, &opts.lm)?;
+        let prop = propagate_soil(&mut fit, &input.runs, &soil_fits, &scales)?;
         warn_estimates("effects", &fit.estimates, &mut warnings);
-        problems.push(wheel_record("effects", &fit));
+        problems.push(wheel_record("effects", &fit, prop));
         (fit.models.clone(), Some(fit))
     };
 

@@ -251,6 +251,55 @@ fn scale_of(s: &Scales, q: usize) -> f64 {
     }
 }
 
+/// The Jacobian of the scaled residuals of [`fit_wheel_runs`] (same rows) with respect to
+/// `cols`: `(None, name)` is a parameter shared by every state's model, `(Some(state), name)`
+/// one of that state's model only (zero on the other states' runs).
+pub fn residual_jacobian(
+    runs: &[RunData],
+    models: &StateModels,
+    cols: &[(Option<SoilState>, &str)],
+    scales: &Scales,
+) -> Result<Mat, FitError> {
+    let layout = residual_layout(runs);
+    let per_run: Vec<Result<[Vec<f64>; 3], FitError>> = runs
+        .par_iter()
+        .map(|r| {
+            let model = models
+                .get(r.state)
+                .ok_or(FitError::NoModelForState(r.state))?;
+            let mine: Vec<usize> = (0..cols.len())
+                .filter(|&j| cols[j].0.is_none_or(|s| s == r.state))
+                .collect();
+            let names: Vec<&str> = mine.iter().map(|&j| cols[j].1).collect();
+            let sens = model
+                .sensitivities(&r.wheel, &r.point, &names)
+                .map_err(|e| FitError::StartNotConverged {
+                    trial_id: r.trial_id.clone(),
+                    status: e.to_string(),
+                })?;
+            let mut out = [
+                vec![0.0; cols.len()],
+                vec![0.0; cols.len()],
+                vec![0.0; cols.len()],
+            ];
+            for (k, &j) in mine.iter().enumerate() {
+                out[0][j] = sens.d_sinkage_m[k];
+                out[1][j] = sens.d_drawbar_n[k];
+                out[2][j] = sens.d_torque_nm[k];
+            }
+            Ok(out)
+        })
+        .collect();
+    let per_run: Vec<[Vec<f64>; 3]> = per_run.into_iter().collect::<Result<_, _>>()?;
+    Ok(layout
+        .iter()
+        .map(|&(i, q)| {
+            let sc = scale_of(scales, q);
+            per_run[i][q].iter().map(|v| v / sc).collect()
+        })
+        .collect())
+}
+
 /// Constrained Levenberg-Marquardt over the named shared parameters (e.g.
 /// `["a0", "a1", "slip_sinkage.n1"]`); residuals of sinkage, drawbar pull and torque each divided
 /// by its scale; each step a Clarabel QP carrying the bounds and the models' linear constraints.

@@ -639,3 +639,60 @@ fn bootstrap_intervals_are_seeded_and_agree_with_the_jacobian_ones() {
         "another seed draws other resamples"
     );
 }
+
+#[test]
+fn whole_fit_with_fitted_soil_covers_the_truth_with_soil_error_propagated() {
+    let c = campaign(
+        ALL_EFFECTS,
+        &design(
+            "[\"SC\", \"LC\", \"SD\", \"LD\"]",
+            "[30.0, 80.0]",
+            "[0.05, 0.2, 0.4, 0.6]",
+            "[10.0, 25.0, 40.0]",
+        ),
+    );
+    let truth = [
+        ("a0", 0.4),
+        ("a1", 0.3),
+        ("slip_sinkage.n1", 0.4),
+        ("lug.lambda", 0.5),
+        ("lug.thrust", 0.3),
+        ("wheel_shape.crown_exponent", 2.0),
+        ("speed.alpha", 0.05),
+    ];
+    let opts = FitOptions {
+        effects: "slip_sinkage,lug,wheel_shape,speed".parse().unwrap(),
+        corrections: false,
+        sensitivity_samples: 10,
+        ..FitOptions::default()
+    };
+    let mut inside = 0;
+    let mut total = 0;
+    for seed in 0..6 {
+        // Each seed: new soil-test noise and new run noise.
+        let batch = simulate(&c, 40 + seed).unwrap();
+        let inp = input(&c, &batch, 0.01, seed);
+        let out = fit_all(&inp, &opts).unwrap();
+        let rec = out.record().unwrap();
+        let eff = rec
+            .problems
+            .iter()
+            .find(|p| p.problem == "effects")
+            .unwrap();
+        assert!(eff.residual.contains("soil-test covariance propagated"));
+        for (name, t) in truth {
+            let e = eff.estimates.iter().find(|e| e.name == name).unwrap();
+            let [lo, hi] = e.ci95.unwrap();
+            total += 1;
+            if lo <= t && t <= hi {
+                inside += 1;
+            } else {
+                eprintln!("seed {seed}: {name} = {} [{lo}, {hi}] misses {t}", e.value);
+            }
+            // Every value within the bounds the fit used.
+            assert!(e.lower.is_none_or(|l| e.value >= l) && e.upper.is_none_or(|u| e.value <= u));
+        }
+    }
+    // 42 intervals at 95 %: fewer than 36 inside has probability below 1 %.
+    assert!(inside >= 36, "coverage {inside}/{total}");
+}
