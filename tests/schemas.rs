@@ -9,6 +9,7 @@ fn all() -> Vec<(&'static str, schemars::Schema)> {
     let mut v = soilbin_model::json_schemas();
     v.extend(soilbin_ingest::json_schemas());
     v.extend(soilbin_sim::json_schemas());
+    v.extend(soilbin_discover::json_schemas());
     v.extend(soilbin_report::json_schemas());
     v.extend(soilbin_cli_schemas());
     v

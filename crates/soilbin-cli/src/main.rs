@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 mod batches;
 mod demo;
+mod discover;
 mod fit;
 mod ingest;
 mod output;
@@ -39,6 +40,8 @@ enum Command {
     Fit(fit::Args),
     /// Write a synthetic batch in the laboratory's formats.
     Simulate(simulate::Args),
+    /// Find what the classical model misses: name the missing effects, add them, show the gap shrink.
+    Discover(discover::Args),
     /// Write the report (PDF, HTML, SVG figures, summary.json) of a catalog's runs.
     Report(report::Args),
     /// Simulate a campaign, ingest it and report on it, printing each stage.
@@ -55,6 +58,7 @@ fn main() -> ExitCode {
         Command::Remove(a) => batches::run_remove(a),
         Command::Fit(a) => fit::run(a),
         Command::Simulate(a) => simulate::run(a),
+        Command::Discover(a) => discover::run(a),
         Command::Report(a) => report::run(a),
         Command::Demo(a) => demo::run(a),
     };
