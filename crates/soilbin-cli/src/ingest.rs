@@ -37,6 +37,9 @@ pub struct IngestArgs {
 
 /// Flags of `soilbin trials`.
 #[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Columns in SI units, named with their unit (sinkage_m, torque_Nm, load_N; speeds in mm/s).\n\nExamples:\n  soilbin trials --catalog catalog/ --wheel LC --out lc.parquet\n  soilbin trials --catalog catalog/ --batch 2011-06-loose"
+)]
 pub struct TrialsArgs {
     /// Catalog folder.
     #[arg(long)]

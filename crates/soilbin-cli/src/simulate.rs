@@ -7,6 +7,9 @@ use std::process::ExitCode;
 
 /// Flags of `soilbin simulate`.
 #[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Example:\n  soilbin simulate --config datasets/campaigns/smoke.toml --out sim-batch --truth sim-truth.json --seed 7"
+)]
 pub struct Args {
     /// Campaign file (TOML).
     #[arg(long)]
