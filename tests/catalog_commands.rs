@@ -409,8 +409,9 @@ fn a_load_above_100_n_is_ingested_with_a_warning_naming_the_trial() {
     let cat = tmp.path().join("cat");
     let out = soilbin(&[&"ingest", &b, &"--catalog", &cat]);
     let stdout = ok(&out);
+    let stderr = text(&out.stderr);
     assert!(
-        stdout.contains(&format!(
+        stderr.contains(&format!(
             "warning: batch {}: run-0004.csv: trial \"N-SC-030-60-15-r1\": load_N = 130 is above the rig's rated 100 N",
             b.display()
         )),

@@ -103,7 +103,12 @@ pub fn run_ingest(args: IngestArgs) -> anyhow::Result<ExitCode> {
     for dir in &plan.batches {
         bar.set_message(dir.display().to_string());
         match ingest_one(dir, &plan) {
-            Ok(line) => bar.suspend(|| println!("{line}")),
+            Ok((line, warnings)) => bar.suspend(|| {
+                for w in &warnings {
+                    eprintln!("{w}");
+                }
+                println!("{line}");
+            }),
             Err(e) => {
                 bar.suspend(|| eprintln!("error: {}", crate::render(&e)));
                 refused.push(dir.display().to_string());
@@ -133,13 +138,14 @@ pub fn run_ingest(args: IngestArgs) -> anyhow::Result<ExitCode> {
 
 /// Reads and validates one batch whole, then commits it (unless `--check`): an invalid file
 /// refuses the batch before the catalog is opened.
-fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<String> {
+/// Returns what to print on stdout and the warnings (for stderr).
+fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<(String, Vec<String>)> {
     let batch = soilbin_ingest::read_batch(dir)
         .with_context(|| format!("batch {} refused", dir.display()))?;
     let mut out = String::new();
-    for w in batch.warnings() {
-        out.push_str(&format!("warning: batch {}: {w}\n", dir.display()));
-    }
+    let warnings: Vec<String> = (batch.warnings().iter())
+        .map(|w| format!("warning: batch {}: {w}", dir.display()))
+        .collect();
     if plan.table {
         out.push_str(&quality_table(&batch));
     }
@@ -152,7 +158,7 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<String> {
             batch.plate_tests.len(),
             batch.shear_tests.len()
         ));
-        return Ok(out);
+        return Ok((out, warnings));
     };
     let mut writer =
         CatalogWriter::open(catalog).with_context(|| format!("catalog {}", catalog.display()))?;
@@ -192,7 +198,7 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<String> {
             e.files.len()
         ),
     });
-    Ok(out)
+    Ok((out, warnings))
 }
 
 /// The per-file quality table of a batch: runs, samples kept, rows dropped (empty cells),
