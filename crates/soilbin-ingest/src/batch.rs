@@ -10,7 +10,7 @@ use crate::steady;
 use crate::{IngestedBatch, PlateTest, RawFile, RunSamples, ShearTest, SourceFormat, TrialSummary};
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
-use soilbin_model::{ModelError, Soil, SoilParams, SoilState, Wheel, WheelSpec};
+use soilbin_model::{ModelError, ShapeKind, Soil, SoilParams, SoilState, Wheel, WheelSpec};
 use std::collections::HashMap;
 use std::ops::Range;
 use std::path::Path;
@@ -128,13 +128,28 @@ fn validate_wheel(
     w: &Spanned<WheelSpec>,
 ) -> Result<WheelInfo, IngestError> {
     let spec = w.get_ref();
-    let wheel = spec.wheel().map_err(|source| {
-        model_err(
+    let entry = format!("[[wheel]] #{} (id = {:?})", i + 1, spec.id);
+    // A value left out is said as such, not as the NaN or 0 it defaults to.
+    if spec.shape == ShapeKind::Drum && spec.edge_radius_m.is_none() {
+        return Err(manifest_err(
             src.pos(w.span()),
-            &format!("[[wheel]] #{} (id = {:?})", i + 1, spec.id),
-            source,
-        )
-    })?;
+            entry,
+            "missing `edge_radius_m`: expected the rim radius at the edges of a drum (0.5·radius_m <= edge_radius_m < radius_m)",
+        ));
+    }
+    if spec.lug_count > 0 && spec.lug_height_m == 0.0 {
+        return Err(manifest_err(
+            src.pos(w.span()),
+            entry,
+            format!(
+                "lug_height_m is 0 or missing on a wheel with lug_count = {}: expected the lug height (m, > 0)",
+                spec.lug_count
+            ),
+        ));
+    }
+    let wheel = spec
+        .wheel()
+        .map_err(|source| model_err(src.pos(w.span()), &entry, source))?;
     Ok(WheelInfo {
         id: spec.id.clone(),
         wheel,

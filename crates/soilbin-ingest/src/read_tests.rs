@@ -413,6 +413,20 @@ fn refusals_name_file_line_column_and_what_was_expected() {
             "batch.toml:4:1",
             ": [[wheel]] #1 (id = \"SC\"): lug_height_m = 0.01 is out of range: expected 0 on a smooth wheel (lug_count = 0)",
         ),
+        refusal(
+            "a drum without its edge radius",
+            edit("shape = \"cylinder\"", "shape = \"drum\""),
+            None,
+            "batch.toml:4:1",
+            ": [[wheel]] #1 (id = \"SC\"): missing `edge_radius_m`: expected the rim radius at the edges of a drum (0.5·radius_m <= edge_radius_m < radius_m)",
+        ),
+        refusal(
+            "lugs without a lug height",
+            edit("width_m = 0.11", "width_m = 0.11\nlug_count = 16"),
+            None,
+            "batch.toml:4:1",
+            ": [[wheel]] #1 (id = \"SC\"): lug_height_m is 0 or missing on a wheel with lug_count = 16: expected the lug height (m, > 0)",
+        ),
         // batch.toml: not TOML, or not the manifest's shape.
         refusal(
             "invalid TOML",
