@@ -25,7 +25,9 @@ fn plain(e: &std::io::Error) -> std::io::Error {
     if let Some(code) = e.raw_os_error() {
         return std::io::Error::from_raw_os_error(code);
     }
-    let text = e.get_ref().map_or_else(|| e.to_string(), ToString::to_string);
+    let text = e
+        .get_ref()
+        .map_or_else(|| e.to_string(), ToString::to_string);
     let text = text.find(" at path ").map_or(text.as_str(), |i| &text[..i]);
     std::io::Error::new(e.kind(), text.to_string())
 }
