@@ -173,7 +173,8 @@ mod tests {
                 missing.display()
             )
         );
-        assert!(!e.contains(".tmp"), "{e}");
+        // The temporary file would be `.x.csv.<random>.tmp`.
+        assert!(!e.contains(".x.csv."), "{e}");
         let e = crate::render(&check_output("--truth", &missing).unwrap_err());
         assert!(e.contains("does not exist"), "{e}");
     }
