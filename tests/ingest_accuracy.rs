@@ -1,4 +1,4 @@
-//! Issue 3's accuracy requirement on simulated data whose truth is known: on the 168-run campaign
+//! Ingest's accuracy requirement (README.md, "Ingest batches into a catalog") on simulated data whose truth is known: on the 168-run campaign
 //! (all four effects on, sensor noise, spikes, dropouts, pre-roll, transient and lug oscillation as
 //! the simulator's defaults, fitted on the laboratory's example files), the steady values that
 //! ingest extracts must match the truth for at least 95 % of runs within 0.3 mm of sinkage, 3 % of

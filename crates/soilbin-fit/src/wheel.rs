@@ -118,7 +118,7 @@ pub fn predict_runs(runs: &[RunData], models: &StateModels) -> Vec<Solve> {
 }
 
 /// The fit's bounds for a parameter: the model's bounds narrowed by the ranges the laboratory's
-/// identification uses (issue 8): 0.3 ≤ n ≤ 2.5, φ ≤ 60°, 0 ≤ a1 ≤ 1.
+/// identification uses (README.md, "Fit"): 0.3 ≤ n ≤ 2.5, φ ≤ 60°, 0 ≤ a1 ≤ 1.
 pub fn fit_bounds(p: &soilbin_model::Param) -> VarBound {
     bounds_of(p.name, p.bounds())
 }

@@ -523,11 +523,11 @@ impl ModelSet {
 mod tests {
     use super::*;
 
-    const ISSUE_EXAMPLE: &str = r#"{"soils": {"natural": {"kc": 1400, "kphi": 820000, "n": 1.0, "c": 170, "phi_deg": 35, "K": 0.018}}, "stress": {"a0": 0.4, "a1": 0.3}, "effects": {"slip_sinkage": {"n1": 0.4}}}"#;
+    const README_EXAMPLE: &str = r#"{"soils": {"natural": {"kc": 1400, "kphi": 820000, "n": 1.0, "c": 170, "phi_deg": 35, "K": 0.018}}, "stress": {"a0": 0.4, "a1": 0.3}, "effects": {"slip_sinkage": {"n1": 0.4}}}"#;
 
     #[test]
     fn reads_the_documented_form_and_round_trips() {
-        let file: ModelFile = serde_json::from_str(ISSUE_EXAMPLE).unwrap();
+        let file: ModelFile = serde_json::from_str(README_EXAMPLE).unwrap();
         let set = file.build().unwrap();
         let m = set.get(SoilState::Natural).unwrap();
         assert_eq!(m.soil().kphi(), 820_000.0);
@@ -539,7 +539,7 @@ mod tests {
 
     #[test]
     fn refusals_name_the_place() {
-        let bad_key = ISSUE_EXAMPLE.replace("\"natural\"", "\"wet\"");
+        let bad_key = README_EXAMPLE.replace("\"natural\"", "\"wet\"");
         let err = serde_json::from_str::<ModelFile>(&bad_key)
             .unwrap()
             .build()
@@ -548,7 +548,7 @@ mod tests {
             err.to_string(),
             "soils.wet: unknown soil state `wet`: expected `natural` or `loose`"
         );
-        let bad_n = ISSUE_EXAMPLE.replace("\"n\": 1.0", "\"n\": -1");
+        let bad_n = README_EXAMPLE.replace("\"n\": 1.0", "\"n\": -1");
         let err = serde_json::from_str::<ModelFile>(&bad_n)
             .unwrap()
             .build()
@@ -557,13 +557,13 @@ mod tests {
             err.to_string().starts_with("soils.natural: n = -1"),
             "{err}"
         );
-        let unknown = ISSUE_EXAMPLE.replace("slip_sinkage", "bulldozer");
+        let unknown = README_EXAMPLE.replace("slip_sinkage", "bulldozer");
         let err = serde_json::from_str::<ModelFile>(&unknown).unwrap_err();
         assert!(
             err.to_string().contains("unknown field `bulldozer`"),
             "{err}"
         );
-        let twice = ISSUE_EXAMPLE.replace(
+        let twice = README_EXAMPLE.replace(
             r#""natural": {"kc": 1400"#,
             r#""natural": {"kc": 1, "kphi": 1, "n": 1, "c": 0, "phi_deg": 30, "K": 0.01}, "natural": {"kc": 1400"#,
         );
@@ -572,7 +572,7 @@ mod tests {
             err.to_string(),
             "soil state `natural` is given twice: expected each soil state once at line 1 column 95"
         );
-        let slow_ref = ISSUE_EXAMPLE.replace(
+        let slow_ref = README_EXAMPLE.replace(
             r#""effects": {"#,
             r#""effects": {"speed": {"alpha": 0.1, "v_ref_mm_s": 0.1}, "#,
         );

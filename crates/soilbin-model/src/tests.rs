@@ -1,5 +1,5 @@
 //! Cross-checks of the solver against independent values: an independent adaptive-quadrature
-//! implementation of the Wong-Reece equations as written in the foundation issue, Bekker's closed
+//! implementation of the Wong-Reece equations as README.md's "The model, in brief" states them, Bekker's closed
 //! forms, and physical limits. Every tolerance is stated where it is asserted.
 
 use crate::quad::ClusteredRule;

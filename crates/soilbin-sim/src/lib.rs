@@ -1,4 +1,4 @@
-//! soilbin-sim: synthetic soil-bin batches in the laboratory's formats (issue 4).
+//! soilbin-sim: synthetic soil-bin batches in the laboratory's formats.
 //!
 //! [`Campaign`] (CAMPAIGN.toml) gives the truth (soils per state, stress, effects by id), the
 //! wheels, the design and the signal; [`simulate`] turns it into a [`SimulatedBatch`]: batch.toml,
