@@ -291,22 +291,38 @@ fn report_refuses_a_missing_catalog_and_a_missing_discovery() {
     );
 }
 
+/// The demo campaign cut down to 4 wheels × 2 states × 1 load × 3 slips = 24 runs.
+fn small_campaign(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("datasets/campaigns/demo.toml")).unwrap();
+    let small = text
+        .replace("loads_N = [30.0, 60.0, 90.0]", "loads_N = [60.0]")
+        .replace(
+            "slips = [0.05, 0.15, 0.3, 0.45, 0.6]",
+            "slips = [0.1, 0.3, 0.5]",
+        );
+    assert_ne!(
+        small, text,
+        "the demo campaign's design lines changed: update this test"
+    );
+    let path = dir.join("small.toml");
+    std::fs::write(&path, small).unwrap();
+    path
+}
+
 #[test]
 fn demo_runs_end_to_end_on_a_small_campaign() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("demo");
-    let run = soilbin(&[
-        "demo",
-        "--config",
-        "datasets/campaigns/smoke.toml",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let config = small_campaign(tmp.path());
+    let (config, out_s) = (config.to_str().unwrap(), out.to_str().unwrap());
+    let run = soilbin(&["demo", "--config", config, "--out", out_s]);
     assert!(run.ok, "{}", run.stderr);
     for stage in [
-        "1/3 simulate: 8 runs",
-        "2/3 ingest: 8 runs",
-        "3/3 report:",
+        "1/5 simulate: 24 runs",
+        "2/5 ingest: 24 runs",
+        "3/5 fit: effects [",
+        "4/5 discover: done",
+        "5/5 report:",
         "demo done",
     ] {
         assert!(
@@ -316,19 +332,119 @@ fn demo_runs_end_to_end_on_a_small_campaign() {
         );
     }
     let summary = check_report(&out);
-    assert_eq!(summary["runs"], 8);
-    assert!(out.join("truth.json").exists() && out.join("catalog/manifest.json").exists());
+    assert_eq!(summary["runs"], 24);
+    for f in [
+        "truth.json",
+        "catalog/manifest.json",
+        "fit.json",
+        "discovery/discovery.json",
+    ] {
+        assert!(out.join(f).exists(), "demo wrote no {f}");
+    }
+    assert_eq!(summary["discovery_included"], true);
+    let rows = summary["error_table"].as_array().unwrap();
+    assert!(
+        rows.iter().all(|r| r["corrected_mean"].is_number()),
+        "{rows:?}"
+    );
     // A second run replaces the first (fresh batch, re-ingest, same report).
-    let again = soilbin(&[
-        "demo",
-        "--config",
-        "datasets/campaigns/smoke.toml",
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let again = soilbin(&["demo", "--config", config, "--out", out_s, "--quiet"]);
     assert!(again.ok, "{}", again.stderr);
+    assert!(again.stdout.is_empty(), "--quiet: {}", again.stdout);
     let summary2: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary, summary2, "the demo is deterministic");
+}
+
+#[test]
+fn report_with_a_fit_file_and_a_discovery_shows_both() {
+    let tmp = tempfile::tempdir().unwrap();
+    let catalog = tmp.path().join("catalog");
+    ingest(&catalog);
+    let cat = catalog.to_str().unwrap();
+    let fit = tmp.path().join("fit.json");
+    let run = soilbin(&["fit", "--catalog", cat, "--out", fit.to_str().unwrap()]);
+    assert!(run.ok, "{}", run.stderr);
+    let disc = tmp.path().join("discovery");
+    let run = soilbin(&[
+        "discover",
+        "--catalog",
+        cat,
+        "--out",
+        disc.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    let out = tmp.path().join("report");
+    let run = soilbin(&[
+        "report",
+        "--catalog",
+        cat,
+        "--fit",
+        fit.to_str().unwrap(),
+        "--discovery",
+        disc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    assert!(
+        !run.stdout.contains("fitting"),
+        "a given fit is not redone: {}",
+        run.stdout
+    );
+    let summary = check_report(&out);
+    assert_eq!(summary["discovery_included"], true);
+    // The discovery's steps, in its order, with the baseline first.
+    let discovery: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(disc.join("discovery.json")).unwrap())
+            .unwrap();
+    let named: Vec<String> = discovery["named_effects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| format!("+ {}", e.as_str().unwrap()))
+        .collect();
+    let steps: Vec<String> = summary["discovery_steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["label"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(steps[1..], named[..], "{steps:?}");
+    assert_eq!(
+        summary["discovery_steps"][0]["gap"],
+        discovery["baseline"]["gap"]["combined"]
+    );
+    let ids: Vec<&str> = summary["figures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["id"].as_str().unwrap())
+        .collect();
+    assert!(ids.contains(&"discovery-gap"));
+    assert_eq!(
+        ids.iter()
+            .filter(|i| i.starts_with("discovery-residuals-"))
+            .count(),
+        named.len()
+    );
+    // Corrected predictions from the fit file: the corrected error is below the classical one
+    // for sinkage on every wheel × state.
+    for r in summary["error_table"].as_array().unwrap() {
+        assert!(r["corrected_mean"].is_number(), "{r}");
+        if r["quantity"] == "sinkage" {
+            assert!(
+                r["corrected_mean"].as_f64() < r["classical_mean"].as_f64(),
+                "{r}"
+            );
+        }
+    }
+    // The fit's coefficients are in the coefficient table.
+    assert!(
+        summary["coefficients"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c["name"] == "slip_sinkage.n1")
+    );
 }

@@ -1,6 +1,7 @@
 //! `soilbin demo [--out DIR] [--config CAMPAIGN.toml]`: the whole pipeline on a simulated
-//! campaign, printing each stage: simulate (soilbin-sim) → ingest (soilbin-ingest) → report
-//! (soilbin-report, predictions from soilbin-model).
+//! campaign, printing each stage: simulate (soilbin-sim) → ingest (soilbin-ingest) → fit
+//! (soilbin-fit) → discover (soilbin-discover) → report (soilbin-report, predictions from
+//! soilbin-model).
 
 use anyhow::{Context, Result};
 use soilbin_ingest::catalog::{CatalogReader, CatalogWriter, IngestSettings};
@@ -14,7 +15,8 @@ use std::time::Instant;
     simulates datasets/campaigns/demo.toml into reports/demo/batch, ingests it into\n\
     reports/demo/catalog and writes reports/demo/report.pdf")]
 pub struct Args {
-    /// Output folder: batch/, truth.json, catalog/, report.pdf, report.html, summary.json, figures/.
+    /// Output folder: batch/, truth.json, catalog/, fit.json, discovery/, report.pdf,
+    /// report.html, summary.json, figures/.
     #[arg(long, default_value = "reports/demo")]
     pub out: PathBuf,
     /// Campaign to simulate (TOML, schemas/campaign.schema.json).
@@ -55,7 +57,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     sim.write_truth(&args.out.join("truth.json"))?;
     let truth = sim.truth();
     say(format!(
-        "1/3 simulate: {} runs, {} plate and {} shear tests ({:.1} MB) from {} with seed {seed} -> {} ({:.1} s)",
+        "1/5 simulate: {} runs, {} plate and {} shear tests ({:.1} MB) from {} with seed {seed} -> {} ({:.1} s)",
         truth.runs.len(),
         truth.plate_tests.len(),
         truth.shear_tests.len(),
@@ -77,20 +79,73 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .and_then(|mut w| w.ingest(&batch, &IngestSettings { replace: true }))
         .with_context(|| format!("cannot ingest into {}", catalog.display()))?;
     say(format!(
-        "2/3 ingest: {runs} runs, {dropped} dropped rows, {spikes} spikes removed -> {} ({:.1} s)",
+        "2/5 ingest: {runs} runs, {dropped} dropped rows, {spikes} spikes removed -> {} ({:.1} s)",
         catalog.display(),
         t.elapsed().as_secs_f64()
     ));
 
-    // 3. Report.
+    // 3. Fit (as `soilbin fit` with its defaults).
     let t = Instant::now();
     let reader = CatalogReader::open(&catalog)?;
     let data = reader.load(&[])?;
+    let (fit, _) = crate::report::fit_catalog(&data)?;
+    let fit_path = args.out.join("fit.json");
+    let text = serde_json::to_string_pretty(&fit).context("cannot serialize the fit")? + "\n";
+    crate::output::write_atomic(&fit_path, |w| Ok(w.write_all(text.as_bytes())?))?;
+    let effects = fit
+        .fit
+        .as_ref()
+        .map(|r| r.effects.join(", "))
+        .unwrap_or_default();
+    say(format!(
+        "3/5 fit: effects [{effects}], correction factors {} -> {} ({:.1} s)",
+        if fit.corrections.is_some() {
+            "fitted"
+        } else {
+            "none"
+        },
+        fit_path.display(),
+        t.elapsed().as_secs_f64()
+    ));
+
+    // 4. Discover (as `soilbin discover`; it prints what it found).
+    let t = Instant::now();
+    let discovery_dir = args.out.join("discovery");
+    if !args.quiet {
+        println!("4/5 discover:");
+    }
+    // The discover command itself, as a child process, so that --quiet silences it too.
+    let exe = std::env::current_exe().context("cannot find the soilbin executable")?;
+    let out = std::process::Command::new(exe)
+        .arg("discover")
+        .arg("--catalog")
+        .arg(&catalog)
+        .arg("--out")
+        .arg(&discovery_dir)
+        .output()
+        .context("cannot run soilbin discover")?;
+    if !args.quiet {
+        print!("{}", String::from_utf8_lossy(&out.stdout));
+    }
+    if !out.status.success() {
+        anyhow::bail!(
+            "soilbin discover failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    let discovery = crate::report::read_discovery(&discovery_dir.join("discovery.json"), &data)?;
+    say(format!(
+        "4/5 discover: done ({:.1} s)",
+        t.elapsed().as_secs_f64()
+    ));
+
+    // 5. Report.
+    let t = Instant::now();
     let sources = crate::report::Sources {
         reader,
         data,
-        fit: None,
-        discovery: None,
+        fit: Some((fit, format!("the demo's fit {}", fit_path.display()))),
+        discovery: Some(discovery),
         notes: vec![format!(
             "Demo: a campaign simulated from {} (seed {seed}); the hidden effects are in {}.",
             args.config.display(),
@@ -102,7 +157,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let report = soilbin_report::render(&input).context("cannot render the report")?;
     crate::report::write_report(&args.out, &report)?;
     say(format!(
-        "3/3 report: {} figures, {} pages -> {} ({:.1} s)",
+        "5/5 report: {} figures, {} pages -> {} ({:.1} s)",
         report.figures.len(),
         report.summary.pages,
         args.out.join("report.pdf").display(),

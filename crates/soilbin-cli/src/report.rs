@@ -6,12 +6,13 @@
 //! into place.
 
 use anyhow::{Context, Result, bail};
-use soilbin_fit::{LmOptions, PlateData, ShearData, fit_plate, fit_shear};
+use soilbin_fit::pipeline::{FitInput, FitOptions, fit_all};
+use soilbin_fit::{LmOptions, PlateData, RunData, ShearData, fit_plate, fit_shear};
 use soilbin_ingest::TrialSummary;
 use soilbin_ingest::catalog::{CatalogData, CatalogReader};
 use soilbin_model::{
-    Job, Lugs, Model, ModelSet, OperatingPoint, Prediction, ShapeKind, Soil, SoilParams, SoilState,
-    Solve, Stress, Wheel, solve_batch,
+    Corrections, Job, Lugs, Model, ModelFile, ModelSet, OperatingPoint, Prediction, ShapeKind,
+    Soil, SoilParams, SoilState, Solve, Stress, Wheel, solve_batch, tractive_efficiency,
 };
 use soilbin_report::{
     BatchProvenance, CoefficientRow, Discovery, DiscoveryStep, EffectResiduals, FileRow,
@@ -53,8 +54,9 @@ pub struct Args {
 pub struct Sources {
     pub reader: CatalogReader,
     pub data: CatalogData,
-    /// The corrected model per soil state, with where it came from.
-    pub fit: Option<(ModelSet, String)>,
+    /// The fitted model file (models per soil state, corrections, fit record) and where it
+    /// came from.
+    pub fit: Option<(ModelFile, String)>,
     /// The discovery steps, and the coefficients and statistics of its final model.
     pub discovery: Option<(Discovery, Vec<CoefficientRow>, Vec<FitSummary>)>,
     pub notes: Vec<String>,
@@ -105,21 +107,16 @@ fn resolve(args: &Args) -> Result<Sources> {
     }
     let mut notes = Vec::new();
     let fit = match &args.fit {
-        Some(p) => Some((
-            crate::predict::read_model(p)?,
-            format!("the fitted model {}", p.display()),
-        )),
+        Some(p) => Some((read_fit(p)?, format!("the fitted model {}", p.display()))),
         None => {
-            notes.push(
-                "No --fit given: corrected predictions are absent (fit first with `soilbin fit`, \
-                 then pass --fit FIT.json)."
-                    .to_string(),
-            );
-            None
+            if !args.quiet {
+                println!("fitting (no --fit given; as `soilbin fit` with its defaults) ...");
+            }
+            Some(fit_catalog(&data)?)
         }
     };
     let discovery = match &args.discovery {
-        Some(dir) => Some(read_discovery(&dir.join("discovery.json"))?),
+        Some(dir) => Some(read_discovery(&dir.join("discovery.json"), &data)?),
         None => {
             notes.push("No --discovery given: the discovery section is left out.".to_string());
             None
@@ -132,6 +129,121 @@ fn resolve(args: &Args) -> Result<Sources> {
         discovery,
         notes,
     })
+}
+
+/// Read a fit file (a model file, schemas/model.schema.json) and check that it builds.
+fn read_fit(path: &Path) -> Result<ModelFile> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let file: ModelFile =
+        serde_json::from_str(&text).with_context(|| format!("{}", path.display()))?;
+    file.build()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    Ok(file)
+}
+
+/// Fit the catalog's runs as `soilbin fit` does with its defaults (every identifiable effect,
+/// correction factors, no bootstrap): one `soilbin_fit::fit_all`.
+pub fn fit_catalog(data: &CatalogData) -> Result<(ModelFile, String)> {
+    let mut runs = Vec::new();
+    for t in &data.trials {
+        let Some(spec) = t.point_spec() else { continue };
+        let (state, wheel, point) = spec
+            .resolve()
+            .with_context(|| format!("trial {} (batch {})", t.trial_id, t.batch))?;
+        runs.push(RunData {
+            trial_id: t.trial_id.clone(),
+            condition: t.condition(),
+            wheel_id: t.wheel.clone(),
+            wheel,
+            state,
+            point,
+            sinkage_m: t.sinkage_m,
+            drawbar_n: t.drawbar_n,
+            torque_nm: t.torque_nm,
+        });
+    }
+    let input = FitInput {
+        runs,
+        plate_tests: plates_of(data),
+        shear_tests: shears_of(data),
+        given: data
+            .soil_parameters
+            .iter()
+            .map(|(_, s, p)| (*s, *p))
+            .collect(),
+        batches: data.batches.iter().map(|b| b.name.clone()).collect(),
+    };
+    let options = FitOptions {
+        version: Some(env!("CARGO_PKG_VERSION").to_string()),
+        ..FitOptions::default()
+    };
+    let outcome = fit_all(&input, &options).context("the fit failed")?;
+    Ok((
+        outcome.model_file,
+        "a fit made for this report (as `soilbin fit` with its defaults)".to_string(),
+    ))
+}
+
+fn plates_of(data: &CatalogData) -> Vec<PlateData> {
+    data.plate_tests
+        .iter()
+        .map(|p| PlateData {
+            file: p.file.clone(),
+            state: p.soil_state,
+            plate_width_m: p.plate_width_m,
+            sinkage_m: p.sinkage_m.clone(),
+            pressure_pa: p.pressure_pa.clone(),
+        })
+        .collect()
+}
+
+fn shears_of(data: &CatalogData) -> Vec<ShearData> {
+    data.shear_tests
+        .iter()
+        .map(|s| ShearData {
+            file: s.file.clone(),
+            state: s.soil_state,
+            normal_stress_pa: s.normal_stress_pa,
+            shear_disp_m: s.shear_disp_m.clone(),
+            shear_stress_pa: s.shear_stress_pa.clone(),
+        })
+        .collect()
+}
+
+/// The fitted model with its correction factors: what "corrected" means in the report.
+pub struct CorrectedModel {
+    pub models: ModelSet,
+    pub corrections: Option<Corrections>,
+}
+
+impl CorrectedModel {
+    fn quantities(
+        &self,
+        state: SoilState,
+        wheel: &Wheel,
+        point: &OperatingPoint,
+        p: &Prediction,
+    ) -> Quantities {
+        match &self.corrections {
+            Some(c) => {
+                let k = c.apply(state, wheel, point, p);
+                Quantities {
+                    sinkage_m: Some(k.sinkage_m),
+                    drawbar_n: Some(k.drawbar_n),
+                    torque_nm: Some(k.torque_nm),
+                    rolling_resistance_n: Some(k.rolling_resistance_n),
+                    efficiency: tractive_efficiency(
+                        k.drawbar_n,
+                        k.torque_nm,
+                        wheel.radius_m(),
+                        point.slip(),
+                    ),
+                }
+            }
+            None => quantities(p),
+        }
+    }
 }
 
 /// A run resolved into the model's types.
@@ -193,28 +305,8 @@ fn classical_models(
             .with_context(|| format!("batch {batch}: soil parameters of {}", state.as_str()))?;
         out.insert(*state, Model::classical(soil, Stress::classical()));
     }
-    let plates: Vec<PlateData> = data
-        .plate_tests
-        .iter()
-        .map(|p| PlateData {
-            file: p.file.clone(),
-            state: p.soil_state,
-            plate_width_m: p.plate_width_m,
-            sinkage_m: p.sinkage_m.clone(),
-            pressure_pa: p.pressure_pa.clone(),
-        })
-        .collect();
-    let shears: Vec<ShearData> = data
-        .shear_tests
-        .iter()
-        .map(|s| ShearData {
-            file: s.file.clone(),
-            state: s.soil_state,
-            normal_stress_pa: s.normal_stress_pa,
-            shear_disp_m: s.shear_disp_m.clone(),
-            shear_stress_pa: s.shear_stress_pa.clone(),
-        })
-        .collect();
+    let plates = plates_of(data);
+    let shears = shears_of(data);
     let mut states: Vec<SoilState> = data.trials.iter().map(|t| t.soil_state).collect();
     states.sort();
     states.dedup();
@@ -264,7 +356,7 @@ fn classical_models(
 fn predict_runs<'m>(
     runs: &[Resolved],
     model_of: impl Fn(SoilState) -> Option<&'m Model>,
-) -> Vec<Option<Quantities>> {
+) -> Vec<Option<Prediction>> {
     let idx: Vec<usize> = (0..runs.len())
         .filter(|&i| model_of(runs[i].state).is_some())
         .collect();
@@ -282,7 +374,7 @@ fn predict_runs<'m>(
     let solves = solve_batch(&jobs);
     let mut out = vec![None; runs.len()];
     for (k, &i) in idx.iter().enumerate() {
-        out[i] = solves.get(k).and_then(solved);
+        out[i] = solves.get(k).and_then(|s| s.converged().copied());
     }
     out
 }
@@ -300,10 +392,28 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
             data.trials.len()
         ));
     }
-    let corrected = s.fit.as_ref().map(|(m, _)| m);
-    let classical_pred = predict_runs(&runs, |st| classical.get(&st));
-    let corrected_pred = match corrected {
-        Some(m) => predict_runs(&runs, |st| m.get(st)),
+    let corrected = match &s.fit {
+        Some((file, _)) => Some(CorrectedModel {
+            models: file
+                .build()
+                .map_err(|e| anyhow::anyhow!("the fitted model: {e}"))?,
+            corrections: file.corrections.clone(),
+        }),
+        None => None,
+    };
+    let classical_pred: Vec<Option<Quantities>> = predict_runs(&runs, |st| classical.get(&st))
+        .iter()
+        .map(|p| p.as_ref().map(quantities))
+        .collect();
+    let corrected_pred: Vec<Option<Quantities>> = match &corrected {
+        Some(c) => predict_runs(&runs, |st| c.models.get(st))
+            .iter()
+            .zip(&runs)
+            .map(|(p, r)| {
+                p.as_ref()
+                    .map(|p| c.quantities(r.state, &r.wheel, &r.point, p))
+            })
+            .collect(),
         None => vec![None; runs.len()],
     };
 
@@ -354,7 +464,7 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
         })
         .collect();
 
-    let curves = slip_curves(&runs, &classical, corrected);
+    let curves = slip_curves(&runs, &classical, corrected.as_ref());
     let (stress, sensitivity, sensitivity_point) =
         stress_and_sensitivity(&runs, &classical, &mut notes);
     let time_series = lug_time_series(&s.reader, data)?;
@@ -388,10 +498,22 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
             }
         })
         .collect();
-    let (coefficients, fits) = match &s.discovery {
-        Some((_, c, f)) => (c.clone(), f.clone()),
+    let (mut coefficients, mut fits) = match &s.fit {
+        Some((file, _)) => fit_tables(file),
         None => (Vec::new(), Vec::new()),
     };
+    if let Some((_, c, f)) = &s.discovery {
+        coefficients.extend(c.iter().cloned());
+        fits.extend(f.iter().cloned());
+    }
+    if let Some(w) = s
+        .fit
+        .as_ref()
+        .and_then(|(f, _)| f.fit.as_ref())
+        .map(|r| &r.warnings)
+    {
+        notes.extend(w.iter().map(|w| format!("Fit: {w}")));
+    }
     if let Some((_, from)) = &s.fit {
         notes.push(format!("Corrected predictions: {from}."));
     }
@@ -413,6 +535,40 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
     })
 }
 
+/// The fit record's problems as the report's tables: statistics per problem, every estimate
+/// with its interval.
+fn fit_tables(file: &ModelFile) -> (Vec<CoefficientRow>, Vec<FitSummary>) {
+    let Some(rec) = &file.fit else {
+        return (Vec::new(), Vec::new());
+    };
+    let mut coefficients = Vec::new();
+    let mut fits = Vec::new();
+    for p in &rec.problems {
+        fits.push(FitSummary {
+            group: p.problem.clone(),
+            points: p.stats.points,
+            parameters: p.stats.parameters,
+            reduced_chi2: p.stats.reduced_chi2.unwrap_or(f64::NAN),
+            aicc: p.stats.aicc.unwrap_or(f64::NAN),
+            bic: p.stats.bic.unwrap_or(f64::NAN),
+            r2: p.stats.r2.unwrap_or(f64::NAN),
+            status: p.stats.status.clone(),
+        });
+        for e in &p.estimates {
+            coefficients.push(CoefficientRow {
+                group: p.problem.clone(),
+                name: e.name.clone(),
+                value: e.value,
+                std_err: e.std_err,
+                ci95: e.bootstrap_ci95.or(e.ci95).map(|[a, b]| (a, b)),
+                at_bound: e.at_bound,
+                identifiable: e.identifiable,
+            });
+        }
+    }
+    (coefficients, fits)
+}
+
 /// A batch's source folder as shown: relative to the working directory when under it, so the
 /// committed example does not carry the machine's paths.
 fn display_dir(dir: &str) -> String {
@@ -428,7 +584,7 @@ const CURVE_SLIPS: usize = 28;
 fn slip_curves(
     runs: &[Resolved],
     classical: &BTreeMap<SoilState, Model>,
-    corrected: Option<&ModelSet>,
+    corrected: Option<&CorrectedModel>,
 ) -> Vec<SlipCurve> {
     // One curve per wheel × state × load, at the median measured speed of those runs.
     let mut groups: BTreeMap<(String, &str, i64), Vec<&Resolved>> = BTreeMap::new();
@@ -454,7 +610,7 @@ fn slip_curves(
         for kind in [ModelKind::Classical, ModelKind::Corrected] {
             let model = match kind {
                 ModelKind::Classical => classical.get(&r0.state),
-                ModelKind::Corrected => corrected.and_then(|m| m.get(r0.state)),
+                ModelKind::Corrected => corrected.and_then(|m| m.models.get(r0.state)),
             };
             if let Some(model) = model {
                 specs.push((wheel.clone(), r0, speed, kind, model));
@@ -705,12 +861,28 @@ fn lug_time_series(reader: &CatalogReader, data: &CatalogData) -> Result<Option<
 /// Read discovery.json (schemas/discovery.schema.json) into the report's discovery section:
 /// the held-out gap of the baseline and after each added effect, and for each effect the
 /// scaled residuals before and after it against the covariate that exposed it.
-pub fn read_discovery(path: &Path) -> Result<(Discovery, Vec<CoefficientRow>, Vec<FitSummary>)> {
+pub fn read_discovery(
+    path: &Path,
+    data: &CatalogData,
+) -> Result<(Discovery, Vec<CoefficientRow>, Vec<FitSummary>)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let v: serde_json::Value =
         serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
-    let d = discovery_from_json(&v)
+    // Per-wheel covariates the residual rows do not carry.
+    let mut wheels: BTreeMap<String, [f64; 3]> = BTreeMap::new();
+    for t in &data.trials {
+        let crown = if t.shape == ShapeKind::Drum {
+            t.edge_radius_m / t.radius_m
+        } else {
+            1.0
+        };
+        wheels.insert(
+            t.wheel.clone(),
+            [crown, f64::from(t.lug_count), t.lug_height_m * 1000.0],
+        );
+    }
+    let d = discovery_from_json(&v, &wheels)
         .with_context(|| format!("{}: not a discovery file", path.display()))?;
     let stage = v.get("final");
     let group = "discovered model".to_string();
@@ -756,7 +928,10 @@ pub fn read_discovery(path: &Path) -> Result<(Discovery, Vec<CoefficientRow>, Ve
     Ok((d, coefficients, fits))
 }
 
-fn discovery_from_json(v: &serde_json::Value) -> Result<Discovery> {
+fn discovery_from_json(
+    v: &serde_json::Value,
+    wheels: &BTreeMap<String, [f64; 3]>,
+) -> Result<Discovery> {
     let gap = |g: &serde_json::Value| g.get("combined").and_then(|c| c.as_f64());
     let baseline = v.get("baseline").context("no `baseline`")?;
     let mut steps = vec![DiscoveryStep {
@@ -809,16 +984,29 @@ fn discovery_from_json(v: &serde_json::Value) -> Result<Discovery> {
             .and_then(|c| c.as_str())
             .unwrap_or("slip")
             .to_string();
-        let (key, label) = match covariate.as_str() {
-            "load" => ("load_N", "load (N)"),
-            "speed" => ("speed_mm_s", "speed (mm/s)"),
-            _ => ("slip", "slip (-)"),
+        // x of a residual row: a numeric covariate, or slip for a categorical one.
+        let (label, wheel_col): (String, Option<usize>) = match covariate.as_str() {
+            "load" => ("load (N)".into(), None),
+            "speed" => ("speed (mm/s)".into(), None),
+            "slip" => ("slip (-)".into(), None),
+            "crown" => ("crown r_edge/r (-)".into(), Some(0)),
+            "lug_count" => ("lug count (-)".into(), Some(1)),
+            "lug_height" => ("lug height (mm)".into(), Some(2)),
+            other => (format!("slip (-); exposed by {other}"), None),
+        };
+        let key = match covariate.as_str() {
+            "load" => "load_N",
+            "speed" => "speed_mm_s",
+            _ => "slip",
         };
         let by_id = |rows: &[serde_json::Value]| -> BTreeMap<String, (f64, f64)> {
             rows.iter()
                 .filter_map(|r| {
                     let id = r.get("trial_id")?.as_str()?.to_string();
-                    let x = r.get(key)?.as_f64()?;
+                    let x = match wheel_col {
+                        Some(c) => wheels.get(r.get("wheel")?.as_str()?)?[c],
+                        None => r.get(key)?.as_f64()?,
+                    };
                     let y = r.get(quantity.as_str())?.as_f64()?;
                     Some((id, (x, y)))
                 })
@@ -828,11 +1016,7 @@ fn discovery_from_json(v: &serde_json::Value) -> Result<Discovery> {
         let a = by_id(&after);
         let mut e = EffectResiduals {
             effect: effect.clone(),
-            covariate: if covariate == label.split(' ').next().unwrap_or("") || key == "slip" {
-                label.to_string()
-            } else {
-                format!("{label}; exposed by {covariate}")
-            },
+            covariate: label,
             quantity: format!("scaled {quantity} residual (-)"),
             ..Default::default()
         };

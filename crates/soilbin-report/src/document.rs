@@ -224,9 +224,10 @@ pub fn blocks(input: &ReportInput, figures: &[Figure], errors: &[ErrorRow]) -> V
     }));
     b.push(Block::Note(
         "Relative error |predicted − measured| / |measured| over the runs of each wheel and soil \
-         state; the divisor is never less than a tenth of the RMS of the measured quantity, so a \
-         drawbar pull near zero does not dominate. Classical: the Bekker/Wong-Reece model with the \
-         plate- and shear-test parameters. Corrected: the fitted model."
+         state; for drawbar pull and rolling resistance below 5 % of the load, relative to the \
+         load. Classical: the Bekker/Wong-Reece model with the plate- and shear-test parameters \
+         and the classical stress distribution. Corrected: the fitted model (effects) times its \
+         correction factors."
             .into(),
     ));
 
@@ -266,7 +267,7 @@ pub fn blocks(input: &ReportInput, figures: &[Figure], errors: &[ErrorRow]) -> V
                     ]
                 })
                 .collect(),
-            widths: vec![0.8, 0.7, 0.9, 0.9, 0.8, 0.8, 0.7, 1.4],
+            widths: vec![1.6, 0.6, 0.9, 0.9, 0.8, 0.8, 0.7, 1.1],
             align: vec![
                 Align::Left,
                 Align::Right,
@@ -315,7 +316,7 @@ pub fn blocks(input: &ReportInput, figures: &[Figure], errors: &[ErrorRow]) -> V
                     ]
                 })
                 .collect(),
-            widths: vec![0.7, 1.6, 1.0, 1.0, 1.8, 1.2],
+            widths: vec![1.5, 1.8, 0.9, 0.9, 1.7, 1.0],
             align: vec![
                 Align::Left,
                 Align::Left,

@@ -911,9 +911,15 @@ fn discovery_gap(d: &crate::input::Discovery) -> Result<Figure, ReportError> {
         .iter()
         .map(|s| if s.accepted { SERIES_COLOURS[0] } else { GREY })
         .collect();
+    // Step labels under the bars when they fit (about 150 px each), else numbered with a key.
+    let inline = d.steps.len() <= 5 && d.steps.iter().all(|s| s.label.chars().count() <= 22);
     let panel = BarPanel {
         title: "gap to the data".into(),
-        categories: (0..d.steps.len()).map(|i| format!("step {i}")).collect(),
+        categories: if inline {
+            d.steps.iter().map(|s| s.label.clone()).collect()
+        } else {
+            (0..d.steps.len()).map(|i| format!("step {i}")).collect()
+        },
         y_label: "gap (scaled RMS residual, -)".into(),
         series,
         bar_colours,
@@ -928,7 +934,7 @@ fn discovery_gap(d: &crate::input::Discovery) -> Result<Figure, ReportError> {
     if d.steps.iter().any(|s| !s.accepted) {
         legend.push(LegendEntry::new("rejected", Glyph::Patch { colour: GREY }));
     }
-    for (i, s) in d.steps.iter().enumerate() {
+    for (i, s) in d.steps.iter().enumerate().filter(|_| !inline) {
         legend.push(LegendEntry::new(
             format!("step {i}: {}", s.label),
             Glyph::Patch {

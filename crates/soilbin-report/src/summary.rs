@@ -25,9 +25,9 @@ pub struct ErrorRow {
     pub corrected_worst: Option<f64>,
 }
 
-/// The error table. Relative errors divide by |measured|, but never by less than a tenth of
-/// the RMS of the quantity over the group's runs, so a drawbar pull that crosses zero does not
-/// make the error of one run infinite.
+/// The error table. Relative error = |predicted − measured| / |measured|; for drawbar pull
+/// and rolling resistance, where |measured| is below 5 % of the load (near the self-propelled
+/// point), relative to the load instead (the rule of the fit record's error table).
 pub fn error_table(input: &ReportInput) -> Vec<ErrorRow> {
     let mut out = Vec::new();
     for (wheel, state) in wheel_states(input) {
@@ -41,8 +41,7 @@ pub fn error_table(input: &ReportInput) -> Vec<ErrorRow> {
             if measured.is_empty() {
                 continue;
             }
-            let rms = (measured.iter().map(|v| v * v).sum::<f64>() / measured.len() as f64).sqrt();
-            let floor = 0.1 * rms;
+            let by_load = matches!(q, Q::Drawbar | Q::RollingResistance);
             let stats = |kind: ModelKind| -> (Option<f64>, Option<f64>) {
                 let errs: Vec<f64> = runs
                     .iter()
@@ -53,7 +52,11 @@ pub fn error_table(input: &ReportInput) -> Vec<ErrorRow> {
                             ModelKind::Corrected => r.corrected.as_ref(),
                         }
                         .and_then(|p| q.get(p))?;
-                        let d = m.abs().max(floor);
+                        let d = if by_load && m.abs() < 0.05 * r.load_n {
+                            r.load_n
+                        } else {
+                            m.abs()
+                        };
                         (d > 0.0).then(|| (p - m).abs() / d)
                     })
                     .collect();

@@ -342,7 +342,7 @@ fn every_figure_parses_and_names_its_title_and_axes() {
         ),
         (
             "discovery-gap",
-            &["gap (scaled RMS residual, -)", "step 1: + slip_sinkage"][..],
+            &["gap (scaled RMS residual, -)", "+ slip_sinkage"][..],
         ),
         (
             "discovery-residuals-1-slip-sinkage",
@@ -503,6 +503,17 @@ fn the_error_table_is_computed_from_the_runs() {
     assert!((r.classical_worst.expect("worst") - (1.0 - 0.8 / 1.02)).abs() < 1e-12);
     assert!((r.corrected_mean.expect("mean") - (0.02 + (1.0 - 0.98 / 1.02)) / 2.0).abs() < 1e-12);
     assert_eq!(r.runs, 12);
+    // Drawbar pull: at slips 0.1 and 0.2 |DP| = 0.025·load·f < 5 % of the load, so the error is
+    // relative to the load: 0.025·(f − 0.8); at slip 0.4 relative to DP: (f − 0.8)/f.
+    let d = rows
+        .iter()
+        .find(|r| r.wheel == "SC" && r.soil_state == "natural" && r.quantity == "drawbar pull")
+        .expect("row");
+    let expect = (0.025 * 0.2 * 2.0 + 0.2 + 0.025 * 0.22 * 2.0 + 0.22 / 1.02) / 6.0;
+    assert!(
+        (d.classical_mean.expect("mean") - expect).abs() < 1e-12,
+        "{d:?}"
+    );
 }
 
 /// `SOILBIN_REPORT_DUMP=DIR cargo test -p soilbin-report schema_dump` writes this crate's schemas.
@@ -513,5 +524,28 @@ fn schema_dump() {
             let text = serde_json::to_string_pretty(&schema).expect("schema") + "\n";
             std::fs::write(format!("{dir}/{name}"), text).expect("write");
         }
+    }
+}
+
+#[test]
+fn many_discovery_steps_are_numbered_with_a_key() {
+    let mut input = sample_input();
+    if let Some(d) = &mut input.discovery {
+        d.steps = (0..7)
+            .map(|i| DiscoveryStep {
+                label: format!("+ effect_{i}"),
+                gap: 1.0 / (i + 1) as f64,
+                accepted: i < 6,
+            })
+            .collect();
+    }
+    let figs = figures(&input).expect("figures");
+    let gap = figs
+        .iter()
+        .find(|f| f.id == "discovery-gap")
+        .expect("gap figure");
+    let texts = svg_texts(&gap.svg);
+    for t in ["step 6", "step 6: + effect_6", "rejected"] {
+        assert!(texts.iter().any(|x| x == t), "{t:?} not in {texts:?}");
     }
 }
