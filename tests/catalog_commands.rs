@@ -378,10 +378,11 @@ fn a_catalog_path_that_is_a_file_is_named_as_one() {
         file.display()
     );
     let n = natural();
-    let cases: [Vec<&dyn AsRef<std::ffi::OsStr>>; 3] = [
+    let cases: [Vec<&dyn AsRef<std::ffi::OsStr>>; 4] = [
         vec![&"ingest", &n, &"--catalog", &file],
         vec![&"trials", &"--catalog", &file],
         vec![&"batches", &"--catalog", &file],
+        vec![&"remove", &"--catalog", &file, &"x"],
     ];
     for args in cases {
         let out = soilbin(&args);

@@ -558,6 +558,7 @@ pub(crate) fn read_manifest_opt(root: &Path) -> Result<Option<Manifest>, Catalog
 
 /// Reads the manifest of the catalog at `root` (no lock taken).
 pub fn read_manifest(root: &Path) -> Result<Manifest, CatalogError> {
+    check_folder_path(root)?;
     read_manifest_opt(root)?.ok_or_else(|| CatalogError::NotACatalog {
         path: root.to_path_buf(),
     })
