@@ -184,3 +184,46 @@ fn help_names_the_inputs_with_units_and_ends_with_an_example() {
         "{help}"
     );
 }
+
+#[test]
+fn the_example_batches_lack_lug_slip_sinkage_and_wheel_shape() {
+    // The README's worked example: the laboratory's two example batches.
+    let dir = tempfile::tempdir().unwrap();
+    let cat = dir.path().join("catalog");
+    ok(&bin()
+        .arg("ingest")
+        .arg(root().join("datasets/2011-05-natural"))
+        .arg(root().join("datasets/2011-06-loose"))
+        .arg("--catalog")
+        .arg(&cat)
+        .output()
+        .unwrap());
+    let out = dir.path().join("discovery");
+    let stdout = ok(&discover(&cat, &out, &["--seed", "1"]));
+    let d: soilbin_discover::Discovery =
+        serde_json::from_str(&std::fs::read_to_string(out.join("discovery.json")).unwrap())
+            .unwrap();
+    let mut named = d.named_effects.clone();
+    named.sort();
+    assert_eq!(named, ["lug", "slip_sinkage", "wheel_shape"], "{stdout}");
+    assert!(
+        d.final_stage.gap.combined < 0.25 * d.baseline.gap.combined,
+        "{stdout}"
+    );
+    // Each effect showed along its own covariate.
+    for s in &d.steps {
+        let c = s.exposed_by.as_ref().unwrap().covariate;
+        let expected: &[soilbin_discover::Covariate] = match s.effect.as_str() {
+            "lug" => &[
+                soilbin_discover::Covariate::LugHeight,
+                soilbin_discover::Covariate::LugCount,
+            ],
+            "slip_sinkage" => &[soilbin_discover::Covariate::Slip],
+            _ => &[
+                soilbin_discover::Covariate::Crown,
+                soilbin_discover::Covariate::Shape,
+            ],
+        };
+        assert!(expected.contains(&c), "{}: {c:?}", s.effect);
+    }
+}

@@ -479,6 +479,7 @@ pub fn test(
         Covariate::SoilState => format!("in {region}"),
         Covariate::Shape => format!("on {region}"),
         Covariate::Wheel => format!("on {region}"),
+        _ if region == "smooth" => "on smooth wheels".to_string(),
         _ => format!("on wheels with {region}"),
     };
     let mut text = format!(
