@@ -326,7 +326,7 @@ fn propagate_soil(
         if e.std_err.is_some() {
             let se = fit.covariance[x][x].max(0.0).sqrt();
             e.std_err = Some(se);
-            e.ci95 = Some((e.value - t * se, e.value + t * se));
+            e.ci95 = Some(crate::stats::interval(e.value, se, t, &fit.bounds[x]));
         }
     }
     for x in 0..k {

@@ -71,6 +71,12 @@ pub fn t975(dof: usize) -> f64 {
         + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * v * v * v)
 }
 
+/// The interval value ± t·se, cut to the parameter's bounds (a value outside them is not a
+/// model the constructors accept).
+pub fn interval(value: f64, se: f64, t: f64, b: &VarBound) -> (f64, f64) {
+    ((value - t * se).max(b.lower), (value + t * se).min(b.upper))
+}
+
 /// Whether `x` sits on (or within a relative 1e-6 of) a bound.
 pub fn at_bound(x: f64, b: &VarBound) -> bool {
     let tol = 1e-6 * x.abs().max((b.upper - b.lower).abs().min(1.0)).max(1e-12);
@@ -169,7 +175,7 @@ pub fn analyze(
                 name: names[j].clone(),
                 value: x[j],
                 std_err: se,
-                ci95: se.map(|se| (x[j] - t * se, x[j] + t * se)),
+                ci95: se.map(|se| interval(x[j], se, t, &bounds[j])),
                 at_bound: at[j],
                 identifiable: !at[j] && identifiable[j] || at[j] && norms[j] > 0.0,
             }
@@ -336,5 +342,9 @@ mod tests {
         assert!(an.estimates[0].at_bound && an.estimates[0].std_err.is_none());
         assert!(!an.estimates[1].at_bound && an.estimates[1].ci95.is_some());
         assert_eq!(an.stats.parameters, 1);
+        // An interval never leaves the bounds.
+        let b = VarBound::closed(0.0, 1.0);
+        assert_eq!(interval(0.05, 0.1, 2.0, &b), (0.0, 0.25));
+        assert_eq!(interval(0.95, 0.1, 2.0, &b).1, 1.0);
     }
 }
