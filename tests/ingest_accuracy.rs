@@ -81,6 +81,44 @@ fn check_seed(seed: u64) {
         over.is_empty(),
         "seed {seed}: noise removed as spikes: {over:#?}"
     );
+
+    // Lug oscillation: the simulator adds A·cos(N·θ − φ) with A = 0.03·h in sinkage and
+    // 0.085·T in torque (the campaign's defaults, read from it here), once the transient has
+    // settled; ingest measures the first harmonic at N·θ over its steady window, so the two are
+    // the same quantity. Sensor noise (σ 0.02 mm, 0.01 N·m) and the window's length leave the
+    // median ratio within 15 % of 1; a check that only asked for a positive amplitude would pass
+    // a filter that measured noise.
+    let osc = &campaign.signal.lug_oscillation;
+    let mut ratios_z = Vec::new();
+    let mut ratios_t = Vec::new();
+    for t in &truth.runs {
+        let wheel = campaign.wheels.iter().find(|w| w.id == t.wheel).unwrap();
+        let row = batch
+            .trials
+            .iter()
+            .find(|r| r.trial_id == t.trial_id)
+            .unwrap();
+        if wheel.lug_count == 0 {
+            assert!(row.lug_amplitude_sinkage_m.is_none(), "{}", t.trial_id);
+            continue;
+        }
+        let a_z = osc.sinkage_per_lug_height * wheel.lug_height_m;
+        let a_t = osc.torque_rel * t.torque_nm.abs();
+        ratios_z.push(row.lug_amplitude_sinkage_m.unwrap() / a_z);
+        ratios_t.push(row.lug_amplitude_torque_nm.unwrap() / a_t);
+    }
+    assert!(
+        !ratios_z.is_empty(),
+        "seed {seed}: the campaign must have lugged wheels"
+    );
+    for (what, mut r) in [("sinkage", ratios_z), ("torque", ratios_t)] {
+        r.sort_by(f64::total_cmp);
+        let median = r[r.len() / 2];
+        assert!(
+            (median - 1.0).abs() <= 0.15,
+            "seed {seed}: median measured/true lug amplitude of {what} is {median:.3}"
+        );
+    }
 }
 
 #[test]
