@@ -185,6 +185,28 @@ fn fits_a_catalog_and_predict_reproduces_the_corrected_values() {
         2 * 2 * 4,
         "wheels × states × quantities"
     );
+    // Constraints hold in the file: every value within the bounds the fit used, every interval
+    // inside them, and each slip factor non-decreasing over the data's slips (0.1 .. 0.6).
+    for p in &rec.problems {
+        for e in &p.estimates {
+            let lo = e.lower.unwrap_or(f64::NEG_INFINITY);
+            let hi = e.upper.unwrap_or(f64::INFINITY);
+            assert!(lo <= e.value && e.value <= hi, "{}: {e:?}", p.problem);
+            if let Some([a, b]) = e.ci95 {
+                assert!(lo <= a && b <= hi, "{}: {e:?}", p.problem);
+            }
+        }
+    }
+    let corr = file.corrections.as_ref().unwrap();
+    for f in [&corr.sinkage, &corr.torque, &corr.rolling_resistance] {
+        let wheel = soilbin_model::Wheel::cylinder(0.15, 0.11).unwrap();
+        let mut last = f64::NEG_INFINITY;
+        for i in 0..=50 {
+            let v = f.ln_factor(SoilState::Natural, &wheel, 0.1 + 0.5 * i as f64 / 50.0);
+            assert!(v >= last - 1e-9, "slip factor decreasing: {f:?}");
+            last = v;
+        }
+    }
     assert_eq!(
         rec.sensitivity.len(),
         4,
