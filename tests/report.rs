@@ -148,15 +148,33 @@ fn report_of_the_example_batches_is_complete_and_the_committed_example_is_fresh(
     let catalog = tmp.path().join("catalog");
     let out = tmp.path().join("report");
     ingest(&catalog);
+    let disc = tmp.path().join("discovery");
+    let cat = catalog.to_str().unwrap();
+    let run = soilbin(&[
+        "discover",
+        "--catalog",
+        cat,
+        "--out",
+        disc.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    let (disc, out_s) = (disc.to_str().unwrap(), out.to_str().unwrap());
     let run = soilbin(&[
         "report",
         "--catalog",
-        catalog.to_str().unwrap(),
+        cat,
+        "--discovery",
+        disc,
         "--out",
-        out.to_str().unwrap(),
+        out_s,
     ]);
     assert!(run.ok, "{}", run.stderr);
     assert!(run.stdout.contains("report: 60 runs"), "{}", run.stdout);
+    assert!(
+        run.stdout.contains("fitting"),
+        "without --fit the report fits: {}",
+        run.stdout
+    );
     let summary = check_report(&out);
     assert_eq!(summary["runs"], 60);
     let batches: Vec<&str> = summary["batches"]
@@ -173,16 +191,11 @@ fn report_of_the_example_batches_is_complete_and_the_committed_example_is_fresh(
             && rows.iter().any(|r| r["soil_state"] == "natural")
     );
     assert!(
-        rows.iter().all(|r| r["classical_mean"].is_number()),
+        rows.iter()
+            .all(|r| r["classical_mean"].is_number() && r["corrected_mean"].is_number()),
         "{rows:?}"
     );
-    // Without --discovery the report says the section is left out.
-    assert_eq!(summary["discovery_included"], false);
-    let text = poppler(
-        "pdftotext",
-        &[out.join("report.pdf").to_str().unwrap(), "-"],
-    );
-    assert!(text.contains("No discovery was given"));
+    assert_eq!(summary["discovery_included"], true);
 
     // The committed example is what this code writes now.
     let example = root().join("reports/example");
@@ -257,6 +270,13 @@ fn report_of_one_batch_leaves_the_other_out() {
             .iter()
             .all(|r| r["soil_state"] == "loose")
     );
+    // Without --discovery the report says the section is left out.
+    assert_eq!(summary["discovery_included"], false);
+    let text = poppler(
+        "pdftotext",
+        &[out.join("report.pdf").to_str().unwrap(), "-"],
+    );
+    assert!(text.contains("No discovery was given"));
 }
 
 #[test]
