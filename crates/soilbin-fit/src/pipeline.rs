@@ -489,6 +489,29 @@ fn effect_params(model: &Model, ids: &[EffectId]) -> Vec<&'static str> {
         .collect()
 }
 
+/// A wheel-run fit whose step QP failed is an error; one stopped at the iteration limit is kept
+/// with a warning (its values are the best point found).
+fn check_wheel_status(
+    problem: &str,
+    fit: &WheelFit,
+    warnings: &mut Vec<String>,
+) -> Result<(), FitError> {
+    match fit.stats.status.as_str() {
+        "converged" => Ok(()),
+        "iteration_limit" => {
+            warnings.push(format!(
+                "{problem}: the Levenberg-Marquardt iteration stopped at its limit ({} steps); the values are the best point found",
+                fit.stats.iterations
+            ));
+            Ok(())
+        }
+        other => Err(FitError::Solver {
+            problem: problem.to_string(),
+            status: other.to_string(),
+        }),
+    }
+}
+
 fn warn_estimates(problem: &str, est: &[Estimate], warnings: &mut Vec<String>) {
     for e in est {
         if e.at_bound {
@@ -560,6 +583,12 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
                     }
                 }
                 warn_estimates(&f.problem, &f.analysis.estimates, &mut warnings);
+                if f.analysis.stats.status == "iteration_limit" {
+                    warnings.push(format!(
+                        "{}: the iteration stopped at its limit; the values are the best point found",
+                        f.problem
+                    ));
+                }
                 if f.left_out > 0 {
                     warnings.push(format!(
                         "{}: {} points left out (not positive)",
@@ -587,6 +616,7 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
 
     // 2. Stress calibration with the soil held.
     let mut calibration = fit_wheel_runs(&input.runs, &base, &["a0", "a1"], &scales, &opts.lm)?;
+    check_wheel_status("calibration", &calibration, &mut warnings)?;
     let prop = propagate_soil(&mut calibration, &input.runs, &soil_fits, &scales)?;
     warn_estimates("calibration", &calibration.estimates, &mut warnings);
     problems.push(wheel_record("calibration", &calibration, prop));
@@ -610,6 +640,7 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
         let mut free: Vec<&str> = vec!["a0", "a1"];
         free.extend(effect_params(first, &effects));
         let mut fit = fit_wheel_runs(&input.runs, &start, &free, &scales, &opts.lm)?;
+        check_wheel_status("effects", &fit, &mut warnings)?;
         let prop = propagate_soil(&mut fit, &input.runs, &soil_fits, &scales)?;
         warn_estimates("effects", &fit.estimates, &mut warnings);
         problems.push(wheel_record("effects", &fit, prop));

@@ -696,3 +696,37 @@ fn whole_fit_with_fitted_soil_covers_the_truth_with_soil_error_propagated() {
     // 42 intervals at 95 %: fewer than 36 inside has probability below 1 %.
     assert!(inside >= 36, "coverage {inside}/{total}");
 }
+
+#[test]
+fn an_iteration_limit_is_a_stated_warning() {
+    let c = campaign(
+        "",
+        &design("[\"SC\"]", "[40.0, 80.0]", "[0.1, 0.3, 0.5]", "[20.0]"),
+    );
+    let batch = simulate(&c, 6).unwrap();
+    let inp = input(&c, &batch, 0.01, 6);
+    let opts = FitOptions {
+        effects: EffectsChoice::None,
+        corrections: false,
+        sensitivity_samples: 10,
+        lm: LmOptions {
+            max_iterations: 1,
+            ..LmOptions::default()
+        },
+        ..FitOptions::default()
+    };
+    let out = fit_all(&inp, &opts).unwrap();
+    let rec = out.record().unwrap();
+    let cal = rec
+        .problems
+        .iter()
+        .find(|p| p.problem == "calibration")
+        .unwrap();
+    assert_eq!(cal.stats.status, "iteration_limit");
+    assert!(
+        rec.warnings.iter().any(|w| w
+            .starts_with("calibration: the Levenberg-Marquardt iteration stopped at its limit")),
+        "{:?}",
+        rec.warnings
+    );
+}
