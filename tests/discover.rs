@@ -227,3 +227,56 @@ fn the_example_batches_lack_lug_slip_sinkage_and_wheel_shape() {
         assert!(expected.contains(&c), "{}: {c:?}", s.effect);
     }
 }
+
+#[test]
+fn replicates_in_two_batches_share_their_condition() {
+    // The same campaign delivered twice under two batch names (and another seed): 64 runs of
+    // 32 conditions, each condition held out with both of its replicates.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(root().join("datasets/campaigns/discover-slip-power.toml"))
+        .unwrap();
+    let cat = dir.path().join("catalog");
+    for (name, seed) in [("repeat-a", "1"), ("repeat-b", "2")] {
+        let config = dir.path().join(format!("{name}.toml"));
+        std::fs::write(
+            &config,
+            text.replace(
+                "campaign = \"sim-discover-slip-power\"",
+                &format!("campaign = \"{name}\""),
+            ),
+        )
+        .unwrap();
+        let batch = dir.path().join(name);
+        ok(&bin()
+            .arg("simulate")
+            .arg("--config")
+            .arg(&config)
+            .arg("--seed")
+            .arg(seed)
+            .arg("--out")
+            .arg(&batch)
+            .output()
+            .unwrap());
+        ok(&bin()
+            .arg("ingest")
+            .arg(&batch)
+            .arg("--catalog")
+            .arg(&cat)
+            .output()
+            .unwrap());
+    }
+    let out = dir.path().join("discovery");
+    ok(&discover(&cat, &out, &[]));
+    let d: soilbin_discover::Discovery =
+        serde_json::from_str(&std::fs::read_to_string(out.join("discovery.json")).unwrap())
+            .unwrap();
+    assert_eq!((d.runs, d.conditions), (64, 32));
+    assert_eq!(d.named_effects, ["slip_sinkage"]);
+    // Only one batch: half the runs.
+    let one = dir.path().join("one");
+    ok(&discover(&cat, &one, &["--batch", "repeat-b"]));
+    let d: soilbin_discover::Discovery =
+        serde_json::from_str(&std::fs::read_to_string(one.join("discovery.json")).unwrap())
+            .unwrap();
+    assert_eq!((d.runs, d.conditions), (32, 32));
+}

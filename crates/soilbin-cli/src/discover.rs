@@ -116,7 +116,9 @@ fn resolve(args: &Args) -> Result<Settings> {
         }
         runs.push(RunData {
             trial_id: t.trial_id.clone(),
-            condition: format!("{}|{}", t.batch, t.condition()),
+            // Replicates of one condition in different batches are still replicates: the key
+            // has no batch in it, so they are held out together.
+            condition: t.condition(),
             wheel_id: t.wheel.clone(),
             wheel,
             state,
