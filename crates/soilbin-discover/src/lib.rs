@@ -536,6 +536,7 @@ pub fn discover(
         progress,
     };
     let th = opts.thresholds;
+    let tied = tied_covariates(runs);
 
     progress(Tick::Round {
         what: "baseline".into(),
@@ -725,10 +726,12 @@ pub fn discover(
                             || (p.b == id.as_str() && p.a == other.as_str())
                         {
                             p.decision = format!(
-                                "neither added: both {} and {} improve the held-out gap and the design cannot tell them apart (|cos| = {:.3}); runs that vary what separates them are needed",
+                                "neither added: both {} and {} improve the held-out gap and the design cannot tell them apart (|cos| = {:.3}); {}",
                                 id.as_str(),
                                 other.as_str(),
-                                p.cos
+                                p.cos,
+                                tied.as_deref()
+                                    .unwrap_or("runs that vary what separates them are needed")
                             );
                         }
                     }
@@ -908,6 +911,28 @@ fn level_label(cov: Covariate, r: &RunData) -> String {
             structure::Value::Num(x) => format!("{x}"),
         },
     }
+}
+
+/// Continuous covariates that vary together on these runs (|rank correlation| > 0.9), in words:
+/// the usual reason two candidates cannot be told apart.
+fn tied_covariates(runs: &[RunData]) -> Option<String> {
+    let covs = [Covariate::Slip, Covariate::Load, Covariate::Speed];
+    let mut said = Vec::new();
+    for i in 0..covs.len() {
+        for j in i + 1..covs.len() {
+            let x: Vec<f64> = runs.iter().filter_map(|r| covs[i].number(r)).collect();
+            let y: Vec<f64> = runs.iter().filter_map(|r| covs[j].number(r)).collect();
+            let rho = stats::spearman(&x, &y);
+            if rho.abs() > 0.9 {
+                said.push(format!(
+                    "on these runs {} and {} vary together (rank correlation {rho:.2}): runs that vary one at a fixed other would separate them",
+                    covs[i].label(),
+                    covs[j].label()
+                ));
+            }
+        }
+    }
+    (!said.is_empty()).then(|| said.join("; "))
 }
 
 /// Candidate pairs with near-collinear sensitivities on these runs at the current model.

@@ -273,6 +273,10 @@ fn effects_the_design_cannot_separate_are_reported_confounded() {
         assert!(pair.cos > 0.95, "{pair:?}");
         assert!(pair.decision.starts_with("neither added"), "{pair:?}");
         assert!(
+            pair.decision.contains("slip and load vary together"),
+            "{pair:?}"
+        );
+        assert!(
             !d.named_effects
                 .iter()
                 .any(|e| e == "slip_sinkage" || e == "load_sinkage"),
