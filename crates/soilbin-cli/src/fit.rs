@@ -12,7 +12,6 @@ use soilbin_fit::{PlateData, RunData, ShearData};
 use soilbin_ingest::catalog::CatalogReader;
 use soilbin_model::ModelFile;
 use soilbin_model::fit_record::{FitRecord, ProblemRecord};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -72,6 +71,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
 }
 
 fn resolve(args: &Args) -> Result<Settings> {
+    // Before the fit: a bad --out must not cost the user the fit's time.
+    crate::output::check_output("--out", &args.out)?;
     let effects: EffectsChoice = args
         .effects
         .parse()
@@ -173,25 +174,7 @@ fn resolve(args: &Args) -> Result<Settings> {
 
 fn write_json(out: &Path, file: &ModelFile) -> Result<()> {
     let text = serde_json::to_string_pretty(file).context("cannot serialize the fit")? + "\n";
-    let dir = out
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let mut builder = tempfile::Builder::new();
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        builder.permissions(std::fs::Permissions::from_mode(0o666));
-    }
-    let mut tmp = builder
-        .tempfile_in(dir)
-        .with_context(|| format!("cannot write into {}", dir.display()))?;
-    tmp.write_all(text.as_bytes())
-        .with_context(|| format!("cannot write {}", out.display()))?;
-    tmp.as_file().sync_all()?;
-    tmp.persist(out)
-        .with_context(|| format!("cannot write {}", out.display()))?;
-    Ok(())
+    crate::output::write_atomic(out, |w| Ok(w.write_all(text.as_bytes())?))
 }
 
 fn fmt_opt(v: Option<f64>) -> String {
