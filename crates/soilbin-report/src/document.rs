@@ -36,6 +36,8 @@ pub enum Block {
     Figure(usize),
     /// Start the next block on a new page (PDF only).
     PageBreak,
+    /// Start a new page if less than about half of this one is left (PDF only).
+    SoftBreak,
 }
 
 /// Header of the error table (checked in the PDF's text layer by the tests).
@@ -333,7 +335,7 @@ pub fn blocks(input: &ReportInput, figures: &[Figure], errors: &[ErrorRow]) -> V
     for (i, f) in figures.iter().enumerate() {
         if section != Some(f.section) {
             section = Some(f.section);
-            b.push(Block::PageBreak);
+            b.push(Block::SoftBreak);
             b.push(Block::Heading(f.section.heading().into()));
         }
         b.push(Block::Figure(i));

@@ -505,7 +505,7 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
         title: title.clone(),
         legend,
         cols: 2,
-        panel_h: 330,
+        panel_h: 222,
         panels,
     })?;
     Ok(Figure {
@@ -821,7 +821,7 @@ fn sensitivity(input: &ReportInput) -> Result<Figure, ReportError> {
         title: title.clone(),
         legend: Vec::new(),
         cols: 2,
-        panel_h: 360,
+        panel_h: 290,
         panels,
     })?;
     Ok(Figure {
@@ -887,7 +887,7 @@ fn time_series(input: &ReportInput, ts: &crate::input::TimeSeries) -> Result<Fig
         title: title.clone(),
         legend,
         cols: 1,
-        panel_h: 230,
+        panel_h: 175,
         panels,
     })?;
     Ok(Figure {

@@ -30,7 +30,7 @@ pub fn write(title: &str, blocks: &[Block], figures: &[Figure]) -> String {
             Block::Heading(t) => h.push_str(&format!("<h2>{}</h2>\n", esc(t))),
             Block::Para(t) => h.push_str(&format!("<p>{}</p>\n", esc(t))),
             Block::Note(t) => h.push_str(&format!("<p class=\"note\">{}</p>\n", esc(t))),
-            Block::PageBreak => {}
+            Block::PageBreak | Block::SoftBreak => {}
             Block::Table(t) => {
                 let class = |j: usize| match t.align.get(j) {
                     Some(Align::Right) => " class=\"r\"",

@@ -270,6 +270,21 @@ impl Layout {
     }
 }
 
+/// Width, height, caption lines and caption height of a figure on the page: the content
+/// width, scaled down to fit one page with its caption.
+fn figure_box(l: &mut Layout, tree: &usvg::Tree, f: &Figure) -> (f32, f32, Vec<String>, f32) {
+    let mut w = CONTENT_W;
+    let mut h = w * tree.size().height() / tree.size().width();
+    let caption = l.wrap(&f.caption, 8.0, false, CONTENT_W);
+    let cap_h = caption.len() as f32 * 8.0 * 1.35 + 10.0;
+    let max_h = BOTTOM - MARGIN - cap_h;
+    if h > max_h {
+        w *= max_h / h;
+        h = max_h;
+    }
+    (w, h, caption, cap_h)
+}
+
 /// Lay the blocks out and write the PDF. Returns the PDF and the 1-based page of each figure.
 pub fn write(
     title: &str,
@@ -290,14 +305,24 @@ pub fn write(
         },
         figure_pages: vec![0; figures.len()],
     };
-    for b in blocks {
+    for (k, b) in blocks.iter().enumerate() {
         match b {
             Block::Title(t) => {
                 l.need(40.0);
                 l.paragraph(t, 18.0, true, false, 6.0);
             }
             Block::Heading(h) => {
-                l.need(60.0);
+                // Keep a heading with the figure that follows it.
+                let next = match blocks.get(k + 1) {
+                    Some(Block::Figure(j)) => match (trees.get(*j), figures.get(*j)) {
+                        (Some(t), Some(f)) => {
+                            figure_box(&mut l, t, f).1 + figure_box(&mut l, t, f).3
+                        }
+                        _ => 0.0,
+                    },
+                    _ => 0.0,
+                };
+                l.need((40.0 + next).min(BOTTOM - MARGIN));
                 l.y += 6.0;
                 l.paragraph(h, 13.0, true, false, 4.0);
             }
@@ -309,19 +334,16 @@ pub fn write(
                     l.new_page();
                 }
             }
+            Block::SoftBreak => {
+                if l.y > MARGIN + 0.55 * (BOTTOM - MARGIN) {
+                    l.new_page();
+                }
+            }
             Block::Figure(i) => {
                 let (Some(tree), Some(f)) = (trees.get(*i), figures.get(*i)) else {
                     continue;
                 };
-                let mut w = CONTENT_W;
-                let mut h = w * tree.size().height() / tree.size().width();
-                let caption = l.wrap(&f.caption, 8.0, false, CONTENT_W);
-                let cap_h = caption.len() as f32 * 8.0 * 1.35 + 10.0;
-                let max_h = BOTTOM - MARGIN - cap_h;
-                if h > max_h {
-                    w *= max_h / h;
-                    h = max_h;
-                }
+                let (w, h, caption, cap_h) = figure_box(&mut l, tree, f);
                 l.need(h + cap_h);
                 let x = MARGIN + (CONTENT_W - w) / 2.0;
                 let y = l.y;
