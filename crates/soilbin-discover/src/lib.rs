@@ -648,7 +648,12 @@ pub fn discover(
                     verdict: format!("a fit failed: {e}"),
                 }),
                 Ok(ev) => {
-                    let rel = 1.0 - ev.gap.combined / current.gap.combined;
+                    // A perfect current model (gap 0) leaves nothing to drop; NaN fails every test.
+                    let rel = if current.gap.combined > 0.0 {
+                        1.0 - ev.gap.combined / current.gap.combined
+                    } else {
+                        0.0
+                    };
                     let (drop, se) = cv::paired_drop(runs, &current.cv_residuals, &ev.cv_residuals);
                     let in_se = if se > 0.0 {
                         drop / se
@@ -659,20 +664,20 @@ pub fn discover(
                     };
                     let d_aicc = ev.full.stats.aicc - current.full.stats.aicc;
                     let mut fails = Vec::new();
-                    if rel < th.min_relative_drop {
+                    if rel.is_nan() || rel < th.min_relative_drop {
                         fails.push(format!(
                             "held-out gap drops by {:.1} % (< {:.0} %)",
                             100.0 * rel,
                             100.0 * th.min_relative_drop
                         ));
                     }
-                    if in_se < th.min_drop_in_se {
+                    if in_se.is_nan() || in_se < th.min_drop_in_se {
                         fails.push(format!(
                             "the drop is {in_se:.1} standard errors (< {})",
                             th.min_drop_in_se
                         ));
                     }
-                    if d_aicc > th.max_delta_aicc {
+                    if d_aicc.is_nan() || d_aicc > th.max_delta_aicc {
                         fails.push(format!("ΔAICc = {d_aicc:.1} (> {})", th.max_delta_aicc));
                     }
                     let passes = fails.is_empty();
