@@ -305,6 +305,24 @@ fn report_refuses_a_missing_catalog_and_a_missing_discovery() {
     ]);
     assert!(!run.ok);
     assert!(run.stderr.contains("discovery.json"), "{}", run.stderr);
+    // A fit file that is not JSON: the refusal names the file, line and column.
+    let bad = tmp.path().join("fit.json");
+    std::fs::write(&bad, "{\n  \"soils\": oops\n}\n").unwrap();
+    let run = soilbin(&[
+        "report",
+        "--catalog",
+        catalog.to_str().unwrap(),
+        "--fit",
+        bad.to_str().unwrap(),
+        "--out",
+        tmp.path().join("r").to_str().unwrap(),
+    ]);
+    assert!(!run.ok);
+    assert!(
+        run.stderr.contains("fit.json") && run.stderr.contains("line 2 column"),
+        "{}",
+        run.stderr
+    );
     assert!(
         !tmp.path().join("r/report.pdf").exists(),
         "nothing written on a refusal"

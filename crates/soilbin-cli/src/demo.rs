@@ -11,9 +11,14 @@ use std::time::Instant;
 
 /// Flags of `soilbin demo`.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example:\n  cargo run --release -- demo\n\
+#[command(
+    after_help = "Input: a simulator campaign (TOML, schemas/campaign.schema.json: wheels \
+with radius and width in m, soil parameters in SI units, loads in N, slips, speeds in mm/s, the \
+hidden effects).\n\n\
+Example:\n  cargo run --release -- demo\n\
     simulates datasets/campaigns/demo.toml into reports/demo/batch, ingests it into\n\
-    reports/demo/catalog and writes reports/demo/report.pdf")]
+    reports/demo/catalog, fits, discovers and writes reports/demo/report.pdf"
+)]
 pub struct Args {
     /// Output folder: batch/, truth.json, catalog/, fit.json, discovery/, report.pdf,
     /// report.html, summary.json, figures/.

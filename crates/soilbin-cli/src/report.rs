@@ -26,8 +26,16 @@ use std::process::ExitCode;
 /// Flags of `soilbin report`.
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Example:\n  soilbin report --catalog cat --discovery disc --out reports/cat\n\
-    writes reports/cat/report.pdf, report.html, summary.json and figures/*.svg"
+    after_help = "Inputs: the catalog's trials (load in N, measured slip, carriage speed in mm/s, \
+steady sinkage in m, drawbar pull in N, torque in N·m, logged samples of one lugged run), plate \
+tests (sinkage in m, pressure in Pa) and shear tests (stresses in Pa, displacement in m); FIT.json \
+from `soilbin fit` (without it the report fits first, as `soilbin fit` with its defaults); \
+DIR/discovery.json from `soilbin discover`.\n\n\
+Writes into --out: report.pdf, report.html (figures inline, no network), summary.json \
+(schemas/report-summary.schema.json) and figures/*.svg.\n\n\
+Example:\n  soilbin ingest datasets/2011-05-natural datasets/2011-06-loose --catalog cat\n  \
+soilbin discover --catalog cat --out disc\n  \
+soilbin report --catalog cat --discovery disc --out reports/cat"
 )]
 pub struct Args {
     /// Catalog folder (from `soilbin ingest`).
