@@ -46,10 +46,11 @@ use std::collections::BTreeMap;
 pub struct Thresholds {
     /// A candidate must lower the held-out combined gap by at least this fraction (5 %).
     ///
-    /// Why: with the rig's run-to-run scatter (soil preparation, slip control) a spurious
-    /// coefficient fitted on four fifths of the runs changes the held-out gap by about ±1–2 %;
-    /// an effect worth naming removes structure, not noise, and a 5 % drop keeps the measured
-    /// false-positive rate on simulated batches without hidden effects below 1 in 20.
+    /// Why: with the rig's run-to-run scatter (soil preparation, slip control) the best
+    /// spurious candidate fitted on four fifths of the runs lowered the held-out gap by at most
+    /// about 4 % on simulated batches without hidden effects (typically under 2 %); an effect
+    /// worth naming removes structure, not noise. With the other two tests no candidate was
+    /// named on 84 such batches (24 of them in the test suite).
     pub min_relative_drop: f64,
     /// ... and by at least this many standard errors of the drop of the squared gap, paired over
     /// held-out conditions (2: the one-standard-error rule, prefer the simpler model unless the
@@ -101,7 +102,7 @@ impl Thresholds {
             structure_min_error_pct: self.structure_min_error_pct,
             why: vec![
                 format!(
-                    "min_relative_drop {}: a spurious coefficient changes the held-out gap by about 1-2 % with the rig's run-to-run scatter; a 5 % drop keeps the false-positive rate on simulated batches without hidden effects below 1 in 20",
+                    "min_relative_drop {}: on simulated batches without hidden effects the best spurious candidate lowered the held-out gap by at most about 4 % (typically under 2 %); with the other two tests nothing was named on 84 such batches",
                     self.min_relative_drop
                 ),
                 format!(
