@@ -18,7 +18,12 @@ mod simulate;
 
 /// Single-wheel soil-bin experiments on lunar-rover wheels.
 #[derive(Debug, Parser)]
-#[command(name = "soilbin", version, about, long_about = None)]
+#[command(
+    name = "soilbin",
+    version,
+    about = "soilbin turns single-wheel soil-bin trials of lunar-rover wheels into a catalog, fits the terramechanics model and its corrections, names what the model misses, and reports.",
+    long_about = None
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
