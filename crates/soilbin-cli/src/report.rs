@@ -674,7 +674,8 @@ fn profile_of(
         sigma_pa: prof.sigma_pa,
         tau_pa: prof.tau_pa,
         theta_m_rad: p.max_stress_angle_rad,
-        theta_v_rad: p.theta_v_in_contact.then_some(p.theta_v_rad),
+        theta_v_rad: p.theta_v_rad,
+        theta_v_in_contact: p.theta_v_in_contact,
         theta_1_rad: p.entry_angle_rad,
         theta_2_rad: p.exit_angle_rad,
     })

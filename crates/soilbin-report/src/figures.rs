@@ -662,13 +662,12 @@ fn stress_base(s: &crate::input::StressStudy) -> Result<Figure, ReportError> {
         colour: SERIES_COLOURS[1],
         label: "θm".into(),
     });
-    if let Some(v) = s.base.theta_v_rad {
-        p.layers.push(Layer::VLine {
-            x: deg(v),
-            colour: SERIES_COLOURS[2],
-            label: "θv".into(),
-        });
-    }
+    // θv is drawn where it is, inside the contact or beyond the entry angle.
+    p.layers.push(Layer::VLine {
+        x: deg(s.base.theta_v_rad),
+        colour: SERIES_COLOURS[2],
+        label: "θv".into(),
+    });
     let legend = vec![
         LegendEntry::new(
             "normal stress σ",
@@ -692,7 +691,7 @@ fn stress_base(s: &crate::input::StressStudy) -> Result<Figure, ReportError> {
             },
         ),
         LegendEntry::new(
-            "θv: τ changes sign",
+            "θv = acos(1 − s): rim point moving straight down",
             Glyph::Line {
                 colour: SERIES_COLOURS[2],
                 dashed: true,
@@ -710,9 +709,16 @@ fn stress_base(s: &crate::input::StressStudy) -> Result<Figure, ReportError> {
         id: "stress-distribution".into(),
         caption: format!(
             "Wong-Reece normal stress σ(θ) and Janosi-Hanamoto shear stress τ(θ) along the contact, \
-             from the exit angle θ2 to the entry angle θ1 = {:.1}°; θm = {:.1}° marks the maximum normal stress.",
+             from the exit angle θ2 to the entry angle θ1 = {:.1}°; θm = {:.1}° marks the maximum normal stress, \
+             θv = {:.1}° (rim point moving straight down) lies {} the contact.",
             deg(s.base.theta_1_rad),
-            deg(s.base.theta_m_rad)
+            deg(s.base.theta_m_rad),
+            deg(s.base.theta_v_rad),
+            if s.base.theta_v_in_contact {
+                "inside"
+            } else {
+                "outside"
+            }
         ),
         title,
         section: Section::Stress,

@@ -146,8 +146,10 @@ pub struct StressProfile {
     pub tau_pa: Vec<f64>,
     /// Angle of the maximum normal stress, rad.
     pub theta_m_rad: f64,
-    /// Angle where the shear stress changes sign (None when it does not in the contact), rad.
-    pub theta_v_rad: Option<f64>,
+    /// θv = acos(1 − s): the rim point whose absolute velocity points straight down, rad.
+    pub theta_v_rad: f64,
+    /// Whether θv lies inside the contact [θ2, θ1].
+    pub theta_v_in_contact: bool,
     /// Entry and exit angles, rad.
     pub theta_1_rad: f64,
     pub theta_2_rad: f64,

@@ -107,7 +107,8 @@ pub fn sample_input() -> ReportInput {
             sigma_pa: sigma,
             tau_pa: tau,
             theta_m_rad: 0.15,
-            theta_v_rad: Some(0.02),
+            theta_v_rad: 0.02,
+            theta_v_in_contact: true,
             theta_1_rad: 0.44,
             theta_2_rad: -0.05,
         }
