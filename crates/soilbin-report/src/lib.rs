@@ -11,6 +11,8 @@ mod html;
 pub mod input;
 pub mod pdf;
 mod plot;
+#[cfg(test)]
+mod sample;
 pub mod summary;
 
 pub use figures::{Figure, Section, figures};

@@ -1,0 +1,247 @@
+//! A hand-made report input with every section filled in, for this crate's tests and
+//! benchmark (not data: the numbers follow simple made-up laws).
+
+use crate::input::*;
+
+/// Two wheels × two soil states × two loads × three slips × two replicates (48 runs), curves,
+/// a stress study, sensitivities, a time series, a fit and a discovery.
+pub fn sample_input() -> ReportInput {
+    let wheels = vec![
+        WheelRow {
+            id: "SC".into(),
+            shape: "cylinder".into(),
+            radius_m: 0.15,
+            width_m: 0.1,
+            lug_count: 0,
+            lug_height_m: 0.0,
+        },
+        WheelRow {
+            id: "LC".into(),
+            shape: "cylinder".into(),
+            radius_m: 0.15,
+            width_m: 0.1,
+            lug_count: 12,
+            lug_height_m: 0.01,
+        },
+    ];
+    let mut runs = Vec::new();
+    let mut curves = Vec::new();
+    for w in ["SC", "LC"] {
+        for state in ["natural", "loose"] {
+            let k = if state == "loose" { 1.5 } else { 1.0 };
+            for load in [30.0, 60.0] {
+                for (j, slip) in [0.1, 0.2, 0.4].iter().enumerate() {
+                    for rep in 0..2 {
+                        let z = 0.01 * k * load / 60.0 * (1.0 + slip);
+                        let t = 0.05 * load * (0.5 + slip);
+                        let dp = load * (slip - 0.15) * 0.5;
+                        let q = |f: f64| Quantities {
+                            sinkage_m: Some(z * f),
+                            drawbar_n: Some(dp * f),
+                            torque_nm: Some(t * f),
+                            rolling_resistance_n: Some(t * f / 0.15 - dp * f),
+                            efficiency: Some(dp * 0.15 * (1.0 - slip) / t),
+                        };
+                        runs.push(RunRow {
+                            trial_id: format!("{w}-{state}-{load}-{j}-{rep}"),
+                            batch: "b".into(),
+                            condition: format!("{w}-{state}-{load}-{j}"),
+                            wheel: w.into(),
+                            soil_state: state.into(),
+                            load_n: load,
+                            slip: *slip + 0.003 * rep as f64,
+                            speed_m_s: 0.01 + 0.02 * j as f64,
+                            measured: q(1.0 + 0.02 * rep as f64),
+                            measured_std: Quantities {
+                                sinkage_m: Some(z * 0.02),
+                                ..Default::default()
+                            },
+                            classical: Some(q(0.8)),
+                            corrected: Some(q(0.98)),
+                        });
+                    }
+                }
+                for model in [ModelKind::Classical, ModelKind::Corrected] {
+                    let f = if model == ModelKind::Classical {
+                        0.8
+                    } else {
+                        0.98
+                    };
+                    let slip: Vec<f64> = (0..20).map(|i| 0.05 + i as f64 * 0.03).collect();
+                    let values = slip
+                        .iter()
+                        .map(|s| Quantities {
+                            sinkage_m: Some(0.01 * k * load / 60.0 * (1.0 + s) * f),
+                            drawbar_n: Some(load * (s - 0.15) * 0.5 * f),
+                            torque_nm: Some(0.05 * load * (0.5 + s) * f),
+                            rolling_resistance_n: None,
+                            efficiency: Some(
+                                (s - 0.15) * 0.5 * 0.15 * (1.0 - s) / (0.05 * (0.5 + s)),
+                            ),
+                        })
+                        .collect();
+                    curves.push(SlipCurve {
+                        wheel: w.into(),
+                        soil_state: state.into(),
+                        load_n: load,
+                        speed_m_s: 0.01,
+                        model,
+                        slip,
+                        values,
+                    });
+                }
+            }
+        }
+    }
+    let profile = |label: &str, scale: f64| {
+        let theta: Vec<f64> = (0..50).map(|i| -0.05 + i as f64 * 0.01).collect();
+        let sigma = theta
+            .iter()
+            .map(|t| scale * 2e4 * (1.0 - ((t - 0.15) / 0.3).powi(2)).max(0.0))
+            .collect();
+        let tau = theta
+            .iter()
+            .map(|t| scale * 8e3 * (t - 0.02) / 0.4)
+            .collect();
+        StressProfile {
+            label: label.into(),
+            theta_rad: theta,
+            sigma_pa: sigma,
+            tau_pa: tau,
+            theta_m_rad: 0.15,
+            theta_v_rad: 0.02,
+            theta_v_in_contact: true,
+            theta_1_rad: 0.44,
+            theta_2_rad: -0.05,
+        }
+    };
+    let variations = [
+        "n",
+        "kphi (kPa/m^n)",
+        "r (m)",
+        "c (kPa)",
+        "φ (deg)",
+        "slip (-)",
+    ]
+    .iter()
+    .map(|p| StressVariation {
+        parameter: p.to_string(),
+        profiles: vec![
+            profile(&format!("{p} low"), 0.8),
+            profile(&format!("{p} base"), 1.0),
+            profile(&format!("{p} high"), 1.2),
+        ],
+    })
+    .collect();
+    let time_s: Vec<f64> = (0..400).map(|i| i as f64 * 0.05).collect();
+    ReportInput {
+        title: "Unit-test report".into(),
+        notes: vec!["A hand-made input.".into()],
+        soilbin_version: "0.1.0".into(),
+        wheels,
+        batches: vec![BatchProvenance {
+            name: "b".into(),
+            source_dir: "datasets/b".into(),
+            soil: "JLU-2a".into(),
+            files: vec![FileRow {
+                path: "run-0001.csv".into(),
+                size_bytes: 1234,
+                sha256: "ab".repeat(32),
+            }],
+            trials: 48,
+            dropped_rows: 3,
+            spikes_removed: 7,
+        }],
+        runs,
+        curves,
+        stress: Some(StressStudy {
+            description: "SC, natural, 60 N, slip 0.2".into(),
+            base: profile("base", 1.0),
+            variations,
+        }),
+        sensitivity: vec![
+            SensitivityRow {
+                parameter: "n".into(),
+                sinkage_elasticity: 1.2,
+                rolling_resistance_elasticity: 0.9,
+            },
+            SensitivityRow {
+                parameter: "kc".into(),
+                sinkage_elasticity: -0.1,
+                rolling_resistance_elasticity: -0.05,
+            },
+            SensitivityRow {
+                parameter: "kphi".into(),
+                sinkage_elasticity: -0.7,
+                rolling_resistance_elasticity: -0.6,
+            },
+        ],
+        sensitivity_point: "wheel SC, natural soil, 60 N, slip 0.2".into(),
+        time_series: Some(TimeSeries {
+            trial_id: "LC-natural-60-1-0".into(),
+            wheel: "LC".into(),
+            lug_count: 12,
+            sinkage_m: time_s
+                .iter()
+                .map(|t| 0.01 * (1.0 - (-t).exp()) + 0.0005 * (t * 6.0).sin())
+                .collect(),
+            torque_nm: time_s
+                .iter()
+                .map(|t| 2.0 * (1.0 - (-t).exp()) + 0.1 * (t * 6.0).sin())
+                .collect(),
+            drawbar_n: time_s
+                .iter()
+                .map(|t| 5.0 * (1.0 - (-t).exp()) + 0.4 * (t * 6.0).sin())
+                .collect(),
+            time_s,
+            steady_start_s: Some(6.0),
+            steady_end_s: Some(18.0),
+        }),
+        coefficients: vec![CoefficientRow {
+            group: "SC".into(),
+            name: "a0".into(),
+            value: 0.42,
+            std_err: Some(0.02),
+            ci95: Some((0.38, 0.46)),
+            at_bound: false,
+            identifiable: true,
+        }],
+        fits: vec![FitSummary {
+            group: "SC".into(),
+            points: 48,
+            parameters: 3,
+            reduced_chi2: 1.1,
+            aicc: -20.0,
+            bic: -15.0,
+            r2: 0.97,
+            status: "converged".into(),
+        }],
+        discovery: Some(Discovery {
+            steps: vec![
+                DiscoveryStep {
+                    label: "classical".into(),
+                    gap: 0.4,
+                    accepted: true,
+                },
+                DiscoveryStep {
+                    label: "+ slip_sinkage".into(),
+                    gap: 0.2,
+                    accepted: true,
+                },
+                DiscoveryStep {
+                    label: "+ speed".into(),
+                    gap: 0.19,
+                    accepted: false,
+                },
+            ],
+            residuals: vec![EffectResiduals {
+                effect: "slip_sinkage".into(),
+                covariate: "slip (-)".into(),
+                quantity: "sinkage residual (mm)".into(),
+                x: vec![0.1, 0.2, 0.4],
+                before: vec![-1.0, 0.0, 1.5],
+                after: vec![0.1, -0.1, 0.05],
+            }],
+        }),
+    }
+}
