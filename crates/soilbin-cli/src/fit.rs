@@ -8,7 +8,6 @@
 
 use anyhow::{Context, Result, bail};
 use soilbin_fit::pipeline::{EffectsChoice, FitInput, FitOptions, fit_all};
-use soilbin_fit::{PlateData, RunData, ShearData};
 use soilbin_ingest::catalog::CatalogReader;
 use soilbin_model::ModelFile;
 use soilbin_model::fit_record::{FitRecord, ProblemRecord};
@@ -82,37 +81,8 @@ fn resolve(args: &Args) -> Result<Settings> {
     let data = reader
         .load(&args.batches)
         .with_context(|| format!("cannot read catalog {}", args.catalog.display()))?;
-    let mut runs = Vec::new();
-    let mut skipped = Vec::new();
-    for t in &data.trials {
-        let Some(spec) = t.point_spec() else {
-            skipped.push(format!(
-                "trial {} (batch {}): no measured slip or speed, left out",
-                t.trial_id, t.batch
-            ));
-            continue;
-        };
-        let (state, wheel, point) = spec.resolve().with_context(|| {
-            format!(
-                "catalog {}: trial {} (batch {})",
-                args.catalog.display(),
-                t.trial_id,
-                t.batch
-            )
-        })?;
-        runs.push(RunData {
-            trial_id: t.trial_id.clone(),
-            condition: t.condition(),
-            wheel_id: t.wheel.clone(),
-            wheel,
-            state,
-            point,
-            sinkage_m: t.sinkage_m,
-            drawbar_n: t.drawbar_n,
-            torque_nm: t.torque_nm,
-        });
-    }
-    if runs.is_empty() {
+    let crate::runs::CatalogRuns { input, skipped } = crate::runs::from_catalog(&data);
+    if input.runs.is_empty() {
         bail!(
             "catalog {}: no trial with a measured slip and speed in {}",
             args.catalog.display(),
@@ -123,39 +93,6 @@ fn resolve(args: &Args) -> Result<Settings> {
             }
         );
     }
-    let plate_tests = data
-        .plate_tests
-        .iter()
-        .map(|p| PlateData {
-            file: p.file.clone(),
-            state: p.soil_state,
-            plate_width_m: p.plate_width_m,
-            sinkage_m: p.sinkage_m.clone(),
-            pressure_pa: p.pressure_pa.clone(),
-        })
-        .collect();
-    let shear_tests = data
-        .shear_tests
-        .iter()
-        .map(|s| ShearData {
-            file: s.file.clone(),
-            state: s.soil_state,
-            normal_stress_pa: s.normal_stress_pa,
-            shear_disp_m: s.shear_disp_m.clone(),
-            shear_stress_pa: s.shear_stress_pa.clone(),
-        })
-        .collect();
-    let input = FitInput {
-        runs,
-        plate_tests,
-        shear_tests,
-        given: data
-            .soil_parameters
-            .iter()
-            .map(|(_, s, p)| (*s, *p))
-            .collect(),
-        batches: data.batches.iter().map(|b| b.name.clone()).collect(),
-    };
     let options = FitOptions {
         effects,
         corrections: !args.no_corrections,

@@ -14,6 +14,7 @@ mod ingest;
 mod output;
 mod predict;
 mod report;
+mod runs;
 mod simulate;
 
 /// Single-wheel soil-bin experiments on lunar-rover wheels.

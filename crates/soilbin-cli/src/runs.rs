@@ -1,0 +1,158 @@
+//! The catalog's data as the fit's plain data: one conversion, used by `fit`, `discover` and
+//! `report`, so the three cannot disagree on which runs they use or why one was left out.
+//!
+//! Every run goes through `TrialSummary::point_spec` → `PointSpec::resolve`, the model's one
+//! rule from a table row to a wheel and an operating point. A run is left out, with a reason
+//! the command prints, when it has no measured slip or speed, no steady value at all, or an
+//! operating point the model cannot take (a measured slip below 0: the wheel was pushed, not
+//! driven); it is never silently dropped and never stops the command.
+
+use soilbin_fit::{FitInput, PlateData, RunData, ShearData};
+use soilbin_ingest::catalog::CatalogData;
+
+/// The fit's input from a catalog, and the runs left out with why.
+#[derive(Debug)]
+pub(crate) struct CatalogRuns {
+    pub input: FitInput,
+    pub skipped: Vec<String>,
+}
+
+/// Convert what `CatalogReader::load` gave.
+pub(crate) fn from_catalog(data: &CatalogData) -> CatalogRuns {
+    let mut runs = Vec::new();
+    let mut skipped = Vec::new();
+    for t in &data.trials {
+        let at = format!("trial {} (batch {})", t.trial_id, t.batch);
+        let Some(spec) = t.point_spec() else {
+            skipped.push(format!("{at}: no measured slip or speed, left out"));
+            continue;
+        };
+        if t.sinkage_m.is_none() && t.drawbar_n.is_none() && t.torque_nm.is_none() {
+            skipped.push(format!("{at}: no steady value, left out"));
+            continue;
+        }
+        let (state, wheel, point) = match spec.resolve() {
+            Ok(v) => v,
+            Err(e) => {
+                skipped.push(format!("{at}: {e}; left out"));
+                continue;
+            }
+        };
+        runs.push(RunData {
+            trial_id: t.trial_id.clone(),
+            // Replicates of one condition in different batches are still replicates: the key
+            // has no batch in it, so grouped cross-validation and the bootstrap keep them together.
+            condition: t.condition(),
+            wheel_id: t.wheel.clone(),
+            wheel,
+            state,
+            point,
+            sinkage_m: t.sinkage_m,
+            drawbar_n: t.drawbar_n,
+            torque_nm: t.torque_nm,
+        });
+    }
+    let plate_tests = data
+        .plate_tests
+        .iter()
+        .map(|p| PlateData {
+            file: p.file.clone(),
+            state: p.soil_state,
+            plate_width_m: p.plate_width_m,
+            sinkage_m: p.sinkage_m.clone(),
+            pressure_pa: p.pressure_pa.clone(),
+        })
+        .collect();
+    let shear_tests = data
+        .shear_tests
+        .iter()
+        .map(|s| ShearData {
+            file: s.file.clone(),
+            state: s.soil_state,
+            normal_stress_pa: s.normal_stress_pa,
+            shear_disp_m: s.shear_disp_m.clone(),
+            shear_stress_pa: s.shear_stress_pa.clone(),
+        })
+        .collect();
+    CatalogRuns {
+        input: FitInput {
+            runs,
+            plate_tests,
+            shear_tests,
+            given: data
+                .soil_parameters
+                .iter()
+                .map(|(_, s, p)| (*s, *p))
+                .collect(),
+            batches: data.batches.iter().map(|b| b.name.clone()).collect(),
+        },
+        skipped,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn example() -> CatalogData {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/2011-06-loose");
+        let batch = soilbin_ingest::read_batch(&dir).unwrap();
+        CatalogData {
+            trials: batch.trials,
+            plate_tests: batch.plate_tests,
+            shear_tests: batch.shear_tests,
+            soil_parameters: Vec::new(),
+            batches: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn every_run_and_soil_test_is_converted() {
+        let data = example();
+        let out = from_catalog(&data);
+        assert!(out.skipped.is_empty(), "{:?}", out.skipped);
+        assert_eq!(out.input.runs.len(), data.trials.len());
+        assert_eq!(out.input.plate_tests.len(), data.plate_tests.len());
+        assert_eq!(out.input.shear_tests.len(), data.shear_tests.len());
+        for (r, t) in out.input.runs.iter().zip(&data.trials) {
+            assert_eq!(r.trial_id, t.trial_id);
+            assert_eq!(r.condition, t.condition());
+            assert_eq!(Some(r.point.slip()), t.slip);
+            assert_eq!(r.point.load_n(), t.load_n);
+            assert_eq!(r.wheel.radius_m(), t.radius_m);
+        }
+    }
+
+    #[test]
+    fn a_pushed_wheel_and_a_run_without_values_are_left_out_with_the_reason() {
+        let mut data = example();
+        // A wheel at commanded slip 0 that the carriage pushes measures a slip below 0: the
+        // model (0 <= s < 1) cannot take it, and the command must go on without it.
+        data.trials[0].slip = Some(-0.01);
+        let pushed = data.trials[0].trial_id.clone();
+        data.trials[1].sinkage_m = None;
+        data.trials[1].drawbar_n = None;
+        data.trials[1].torque_nm = None;
+        let empty = data.trials[1].trial_id.clone();
+        let out = from_catalog(&data);
+        assert_eq!(out.input.runs.len(), data.trials.len() - 2);
+        assert!(
+            out.input
+                .runs
+                .iter()
+                .all(|r| r.trial_id != pushed && r.trial_id != empty)
+        );
+        assert_eq!(out.skipped.len(), 2, "{:?}", out.skipped);
+        assert!(
+            out.skipped[0].contains(&pushed) && out.skipped[0].contains("slip"),
+            "{}",
+            out.skipped[0]
+        );
+        assert!(
+            out.skipped[1].contains(&empty) && out.skipped[1].contains("no steady value"),
+            "{}",
+            out.skipped[1]
+        );
+    }
+}
