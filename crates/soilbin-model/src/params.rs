@@ -135,8 +135,8 @@ pub struct LinearConstraint {
 }
 
 impl LinearConstraint {
-    /// Σ coef·param at `values` (a missing parameter counts as 0), or `None` if a term's
-    /// parameter is not among `values`.
+    /// Σ coef·param at `values`, or `None` if a term's parameter is not among `values` (a
+    /// missing parameter is never taken as 0).
     pub fn evaluate(&self, values: &[Param]) -> Option<f64> {
         self.terms.iter().try_fold(0.0, |acc, &(name, coef)| {
             values
@@ -372,6 +372,22 @@ mod tests {
             }
         }
         assert!(checked > 300, "{checked} probes");
+    }
+
+    /// `evaluate` is Σ coef·value over the terms, and `None` (never a 0 in its place) when a
+    /// term's parameter is missing, as its documentation says.
+    #[test]
+    fn constraint_evaluate_refuses_a_missing_parameter() {
+        let base = model(1.0, 0.4, 0.15, -0.1, -0.05, 0.4);
+        let params = base.parameters();
+        let sum = base
+            .constraints()
+            .into_iter()
+            .find(|c| c.name == "0 <= a0 + a1 <= 1")
+            .unwrap();
+        assert_eq!(sum.evaluate(&params), Some(0.4 + 0.15));
+        let without_a1: Vec<Param> = params.iter().copied().filter(|p| p.name != "a1").collect();
+        assert_eq!(sum.evaluate(&without_a1), None, "not 0.4 (a1 taken as 0)");
     }
 
     /// The effect constructors themselves accept exactly their exported coefficient bounds.
