@@ -216,6 +216,9 @@ impl Default for WheelShape {
 pub struct SpeedEffect {
     alpha: f64,
     v_ref_m_s: f64,
+    /// v_ref in mm/s: as given to [`SpeedEffect::from_mm_s`] (the model file's unit), so the
+    /// file round-trips exactly, else 1000·v_ref_m_s.
+    v_ref_mm_s: f64,
 }
 
 impl SpeedEffect {
@@ -223,21 +226,53 @@ impl SpeedEffect {
     pub const ALPHA: (f64, f64) = (-0.5, 0.5);
     /// Lowest speed at which the rate law is evaluated, m/s (0.5 mm/s).
     pub const V_FLOOR_M_S: f64 = 0.0005;
-    /// Validate −0.5 ≤ α ≤ 0.5 and 0 < v_ref ≤ 1 m/s.
-    pub fn new(alpha: f64, v_ref_m_s: f64) -> Result<Self, ModelError> {
-        let alpha = check(
+    fn check_alpha(alpha: f64) -> Result<f64, ModelError> {
+        check(
             "speed.alpha",
             alpha,
             |v| (Self::ALPHA.0..=Self::ALPHA.1).contains(&v),
             "-0.5 <= alpha <= 0.5",
-        )?;
+        )
+    }
+    /// Validate −0.5 ≤ α ≤ 0.5 and 0.5 mm/s ≤ v_ref ≤ 1 m/s.
+    pub fn new(alpha: f64, v_ref_m_s: f64) -> Result<Self, ModelError> {
+        let alpha = Self::check_alpha(alpha)?;
         let v_ref_m_s = check(
             "speed.v_ref (m/s)",
             v_ref_m_s,
             |v| (Self::V_FLOOR_M_S..=1.0).contains(&v),
             "0.5 mm/s <= v_ref <= 1000 mm/s",
         )?;
-        Ok(SpeedEffect { alpha, v_ref_m_s })
+        Ok(SpeedEffect {
+            alpha,
+            v_ref_m_s,
+            v_ref_mm_s: v_ref_m_s * 1000.0,
+        })
+    }
+    /// [`SpeedEffect::new`] with v_ref in mm/s (the model file's unit), kept as given so that
+    /// [`SpeedEffect::v_ref_mm_s`] returns it exactly; validates 0.5 ≤ v_ref_mm_s ≤ 1000.
+    pub fn from_mm_s(alpha: f64, v_ref_mm_s: f64) -> Result<Self, ModelError> {
+        let alpha = Self::check_alpha(alpha)?;
+        let v_ref_mm_s = check(
+            "speed.v_ref_mm_s",
+            v_ref_mm_s,
+            |v| (0.5..=1000.0).contains(&v),
+            "0.5 <= v_ref_mm_s <= 1000",
+        )?;
+        // 0.5/1000 and 1000/1000 are exactly V_FLOOR_M_S and 1 (division rounds correctly
+        // and is monotone), so the m/s value is inside the bounds `new` checks.
+        Ok(SpeedEffect {
+            alpha,
+            v_ref_m_s: v_ref_mm_s / 1000.0,
+            v_ref_mm_s,
+        })
+    }
+    /// The same effect with another α (v_ref kept in both units).
+    fn with_alpha(&self, alpha: f64) -> Result<Self, ModelError> {
+        Ok(SpeedEffect {
+            alpha: Self::check_alpha(alpha)?,
+            ..*self
+        })
     }
     /// α.
     pub fn alpha(&self) -> f64 {
@@ -246,6 +281,10 @@ impl SpeedEffect {
     /// Reference speed, m/s.
     pub fn v_ref_m_s(&self) -> f64 {
         self.v_ref_m_s
+    }
+    /// Reference speed, mm/s, as given to [`SpeedEffect::from_mm_s`].
+    pub fn v_ref_mm_s(&self) -> f64 {
+        self.v_ref_mm_s
     }
     /// The factor on shear strength at carriage speed `v_m_s`.
     pub fn factor(&self, v_m_s: f64) -> f64 {
@@ -442,7 +481,7 @@ impl Effect {
             Effect::SlipSinkage(_) => Effect::SlipSinkage(SlipSinkage::new(at(0))?),
             Effect::Lug(_) => Effect::Lug(LugEffect::new(at(0), at(1))?),
             Effect::WheelShape(_) => Effect::WheelShape(WheelShape::new(at(0))?),
-            Effect::Speed(e) => Effect::Speed(SpeedEffect::new(at(0), e.v_ref_m_s)?),
+            Effect::Speed(e) => Effect::Speed(e.with_alpha(at(0))?),
             Effect::Bulldozing(e) => {
                 Effect::Bulldozing(Bulldozing::new(at(0), e.unit_weight_n_m3)?)
             }

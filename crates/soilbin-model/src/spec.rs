@@ -200,16 +200,11 @@ impl EffectsSpec {
             list.push(Effect::WheelShape(WheelShape::new(e.crown_exponent)?));
         }
         if let Some(e) = self.speed {
-            // Checked here in the file's unit, so the refusal quotes the value as written.
-            check(
-                "speed.v_ref_mm_s",
-                e.v_ref_mm_s,
-                |v| (0.5..=1000.0).contains(&v),
-                "0.5 <= v_ref_mm_s <= 1000",
-            )?;
-            list.push(Effect::Speed(SpeedEffect::new(
+            // In the file's unit, kept as written: the refusal quotes it and the file
+            // round-trips exactly.
+            list.push(Effect::Speed(SpeedEffect::from_mm_s(
                 e.alpha,
-                e.v_ref_mm_s / 1000.0,
+                e.v_ref_mm_s,
             )?));
         }
         if let Some(e) = self.bulldozing {
@@ -244,7 +239,7 @@ impl EffectsSpec {
                 Effect::Speed(x) => {
                     out.speed = Some(SpeedSpec {
                         alpha: x.alpha(),
-                        v_ref_mm_s: x.v_ref_m_s() * 1000.0,
+                        v_ref_mm_s: x.v_ref_mm_s(),
                     })
                 }
                 Effect::Bulldozing(x) => {
@@ -590,6 +585,56 @@ mod tests {
                 .unwrap()
                 .build()
                 .is_ok()
+        );
+    }
+
+    /// The effects' fixed settings come back exactly as written (file → models → file), at
+    /// every tenth of a unit over their ranges: v_ref 0.5..1000 mm/s, γ 1000..30000 N/m³ and
+    /// W_ref 1..10000 N. (v_ref once went through m/s: 63.7 came back 63.70000000000001.)
+    #[test]
+    fn effect_settings_round_trip_exactly() {
+        let tenths = |lo: u32, hi: u32, step: usize| {
+            (lo..=hi)
+                .step_by(step)
+                .map(|i| format!("{}.{}", i / 10, i % 10))
+                .collect::<Vec<_>>()
+        };
+        let v_ref = tenths(5, 10_000, 1);
+        let gamma = tenths(10_000, 300_000, 29);
+        let w_ref = tenths(10, 100_000, 10);
+        let mut checked = 0;
+        for i in 0..v_ref.len().max(gamma.len()).max(w_ref.len()) {
+            let (v, g, w) = (
+                &v_ref[i % v_ref.len()],
+                &gamma[i % gamma.len()],
+                &w_ref[i % w_ref.len()],
+            );
+            let text = README_EXAMPLE.replace(
+                r#""effects": {"#,
+                &format!(
+                    r#""effects": {{"speed": {{"alpha": 0.1, "v_ref_mm_s": {v}}}, "bulldozing": {{"coefficient": 0.5, "unit_weight_N_m3": {g}}}, "load_sinkage": {{"beta": 0.1, "load_ref_N": {w}}}, "#
+                ),
+            );
+            let file: ModelFile = serde_json::from_str(&text).unwrap();
+            let set = file.build().unwrap();
+            let back =
+                ModelFile::from_models(set.states().map(|s| (s, set.get(s).unwrap()))).unwrap();
+            let e = back.effects;
+            let num = |t: &str| t.parse::<f64>().unwrap();
+            assert_eq!(e.speed.unwrap().v_ref_mm_s, num(v), "v_ref_mm_s {v}");
+            assert_eq!(e.bulldozing.unwrap().unit_weight_n_m3, num(g), "γ {g}");
+            assert_eq!(e.load_sinkage.unwrap().load_ref_n, num(w), "W_ref {w}");
+            assert_eq!(back.effects, file.effects, "{text}");
+            assert_eq!(
+                serde_json::to_string(&back.effects).unwrap(),
+                serde_json::to_string(&file.effects).unwrap()
+            );
+            checked += 1;
+        }
+        assert_eq!(
+            checked,
+            gamma.len(),
+            "every γ, and every v_ref and W_ref at least once"
         );
     }
 
