@@ -4,7 +4,9 @@
 //! soilbin-model).
 
 use anyhow::{Context, Result};
+use indicatif::ProgressBar;
 use soilbin_ingest::catalog::{CatalogReader, CatalogWriter, IngestSettings};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -34,9 +36,20 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<ExitCode> {
     let t0 = Instant::now();
+    // A spinner naming the running stage, on a terminal only; stage lines print above it.
+    let bar = if !args.quiet && std::io::stdout().is_terminal() {
+        let b = ProgressBar::new_spinner();
+        b.enable_steady_tick(std::time::Duration::from_millis(120));
+        b
+    } else {
+        ProgressBar::hidden()
+    };
     let say = |s: String| {
-        if !args.quiet {
+        if args.quiet {
+        } else if bar.is_hidden() {
             println!("{s}");
+        } else {
+            bar.println(s);
         }
     };
     let campaign = soilbin_sim::Campaign::from_path(&args.config)
@@ -45,6 +58,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
 
+    bar.set_message("simulating ...");
     // 1. Simulate: a fresh batch folder each time (simulate refuses a non-empty one).
     let t = Instant::now();
     let batch_dir = args.out.join("batch");
@@ -72,6 +86,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         t.elapsed().as_secs_f64()
     ));
 
+    bar.set_message("ingesting ...");
     // 2. Ingest into the demo's catalog (replacing the previous demo batch).
     let t = Instant::now();
     let catalog = args.out.join("catalog");
@@ -89,6 +104,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         t.elapsed().as_secs_f64()
     ));
 
+    bar.set_message("fitting ...");
     // 3. Fit (as `soilbin fit` with its defaults).
     let t = Instant::now();
     let reader = CatalogReader::open(&catalog)?;
@@ -113,12 +129,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
         t.elapsed().as_secs_f64()
     ));
 
+    bar.set_message("discovering ...");
     // 4. Discover (as `soilbin discover`; it prints what it found).
     let t = Instant::now();
     let discovery_dir = args.out.join("discovery");
-    if !args.quiet {
-        println!("4/5 discover:");
-    }
+    say("4/5 discover:".to_string());
     // The discover command itself, as a child process, so that --quiet silences it too.
     let exe = std::env::current_exe().context("cannot find the soilbin executable")?;
     let out = std::process::Command::new(exe)
@@ -129,8 +144,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .arg(&discovery_dir)
         .output()
         .context("cannot run soilbin discover")?;
-    if !args.quiet {
-        print!("{}", String::from_utf8_lossy(&out.stdout));
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        say(line.to_string());
     }
     if !out.status.success() {
         anyhow::bail!(
@@ -144,6 +159,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         t.elapsed().as_secs_f64()
     ));
 
+    bar.set_message("reporting ...");
     // 5. Report.
     let t = Instant::now();
     let sources = crate::report::Sources {
@@ -171,6 +187,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     for n in &report.summary.notes {
         say(format!("  note: {n}"));
     }
+    bar.finish_and_clear();
     say(format!("demo done in {:.1} s", t0.elapsed().as_secs_f64()));
     Ok(ExitCode::SUCCESS)
 }
