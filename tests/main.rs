@@ -5,6 +5,7 @@
 //! Run one command's tests with a filter, e.g. `cargo test --test cli ingest::`.
 
 mod catalog_commands;
+mod common;
 mod discover;
 mod fit;
 mod ingest;
