@@ -51,15 +51,37 @@ pub enum SensitivityError {
     },
 }
 
-/// The scale a parameter's difference step is relative to: |value|, or where the value is 0
-/// the width of its bounds (1 when unbounded).
+/// The scale a parameter's difference step is relative to: |value|, but at least
+/// [`SCALE_FLOOR`] of the parameter's range: its [`typical_range`] where one is set (kc,
+/// kphi, c are unbounded above; K's bounds are far wider than its values), else the width of
+/// its bounds. Without the floor a tiny non-zero value (kc = 1e-9) got a step that vanished in
+/// the sums it enters (kc/b + kphi): a derivative of 0, or (a1 = 1e-13) 40 % off. Steps that
+/// would leave the bounds or break a constraint are not taken (the difference turns
+/// one-sided, see the module documentation).
 pub fn param_scale(p: &Param) -> f64 {
-    if p.value != 0.0 {
-        p.value.abs()
-    } else if (p.max - p.min).is_finite() {
-        p.max - p.min
+    let range = typical_range(p.name).unwrap_or(p.max - p.min);
+    if range.is_finite() {
+        p.value.abs().max(SCALE_FLOOR * range)
     } else {
-        1.0
+        p.value.abs().max(SCALE_FLOOR)
+    }
+}
+
+/// Fraction of a parameter's range below which [`param_scale`] does not shrink with the
+/// value: the step is then 1e-7 of the range, small against the range and large against the
+/// rounding of the force sums.
+pub const SCALE_FLOOR: f64 = 1e-2;
+
+/// The span a parameter takes in practice where its bounds do not say (in its own unit): kc
+/// 0..1e4 N/m^(n+1), kphi 0..1e7 N/m^(n+2), c 0..1000 Pa (lunar simulants: kc ≈ 1400, kphi
+/// ≈ 8e5, c ≈ 170 Pa), K 0..0.1 m (bounds 0..1 m, values about 0.01 m).
+pub fn typical_range(name: &str) -> Option<f64> {
+    match name {
+        "kc" => Some(1e4),
+        "kphi" => Some(1e7),
+        "c" => Some(1e3),
+        "K" => Some(0.1),
+        _ => None,
     }
 }
 

@@ -917,6 +917,71 @@ mod sensitivities {
         ));
     }
 
+    /// At tiny non-zero values (1e-9 of the bound width, or of a typical kc / c where the
+    /// range is unbounded; a1 = 1e-13, thrust = 1e-12 as a reviewer found them) the step must
+    /// not shrink with the value: a step of 1e-5·|value| left kc + h equal to kc in the
+    /// pressure kc/b + kphi (∂z/∂kc came out 0, true −1.35e-7 m per unit kc on a smooth
+    /// cylinder at 60 N, s = 0.3) and a1's derivative 40 % wrong. Compared with second-order
+    /// forward differences of full solves with a step of 1e-4 of the range (1 for kc, 0.1 Pa
+    /// for c; 1e-3 was too coarse for the torque's curvature in a1):
+    /// |implicit − FD| ≤ 1e-4·|FD| + 1e-8·Q/range, Q as in the test above.
+    #[test]
+    fn tiny_nonzero_values_get_a_usable_step() {
+        let cases: [(&str, f64, f64); 11] = [
+            ("kc", 1e-9, 1.0),
+            ("c", 1e-9, 0.1),
+            ("a0", 1e-9, 1e-4),
+            ("a1", 1e-13, 2e-4),
+            ("a1", 2e-9, 2e-4),
+            ("b1", 2e-9, 2e-4),
+            ("lug.thrust", 1e-12, 1e-4),
+            ("slip_sinkage.n1", 2e-9, 2e-4),
+            ("speed.alpha", 1e-9, 1e-4),
+            ("bulldozing.coefficient", 2e-9, 2e-4),
+            ("load_sinkage.beta", 6e-10, 6e-5),
+        ];
+        let pt = OperatingPoint::new(60.0, 0.3, 0.02).unwrap();
+        let mut nonzero = 0;
+        for (label, wheel) in wheels().into_iter().take(2) {
+            for (name, value, h) in cases {
+                let model = full_model(1.0).with_parameters(&[(name, value)]).unwrap();
+                let sens = model.sensitivities(&wheel, &pt, &[name]).unwrap();
+                let at = |v: f64| {
+                    let m = model.with_parameters(&[(name, v)]).unwrap();
+                    solved(&m, &wheel, &pt)
+                };
+                let (p0, p1, p2) = (at(value), at(value + h), at(value + 2.0 * h));
+                let fd = |a: f64, b: f64, c: f64| (-3.0 * a + 4.0 * b - c) / (2.0 * h);
+                let want = [
+                    fd(p0.sinkage_m, p1.sinkage_m, p2.sinkage_m),
+                    fd(p0.drawbar_n, p1.drawbar_n, p2.drawbar_n),
+                    fd(p0.torque_nm, p1.torque_nm, p2.torque_nm),
+                ];
+                let got = [
+                    sens.d_sinkage_m[0],
+                    sens.d_drawbar_n[0],
+                    sens.d_torque_nm[0],
+                ];
+                let mags = [p0.sinkage_m, 60.0, 60.0 * wheel.radius_m()];
+                for q in 0..3 {
+                    let range = h * 1e4;
+                    let tol = 1e-4 * want[q].abs() + 1e-8 * mags[q] / range;
+                    assert!(
+                        (got[q] - want[q]).abs() <= tol,
+                        "{label}, d(quantity {q})/d{name} at {value:e}: implicit {:e} vs FD {:e} (tol {tol:e})",
+                        got[q],
+                        want[q]
+                    );
+                    if want[q].abs() > 1e3 * tol {
+                        nonzero += 1;
+                    }
+                }
+            }
+        }
+        // Most of these derivatives are far from 0, so a 0 would not pass.
+        assert!(nonzero >= 40, "{nonzero} clearly non-zero derivatives");
+    }
+
     /// A warm start from the solution (or near it) converges to the same sinkage in fewer
     /// evaluations; a nonsense guess falls back to the cold start.
     #[test]
