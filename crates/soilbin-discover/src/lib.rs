@@ -251,11 +251,17 @@ fn free_names(models: &StateModels, effects: &[EffectId]) -> Vec<&'static str> {
     out
 }
 
-/// Every state's model with one more effect (at its default coefficients).
-fn with_effect(models: &StateModels, id: EffectId) -> Result<StateModels, FitError> {
+/// Every state's model with one more effect, started where the fit starts it
+/// ([`EffectId::start_effect`] on the design of all runs: `speed`'s and `load_sinkage`'s
+/// references at the data's centre).
+fn with_effect(
+    models: &StateModels,
+    id: EffectId,
+    design: &Design,
+) -> Result<StateModels, FitError> {
     let mut out = BTreeMap::new();
     for (&s, m) in &models.0 {
-        let effects = m.effects().with(id.default_effect());
+        let effects = m.effects().with(id.start_effect(design));
         out.insert(s, m.with_effects(effects)?);
     }
     Ok(StateModels(out))
@@ -302,6 +308,8 @@ struct Ctx<'a> {
     scales: Scales,
     fold: Vec<usize>,
     k: usize,
+    /// The design of all runs: where candidates start ([`EffectId::start_effect`]).
+    design: Design,
     opts: &'a Options,
     progress: &'a (dyn Fn(Tick) + Sync),
 }
@@ -533,6 +541,7 @@ pub fn discover(
         scales,
         fold,
         k,
+        design,
         opts,
         progress,
     };
@@ -554,7 +563,7 @@ pub fn discover(
     let mut candidates_info = Vec::new();
     for &id in &opts.candidates {
         let why = id.identifiable(&design).err();
-        let with = with_effect(&baseline.full.models, id).ok();
+        let with = with_effect(&baseline.full.models, id, &ctx.design).ok();
         let coefs: Vec<CoefficientBounds> = with
             .as_ref()
             .and_then(|m| m.0.values().next().map(|m| m.parameters()))
@@ -629,7 +638,7 @@ pub fn discover(
             .map(|&id| {
                 let mut effects = current.effects.clone();
                 effects.push(id);
-                let ev = with_effect(&current.full.models, id)
+                let ev = with_effect(&current.full.models, id, &ctx.design)
                     .and_then(|start| ctx.evaluate(&effects, &start))
                     .map_err(|e| e.to_string());
                 (id, ev)
@@ -955,7 +964,7 @@ fn confounded_pairs(
     let spaces: Vec<(EffectId, Vec<Vec<f64>>)> = pool
         .par_iter()
         .filter_map(|&id| {
-            let models = with_effect(&current.full.models, id).ok()?;
+            let models = with_effect(&current.full.models, id, &ctx.design).ok()?;
             let mut effects = current.effects.clone();
             effects.push(id);
             let names: Vec<&str> = free_names(&models, &effects)

@@ -88,15 +88,19 @@ fn alone_cases() -> Vec<Case> {
             shape_covs.clone(),
         ));
     }
-    for (i, (alpha, speeds)) in [(0.1, vec![10.0, 40.0]), (-0.08, vec![5.0, 15.0, 45.0])]
-        .into_iter()
-        .enumerate()
+    for (i, (alpha, speeds, v_ref)) in [
+        (0.1, vec![10.0, 40.0], 25.0),
+        (-0.08, vec![5.0, 15.0, 45.0], 15.0),
+    ]
+    .into_iter()
+    .enumerate()
     {
         let mut c = small(&["SC", "LC"], &speeds);
-        // The soil tests are at the reference rate: the shear parameters are those at v_ref.
+        // The soil tests' shear parameters are those at v_ref, here the design's median speed,
+        // where the candidate puts its reference (`EffectId::start_effect`).
         c.effects.speed = Some(SpeedSpec {
             alpha,
-            v_ref_mm_s: 10.0,
+            v_ref_mm_s: v_ref,
         });
         out.push(("speed", c, 41 + i as u64, "speed", vec![Covariate::Speed]));
     }
@@ -313,9 +317,10 @@ fn effects_generated_by_another_law_are_still_named_and_the_gap_halves() {
         slip_scale: 0.15,
     });
     let mut speed = small(&["SC", "LC"], &[5.0, 15.0, 45.0]);
+    // The power law's reference at the design's median speed (see `alone_cases`).
     speed.truth_forms.speed = Some(SpeedForm::Power {
         exponent: 0.1,
-        v_ref_mm_s: 10.0,
+        v_ref_mm_s: 15.0,
     });
     let lug_covs = vec![Covariate::LugHeight, Covariate::LugCount, Covariate::Wheel];
     let cases: Vec<Case> = vec![

@@ -16,8 +16,8 @@ use soilbin_model::fit_record::{
     EstimateRecord, FitRecord, ProblemRecord, SoilSource, StatsRecord,
 };
 use soilbin_model::{
-    Corrections, Design, Effect, EffectId, Effects, Model, ModelFile, Soil, SoilParams, SoilState,
-    Solve, SpeedEffect, Stress,
+    Corrections, Design, EffectId, Effects, Model, ModelFile, Soil, SoilParams, SoilState, Solve,
+    Stress,
 };
 use std::collections::BTreeMap;
 
@@ -454,28 +454,6 @@ pub fn choose_effects(choice: &EffectsChoice, runs: &[RunData]) -> Result<Vec<Ef
     }
 }
 
-/// The start of an effect's fit: `EffectId::default_effect`, except that `speed` takes its
-/// reference speed at the median carriage speed of the runs, so that the factor is 1 at the
-/// data's centre and α is the log-slope there (a reference outside the data would also scale the
-/// shear strength at every speed, which the soil parameters already fix).
-fn start_effect(id: EffectId, runs: &[RunData]) -> Result<Effect, FitError> {
-    let e = id.default_effect();
-    let Effect::Speed(sp) = e else {
-        return Ok(e);
-    };
-    let mut v: Vec<f64> = runs
-        .iter()
-        .map(|r| r.point.speed_m_s())
-        .filter(|v| *v > 0.0)
-        .collect();
-    if v.is_empty() {
-        return Ok(e);
-    }
-    v.sort_by(f64::total_cmp);
-    let median = v[v.len() / 2];
-    Ok(Effect::Speed(SpeedEffect::new(sp.alpha(), median)?))
-}
-
 /// The free parameter names of the effects in `model`.
 fn effect_params(model: &Model, ids: &[EffectId]) -> Vec<&'static str> {
     model
@@ -627,11 +605,14 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
     let (fitted, effects_fit) = if effects.is_empty() {
         (classical.clone(), None)
     } else {
+        // Where each effect starts (and its fixed references): the model crate's one rule,
+        // which the discovery uses too.
+        let design = Design::of(input.runs.iter().map(|r| (&r.wheel, &r.point)));
         let mut start = BTreeMap::new();
         for (&s, m) in &classical.0 {
             let mut e = Effects::none();
             for id in &effects {
-                e = e.with(start_effect(*id, &input.runs)?);
+                e = e.with(id.start_effect(&design));
             }
             start.insert(s, m.with_effects(e)?);
         }

@@ -18,7 +18,7 @@ pub const SPEED_LEVEL_REL: f64 = 0.05;
 pub const LUG_HEIGHT_REL: f64 = 0.02;
 
 /// The design of a set of runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Design {
     /// Some wheel has lugs.
     pub lugged: bool,
@@ -36,6 +36,22 @@ pub struct Design {
     pub lug_heights: usize,
     /// Distinct lug counts among lugged wheels.
     pub lug_counts: usize,
+    /// Median carriage speed of the runs, m/s, each speed taken at or above
+    /// [`SpeedEffect::V_FLOOR_M_S`] (`None` without runs): `speed`'s reference
+    /// ([`EffectId::start_effect`]).
+    pub median_speed_m_s: Option<f64>,
+}
+
+/// The median of the finite `values` (the mean of the two middle ones for an even count).
+fn median(mut values: Vec<f64>) -> Option<f64> {
+    values.retain(|v| v.is_finite());
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(values[n / 2]),
+        _ => Some(0.5 * (values[n / 2 - 1] + values[n / 2])),
+    }
 }
 
 /// Number of clusters of `values` when neighbours closer than `close(a, b)` are merged.
@@ -77,6 +93,7 @@ impl Design {
                 counts.push(l.count());
             }
         }
+        d.median_speed_m_s = median(speeds.clone());
         d.loads = levels(loads, rel_close(LOAD_LEVEL_REL));
         d.slips = levels(slips, |a, b| (b - a).abs() <= SLIP_LEVEL_ABS);
         d.speeds = levels(speeds, rel_close(SPEED_LEVEL_REL));
@@ -123,9 +140,39 @@ impl EffectId {
         }
     }
 
+    /// Where the fit and the discovery start this effect on runs of design `d`: the one rule.
+    ///
+    /// The coefficients are those of [`EffectId::default_effect`]; `speed`'s fixed reference
+    /// v_ref is put at the median carriage speed of the runs (clamped into the constructor's
+    /// range), so the factor is 1 at the data's centre and α is the log-slope there. A
+    /// reference outside the data would also scale the shear strength at every run by a
+    /// constant that the soil parameters (held at the soil tests') already fix, and that offset
+    /// would bias the other coefficients or stay unexplained. Without runs the default's
+    /// 10 mm/s is kept.
+    ///
+    /// `load_sinkage` keeps W_ref = [`LoadSinkage::W_REF_N`], the middle of the rig's 0–100 N
+    /// range, which the rig's designs bracket: at a median reference, on runs whose load grows
+    /// with slip as ln W = ln W_ref + c·s, its exponent shift would differ from
+    /// `slip_sinkage`'s by a constant in n alone, and a pair the design cannot tell apart would
+    /// be told apart by the soil's own exponent instead of being reported as confounded.
+    pub fn start_effect(self, d: &Design) -> Effect {
+        let e = self.default_effect();
+        match e {
+            Effect::Speed(sp) => d
+                .median_speed_m_s
+                .and_then(|v| {
+                    SpeedEffect::new(sp.alpha(), v.clamp(SpeedEffect::V_FLOOR_M_S, 1.0)).ok()
+                })
+                .map_or(e, Effect::Speed),
+            _ => e,
+        }
+    }
+
     /// A starting value inside the bounds for a fit: a moderate, physically plausible size of
     /// the effect (never exactly zero, so every coefficient moves the prediction). `speed` takes
-    /// its reference speed at 10 mm/s, the middle of the rig's range.
+    /// its reference speed at 10 mm/s, the middle of the rig's range (on data,
+    /// [`EffectId::start_effect`] puts it at the runs' median speed), and `load_sinkage` its
+    /// reference load at 50 N.
     pub fn default_effect(self) -> Effect {
         // Each value lies inside its constructor's bounds; the fallbacks are never taken.
         match self {
@@ -191,6 +238,49 @@ mod tests {
         assert!(EffectId::LoadSinkage.identifiable(&one).is_err());
         assert_eq!(EffectId::Lug.identifiable(&one), Ok(()));
         assert_eq!(EffectId::WheelShape.identifiable(&one), Ok(()));
+    }
+
+    #[test]
+    fn start_effects_put_the_references_at_the_data_centre() {
+        let w = Wheel::cylinder(0.15, 0.11).unwrap();
+        // Speeds 30, 40, 60, 90 mm/s (median 50 mm/s, far from the default 10 mm/s); loads
+        // 20, 20, 30, 90 N.
+        let pts: Vec<OperatingPoint> = [(20.0, 0.03), (20.0, 0.04), (30.0, 0.06), (90.0, 0.09)]
+            .iter()
+            .map(|&(l, v)| OperatingPoint::new(l, 0.2, v).unwrap())
+            .collect();
+        let d = Design::of(pts.iter().map(|p| (&w, p)));
+        assert_eq!(d.median_speed_m_s, Some(0.05));
+        let Effect::Speed(sp) = EffectId::Speed.start_effect(&d) else {
+            panic!("not speed")
+        };
+        assert_eq!(sp.v_ref_m_s(), 0.05);
+        let Effect::Speed(dflt) = EffectId::Speed.default_effect() else {
+            panic!("not speed")
+        };
+        assert_eq!(sp.alpha(), dflt.alpha());
+        // load_sinkage keeps the rig's 50 N reference.
+        assert_eq!(
+            EffectId::LoadSinkage.start_effect(&d),
+            EffectId::LoadSinkage.default_effect()
+        );
+        // The speed at the floor: a standing run counts at 0.5 mm/s; an odd count's median is
+        // the middle run.
+        let slow: Vec<OperatingPoint> = [0.0, 0.0, 0.02]
+            .iter()
+            .map(|&v| OperatingPoint::new(40.0, 0.2, v).unwrap())
+            .collect();
+        let d = Design::of(slow.iter().map(|p| (&w, p)));
+        assert_eq!(d.median_speed_m_s, Some(SpeedEffect::V_FLOOR_M_S));
+        // Without runs the defaults' references are kept; other effects are their defaults.
+        let none = Design::default();
+        for id in EffectId::ALL {
+            assert_eq!(id.start_effect(&none), id.default_effect(), "{id}");
+        }
+        assert_eq!(
+            EffectId::Lug.start_effect(&d),
+            EffectId::Lug.default_effect()
+        );
     }
 
     #[test]
