@@ -280,3 +280,38 @@ fn replicates_in_two_batches_share_their_condition() {
             .unwrap();
     assert_eq!((d.runs, d.conditions), (32, 32));
 }
+
+#[test]
+fn refuses_a_bad_out_before_the_discovery_runs_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let cat = catalog(dir.path(), "discover-slip-power.toml");
+    // An existing folder in which model.json is a folder: refused before anything is written
+    // (discovery.json is not written either).
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(out.join("model.json")).unwrap();
+    let o = discover(&cat, &out, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(
+        err.contains("--out") && err.contains("model.json") && err.contains("it is a folder"),
+        "{err}"
+    );
+    let names: Vec<_> = std::fs::read_dir(&out).unwrap().collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+    // --out a file, and --out below a file.
+    let file = dir.path().join("file.txt");
+    std::fs::write(&file, "x").unwrap();
+    let o = discover(&cat, &file, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--out") && err.contains("it is a file"),
+        "{err}"
+    );
+    let o = discover(&cat, &file.join("sub"), &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("file.txt is a file, not a folder"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
+}

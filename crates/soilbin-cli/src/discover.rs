@@ -213,9 +213,7 @@ fn resolve(args: &Args) -> Result<Settings> {
         ));
     }
     let out = args.out.clone();
-    if out.exists() && !out.is_dir() {
-        bail!("{}: --out must be a folder", out.display());
-    }
+    check_out(&out)?;
     Ok(Settings {
         runs,
         start: StateModels(models),
@@ -225,27 +223,6 @@ fn resolve(args: &Args) -> Result<Settings> {
         seed: args.seed,
         out,
     })
-}
-
-/// Write `bytes` to `path` through a temporary file in the same folder, renamed into place.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let mut builder = tempfile::Builder::new();
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        builder.permissions(std::fs::Permissions::from_mode(0o666));
-    }
-    let mut tmp = builder
-        .prefix(".soilbin-discover-")
-        .tempfile_in(dir)
-        .with_context(|| format!("{}: cannot create a temporary file", dir.display()))?;
-    std::io::Write::write_all(&mut tmp, bytes)
-        .with_context(|| format!("{}: cannot write", path.display()))?;
-    tmp.persist(path)
-        .map_err(|e| e.error)
-        .with_context(|| format!("{}: cannot rename into place", path.display()))?;
-    Ok(())
 }
 
 fn covariate_axis(c: Covariate) -> &'static str {
@@ -329,15 +306,54 @@ fn figure_input(s: &Settings, d: &Discovery) -> soilbin_report::Discovery {
     soilbin_report::Discovery { steps, residuals }
 }
 
+/// The outputs whose names do not depend on the discovery.
+const FIXED_OUTPUTS: [&str; 3] = ["discovery.json", "model.json", "discovery-gap.svg"];
+
+/// Checks `--out` before the slow part: an existing folder whose fixed outputs can be written,
+/// or a path that can be created (its deepest existing ancestor a folder).
+fn check_out(out: &Path) -> Result<()> {
+    if out.is_dir() {
+        for name in FIXED_OUTPUTS {
+            crate::output::check_output("--out", &out.join(name))?;
+        }
+        return Ok(());
+    }
+    if out.exists() {
+        bail!(
+            "--out {}: it is a file: expected a folder (created if missing)",
+            out.display()
+        );
+    }
+    let existing = out
+        .ancestors()
+        .skip(1)
+        .map(|a| {
+            if a.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                a
+            }
+        })
+        .find(|a| a.exists())
+        .unwrap_or(Path::new("."));
+    if !existing.is_dir() {
+        bail!(
+            "--out {}: {} is a file, not a folder",
+            out.display(),
+            existing.display()
+        );
+    }
+    Ok(())
+}
+
+/// Renders every output, checks every path (the per-step figures' names are known only now),
+/// then writes each through the CLI's one atomic write: a bad path is refused before anything
+/// is written.
 fn write_outputs(s: &Settings, o: &Outcome) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(&s.out)
-        .with_context(|| format!("{}: cannot create the output folder", s.out.display()))?;
     let d = &o.report;
-    let mut written = Vec::new();
+    let mut outputs: Vec<(PathBuf, String)> = Vec::new();
     let json = serde_json::to_string_pretty(d).context("discovery.json")? + "\n";
-    let path = s.out.join("discovery.json");
-    write_atomic(&path, json.as_bytes())?;
-    written.push(path);
+    outputs.push((s.out.join("discovery.json"), json));
 
     let mut file = ModelFile::from_models(o.final_models.0.iter().map(|(s, m)| (*s, m)))
         .context("the final model has no soil state")?;
@@ -353,9 +369,7 @@ fn write_outputs(s: &Settings, o: &Outcome) -> Result<Vec<PathBuf>> {
         s.seed
     ));
     let model = serde_json::to_string_pretty(&file).context("model.json")? + "\n";
-    let path = s.out.join("model.json");
-    write_atomic(&path, model.as_bytes())?;
-    written.push(path);
+    outputs.push((s.out.join("model.json"), model));
 
     let input = soilbin_report::ReportInput {
         discovery: Some(figure_input(s, d)),
@@ -366,8 +380,16 @@ fn write_outputs(s: &Settings, o: &Outcome) -> Result<Vec<PathBuf>> {
         .iter()
         .filter(|f| f.section == soilbin_report::Section::Discovery)
     {
-        let path = s.out.join(format!("{}.svg", f.id));
-        write_atomic(&path, f.svg.as_bytes())?;
+        outputs.push((s.out.join(format!("{}.svg", f.id)), f.svg.clone()));
+    }
+    std::fs::create_dir_all(&s.out)
+        .with_context(|| format!("--out {}: cannot create the folder", s.out.display()))?;
+    for (path, _) in &outputs {
+        crate::output::check_output("--out", path)?;
+    }
+    let mut written = Vec::new();
+    for (path, text) in outputs {
+        crate::output::write_atomic(&path, |w| Ok(w.write_all(text.as_bytes())?))?;
         written.push(path);
     }
     Ok(written)
