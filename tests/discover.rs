@@ -104,6 +104,33 @@ fn names_a_hidden_power_law_slip_sinkage_and_writes_report_model_and_figures() {
         .output()
         .unwrap());
 
+    // ... and that simulate accepts as the truth, whose model is then the file's.
+    let (batch, truth) = (
+        dir.path().join("resim"),
+        dir.path().join("resim-truth.json"),
+    );
+    ok(&bin()
+        .arg("simulate")
+        .arg("--config")
+        .arg(root().join("datasets/campaigns/discover-slip-power.toml"))
+        .arg("--model")
+        .arg(out.join("model.json"))
+        .arg("--out")
+        .arg(&batch)
+        .arg("--truth")
+        .arg(&truth)
+        .output()
+        .unwrap());
+    let t: soilbin_sim::Truth =
+        serde_json::from_str(&std::fs::read_to_string(&truth).unwrap()).unwrap();
+    assert_eq!(
+        (t.model.stress, t.model.effects, &t.model.description),
+        (model.stress, model.effects, &model.description)
+    );
+    for (state, soil) in &t.model.soils {
+        assert_eq!(Some(soil), model.soils.get(state), "{state}");
+    }
+
     // Figures: the gap per step and the residuals that exposed the effect.
     for name in [
         "discovery-gap.svg",

@@ -432,3 +432,115 @@ fn a_truth_path_in_a_missing_folder_is_refused_before_anything_is_written() {
     let left: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().collect();
     assert!(left.is_empty(), "{left:?}");
 }
+
+fn simulate_with_model(out: &Path, truth: &Path, model: &Path) -> Output {
+    bin()
+        .arg("simulate")
+        .arg("--config")
+        .arg(campaign("smoke.toml"))
+        .arg("--model")
+        .arg(model)
+        .arg("--out")
+        .arg(out)
+        .arg("--truth")
+        .arg(truth)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn a_model_file_replaces_the_campaigns_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let model_path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/predict/lunar-model.json");
+    let file: soilbin_model::ModelFile =
+        serde_json::from_str(&std::fs::read_to_string(&model_path).unwrap()).unwrap();
+    let (out, truth_path) = (dir.path().join("b"), dir.path().join("truth.json"));
+    ok(&simulate_with_model(&out, &truth_path, &model_path));
+    let truth: soilbin_sim::Truth =
+        serde_json::from_str(&std::fs::read_to_string(&truth_path).unwrap()).unwrap();
+    // The truth's model is the file's (soils of both states, stress, effects, description),
+    // not the campaign's (smoke.toml has loose kc = 1000 and a lug effect; the file 900 and
+    // slip_sinkage only).
+    assert_eq!(truth.model.soils, file.soils);
+    assert_eq!(truth.model.stress, file.stress);
+    assert_eq!(truth.model.effects, file.effects);
+    assert_eq!(truth.model.description, file.description);
+    assert!(truth.model.effects.lug.is_none());
+    // The batch's soil tests are of the file's soils too.
+    for p in &truth.plate_tests {
+        assert_eq!(p.soil, file.soils[&p.soil_state], "{}", p.file);
+    }
+    // Design and wheels stay the campaign's: the same trials as without --model.
+    let (out2, truth2) = (dir.path().join("c"), dir.path().join("truth2.json"));
+    ok(&simulate(
+        &campaign("smoke.toml"),
+        &out2,
+        Some(&truth2),
+        None,
+    ));
+    let plain: soilbin_sim::Truth =
+        serde_json::from_str(&std::fs::read_to_string(&truth2).unwrap()).unwrap();
+    let ids = |t: &soilbin_sim::Truth| {
+        t.runs
+            .iter()
+            .map(|r| r.trial_id.clone())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(ids(&truth), ids(&plain));
+    // Only the natural smooth cylinder has the same truth in both (same natural soil, stress
+    // and slip_sinkage, no lugs); loose runs (kc 900 vs 1000) and lugged runs (no lug effect)
+    // differ.
+    for (a, b) in truth.runs.iter().zip(&plain.runs) {
+        let same = a.soil_state == "natural" && a.wheel == "SC";
+        assert_eq!(a.sinkage_m == b.sinkage_m, same, "{}", a.trial_id);
+        assert_eq!(a.torque_nm == b.torque_nm, same, "{}", a.trial_id);
+    }
+}
+
+#[test]
+fn a_bad_model_file_is_refused_with_its_name_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/predict/lunar-model.json"),
+    )
+    .unwrap();
+    let cases = [
+        // Out of range: refused by ModelFile::build.
+        ("a0.json", good.replace("\"a0\": 0.4", "\"a0\": 1.5"), "a0"),
+        // A campaign state the file lacks.
+        (
+            "natural-only.json",
+            good.replace(
+                ",\n    \"loose\": {\"kc\": 900, \"kphi\": 420000, \"n\": 1.1, \"c\": 90, \"phi_deg\": 31, \"K\": 0.022}",
+                "",
+            ),
+            "no soils.loose",
+        ),
+        // A per-state stress: the simulated truth has one.
+        (
+            "per-state.json",
+            good.replace(
+                "\"effects\": {\"slip_sinkage\": {\"n1\": 0.4}}",
+                "\"effects\": {\"slip_sinkage\": {\"n1\": 0.4}},\n  \"states\": {\"loose\": {\"stress\": {\"a0\": 0.3, \"a1\": 0.3}}}",
+            ),
+            "states.loose.stress",
+        ),
+        // Not JSON of a model file: the place in the file.
+        ("syntax.json", good.replace("\"stress\"", "\"stres\""), "syntax.json:"),
+    ];
+    for (name, text, expect) in cases {
+        assert_ne!(text, good, "{name}: the case must change the file");
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        let (out, truth) = (dir.path().join("b"), dir.path().join("truth.json"));
+        let o = simulate_with_model(&out, &truth, &path);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{name}: {err}");
+        assert!(err.contains(name) && err.contains(expect), "{name}: {err}");
+        assert!(
+            !out.exists() && !truth.exists(),
+            "{name}: something was written"
+        );
+    }
+}

@@ -217,6 +217,13 @@ fn resolve(args: &Args) -> Result<Settings> {
 
 /// Read and validate a model file (also used for fit files, which are model files).
 pub fn read_model(path: &Path) -> Result<ModelSet> {
+    read_model_file(path)?
+        .build()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}
+
+/// Read a model file as written (not yet built; parse errors name file:line:column).
+pub fn read_model_file(path: &Path) -> Result<ModelFile> {
     let bytes = std::fs::read(path)
         .with_context(|| format!("cannot read model file {}", path.display()))?;
     let text = String::from_utf8(bytes).map_err(|e| {
@@ -237,8 +244,7 @@ pub fn read_model(path: &Path) -> Result<ModelSet> {
             strip_position(&e.to_string())
         )
     })?;
-    file.build()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    Ok(file)
 }
 
 /// serde_json appends " at line L column C"; we put the position in front instead.

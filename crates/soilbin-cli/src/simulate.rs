@@ -8,7 +8,14 @@ use std::process::ExitCode;
 /// Flags of `soilbin simulate`.
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Example:\n  soilbin simulate --config datasets/campaigns/smoke.toml --out sim-batch --truth sim-truth.json --seed 7"
+    after_help = "With --model MODEL.json (a model file: soilbin discover's model.json, soilbin fit's FIT.json, \
+or one written by hand, schemas/model.schema.json), the campaign's truth is the model file's: every \
+soil state's parameters (kc in N/m^(n+1), kphi in N/m^(n+2), n, c in Pa, phi in degrees, K in m), the stress distribution \
+(a0, a1) and the effects with their coefficients; the campaign's truth forms are dropped. Wheels, \
+design (loads in N, slips, speeds in mm/s), soil tests, variability and signal stay the campaign's. \
+Correction factors and the fit record in the file are not simulated.\n\n\
+Example:\n  soilbin simulate --config datasets/campaigns/smoke.toml --out sim-batch --truth sim-truth.json --seed 7\n  \
+soilbin simulate --config datasets/campaigns/demo.toml --model DISCOVERY/model.json --out sim-batch --truth sim-truth.json"
 )]
 pub struct Args {
     /// Campaign file (TOML).
@@ -23,6 +30,9 @@ pub struct Args {
     /// Random seed (default: the campaign's `seed`, else 0).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Model file (JSON) whose soils, stress and effects replace the campaign's truth.
+    #[arg(long, value_name = "MODEL.json")]
+    pub model: Option<PathBuf>,
 }
 
 /// Resolved settings of one simulation.
@@ -35,7 +45,13 @@ struct Settings {
 }
 
 fn resolve(args: Args) -> anyhow::Result<Settings> {
-    let campaign = soilbin_sim::Campaign::from_path(&args.config)?;
+    let mut campaign = soilbin_sim::Campaign::from_path(&args.config)?;
+    if let Some(path) = &args.model {
+        let file = crate::predict::read_model_file(path)?;
+        campaign = campaign
+            .with_model(&file)
+            .with_context(|| format!("--model {}", path.display()))?;
+    }
     let seed = args.seed.or(campaign.seed).unwrap_or(0);
     // Every output is checked before anything is written: a truth that cannot be written must
     // not leave a written batch behind.

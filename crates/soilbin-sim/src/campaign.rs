@@ -501,6 +501,53 @@ impl Campaign {
     pub fn run_count(&self) -> Result<usize, SimError> {
         Ok(self.plan()?.runs.len())
     }
+
+    /// This campaign with its truth replaced by a model file's (`soilbin simulate --model`):
+    /// every soil state's parameters, the stress distribution and the effects come from `file`
+    /// (validated by `ModelFile::build`), its description too when it has one; the campaign's
+    /// truth forms are dropped (the model file is the whole truth); wheels, design, soil tests,
+    /// variability and signal stay the campaign's. Every soil state of the campaign must be in
+    /// the file (states only the file has are not simulated); a state whose own stress or
+    /// effects differ from the shared ones is refused, since a simulated truth has one of each.
+    /// The file's correction factors and fit record are not part of the physics and are not
+    /// used.
+    pub fn with_model(&self, file: &ModelFile) -> Result<Campaign, SimError> {
+        let refuse = |e| SimError::TruthModel(e);
+        file.build()
+            .map_err(|e| refuse(crate::error::TruthModelError::Spec(e)))?;
+        for (state, own) in &file.states {
+            if own.stress.is_some_and(|s| s != file.stress) {
+                return Err(refuse(crate::error::TruthModelError::StateOverride {
+                    state: state.clone(),
+                    part: "stress",
+                }));
+            }
+            if own.effects.is_some_and(|e| e != file.effects) {
+                return Err(refuse(crate::error::TruthModelError::StateOverride {
+                    state: state.clone(),
+                    part: "effects",
+                }));
+            }
+        }
+        let mut c = self.clone();
+        for (state, spec) in &mut c.soil_states {
+            let Some(p) = file.soils.get(state) else {
+                return Err(refuse(crate::error::TruthModelError::MissingSoil {
+                    state: state.clone(),
+                    has: file.soils.keys().cloned().collect::<Vec<_>>().join(", "),
+                }));
+            };
+            spec.parameters = *p;
+        }
+        c.stress = file.stress;
+        c.effects = file.effects;
+        c.truth_forms = TruthForms::default();
+        if file.description.is_some() {
+            c.description.clone_from(&file.description);
+        }
+        c.validate()?;
+        Ok(c)
+    }
 }
 
 /// File of a plate test: plate/<state>-b<width in mm>.csv (numbers as headers write them).

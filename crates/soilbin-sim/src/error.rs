@@ -52,6 +52,9 @@ pub enum SimError {
         #[source]
         failure: Box<RunFailure>,
     },
+    /// A model file given as the truth ([`crate::Campaign::with_model`]) that is refused.
+    #[error("model file: {0}")]
+    TruthModel(#[source] TruthModelError),
     /// The output folder exists and is not empty.
     #[error("{}: the output folder exists and is not empty; give a new folder", .0.display())]
     OutputNotEmpty(PathBuf),
@@ -62,6 +65,35 @@ pub enum SimError {
         path: PathBuf,
         /// The error.
         source: std::io::Error,
+    },
+}
+
+/// Why a model file cannot be a campaign's truth.
+#[derive(Debug, thiserror::Error)]
+pub enum TruthModelError {
+    /// `ModelFile::build` refused it.
+    #[error("{0}")]
+    Spec(#[source] soilbin_model::spec::SpecError),
+    /// A soil state of the campaign has no soil parameters in the model file.
+    #[error(
+        "soil state {state}: the campaign simulates it but the model file has no soils.{state} (it has: {has})"
+    )]
+    MissingSoil {
+        /// The campaign's soil state.
+        state: String,
+        /// The model file's soil states, comma separated.
+        has: String,
+    },
+    /// A state's own stress or effects differ from the shared ones: the simulator's truth has
+    /// one stress distribution and one set of effects for every soil state.
+    #[error(
+        "states.{state}.{part}: differs from the shared {part}, but a simulated truth has one {part} for every soil state"
+    )]
+    StateOverride {
+        /// The soil state.
+        state: String,
+        /// `stress` or `effects`.
+        part: &'static str,
     },
 }
 

@@ -33,7 +33,7 @@ pub use campaign::{
     Campaign, ChannelNoise, Design, Dropouts, LogFormat, LugOscillation, PlateTests, ShearTests,
     SignalSpec, SoilStateSpec, SpeedPlan, SpikeChannel, SpikeFloor, Spikes, Variability,
 };
-pub use error::{FormError, RunFailure, SimError};
+pub use error::{FormError, RunFailure, SimError, TruthModelError};
 pub use forms::{LugForm, SlipSinkageForm, SpeedForm, TruthForms, WheelShapeForm};
 pub use truth::{PlateTruth, RunTruth, RunTruthForm, ShearTruth, Truth};
 
