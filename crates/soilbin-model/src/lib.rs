@@ -11,8 +11,9 @@
 //!   `lug`, `wheel_shape`, `speed`, `bulldozing` (passive earth pressure on the soil wedge ahead
 //!   of the rim, drawbar pull only) and `load_sinkage` (n + β·ln(W/W_ref)). Each [`EffectId`]
 //!   has an explanation, the quantities it acts on ([`EffectId::acts_on`]), whether a
-//!   [`Design`] of runs can identify it ([`EffectId::identifiable`]), and a fit's starting
-//!   value ([`EffectId::default_effect`]).
+//!   [`Design`] of runs can identify it ([`EffectId::identifiable`]), and where the fit and
+//!   the discovery start it on those runs ([`EffectId::start_effect`]: `speed`'s v_ref at their
+//!   median speed).
 //! - [`Model`]: soil + stress + effects; [`Model::solve`] (or [`Model::solve_from`], warm
 //!   started) balances the vertical load and returns a [`Solve`] status with a [`Prediction`].
 //! - The parameter-vector view for fits: [`Model::parameters`] (names, values and the bounds
