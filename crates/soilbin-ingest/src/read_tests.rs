@@ -585,6 +585,9 @@ pub(crate) struct Truth {
     pub torque_nm: f64,
     pub drawbar_n: f64,
     pub static_sinkage_m: f64,
+    /// Amplitudes of the lug oscillation injected at steady state (sinkage m, torque N·m,
+    /// drawbar N): sin(lug_count·θ + phase) times these; 0 on a smooth wheel.
+    pub lug_amplitude: [f64; 3],
 }
 
 /// A synthetic run in `fmt` (jlu-daq-v1 or generic-v1), noise levels as in the examples:
@@ -680,6 +683,7 @@ pub(crate) fn synthetic_run(seed: u64, lugs: u32, jlu: bool) -> (String, Truth) 
         torque_nm: tss,
         drawbar_n: dpss,
         static_sinkage_m: z0,
+        lug_amplitude: [az, at, ad],
     };
     (s, truth)
 }
@@ -745,21 +749,65 @@ fn spike_filter_removes_isolated_spikes_and_keeps_ramps() {
     assert_eq!(x, clean);
 }
 
+/// The first-harmonic lug amplitudes come back as injected by the generator, per channel,
+/// within 15 % plus three standard errors of the white noise alone over the window
+/// (σ·√(2/N) for each harmonic component: σ = 0.1 mm, 0.02 N·m, 0.3 N), over lugged runs of
+/// both formats whose steady window spans at least 1.5 lug periods (17 of 24); a smooth wheel
+/// has none.
 #[test]
 fn lug_amplitude_is_measured() {
-    let (text, _) = synthetic_run(4, 16, false);
-    let mut run = run_from(&text, false);
-    let st = steady::extract(&mut run, 0.15, 16).unwrap();
-    // Seeded amplitudes: recompute them from the same generator is not possible here; check
-    // that the amplitude is well above what noise alone gives for a smooth wheel.
-    let (text0, _) = synthetic_run(5, 0, false);
+    const NOISE: [f64; 3] = [1e-4, 0.02, 0.3];
+    let mut worst = [0.0_f64; 3];
+    let mut short = 0;
+    for seed in 0..24u64 {
+        let jlu = seed % 2 == 0;
+        let (text, truth) = synthetic_run(seed, 16, jlu);
+        let mut run = run_from(&text, jlu);
+        let st = steady::extract(&mut run, 0.15, 16).unwrap();
+        let got = [
+            st.lug_amplitude_sinkage_m.unwrap(),
+            st.lug_amplitude_torque_nm.unwrap(),
+            st.lug_amplitude_drawbar_n.unwrap(),
+        ];
+        let n = st.window_samples as f64;
+        let periods = (st.end_s - st.start_s) * st.wheel_speed_rad_s * 16.0 / std::f64::consts::TAU;
+        if periods < 1.5 {
+            // Detrending before the harmonic fit takes part of the sinusoid with the trend
+            // when the window holds only about one lug period (low slip, slow carriage): down
+            // to 0.55 of the injected amplitude there. A known limit, not asserted here.
+            short += 1;
+            continue;
+        }
+        for q in 0..3 {
+            let want = truth.lug_amplitude[q];
+            assert!(want > 0.0, "the generator injects one in every channel");
+            let noise = 3.0 * NOISE[q] * (2.0 / n).sqrt();
+            let tol = 0.15 * want + noise;
+            let err = (got[q] - want).abs();
+            assert!(
+                err <= tol,
+                "seed {seed}, channel {q}: measured {} vs injected {want} (tol {tol}, N = {n})",
+                got[q]
+            );
+            worst[q] = worst[q].max(err / want);
+        }
+    }
+    eprintln!("lug amplitude, worst relative error (z, T, DP): {worst:?}; {short} short windows");
+    assert!(
+        short <= 8,
+        "{short} of 24 runs with under 1.5 lug periods in the window"
+    );
+    let (text0, truth0) = synthetic_run(5, 0, false);
+    assert_eq!(truth0.lug_amplitude, [0.0; 3]);
     let mut run0 = run_from(&text0, false);
     let st0 = steady::extract(&mut run0, 0.15, 0).unwrap();
-    assert!(st0.lug_amplitude_torque_nm.is_none());
-    assert!(
-        st.lug_amplitude_sinkage_m.unwrap() > 5e-5,
-        "{:?}",
-        st.lug_amplitude_sinkage_m
+    assert_eq!(
+        (
+            st0.lug_amplitude_sinkage_m,
+            st0.lug_amplitude_torque_nm,
+            st0.lug_amplitude_drawbar_n
+        ),
+        (None, None, None)
     );
 }
 
