@@ -228,6 +228,13 @@ pub enum IngestWarning {
         file: String,
         load_n: f64,
     },
+    /// A run's measured slip is below 0 (the wheel was pushed): stored as measured, but it is
+    /// no operating point (0 ≤ s < 1), so fit, discover and report leave it out.
+    NegativeSlip {
+        trial_id: String,
+        file: String,
+        slip: f64,
+    },
 }
 
 impl std::fmt::Display for IngestWarning {
@@ -241,6 +248,14 @@ impl std::fmt::Display for IngestWarning {
                 f,
                 "{file}: trial {trial_id:?}: load_N = {load_n} is above the rig's rated {RATED_LOAD_N} N (accepted; check the load if this batch is from the light-load rig)"
             ),
+            IngestWarning::NegativeSlip {
+                trial_id,
+                file,
+                slip,
+            } => write!(
+                f,
+                "{file}: trial {trial_id:?}: measured slip {slip:.4} < 0: the wheel was pushed; fit, discover and report leave it out"
+            ),
         }
     }
 }
@@ -248,15 +263,24 @@ impl std::fmt::Display for IngestWarning {
 impl IngestedBatch {
     /// What is worth a warning in this accepted batch, in run order.
     pub fn warnings(&self) -> Vec<IngestWarning> {
-        self.trials
-            .iter()
-            .filter(|t| t.load_n > RATED_LOAD_N)
-            .map(|t| IngestWarning::LoadAboveRated {
-                trial_id: t.trial_id.clone(),
-                file: t.file.clone(),
-                load_n: t.load_n,
-            })
-            .collect()
+        let mut out = Vec::new();
+        for t in &self.trials {
+            if t.load_n > RATED_LOAD_N {
+                out.push(IngestWarning::LoadAboveRated {
+                    trial_id: t.trial_id.clone(),
+                    file: t.file.clone(),
+                    load_n: t.load_n,
+                });
+            }
+            if let Some(slip) = t.slip.filter(|&s| s < 0.0) {
+                out.push(IngestWarning::NegativeSlip {
+                    trial_id: t.trial_id.clone(),
+                    file: t.file.clone(),
+                    slip,
+                });
+            }
+        }
+        out
     }
 }
 

@@ -1513,6 +1513,50 @@ fn a_missing_batch_folder_is_not_a_missing_batch_toml() {
     assert!(e.starts_with("batch.toml: cannot read"), "{e}");
 }
 
+/// A run whose measured slip is below 0 (wheel angle behind the carriage: s = 1 − v/(rω) =
+/// −0.01 at slip_set 0) is stored as measured, with a warning naming the trial; slips 0.005
+/// and 0.2 give none.
+#[test]
+fn a_negative_measured_slip_is_stored_with_a_warning_naming_the_trial() {
+    let rows = |one_minus_s: f64| {
+        let mut s = String::from(GOOD_LOG);
+        for i in 0..300 {
+            let t = i as f64 * 0.01;
+            let m = (t - 0.5).max(0.0);
+            let _ = writeln!(
+                s,
+                "{t:.3},{:.6},{:.6},{:.5},{:.4},{:.3}",
+                0.02 * m,
+                0.01 + 0.001 * (i % 3) as f64,
+                0.02 * m / 0.15 / one_minus_s,
+                1.0 + 0.01 * (i % 5) as f64,
+                0.5 - 0.02 * (i % 4) as f64
+            );
+        }
+        s
+    };
+    let manifest = MANIFEST.replace("slip_set = 0.2", "slip_set = 0.0");
+    let pushed = rows(1.01);
+    let d = batch_with(&manifest, &[("run.csv", pushed.as_bytes())]);
+    let b = read_batch(d.path()).unwrap();
+    let slip = b.trials[0].slip.unwrap();
+    assert!((slip + 0.01).abs() < 1e-3, "stored as measured: {slip}");
+    let w: Vec<String> = b.warnings().iter().map(ToString::to_string).collect();
+    assert_eq!(
+        w,
+        [
+            "run.csv: trial \"A\": measured slip -0.0100 < 0: the wheel was pushed; fit, discover and report leave it out"
+        ]
+    );
+    for one_minus_s in [0.995, 0.8] {
+        let log = rows(one_minus_s);
+        let d = batch_with(&manifest, &[("run.csv", log.as_bytes())]);
+        let b = read_batch(d.path()).unwrap();
+        assert!(b.trials[0].slip.unwrap() > 0.0);
+        assert!(b.warnings().is_empty(), "{:?}", b.warnings());
+    }
+}
+
 #[test]
 fn a_load_above_the_rated_100_n_is_accepted_with_a_warning_naming_the_trial() {
     let log = generic_rows(300);
