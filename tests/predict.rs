@@ -625,3 +625,60 @@ fn a_model_with_corrections_adds_the_corrected_columns() {
     let (h, _) = read_csv(&pred);
     assert!(h.iter().any(|c| c == "drawbar_corrected_N"));
 }
+
+/// Every file under `dir` with its bytes, by relative path.
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((
+                    p.strip_prefix(dir).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                ));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// `--out` inside `--catalog` (its manifest, however spelt, or a new file there) is refused
+/// with a message naming both paths, and the catalog is left byte for byte as it was.
+#[test]
+fn out_inside_the_catalog_is_refused_and_the_catalog_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let cat = catalog_of_examples(dir.path());
+    let before = snapshot(&cat);
+    assert!(before.iter().any(|(p, _)| p == Path::new("manifest.json")));
+    let model = root().join("datasets/predict/lunar-model.json");
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    for out in [
+        cat.join("manifest.json"),
+        dir.path().join("sub/../cat/./manifest.json"),
+        cat.join("pred.csv"),
+    ] {
+        let run = predict_catalog(&model, &cat, &[], &out);
+        assert!(!run.ok, "{}", out.display());
+        assert_eq!(
+            run.stderr.trim_end(),
+            format!(
+                "error: --out {} is inside the --catalog folder {}: expected a path outside it (writing there would change what the command reads)",
+                out.display(),
+                cat.display()
+            )
+        );
+        assert!(
+            snapshot(&cat) == before,
+            "{}: catalog changed",
+            out.display()
+        );
+    }
+    // Beside the catalog is fine.
+    let run = predict_catalog(&model, &cat, &[], &dir.path().join("cat-pred.csv"));
+    assert!(run.ok, "{}", run.stderr);
+}

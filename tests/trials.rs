@@ -433,3 +433,69 @@ fn architecture_lists_the_trials_columns_of_the_table_builder() {
     // And the binary writes exactly those.
     assert_eq!(listed, COLUMNS);
 }
+
+/// Every file under `dir` with its bytes, by relative path.
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((
+                    p.strip_prefix(dir).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                ));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// `--out` inside `--catalog` (its manifest, however spelt, or a new table there) is refused
+/// with a message naming both paths, and the catalog is left byte for byte as it was.
+#[test]
+fn out_inside_the_catalog_is_refused_and_the_catalog_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let cat = dir.path().join("catalog");
+    ok(&soilbin(&[
+        &"ingest",
+        &datasets().join("2011-05-natural"),
+        &"--catalog",
+        &cat,
+    ]));
+    let before = snapshot(&cat);
+    assert!(before.iter().any(|(p, _)| p == Path::new("manifest.json")));
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    for out_path in [
+        cat.join("manifest.json"),
+        dir.path().join("sub/../catalog/./manifest.json"),
+        cat.join("trials.parquet"),
+    ] {
+        let out = soilbin(&[&"trials", &"--catalog", &cat, &"--out", &out_path]);
+        assert!(!out.status.success(), "{}", out_path.display());
+        assert_eq!(
+            String::from_utf8_lossy(&out.stderr).trim_end(),
+            format!(
+                "error: --out {} is inside the --catalog folder {}: expected a path outside it (writing there would change what the command reads)",
+                out_path.display(),
+                cat.display()
+            )
+        );
+        assert!(
+            snapshot(&cat) == before,
+            "{}: catalog changed",
+            out_path.display()
+        );
+    }
+    ok(&soilbin(&[
+        &"trials",
+        &"--catalog",
+        &cat,
+        &"--out",
+        &dir.path().join("t.json"),
+    ]));
+}

@@ -284,6 +284,7 @@ pub fn run_trials(args: TrialsArgs) -> anyhow::Result<ExitCode> {
     let out = match args.out {
         None => None,
         Some(path) => {
+            crate::output::refuse_inside("--out", &path, "--catalog", &args.catalog)?;
             let format = TableFormat::from_path(&path)?;
             Some((path, format))
         }

@@ -58,6 +58,28 @@ pub(crate) fn check_output(what: &str, path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Refuses an output path inside a folder the command reads (e.g. `--out` inside
+/// `--catalog`): writing there could replace the folder's own files (its manifest) and leave it
+/// unreadable. Compares [`resolved`] paths, so links, `.` and `..` do not get around it.
+/// `out_flag` and `folder_flag` name the flags in the message, which names both paths.
+pub(crate) fn refuse_inside(
+    out_flag: &str,
+    out: &Path,
+    folder_flag: &str,
+    folder: &Path,
+) -> Result<()> {
+    let o = resolved(out).with_context(|| format!("{out_flag} {}", out.display()))?;
+    let f = resolved(folder).with_context(|| format!("{folder_flag} {}", folder.display()))?;
+    if o.starts_with(&f) {
+        bail!(
+            "{out_flag} {} is inside the {folder_flag} folder {}: expected a path outside it (writing there would change what the command reads)",
+            out.display(),
+            folder.display()
+        );
+    }
+    Ok(())
+}
+
 /// Writes `path` atomically with what `write` produces (see the module documentation).
 pub(crate) fn write_atomic(
     path: &Path,

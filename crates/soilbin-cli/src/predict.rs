@@ -193,6 +193,9 @@ fn resolve(args: &Args) -> Result<Settings> {
             );
         }
     }
+    if let Some(catalog) = &args.catalog {
+        crate::output::refuse_inside("--out", &args.out, "--catalog", catalog)?;
+    }
     crate::output::check_output("--out", &args.out)?;
     let models = read_model(&args.model)?;
     let (headers, rows, source) = match (&args.points, &args.catalog) {
