@@ -341,4 +341,19 @@ fn refuses_a_bad_out_before_the_discovery_runs_and_writes_nothing() {
         "{err}"
     );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
+    // --out inside the catalog it reads: refused, the catalog byte for byte as it was.
+    let before = crate::common::snapshot(&cat);
+    for inside in [cat.clone(), cat.join("disc"), cat.join("trials/../disc")] {
+        let o = discover(&cat, &inside, &[]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains("is inside the --catalog folder"),
+            "{}: {err}",
+            inside.display()
+        );
+    }
+    assert!(
+        crate::common::snapshot(&cat) == before,
+        "the catalog changed"
+    );
 }

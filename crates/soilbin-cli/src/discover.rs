@@ -11,7 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use soilbin_discover::{
     Covariate, Discovery, Options, Outcome, Quantity, RunData, StateModels, Tick,
 };
-use soilbin_fit::{LmOptions, PlateData, ShearData, fit_plate, fit_shear};
+use soilbin_fit::{FitInput, LmOptions, fit_plate, fit_shear};
 use soilbin_ingest::catalog::CatalogReader;
 use soilbin_model::{Model, ModelFile, Soil, SoilParams, SoilState, Stress};
 use std::collections::BTreeMap;
@@ -100,58 +100,17 @@ fn resolve(args: &Args) -> Result<Settings> {
             args.catalog.display()
         );
     }
-    let mut runs = Vec::new();
-    let mut skipped = Vec::new();
-    for t in &data.trials {
-        let Some(spec) = t.point_spec() else {
-            skipped.push(format!("{}: no measured slip or speed", t.trial_id));
-            continue;
-        };
-        let (state, wheel, point) = spec
-            .resolve()
-            .with_context(|| format!("trial {} (batch {})", t.trial_id, t.batch))?;
-        if t.sinkage_m.is_none() && t.drawbar_n.is_none() && t.torque_nm.is_none() {
-            skipped.push(format!("{}: no steady values", t.trial_id));
-            continue;
-        }
-        runs.push(RunData {
-            trial_id: t.trial_id.clone(),
-            // Replicates of one condition in different batches are still replicates: the key
-            // has no batch in it, so they are held out together.
-            condition: t.condition(),
-            wheel_id: t.wheel.clone(),
-            wheel,
-            state,
-            point,
-            sinkage_m: t.sinkage_m,
-            drawbar_n: t.drawbar_n,
-            torque_nm: t.torque_nm,
-        });
-    }
+    // Before the slow part: a bad --out must not cost the user the discovery's time.
+    crate::output::refuse_inside("--out", &args.out, "--catalog", &args.catalog)?;
+    let crate::runs::CatalogRuns { input, skipped } = crate::runs::from_catalog(&data);
+    let FitInput {
+        runs,
+        plate_tests: plates,
+        shear_tests: shears,
+        ..
+    } = input;
     // Soil parameters per state: the soil tests where there are any, else the given values.
     let lm = LmOptions::default();
-    let plates: Vec<PlateData> = data
-        .plate_tests
-        .iter()
-        .map(|p| PlateData {
-            file: p.file.clone(),
-            state: p.soil_state,
-            plate_width_m: p.plate_width_m,
-            sinkage_m: p.sinkage_m.clone(),
-            pressure_pa: p.pressure_pa.clone(),
-        })
-        .collect();
-    let shears: Vec<ShearData> = data
-        .shear_tests
-        .iter()
-        .map(|p| ShearData {
-            file: p.file.clone(),
-            state: p.soil_state,
-            normal_stress_pa: p.normal_stress_pa,
-            shear_disp_m: p.shear_disp_m.clone(),
-            shear_stress_pa: p.shear_stress_pa.clone(),
-        })
-        .collect();
     let mut states: Vec<SoilState> = runs.iter().map(|r| r.state).collect();
     states.sort();
     states.dedup();

@@ -72,6 +72,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
 fn resolve(args: &Args) -> Result<Settings> {
     // Before the fit: a bad --out must not cost the user the fit's time.
     crate::output::check_output("--out", &args.out)?;
+    crate::output::refuse_inside("--out", &args.out, "--catalog", &args.catalog)?;
     let effects: EffectsChoice = args
         .effects
         .parse()
