@@ -6,8 +6,8 @@
 //! into place.
 
 use anyhow::{Context, Result, bail};
-use soilbin_fit::pipeline::{FitInput, FitOptions, fit_all};
-use soilbin_fit::{LmOptions, PlateData, RunData, ShearData, fit_plate, fit_shear};
+use soilbin_fit::pipeline::{FitOptions, fit_all};
+use soilbin_fit::{LmOptions, PlateData, ShearData, fit_plate, fit_shear};
 use soilbin_ingest::TrialSummary;
 use soilbin_ingest::catalog::{CatalogData, CatalogReader};
 use soilbin_model::{
@@ -153,35 +153,8 @@ fn read_fit(path: &Path) -> Result<ModelFile> {
 /// Fit the catalog's runs as `soilbin fit` does with its defaults (every identifiable effect,
 /// correction factors, no bootstrap): one `soilbin_fit::fit_all`.
 pub fn fit_catalog(data: &CatalogData) -> Result<(ModelFile, String)> {
-    let mut runs = Vec::new();
-    for t in &data.trials {
-        let Some(spec) = t.point_spec() else { continue };
-        let (state, wheel, point) = spec
-            .resolve()
-            .with_context(|| format!("trial {} (batch {})", t.trial_id, t.batch))?;
-        runs.push(RunData {
-            trial_id: t.trial_id.clone(),
-            condition: t.condition(),
-            wheel_id: t.wheel.clone(),
-            wheel,
-            state,
-            point,
-            sinkage_m: t.sinkage_m,
-            drawbar_n: t.drawbar_n,
-            torque_nm: t.torque_nm,
-        });
-    }
-    let input = FitInput {
-        runs,
-        plate_tests: plates_of(data),
-        shear_tests: shears_of(data),
-        given: data
-            .soil_parameters
-            .iter()
-            .map(|(_, s, p)| (*s, *p))
-            .collect(),
-        batches: data.batches.iter().map(|b| b.name.clone()).collect(),
-    };
+    // The one conversion from catalog runs to the fit's data (runs.rs), as `soilbin fit`.
+    let input = crate::runs::from_catalog(data).input;
     let options = FitOptions {
         version: Some(env!("CARGO_PKG_VERSION").to_string()),
         ..FitOptions::default()
