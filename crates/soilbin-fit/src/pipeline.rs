@@ -493,7 +493,10 @@ fn check_wheel_status(
 fn warn_estimates(problem: &str, est: &[Estimate], warnings: &mut Vec<String>) {
     for e in est {
         if e.at_bound {
-            warnings.push(format!("{problem}: {} = {:.4e} is at a bound", e.name, e.value));
+            warnings.push(format!(
+                "{problem}: {} = {:.4e} is at a bound",
+                e.name, e.value
+            ));
         }
         if !e.identifiable {
             warnings.push(format!(
