@@ -73,7 +73,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let sim = soilbin_sim::simulate(&campaign, seed)?;
     sim.write(&batch_dir)
         .with_context(|| format!("writing the batch to {}", batch_dir.display()))?;
-    sim.write_truth(&args.out.join("truth.json"))?;
+    let truth_json = sim.truth_json();
+    crate::output::write_atomic(&args.out.join("truth.json"), |w| {
+        Ok(w.write_all(truth_json.as_bytes())?)
+    })?;
     let truth = sim.truth();
     say(format!(
         "1/5 simulate: {} runs, {} plate and {} shear tests ({:.1} MB) from {} with seed {seed} -> {} ({:.1} s)",

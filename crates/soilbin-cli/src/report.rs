@@ -102,6 +102,8 @@ pub fn print_summary(out: &Path, report: &Report, elapsed: std::time::Duration) 
 }
 
 fn resolve(args: &Args) -> Result<Sources> {
+    // Before the fit the report may run: writing inside the catalog could replace its files.
+    crate::output::refuse_inside("--out", &args.out, "--catalog", &args.catalog)?;
     let reader = CatalogReader::open(&args.catalog)
         .with_context(|| format!("cannot open catalog {}", args.catalog.display()))?;
     let data = reader

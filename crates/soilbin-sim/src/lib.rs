@@ -151,30 +151,6 @@ impl SimulatedBatch {
         }
         Ok(())
     }
-
-    /// Write TRUTH.json to `path`, atomically (a fresh temporary file beside it, renamed into
-    /// place).
-    pub fn write_truth(&self, path: &Path) -> Result<(), SimError> {
-        let io = |p: &Path| {
-            let path = p.to_path_buf();
-            move |source| SimError::Io { path, source }
-        };
-        let dir = path
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        // Created as an ordinary file (0666 less the umask), not a private temporary one.
-        let mut builder = tempfile::Builder::new();
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            builder.permissions(std::fs::Permissions::from_mode(0o666));
-        }
-        let mut tmp = builder.tempfile_in(dir).map_err(io(dir))?;
-        std::io::Write::write_all(&mut tmp, self.truth_json().as_bytes()).map_err(io(path))?;
-        tmp.persist(path).map_err(|e| io(path)(e.error))?;
-        Ok(())
-    }
 }
 
 /// Simulate a campaign with a seed.

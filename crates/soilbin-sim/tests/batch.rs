@@ -401,10 +401,8 @@ fn write_refuses_a_non_empty_folder_and_writes_the_tree() {
     }
     let err = batch.write(&out).unwrap_err();
     assert!(matches!(err, SimError::OutputNotEmpty(_)), "{err}");
-    let truth = dir.path().join("truth.json");
-    batch.write_truth(&truth).unwrap();
-    let back: soilbin_sim::Truth =
-        serde_json::from_str(&std::fs::read_to_string(truth).unwrap()).unwrap();
+    // The truth is rendered here and written by the CLI's one atomic write.
+    let back: soilbin_sim::Truth = serde_json::from_str(&batch.truth_json()).unwrap();
     assert_eq!(&back, batch.truth());
 }
 
