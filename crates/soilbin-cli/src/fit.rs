@@ -11,6 +11,7 @@ use soilbin_fit::pipeline::{EffectsChoice, FitInput, FitOptions, fit_all};
 use soilbin_ingest::catalog::CatalogReader;
 use soilbin_model::ModelFile;
 use soilbin_model::fit_record::{FitRecord, ProblemRecord};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -46,6 +47,9 @@ pub struct Args {
     /// Fit file to write (JSON, a model file: schemas/model.schema.json).
     #[arg(long)]
     pub out: PathBuf,
+    /// No progress spinner (there is none anyway when stderr is not a terminal).
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Resolved settings: the fit's input and options.
@@ -59,7 +63,26 @@ struct Settings {
 pub fn run(args: Args) -> Result<ExitCode> {
     let t0 = std::time::Instant::now();
     let s = resolve(&args)?;
-    let outcome = fit_all(&s.input, &s.options).context("the fit failed")?;
+    // The fit takes a second, a bootstrap of many resamples longer: a spinner on a terminal.
+    let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.set_message(if s.options.bootstrap > 0 {
+            format!(
+                "fitting {} runs, then {} bootstrap resamples",
+                s.input.runs.len(),
+                s.options.bootstrap
+            )
+        } else {
+            format!("fitting {} runs", s.input.runs.len())
+        });
+        b.enable_steady_tick(std::time::Duration::from_millis(120));
+        b
+    });
+    let outcome = fit_all(&s.input, &s.options).context("the fit failed");
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let outcome = outcome?;
     outcome
         .model_file
         .build()
