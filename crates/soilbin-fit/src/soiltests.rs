@@ -183,6 +183,26 @@ pub fn fit_plate(
         &pts.iter().map(|p| p.2).collect::<Vec<_>>(),
         &vec![0; pts.len()],
     );
+    finish(
+        format!("plate.{state}"),
+        &names,
+        &out,
+        bounds,
+        sst,
+        left_out,
+    )
+}
+
+/// The statistics of a solved soil-test problem, after its status is checked: the one ending of
+/// the plate and the shear fits.
+fn finish(
+    problem: String,
+    names: &[&str],
+    out: &lm::LmOutcome,
+    bounds: Vec<VarBound>,
+    sst: f64,
+    left_out: usize,
+) -> Result<ProblemFit, FitError> {
     let names: Vec<String> = names.iter().map(|s| s.to_string()).collect();
     let analysis = stats::analyze(
         &names,
@@ -194,9 +214,9 @@ pub fn fit_plate(
         out.status.as_str(),
         out.iterations,
     );
-    check_status(&format!("plate.{state}"), &out.status)?;
+    check_status(&problem, &out.status)?;
     Ok(ProblemFit {
-        problem: format!("plate.{state}"),
+        problem,
         analysis,
         bounds,
         left_out,
@@ -316,24 +336,14 @@ pub fn fit_shear(
     let out = lm::minimize(&mut f, &[c0, phi0, k0], &bounds, &[], opts)?;
     let wy: Vec<f64> = pts.iter().map(|p| p.2 * p.3).collect();
     let sst = stats::grouped_sst(&wy, &vec![0; wy.len()]);
-    let names: Vec<String> = names.iter().map(|s| s.to_string()).collect();
-    let analysis = stats::analyze(
+    finish(
+        format!("shear.{state}"),
         &names,
-        &out.x,
-        &bounds,
-        &out.jacobian,
-        &out.residuals,
-        sst,
-        out.status.as_str(),
-        out.iterations,
-    );
-    check_status(&format!("shear.{state}"), &out.status)?;
-    Ok(ProblemFit {
-        problem: format!("shear.{state}"),
-        analysis,
+        &out,
         bounds,
+        sst,
         left_out,
-    })
+    )
 }
 
 #[cfg(test)]
