@@ -97,6 +97,7 @@ impl Gap {
             Quantity::Sinkage => self.sinkage,
             Quantity::Drawbar => self.drawbar,
             Quantity::Torque => self.torque,
+            Quantity::RollingResistance => None,
         }
     }
 }
@@ -113,9 +114,9 @@ pub fn run_residuals(
     let pred = p.map(|p| [p.sinkage_m, p.drawbar_n, p.torque_nm]);
     let mut res = [None; 3];
     let mut out_pred = [None; 3];
-    for q in Quantity::ALL {
+    for q in Quantity::MEASURED {
         let i = q.index();
-        if let Some(m) = q.measured(r) {
+        if let Some(m) = r.measured(q) {
             res[i] = Some(match pred {
                 Some(v) => (v[i] - m) / scale[i],
                 None => FAILED_PREDICTION_RESIDUAL,

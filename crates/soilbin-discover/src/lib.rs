@@ -395,8 +395,8 @@ impl Ctx<'_> {
         ];
         let mut layout = Vec::new();
         for (i, r) in self.runs.iter().enumerate() {
-            for q in Quantity::ALL {
-                if q.measured(r).is_some() {
+            for q in Quantity::MEASURED {
+                if r.measured(q).is_some() {
                     layout.push((i, q));
                 }
             }
@@ -411,6 +411,8 @@ impl Ctx<'_> {
                                 Quantity::Sinkage => &s.d_sinkage_m,
                                 Quantity::Drawbar => &s.d_drawbar_n,
                                 Quantity::Torque => &s.d_torque_nm,
+                                // The layout holds measured quantities only.
+                                Quantity::RollingResistance => return 0.0,
                             };
                             d[j] / scale[q.index()]
                         })
@@ -445,7 +447,7 @@ fn summary(fit: &WheelFit) -> FitSummary {
         bic: s.bic,
         r2: s.r2,
         reduced_chi2: s.reduced_chi2,
-        status: s.status.clone(),
+        status: s.status,
         iterations: s.iterations,
     }
 }
@@ -597,9 +599,7 @@ pub fn discover(
             explanation: id.explanation().into(),
             acts_on: id
                 .acts_on()
-                .iter()
-                .filter_map(|q| Quantity::of_model(*q))
-                .collect(),
+                .to_vec(),
             coefficients: coefs,
             applicable: why.is_none(),
             why_not: why.map(str::to_string),
@@ -811,9 +811,7 @@ pub fn discover(
             explanation: id.explanation().into(),
             acts_on: id
                 .acts_on()
-                .iter()
-                .filter_map(|q| Quantity::of_model(*q))
-                .collect(),
+                .to_vec(),
             where_statement,
             exposed_by,
             evidence: Evidence {
@@ -880,7 +878,7 @@ fn signature(ctx: &Ctx<'_>, models: &StateModels, coefs: &[CoefficientBounds]) -
     let (cols, layout) = ctx.columns(models, &names);
     let mut out = Vec::new();
     for (j, name) in names.iter().enumerate() {
-        for q in Quantity::ALL {
+        for q in Quantity::MEASURED {
             for cov in Covariate::ALL {
                 let mut levels: Vec<(String, f64, usize)> = Vec::new();
                 for (row, &(i, qq)) in layout.iter().enumerate() {

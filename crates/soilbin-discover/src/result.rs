@@ -188,7 +188,7 @@ pub struct FitSummary {
     /// Reduced χ².
     pub reduced_chi2: f64,
     /// Solver status.
-    pub status: String,
+    pub status: soilbin_model::fit_record::SolverStatus,
     /// Iterations.
     pub iterations: u32,
 }

@@ -36,53 +36,9 @@ pub const BINS: usize = 6;
 /// Fewest runs on each side of a split or in a level for a statement.
 pub const MIN_RUNS: usize = 3;
 
-/// A measured quantity.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, JsonSchema,
-)]
-#[serde(rename_all = "snake_case")]
-pub enum Quantity {
-    /// Steady sinkage.
-    Sinkage,
-    /// Drawbar pull.
-    Drawbar,
-    /// Driving torque.
-    Torque,
-}
-
-impl Quantity {
-    /// The three, in residual order.
-    pub const ALL: [Quantity; 3] = [Quantity::Sinkage, Quantity::Drawbar, Quantity::Torque];
-    /// Index in residual arrays.
-    pub fn index(self) -> usize {
-        self as usize
-    }
-    /// In words.
-    pub fn label(self) -> &'static str {
-        match self {
-            Quantity::Sinkage => "sinkage",
-            Quantity::Drawbar => "drawbar pull",
-            Quantity::Torque => "torque",
-        }
-    }
-    /// The measured value of a run.
-    pub fn measured(self, r: &RunData) -> Option<f64> {
-        match self {
-            Quantity::Sinkage => r.sinkage_m,
-            Quantity::Drawbar => r.drawbar_n,
-            Quantity::Torque => r.torque_nm,
-        }
-    }
-    /// The model crate's name of this quantity.
-    pub fn of_model(q: soilbin_model::Quantity) -> Option<Quantity> {
-        match q {
-            soilbin_model::Quantity::Sinkage => Some(Quantity::Sinkage),
-            soilbin_model::Quantity::Drawbar => Some(Quantity::Drawbar),
-            soilbin_model::Quantity::Torque => Some(Quantity::Torque),
-            _ => None,
-        }
-    }
-}
+/// A measured quantity: the model crate's one [`soilbin_model::Quantity`] (residuals use its
+/// first three, [`Quantity::MEASURED`]).
+pub use soilbin_model::Quantity;
 
 /// A covariate of the runs.
 #[derive(
@@ -241,6 +197,7 @@ impl RunResidual {
             Quantity::Sinkage => self.sinkage,
             Quantity::Drawbar => self.drawbar,
             Quantity::Torque => self.torque,
+            Quantity::RollingResistance => None,
         }
     }
 }
@@ -420,7 +377,7 @@ pub fn test(
     let a: Vec<f64> = inside.iter().map(|&i| r(i)).collect();
     let m = mean(&a);
     let (dev, size): (f64, f64) = inside.iter().fold((0.0, 0.0), |(d, s), &i| {
-        let meas = q.measured(&runs[i]).unwrap_or(0.0);
+        let meas = runs[i].measured(q).unwrap_or(0.0);
         let pred = res[i].predicted[q.index()].unwrap_or(meas);
         (d + pred - meas, s + meas.abs())
     });
@@ -553,7 +510,7 @@ pub fn analyse_all(
     res: &[RunResidual],
     th: StructureThresholds,
 ) -> Vec<Statement> {
-    Quantity::ALL
+    Quantity::MEASURED
         .iter()
         .flat_map(|&q| PREFERENCE.iter().map(move |&c| (q, c)))
         .filter_map(|(q, c)| test(q, c, runs, res, th))

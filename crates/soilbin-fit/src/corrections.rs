@@ -199,7 +199,7 @@ pub fn fit_correction(
         &m,
         &r,
         sst,
-        sol.status.to_string(),
+        sol.status.record(),
         sol.iterations,
     );
     let mut factor = CorrectionFactor::default();

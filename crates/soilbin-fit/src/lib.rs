@@ -3,6 +3,7 @@
 
 // Dense numerical kernels index several arrays by the same loop variable.
 #![allow(clippy::needless_range_loop)]
+pub mod classical;
 pub mod corrections;
 mod error;
 pub mod linalg;
@@ -11,16 +12,19 @@ pub mod pipeline;
 pub mod qp;
 pub mod rng;
 pub mod sensitivity;
+pub mod soil;
 pub mod soiltests;
 pub mod stats;
 pub mod tables;
 pub mod wheel;
 
+pub use classical::{Classical, classical};
 pub use corrections::{CorrectionFit, CorrectionOptions, fit_correction, fit_corrections};
 pub use error::FitError;
 pub use lm::{LmOptions, LmStatus, VarBound};
 pub use pipeline::{EffectsChoice, FitInput, FitOptions, FitOutcome, fit_all};
 pub use qp::{Qp, QpError, QpSolution, QpStatus, Row};
+pub use soil::{PartSource, StateSoil, soils_of, state_soil};
 pub use soiltests::{PlateData, ProblemFit, ShearData, fit_plate, fit_shear};
 pub use stats::{Estimate, FitStats};
 pub use wheel::{RunData, Scales, StateModels, WheelFit, fit_wheel_runs, predict_runs};

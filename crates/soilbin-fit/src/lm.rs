@@ -60,9 +60,9 @@ pub struct LmOptions {
 impl Default for LmOptions {
     fn default() -> Self {
         LmOptions {
-            max_iterations: 100,
-            ftol: 1e-10,
-            xtol: 1e-9,
+            max_iterations: 60,
+            ftol: 1e-9,
+            xtol: 1e-8,
             lambda0: 1e-3,
         }
     }
@@ -82,6 +82,18 @@ pub enum LmStatus {
 }
 
 impl LmStatus {
+    /// The status as the fit record writes it (a failed step's QP status is in
+    /// [`LmStatus::as_str`]).
+    pub fn record(&self) -> soilbin_model::fit_record::SolverStatus {
+        use soilbin_model::fit_record::SolverStatus;
+        match self {
+            LmStatus::Converged => SolverStatus::Converged,
+            LmStatus::IterationLimit => SolverStatus::IterationLimit,
+            LmStatus::StepFailed(_) => SolverStatus::StepFailed,
+            LmStatus::Infeasible => SolverStatus::PrimalInfeasible,
+        }
+    }
+
     pub fn as_str(&self) -> String {
         match self {
             LmStatus::Converged => "converged".into(),

@@ -8,16 +8,16 @@ use crate::error::FitError;
 use crate::lm::{LmOptions, VarBound};
 use crate::rng::Rng;
 use crate::sensitivity::{SensitivityOptions, soil_sensitivity};
-use crate::soiltests::{PlateData, ProblemFit, ShearData, fit_plate, fit_shear};
+use crate::soiltests::{PlateData, ProblemFit, ShearData};
 use crate::stats::{Analysis, Estimate, FitStats};
 use crate::tables;
 use crate::wheel::{RunData, Scales, StateModels, WheelFit, fit_wheel_runs, predict_runs};
+use crate::classical::{Classical, check_wheel_status};
 use soilbin_model::fit_record::{
-    EstimateRecord, FitRecord, ProblemRecord, SoilSource, StatsRecord,
+    EstimateRecord, FitRecord, ProblemRecord, SoilSource, SolverStatus, StatsRecord,
 };
 use soilbin_model::{
-    Corrections, Design, EffectId, Effects, Model, ModelFile, Soil, SoilParams, SoilState, Solve,
-    Stress,
+    Corrections, Design, EffectId, Effects, Model, ModelFile, SoilParams, SoilState, Solve,
 };
 use std::collections::BTreeMap;
 
@@ -85,12 +85,7 @@ impl Default for FitOptions {
             corrections: true,
             bootstrap: 0,
             seed: 1,
-            lm: LmOptions {
-                max_iterations: 60,
-                ftol: 1e-9,
-                xtol: 1e-8,
-                lambda0: 1e-3,
-            },
+            lm: LmOptions::default(),
             correction: CorrectionOptions::default(),
             sensitivity_samples: 200,
             version: None,
@@ -102,8 +97,9 @@ impl Default for FitOptions {
 #[derive(Debug, Clone, PartialEq)]
 pub struct FitOutcome {
     pub model_file: ModelFile,
-    /// Soil-test parameters and calibrated a0, a1, no effects.
-    pub classical: StateModels,
+    /// The classical model: the soil by the one rule, a0 and a1 calibrated, no effects (its
+    /// calibration's covariance without the soil-test propagation; `calibration` has it).
+    pub classical: Classical,
     /// The model of the file (effects fitted).
     pub fitted: StateModels,
     pub calibration: WheelFit,
@@ -134,7 +130,7 @@ fn stats_record(s: &FitStats) -> StatsRecord {
         aicc: opt(s.aicc),
         bic: opt(s.bic),
         r2: opt(s.r2),
-        status: s.status.clone(),
+        status: s.status,
         iterations: s.iterations,
     }
 }
@@ -340,95 +336,6 @@ fn propagate_soil(
     Ok(true)
 }
 
-/// Soil parameters of one state: fitted where tests exist, else given.
-struct StateSoil {
-    params: SoilParams,
-    source: &'static str,
-    given: Option<SoilParams>,
-    plate: Option<ProblemFit>,
-    shear: Option<ProblemFit>,
-}
-
-fn state_soil(
-    state: SoilState,
-    input: &FitInput,
-    lm: &LmOptions,
-    warnings: &mut Vec<String>,
-) -> Result<StateSoil, FitError> {
-    let given_all: Vec<SoilParams> = input
-        .given
-        .iter()
-        .filter(|(s, _)| *s == state)
-        .map(|(_, p)| *p)
-        .collect();
-    let given = given_all.first().copied();
-    if given_all.iter().any(|g| Some(*g) != given) {
-        warnings.push(format!(
-            "soil state '{state}': the batches give different [soil_parameters.{state}]; the first is used where soil tests are missing"
-        ));
-    }
-    let has_plate = input.plate_tests.iter().any(|t| t.state == state);
-    let has_shear = input.shear_tests.iter().any(|t| t.state == state);
-    let plate = if has_plate {
-        Some(fit_plate(state, &input.plate_tests, lm)?)
-    } else {
-        None
-    };
-    let shear = if has_shear {
-        Some(fit_shear(state, &input.shear_tests, lm)?)
-    } else {
-        None
-    };
-    let value = |f: &Option<ProblemFit>, name: &str| f.as_ref().and_then(|f| f.value(name));
-    let (kc, kphi, n) = match (&plate, given) {
-        (Some(_), _) => (
-            value(&plate, "kc").unwrap_or(0.0),
-            value(&plate, "kphi").unwrap_or(0.0),
-            value(&plate, "n").unwrap_or(0.0),
-        ),
-        (None, Some(g)) => (g.kc, g.kphi, g.n),
-        (None, None) => return Err(FitError::NoPlateData { state }),
-    };
-    let (c, phi_deg, k) = match (&shear, given) {
-        (Some(_), _) => (
-            value(&shear, "c").unwrap_or(0.0),
-            value(&shear, "phi_deg").unwrap_or(0.0),
-            value(&shear, "K").unwrap_or(0.0),
-        ),
-        (None, Some(g)) => (g.c, g.phi_deg, g.k),
-        (None, None) => return Err(FitError::NoShearData { state }),
-    };
-    let source = match (plate.is_some() || shear.is_some(), given.is_some()) {
-        (true, true) => "fitted_beside_given",
-        (true, false) => "fitted",
-        _ => "given",
-    };
-    if plate.is_none() && given.is_some() {
-        warnings.push(format!(
-            "soil state '{state}': no plate tests; kc, kphi, n are the given values (not fitted)"
-        ));
-    }
-    if shear.is_none() && given.is_some() {
-        warnings.push(format!(
-            "soil state '{state}': no shear tests; c, phi, K are the given values (not fitted)"
-        ));
-    }
-    Ok(StateSoil {
-        params: SoilParams {
-            kc,
-            kphi,
-            n,
-            c,
-            phi_deg,
-            k,
-        },
-        source,
-        given,
-        plate,
-        shear,
-    })
-}
-
 /// The effect ids to fit.
 pub fn choose_effects(choice: &EffectsChoice, runs: &[RunData]) -> Result<Vec<EffectId>, FitError> {
     let design = Design::of(runs.iter().map(|r| (&r.wheel, &r.point)));
@@ -465,29 +372,6 @@ fn effect_params(model: &Model, ids: &[EffectId]) -> Vec<&'static str> {
                 .any(|id| n.split('.').next() == Some(id.as_str()))
         })
         .collect()
-}
-
-/// A wheel-run fit whose step QP failed is an error; one stopped at the iteration limit is kept
-/// with a warning (its values are the best point found).
-fn check_wheel_status(
-    problem: &str,
-    fit: &WheelFit,
-    warnings: &mut Vec<String>,
-) -> Result<(), FitError> {
-    match fit.stats.status.as_str() {
-        "converged" => Ok(()),
-        "iteration_limit" => {
-            warnings.push(format!(
-                "{problem}: the Levenberg-Marquardt iteration stopped at its limit ({} steps); the values are the best point found",
-                fit.stats.iterations
-            ));
-            Ok(())
-        }
-        other => Err(FitError::Solver {
-            problem: problem.to_string(),
-            status: other.to_string(),
-        }),
-    }
 }
 
 fn warn_estimates(problem: &str, est: &[Estimate], warnings: &mut Vec<String>) {
@@ -530,20 +414,17 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
     }
     let mut warnings = Vec::new();
     let mut problems = Vec::new();
-    let mut states: Vec<SoilState> = input.runs.iter().map(|r| r.state).collect();
-    states.sort();
-    states.dedup();
-
-    // 1. Soil parameters per state.
+    // 1. Soil parameters per state (the one rule), 2. the stress calibration with the soil
+    // held: together the one definition of "classical".
+    let classical_fit = crate::classical::classical(input, &mut warnings)?;
+    let states: Vec<SoilState> = classical_fit.soils.iter().map(|s| s.state).collect();
     let mut soils = Vec::new();
     let mut soil_fits = Vec::new();
-    let mut base = BTreeMap::new();
-    for &state in &states {
-        let s = state_soil(state, input, &opts.lm, &mut warnings)?;
+    for s in &classical_fit.soils {
         for (fit, residual) in [
-            (&s.plate, "ln p_model - ln p_measured"),
+            (&s.plate_fit, "ln p_model - ln p_measured"),
             (
-                &s.shear,
+                &s.shear_fit,
                 "(tau_model - tau_measured) / shear strength of the test",
             ),
         ] {
@@ -564,7 +445,7 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
                     }
                 }
                 warn_estimates(&f.problem, &f.analysis.estimates, &mut warnings);
-                if f.analysis.stats.status == "iteration_limit" {
+                if f.analysis.stats.status == SolverStatus::IterationLimit {
                     warnings.push(format!(
                         "{}: the iteration stopped at its limit; the values are the best point found",
                         f.problem
@@ -580,24 +461,16 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
                 soil_fits.push(f.clone());
             }
         }
-        let soil = Soil::new(s.params)?;
-        base.insert(
-            state,
-            Model::new(soil, Stress::classical(), Effects::none())?,
-        );
         soils.push(SoilSource {
-            soil_state: state.as_str().to_string(),
-            source: s.source.to_string(),
+            soil_state: s.state,
+            source: s.origin(),
+            description: s.describe(),
             used: s.params,
             given: s.given,
         });
     }
-    let base = StateModels(base);
     let scales = Scales::of(&input.runs);
-
-    // 2. Stress calibration with the soil held.
-    let mut calibration = fit_wheel_runs(&input.runs, &base, &["a0", "a1"], &scales, &opts.lm)?;
-    check_wheel_status("calibration", &calibration, &mut warnings)?;
+    let mut calibration = classical_fit.calibration.clone();
     let prop = propagate_soil(&mut calibration, &input.runs, &soil_fits, &scales)?;
     warn_estimates("calibration", &calibration.estimates, &mut warnings);
     problems.push(wheel_record("calibration", &calibration, prop));
@@ -745,6 +618,7 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
         seed: Some(opts.seed),
         bootstrap_samples: (opts.bootstrap > 0).then_some(opts.bootstrap),
         soils,
+        classical: Some(classical_fit.record()),
         problems,
         error_tables,
         sensitivity,
@@ -752,7 +626,7 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
     });
     Ok(FitOutcome {
         model_file,
-        classical,
+        classical: classical_fit,
         fitted,
         calibration,
         effects_fit,

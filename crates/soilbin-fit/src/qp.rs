@@ -40,7 +40,20 @@ impl QpStatus {
         matches!(self, QpStatus::Solved | QpStatus::AlmostSolved)
     }
 
-    /// Name as written in fit files and messages.
+    /// The status as the fit record writes it.
+    pub fn record(self) -> soilbin_model::fit_record::SolverStatus {
+        use soilbin_model::fit_record::SolverStatus;
+        match self {
+            QpStatus::Solved => SolverStatus::Solved,
+            QpStatus::AlmostSolved => SolverStatus::AlmostSolved,
+            QpStatus::PrimalInfeasible => SolverStatus::PrimalInfeasible,
+            QpStatus::DualInfeasible => SolverStatus::DualInfeasible,
+            QpStatus::MaxIterations => SolverStatus::MaxIterations,
+            QpStatus::NumericalError => SolverStatus::NumericalError,
+        }
+    }
+
+    /// Name as written in messages.
     pub fn as_str(self) -> &'static str {
         match self {
             QpStatus::Solved => "solved",

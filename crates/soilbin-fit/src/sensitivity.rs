@@ -3,6 +3,7 @@
 //! the data's operating points, and one-at-a-time shares (each parameter moved by ± its
 //! standard error alone; share = its squared change over the sum).
 
+use soilbin_model::Quantity;
 use crate::linalg::cholesky;
 use crate::rng::Rng;
 use crate::soiltests::ProblemFit;
@@ -140,7 +141,10 @@ pub fn soil_sensitivity(
         })
         .collect();
     let mut out = Vec::new();
-    for (q, quantity) in ["sinkage", "rolling_resistance"].iter().enumerate() {
+    for (q, quantity) in [Quantity::Sinkage, Quantity::RollingResistance]
+        .into_iter()
+        .enumerate()
+    {
         let mut per_point = Vec::new();
         for (p, b) in base.iter().enumerate() {
             let Some(b) = b else { continue };
@@ -165,8 +169,8 @@ pub fn soil_sensitivity(
             .map(|(k, _)| k.clone())
             .unwrap_or_default();
         out.push(SensitivityRecord {
-            soil_state: state.as_str().to_string(),
-            quantity: quantity.to_string(),
+            soil_state: state,
+            quantity,
             samples: sims.len(),
             points: per_point.len(),
             rel_error_90: per_point.iter().sum::<f64>() / per_point.len() as f64,
@@ -241,7 +245,7 @@ mod tests {
         };
         let rec = soil_sensitivity(SoilState::Natural, &model, &plate, &runs, &opts).unwrap();
         let sink = &rec[0];
-        assert_eq!(sink.quantity, "sinkage");
+        assert_eq!(sink.quantity, Quantity::Sinkage);
         let total: f64 = sink.shares.values().sum();
         assert!((total - 1.0).abs() < 1e-12);
         // Delta method: σ_z² = gᵀΣg with g from central differences; the 90 % quantile of

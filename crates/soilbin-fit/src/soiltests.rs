@@ -211,7 +211,7 @@ fn finish(
         &out.jacobian,
         &out.residuals,
         sst,
-        out.status.as_str(),
+        out.status.record(),
         out.iterations,
     );
     check_status(&problem, &out.status)?;

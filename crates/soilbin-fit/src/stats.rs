@@ -2,6 +2,7 @@
 //! identifiable parameters, standard errors, Student-t 95 % intervals, correlations, at-bound
 //! and identifiability flags, and the fit statistics (χ², AIC, AICc, BIC, R²).
 
+use soilbin_model::fit_record::SolverStatus;
 use crate::linalg::{Mat, gram, sym_eigen};
 use crate::lm::VarBound;
 
@@ -29,7 +30,7 @@ pub struct FitStats {
     pub aicc: f64,
     pub bic: f64,
     pub r2: f64,
-    pub status: String,
+    pub status: SolverStatus,
     pub iterations: u32,
 }
 
@@ -93,7 +94,7 @@ pub fn analyze(
     jacobian: &[Vec<f64>],
     residuals: &[f64],
     sst: f64,
-    status: String,
+    status: SolverStatus,
     iterations: u32,
 ) -> Analysis {
     let k = x.len();
@@ -279,7 +280,7 @@ mod tests {
         let names = vec!["a".to_string(), "b".to_string()];
         let free = [VarBound::closed(f64::NEG_INFINITY, f64::INFINITY); 2];
         let sst = grouped_sst(&y, &[0; 12]);
-        let an = analyze(&names, &[a, b], &free, &j, &r, sst, "solved".into(), 1);
+        let an = analyze(&names, &[a, b], &free, &j, &r, sst, SolverStatus::Solved, 1);
         let se_b = (s2 / sxx).sqrt();
         let se_a = (s2 * (1.0 / n + tm * tm / sxx)).sqrt();
         assert!((an.estimates[1].std_err.unwrap() - se_b).abs() < 1e-9 * se_b);
@@ -307,7 +308,7 @@ mod tests {
             &j,
             &r,
             1.0,
-            "solved".into(),
+            SolverStatus::Solved,
             1,
         );
         let bad: Vec<bool> = an.estimates.iter().map(|e| e.identifiable).collect();
@@ -322,7 +323,7 @@ mod tests {
             &j,
             &r,
             1.0,
-            "solved".into(),
+            SolverStatus::Solved,
             1,
         );
         assert!(!an.estimates[2].identifiable && an.estimates[2].std_err.is_none());
@@ -338,7 +339,7 @@ mod tests {
             VarBound::closed(0.0, 1.0),
             VarBound::closed(f64::NEG_INFINITY, f64::INFINITY),
         ];
-        let an = analyze(&names, &[1.0, 2.0], &b, &j, &r, 1.0, "solved".into(), 1);
+        let an = analyze(&names, &[1.0, 2.0], &b, &j, &r, 1.0, SolverStatus::Solved, 1);
         assert!(an.estimates[0].at_bound && an.estimates[0].std_err.is_none());
         assert!(!an.estimates[1].at_bound && an.estimates[1].ci95.is_some());
         assert_eq!(an.stats.parameters, 1);

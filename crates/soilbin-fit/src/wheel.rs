@@ -33,6 +33,16 @@ pub struct RunData {
 }
 
 impl RunData {
+    /// The measured value of a quantity (rolling resistance from torque and drawbar pull).
+    pub fn measured(&self, q: soilbin_model::Quantity) -> Option<f64> {
+        match q {
+            soilbin_model::Quantity::Sinkage => self.sinkage_m,
+            soilbin_model::Quantity::Drawbar => self.drawbar_n,
+            soilbin_model::Quantity::Torque => self.torque_nm,
+            soilbin_model::Quantity::RollingResistance => self.rolling_resistance_n(),
+        }
+    }
+
     /// Measured rolling resistance T/r − DP, N, when both are measured.
     pub fn rolling_resistance_n(&self) -> Option<f64> {
         Some(soilbin_model::rolling_resistance_n(
@@ -441,7 +451,7 @@ pub fn fit_wheel_runs(
         &out.jacobian,
         &out.residuals,
         sst,
-        out.status.as_str(),
+        out.status.record(),
         out.iterations,
     );
     Ok(WheelFit {
@@ -549,7 +559,10 @@ mod tests {
             &LmOptions::default(),
         )
         .unwrap();
-        assert_eq!(fit.stats.status, "converged");
+        assert_eq!(
+            fit.stats.status,
+            soilbin_model::fit_record::SolverStatus::Converged
+        );
         for (e, t) in fit.estimates.iter().zip([0.4, 0.3]) {
             // One draw: within four standard errors (coverage over seeds is checked in the
             // integration tests).

@@ -9,7 +9,8 @@ use soilbin_fit::tables::{self, mean_error};
 use soilbin_fit::{
     FitError, LmOptions, RunData, Scales, StateModels, fit_wheel_runs, predict_runs,
 };
-use soilbin_model::{Model, OperatingPoint, SoilState};
+use soilbin_model::fit_record::{SoilOrigin, SolverStatus};
+use soilbin_model::{Model, OperatingPoint, Quantity, SoilState};
 use soilbin_sim::{Campaign, SimulatedBatch, simulate};
 use std::collections::BTreeMap;
 
@@ -340,7 +341,7 @@ fn stress_and_effect_coefficients_recovered_within_their_intervals_over_seeds() 
             &LmOptions::default(),
         )
         .unwrap();
-        assert_eq!(fit.stats.status, "converged", "seed {seed}");
+        assert_eq!(fit.stats.status, SolverStatus::Converged, "seed {seed}");
         for ((e, (name, t)), b) in fit.estimates.iter().zip(truth).zip(&fit.bounds) {
             assert_eq!(e.name, name);
             assert!(e.value >= b.lower && e.value <= b.upper, "{e:?}");
@@ -403,7 +404,11 @@ fn corrections_cut_the_classical_error_on_held_out_runs() {
     let solves = predict_runs(&test, &out.fitted);
     let classical = tables::quads(&solves);
     let corrected = tables::corrected(&test, &solves, corr);
-    for (q, name) in [(0, "sinkage"), (1, "rolling resistance"), (3, "torque")] {
+    for (q, name) in [
+        (Quantity::Sinkage, "sinkage"),
+        (Quantity::RollingResistance, "rolling resistance"),
+        (Quantity::Torque, "torque"),
+    ] {
         let before = mean_error(&test, &classical, q);
         let after = mean_error(&test, &corrected, q);
         assert!(
@@ -412,15 +417,15 @@ fn corrections_cut_the_classical_error_on_held_out_runs() {
         );
     }
     // Sinkage is where the classical model misses most (slip sinkage, drum shape).
-    let before = mean_error(&test, &classical, 0);
-    let after = mean_error(&test, &corrected, 0);
+    let before = mean_error(&test, &classical, Quantity::Sinkage);
+    let after = mean_error(&test, &corrected, Quantity::Sinkage);
     assert!(after < 0.6 * before, "sinkage held-out {after} vs {before}");
     // The error table of the record shows the cut in-sample too.
     let rec = out.record().unwrap();
     let rows: Vec<_> = rec
         .error_tables
         .iter()
-        .filter(|r| r.quantity == "sinkage")
+        .filter(|r| r.quantity == Quantity::Sinkage)
         .collect();
     assert_eq!(rows.len(), 8, "4 wheels x 2 states");
     let mean_c: f64 = rows.iter().map(|r| r.classical_mean).sum::<f64>() / 8.0;
@@ -558,10 +563,13 @@ fn given_soil_parameters_are_used_when_tests_are_missing_and_reported_beside_fit
     };
     let out = fit_all(&inp, &opts).unwrap();
     let rec = out.record().unwrap();
-    let src = |s: &str| rec.soils.iter().find(|x| x.soil_state == s).unwrap();
-    assert_eq!(src("loose").source, "given");
-    assert_eq!(src("loose").used, loose);
-    assert_eq!(src("natural").source, "fitted_beside_given");
+    let src = |s: SoilState| rec.soils.iter().find(|x| x.soil_state == s).unwrap();
+    assert_eq!(src(SoilState::Loose).source, SoilOrigin::Given);
+    assert_eq!(src(SoilState::Loose).used, loose);
+    assert_eq!(
+        src(SoilState::Natural).source,
+        SoilOrigin::FittedBesideGiven
+    );
     let plate = rec
         .problems
         .iter()
@@ -574,7 +582,7 @@ fn given_soil_parameters_are_used_when_tests_are_missing_and_reported_beside_fit
         "the fitted value is used: {}",
         n.value
     );
-    assert_eq!(src("natural").used.n, n.value);
+    assert_eq!(src(SoilState::Natural).used.n, n.value);
     assert!(!rec.problems.iter().any(|p| p.problem == "plate.loose"));
     assert!(
         rec.warnings
@@ -722,7 +730,7 @@ fn an_iteration_limit_is_a_stated_warning() {
         .iter()
         .find(|p| p.problem == "calibration")
         .unwrap();
-    assert_eq!(cal.stats.status, "iteration_limit");
+    assert_eq!(cal.stats.status, SolverStatus::IterationLimit);
     assert!(
         rec.warnings.iter().any(|w| w
             .starts_with("calibration: the Levenberg-Marquardt iteration stopped at its limit")),

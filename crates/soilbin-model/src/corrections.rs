@@ -46,6 +46,25 @@ impl Quantity {
         Quantity::RollingResistance,
     ];
 
+    /// The three quantities a run measures (rolling resistance follows from torque and drawbar
+    /// pull), in residual order: [`Quantity::index`] is the position here.
+    pub const MEASURED: [Quantity; 3] = [Quantity::Sinkage, Quantity::Drawbar, Quantity::Torque];
+
+    /// Position in residual arrays `[sinkage, drawbar, torque, rolling resistance]`.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// In words, for sentences and table captions.
+    pub fn label(self) -> &'static str {
+        match self {
+            Quantity::Sinkage => "sinkage",
+            Quantity::Drawbar => "drawbar pull",
+            Quantity::Torque => "torque",
+            Quantity::RollingResistance => "rolling resistance",
+        }
+    }
+
     /// The name used in files and tables.
     pub fn as_str(self) -> &'static str {
         match self {

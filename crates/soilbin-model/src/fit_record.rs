@@ -6,7 +6,8 @@
 //! Numbers that can be undefined (a reduced χ² with no degrees of freedom, a standard error of
 //! a parameter at a bound) are `null`, never NaN.
 
-use crate::soil::SoilParams;
+use crate::corrections::Quantity;
+use crate::soil::{SoilParams, SoilState};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -33,6 +34,10 @@ pub struct FitRecord {
     /// Where each soil state's parameters come from.
     #[serde(default)]
     pub soils: Vec<SoilSource>,
+    /// What "classical" means in this file's tables: the Wong-Reece stress distribution with
+    /// a0, a1 calibrated on the runs, the soil of `soils`, no effects.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub classical: Option<ClassicalRecord>,
     /// One entry per least-squares problem, in the order solved: `plate.<state>`,
     /// `shear.<state>`, `calibration` (a0, a1), `effects` (a0, a1 and the effect
     /// coefficients), `corrections.<quantity>`.
@@ -49,15 +54,121 @@ pub struct FitRecord {
     pub warnings: Vec<String>,
 }
 
+/// The classical model of a fit: calibrated a0, a1 (shared by the soil states).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ClassicalRecord {
+    /// Calibrated a0 (θm = (a0 + a1·s)·θ1).
+    pub a0: f64,
+    /// Calibrated a1.
+    pub a1: f64,
+    /// Runs the calibration used.
+    pub runs: usize,
+    /// In words: the stress distribution, a0, a1 and the soil of each state.
+    pub description: String,
+}
+
+/// Where a soil state's parameters come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SoilOrigin {
+    /// Fitted to the soil tests; the batches give no `[soil_parameters]`.
+    Fitted,
+    /// `[soil_parameters]` of the batches, not fitted (no soil tests).
+    Given,
+    /// Both exist: the model uses the fitted values (a part without tests uses the given one).
+    FittedBesideGiven,
+}
+
+impl SoilOrigin {
+    /// The name as written in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SoilOrigin::Fitted => "fitted",
+            SoilOrigin::Given => "given",
+            SoilOrigin::FittedBesideGiven => "fitted_beside_given",
+        }
+    }
+}
+
+impl std::fmt::Display for SoilOrigin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// How a least-squares problem ended: a Levenberg-Marquardt sequence (`converged`,
+/// `iteration_limit`, `step_failed`, `primal_infeasible`) or one QP (`solved`, `almost_solved`,
+/// `primal_infeasible`, `dual_infeasible`, `max_iterations`, `numerical_error`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SolverStatus {
+    /// A stopping test of the iteration was met.
+    Converged,
+    /// The iteration stopped at its limit; the values are the best point found.
+    IterationLimit,
+    /// A step's QP did not solve.
+    StepFailed,
+    /// The QP solved to the requested accuracy.
+    Solved,
+    /// The QP solved to reduced accuracy.
+    AlmostSolved,
+    /// The bounds and constraints have no common point.
+    PrimalInfeasible,
+    /// The objective is unbounded below.
+    DualInfeasible,
+    /// The QP stopped at its iteration limit.
+    MaxIterations,
+    /// Numerical trouble.
+    NumericalError,
+}
+
+impl SolverStatus {
+    /// Whether the values are usable (converged or solved, possibly to reduced accuracy, or
+    /// the best point at the iteration limit).
+    pub fn usable(self) -> bool {
+        matches!(
+            self,
+            SolverStatus::Converged
+                | SolverStatus::Solved
+                | SolverStatus::AlmostSolved
+                | SolverStatus::IterationLimit
+        )
+    }
+    /// The name as written in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SolverStatus::Converged => "converged",
+            SolverStatus::IterationLimit => "iteration_limit",
+            SolverStatus::StepFailed => "step_failed",
+            SolverStatus::Solved => "solved",
+            SolverStatus::AlmostSolved => "almost_solved",
+            SolverStatus::PrimalInfeasible => "primal_infeasible",
+            SolverStatus::DualInfeasible => "dual_infeasible",
+            SolverStatus::MaxIterations => "max_iterations",
+            SolverStatus::NumericalError => "numerical_error",
+        }
+    }
+}
+
+impl std::fmt::Display for SolverStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// Where the soil parameters of one state come from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SoilSource {
-    /// Soil state (`natural`, `loose`).
-    pub soil_state: String,
+    /// Soil state.
+    pub soil_state: SoilState,
     /// `fitted` (soil tests only), `given` (`[soil_parameters]` only, not fitted) or
     /// `fitted_beside_given` (both: the model uses the fitted values).
-    pub source: String,
+    pub source: SoilOrigin,
+    /// In words: which parameters come from which tests or from batch.toml.
+    #[serde(default)]
+    pub description: String,
     /// The values used by the model.
     pub used: SoilParams,
     /// The given values, when the batch has them.
@@ -102,8 +213,8 @@ pub struct StatsRecord {
     pub bic: Option<f64>,
     /// 1 − Σ r² / Σ (y − ȳ)².
     pub r2: Option<f64>,
-    /// Solver status (`converged`, `solved`, `iteration_limit`, ...).
-    pub status: String,
+    /// How the solver ended.
+    pub status: SolverStatus,
     /// Iterations (Levenberg-Marquardt steps or interior-point iterations).
     pub iterations: u32,
 }
@@ -151,9 +262,9 @@ pub struct EstimateRecord {
 pub struct ErrorRow {
     /// Wheel id.
     pub wheel: String,
-    pub soil_state: String,
+    pub soil_state: SoilState,
     /// `sinkage`, `rolling_resistance`, `drawbar`, `torque`.
-    pub quantity: String,
+    pub quantity: Quantity,
     /// Runs compared.
     pub runs: usize,
     /// Runs whose error is relative to the load.
@@ -181,9 +292,9 @@ pub struct ErrorRow {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SensitivityRecord {
-    pub soil_state: String,
+    pub soil_state: SoilState,
     /// `sinkage` or `rolling_resistance`.
-    pub quantity: String,
+    pub quantity: Quantity,
     /// Monte Carlo draws of (kc, kphi, n) from their fitted covariance.
     pub samples: usize,
     /// Operating points of the data the predictions were made at.

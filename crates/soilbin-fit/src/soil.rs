@@ -1,0 +1,202 @@
+//! The one rule for a soil state's parameters, used by `soilbin fit`, `soilbin discover` and
+//! `soilbin report`: the soil tests first (kc, kphi, n from the plate tests; c, φ, K from the
+//! shear tests), the batches' given `[soil_parameters.<state>]` for a part without tests, and
+//! both reported when both exist. The fits use [`LmOptions::default`], the one set of solver
+//! options.
+
+use crate::error::FitError;
+use crate::lm::LmOptions;
+use crate::pipeline::FitInput;
+use crate::soiltests::{PlateData, ProblemFit, ShearData, fit_plate, fit_shear};
+use soilbin_model::fit_record::SoilOrigin;
+use soilbin_model::{SoilParams, SoilState};
+
+/// Where one part of a state's soil parameters comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PartSource {
+    /// Fitted to the soil tests of the state.
+    Tests,
+    /// The batches' `[soil_parameters]`.
+    Given,
+}
+
+/// The soil parameters of one state and where each part comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateSoil {
+    pub state: SoilState,
+    /// The values the model uses.
+    pub params: SoilParams,
+    /// Where kc, kphi and n come from.
+    pub pressure_sinkage: PartSource,
+    /// Where c, φ and K come from.
+    pub shear: PartSource,
+    /// The given values, when a batch has them (reported beside fitted ones).
+    pub given: Option<SoilParams>,
+    /// The plate-test fit (when kc, kphi, n come from tests).
+    pub plate_fit: Option<ProblemFit>,
+    /// The shear-test fit (when c, φ, K come from tests).
+    pub shear_fit: Option<ProblemFit>,
+}
+
+impl StateSoil {
+    /// `fitted`, `given` or `fitted_beside_given`, as the fit record writes it.
+    pub fn origin(&self) -> SoilOrigin {
+        let fitted = self.pressure_sinkage == PartSource::Tests || self.shear == PartSource::Tests;
+        match (fitted, self.given.is_some()) {
+            (true, true) => SoilOrigin::FittedBesideGiven,
+            (true, false) => SoilOrigin::Fitted,
+            (false, _) => SoilOrigin::Given,
+        }
+    }
+
+    /// In words: "kc, kphi, n from the plate tests; c, phi, K from the shear tests (the
+    /// batches also give [soil_parameters.natural]: n = 1.00, kphi = ...; not used)".
+    pub fn describe(&self) -> String {
+        let part = |p: PartSource, tests: &str| match p {
+            PartSource::Tests => format!("the {tests} tests"),
+            PartSource::Given => format!("[soil_parameters.{}] in batch.toml", self.state),
+        };
+        let mut out = format!(
+            "kc, kphi, n from {}; c, phi, K from {}",
+            part(self.pressure_sinkage, "plate"),
+            part(self.shear, "shear")
+        );
+        if let Some(g) = self.given
+            && (self.pressure_sinkage == PartSource::Tests || self.shear == PartSource::Tests)
+        {
+            out.push_str(&format!(
+                " (the batches also give [soil_parameters.{}]: kc = {}, kphi = {}, n = {}, c = {} Pa, phi = {} deg, K = {} m; used only for a part without tests)",
+                self.state, g.kc, g.kphi, g.n, g.c, g.phi_deg, g.k
+            ));
+        }
+        out
+    }
+
+    /// One line with the values used, e.g. for captions.
+    pub fn values(&self) -> String {
+        let p = &self.params;
+        format!(
+            "kc = {:.4}, kphi = {:.4}, n = {:.3}, c = {:.4} Pa, phi = {:.2} deg, K = {:.4} mm",
+            sig(p.kc),
+            sig(p.kphi),
+            p.n,
+            sig(p.c),
+            p.phi_deg,
+            p.k * 1e3
+        )
+    }
+}
+
+/// `v` rounded to 4 significant digits (for captions).
+fn sig(v: f64) -> f64 {
+    if v == 0.0 || !v.is_finite() {
+        return v;
+    }
+    let d = 3 - v.abs().log10().floor() as i32;
+    let f = 10f64.powi(d);
+    (v * f).round() / f
+}
+
+/// The soil of one state by the one rule. Warnings (different given values in two batches, a
+/// part taken from the given values) are pushed onto `warnings`.
+pub fn state_soil(
+    state: SoilState,
+    plates: &[PlateData],
+    shears: &[ShearData],
+    given: &[(SoilState, SoilParams)],
+    warnings: &mut Vec<String>,
+) -> Result<StateSoil, FitError> {
+    let lm = LmOptions::default();
+    let given_all: Vec<SoilParams> = given
+        .iter()
+        .filter(|(s, _)| *s == state)
+        .map(|(_, p)| *p)
+        .collect();
+    let given = given_all.first().copied();
+    if given_all.iter().any(|g| Some(*g) != given) {
+        warnings.push(format!(
+            "soil state '{state}': the batches give different [soil_parameters.{state}]; the first is used where soil tests are missing"
+        ));
+    }
+    let plate_fit = if plates.iter().any(|t| t.state == state) {
+        Some(fit_plate(state, plates, &lm)?)
+    } else {
+        None
+    };
+    let shear_fit = if shears.iter().any(|t| t.state == state) {
+        Some(fit_shear(state, shears, &lm)?)
+    } else {
+        None
+    };
+    let value = |f: &ProblemFit, name: &str| {
+        f.value(name).ok_or_else(|| FitError::SoilTest {
+            state,
+            what: format!("the {} fit gave no {name}", f.problem),
+        })
+    };
+    let (kc, kphi, n, pressure_sinkage) = match (&plate_fit, given) {
+        (Some(f), _) => (
+            value(f, "kc")?,
+            value(f, "kphi")?,
+            value(f, "n")?,
+            PartSource::Tests,
+        ),
+        (None, Some(g)) => (g.kc, g.kphi, g.n, PartSource::Given),
+        (None, None) => return Err(FitError::NoPlateData { state }),
+    };
+    let (c, phi_deg, k, shear) = match (&shear_fit, given) {
+        (Some(f), _) => (
+            value(f, "c")?,
+            value(f, "phi_deg")?,
+            value(f, "K")?,
+            PartSource::Tests,
+        ),
+        (None, Some(g)) => (g.c, g.phi_deg, g.k, PartSource::Given),
+        (None, None) => return Err(FitError::NoShearData { state }),
+    };
+    if pressure_sinkage == PartSource::Given {
+        warnings.push(format!(
+            "soil state '{state}': no plate tests; kc, kphi, n are the given values (not fitted)"
+        ));
+    }
+    if shear == PartSource::Given {
+        warnings.push(format!(
+            "soil state '{state}': no shear tests; c, phi, K are the given values (not fitted)"
+        ));
+    }
+    Ok(StateSoil {
+        state,
+        params: SoilParams {
+            kc,
+            kphi,
+            n,
+            c,
+            phi_deg,
+            k,
+        },
+        pressure_sinkage,
+        shear,
+        given,
+        plate_fit,
+        shear_fit,
+    })
+}
+
+/// The soil of every state the runs are in, by [`state_soil`], in state order.
+pub fn soils_of(input: &FitInput, warnings: &mut Vec<String>) -> Result<Vec<StateSoil>, FitError> {
+    let mut states: Vec<SoilState> = input.runs.iter().map(|r| r.state).collect();
+    states.sort();
+    states.dedup();
+    states
+        .into_iter()
+        .map(|s| {
+            state_soil(
+                s,
+                &input.plate_tests,
+                &input.shear_tests,
+                &input.given,
+                warnings,
+            )
+        })
+        .collect()
+}
