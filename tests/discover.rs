@@ -151,7 +151,10 @@ fn names_a_hidden_power_law_slip_sinkage_and_writes_report_model_and_figures() {
         stdout.contains("where: sinkage under-predicted by"),
         "{stdout}"
     );
-    assert!(stdout.contains("kc, kphi, n from plate tests"), "{stdout}");
+    assert!(
+        stdout.contains("kc, kphi, n from the plate tests"),
+        "{stdout}"
+    );
     // Nothing but the outputs is left in the folder (temporary files renamed away).
     let mut names: Vec<String> = std::fs::read_dir(&out)
         .unwrap()

@@ -160,17 +160,21 @@ fn fits_a_catalog_and_predict_reproduces_the_corrected_values() {
     let rec = file.fit.as_ref().unwrap();
     assert_eq!(rec.batches, ["fit-e2e"]);
     assert_eq!(rec.bootstrap_samples, Some(5));
-    for state in ["natural", "loose"] {
+    for state in SoilState::ALL {
         let so = rec.soils.iter().find(|s| s.soil_state == state).unwrap();
         // The simulator keeps the true parameters out of batch.toml when it writes soil tests.
-        assert_eq!(so.source, "fitted");
+        assert_eq!(so.source, soilbin_model::fit_record::SoilOrigin::Fitted);
         let plate = rec
             .problems
             .iter()
             .find(|p| p.problem == format!("plate.{state}"))
             .unwrap();
         let n = plate.estimates.iter().find(|e| e.name == "n").unwrap();
-        let truth = if state == "natural" { 1.0 } else { 1.1 };
+        let truth = if state == SoilState::Natural {
+            1.0
+        } else {
+            1.1
+        };
         assert!((n.value - truth).abs() < 0.03, "{state}: n = {}", n.value);
         assert_eq!(n.given, None);
     }
@@ -323,9 +327,9 @@ fn fits_a_catalog_and_predict_reproduces_the_corrected_values() {
         let q = own[i].unwrap();
         for (k, name) in [
             (0, "sinkage_corrected_m"),
-            (1, "rolling_resistance_corrected_N"),
-            (2, "drawbar_corrected_N"),
-            (3, "torque_corrected_Nm"),
+            (3, "rolling_resistance_corrected_N"),
+            (1, "drawbar_corrected_N"),
+            (2, "torque_corrected_Nm"),
         ] {
             let v: f64 = row[pcol(name)].parse().unwrap();
             assert!(

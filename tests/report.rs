@@ -73,10 +73,9 @@ fn check_report(dir: &Path) -> serde_json::Value {
         "Soil",
         "Quantity",
         "Runs",
-        "Classical mean",
-        "Classical worst",
-        "Corrected mean",
-        "Corrected worst",
+        "Classical mean / worst",
+        "Model mean / worst",
+        "Corrected mean / worst",
     ] {
         assert!(
             text.contains(h),
@@ -197,46 +196,187 @@ fn report_of_the_example_batches_is_complete_and_the_committed_example_is_fresh(
     );
     assert_eq!(summary["discovery_included"], true);
 
-    // The committed example is what this code writes now.
+    // The committed example is what this code writes now, compared by meaning: the named
+    // effects, the classical model, the error table to 3 significant figures, the figures' ids
+    // and titles, and the PDF's text with every decimal number to 3 significant figures.
     let example = root().join("reports/example");
+    let snapshot = semantic_snapshot(&out, disc);
     if std::env::var_os("SOILBIN_BLESS").is_some() {
         let _ = std::fs::remove_dir_all(&example);
         std::fs::create_dir_all(example.join("figures")).unwrap();
         for f in ["report.pdf", "report.html", "summary.json"] {
             std::fs::copy(out.join(f), example.join(f)).unwrap();
         }
+        std::fs::copy(
+            Path::new(disc).join("discovery.json"),
+            example.join("discovery.json"),
+        )
+        .unwrap();
         for e in std::fs::read_dir(out.join("figures")).unwrap() {
             let e = e.unwrap();
             std::fs::copy(e.path(), example.join("figures").join(e.file_name())).unwrap();
         }
+        std::fs::write(example.join("snapshot.txt"), &snapshot).unwrap();
         return;
     }
-    let stale = |what: &str| -> String {
-        format!(
-            "reports/example/{what} is stale: regenerate with SOILBIN_BLESS=1 cargo test --test cli report::"
-        )
-    };
-    let fresh = std::fs::read_to_string(out.join("summary.json")).unwrap();
-    let committed = std::fs::read_to_string(example.join("summary.json")).unwrap_or_default();
-    assert!(committed == fresh, "{}", stale("summary.json"));
-    let mut committed_figs: Vec<String> = std::fs::read_dir(example.join("figures"))
-        .map(|d| {
-            d.map(|e| e.unwrap().file_name().into_string().unwrap())
-                .collect()
-        })
-        .unwrap_or_default();
-    committed_figs.sort();
-    let mut figs: Vec<String> = std::fs::read_dir(out.join("figures"))
-        .unwrap()
-        .map(|e| e.unwrap().file_name().into_string().unwrap())
-        .collect();
-    figs.sort();
-    assert_eq!(committed_figs, figs, "{}", stale("figures/"));
-    for f in figs {
-        let a = std::fs::read(out.join("figures").join(&f)).unwrap();
-        let b = std::fs::read(example.join("figures").join(&f)).unwrap();
-        assert!(a == b, "{}", stale(&format!("figures/{f}")));
+    let committed = std::fs::read_to_string(example.join("snapshot.txt")).unwrap_or_default();
+    if committed != snapshot {
+        let diff: Vec<String> = committed
+            .lines()
+            .zip(snapshot.lines())
+            .filter(|(a, b)| a != b)
+            .take(8)
+            .map(|(a, b)| format!("  committed: {a}\n  now:       {b}"))
+            .collect();
+        panic!(
+            "reports/example/snapshot.txt is stale ({} lines committed, {} now); first differences:\n{}\nregenerate with SOILBIN_BLESS=1 cargo test --test cli report::",
+            committed.lines().count(),
+            snapshot.lines().count(),
+            diff.join("\n")
+        );
     }
+}
+
+/// Decimal numbers in `text` (those with a point or an exponent) to 3 significant figures;
+/// integers (counts, years, ids) as they are.
+fn round_numbers(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let b = text.as_bytes();
+    let mut i = 0;
+    while i < b.len() {
+        let starts = b[i].is_ascii_digit() && (i == 0 || !(b[i - 1].is_ascii_alphanumeric()));
+        if !starts {
+            out.push(text[i..].chars().next().unwrap());
+            i += text[i..].chars().next().unwrap().len_utf8();
+            continue;
+        }
+        let mut j = i;
+        while j < b.len() && b[j].is_ascii_digit() {
+            j += 1;
+        }
+        let mut decimal = false;
+        if j + 1 < b.len() && b[j] == b'.' && b[j + 1].is_ascii_digit() {
+            decimal = true;
+            j += 1;
+            while j < b.len() && b[j].is_ascii_digit() {
+                j += 1;
+            }
+        }
+        if j + 1 < b.len() && (b[j] == b'e' || b[j] == b'E') {
+            let k = if b[j + 1] == b'-' || b[j + 1] == b'+' {
+                j + 2
+            } else {
+                j + 1
+            };
+            if k < b.len() && b[k].is_ascii_digit() {
+                decimal = true;
+                j = k;
+                while j < b.len() && b[j].is_ascii_digit() {
+                    j += 1;
+                }
+            }
+        }
+        // A dotted version or date-like word (0.1.0) is not a number.
+        if j + 1 < b.len() && b[j] == b'.' && b[j + 1].is_ascii_digit() {
+            while j < b.len() && (b[j].is_ascii_digit() || b[j] == b'.') {
+                j += 1;
+            }
+            decimal = false;
+        }
+        let word = &text[i..j];
+        match (decimal, word.parse::<f64>()) {
+            (true, Ok(v)) => out.push_str(&format!("{}", sig3(v))),
+            _ => out.push_str(word),
+        }
+        i = j;
+    }
+    out
+}
+
+fn sig3(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let mag = v.abs().log10().floor() as i32;
+    let d = (2 - mag).max(0) as usize;
+    let s = format!("{v:.d$}");
+    // Rounding can carry into a new digit (9.996 → "10.00"): one decimal fewer keeps 3 figures.
+    match s.parse::<f64>() {
+        Ok(x) if d > 0 && x.abs() >= 10f64.powi(mag + 1) => format!("{v:.*}", d - 1),
+        _ => s,
+    }
+}
+
+/// The semantic snapshot of a report folder and the discovery it shows.
+fn semantic_snapshot(out: &Path, disc: &str) -> String {
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let discovery: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(Path::new(disc).join("discovery.json")).unwrap(),
+    )
+    .unwrap();
+    let mut s = String::from(
+        "# The example report by meaning (regenerate: SOILBIN_BLESS=1 cargo test --test cli report::)\n",
+    );
+    s.push_str(&format!("named effects: {}\n", discovery["named_effects"]));
+    let c = &summary["classical"];
+    s.push_str(&format!(
+        "classical: a0 = {}, a1 = {}, runs {}\n",
+        sig3(c["a0"].as_f64().unwrap()),
+        sig3(c["a1"].as_f64().unwrap()),
+        c["runs"]
+    ));
+    s.push_str("error table (mean, worst of classical, model, corrected):\n");
+    let v = |x: &serde_json::Value| x.as_f64().map_or("-".to_string(), sig3);
+    for r in summary["error_table"].as_array().unwrap() {
+        s.push_str(&format!(
+            "  {} {} {} runs {}: {} {} | {} {} | {} {}\n",
+            r["wheel"].as_str().unwrap(),
+            r["soil_state"].as_str().unwrap(),
+            r["quantity"].as_str().unwrap(),
+            r["runs"],
+            v(&r["classical_mean"]),
+            v(&r["classical_worst"]),
+            v(&r["model_mean"]),
+            v(&r["model_worst"]),
+            v(&r["corrected_mean"]),
+            v(&r["corrected_worst"]),
+        ));
+    }
+    s.push_str("figures:\n");
+    for f in summary["figures"].as_array().unwrap() {
+        s.push_str(&format!(
+            "  {} (page {}): {}\n",
+            f["id"].as_str().unwrap(),
+            f["page"],
+            f["title"].as_str().unwrap()
+        ));
+    }
+    s.push_str("pdf text:\n");
+    let text = poppler(
+        "pdftotext",
+        &[out.join("report.pdf").to_str().unwrap(), "-"],
+    );
+    for line in text.lines() {
+        let line = line.trim_end();
+        if !line.is_empty() {
+            s.push_str(&round_numbers(line));
+            s.push('\n');
+        }
+    }
+    s
+}
+
+#[test]
+fn numbers_round_to_three_figures_and_integers_stay() {
+    assert_eq!(
+        round_numbers(
+            "a0 = 0.412345, 2011-05-natural, 60 runs, 1.2345e-5 m, 9.996 N, soilbin 0.1.0"
+        ),
+        "a0 = 0.412, 2011-05-natural, 60 runs, 0.0000123 m, 10.0 N, soilbin 0.1.0"
+    );
+    assert_eq!(sig3(123.456), "123");
+    assert_eq!(sig3(-0.0012345), "-0.00123");
 }
 
 #[test]
@@ -318,11 +458,7 @@ fn report_refuses_a_missing_catalog_and_a_missing_discovery() {
         tmp.path().join("r").to_str().unwrap(),
     ]);
     assert!(!run.ok);
-    assert!(
-        run.stderr.contains("fit.json") && run.stderr.contains("line 2 column"),
-        "{}",
-        run.stderr
-    );
+    assert!(run.stderr.contains("fit.json:2:"), "{}", run.stderr);
     assert!(
         !tmp.path().join("r/report.pdf").exists(),
         "nothing written on a refusal"

@@ -204,15 +204,25 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<(String, Vec<Stri
 /// The per-file quality table of a batch: runs, samples kept, rows dropped (empty cells),
 /// spikes removed, the steady window and the measured against the commanded slip.
 fn quality_table(batch: &soilbin_ingest::IngestedBatch) -> String {
+    use soilbin_workflow::table::{Align, Table};
     let fmt =
         |v: Option<f64>, d: usize| v.map_or_else(|| String::from("-"), |v| format!("{v:.d$}"));
-    let mut rows: Vec<[String; 8]> = Vec::new();
     let mut files: Vec<&str> = Vec::new();
     for t in &batch.trials {
         if !files.contains(&t.file.as_str()) {
             files.push(&t.file);
         }
     }
+    let mut table = Table::new(&[
+        ("file", Align::Left),
+        ("runs", Align::Right),
+        ("samples", Align::Right),
+        ("dropped_rows", Align::Right),
+        ("spikes_removed", Align::Right),
+        ("steady_window_s", Align::Right),
+        ("slip_set", Align::Right),
+        ("slip", Align::Right),
+    ]);
     for f in files {
         let runs: Vec<_> = batch.trials.iter().filter(|t| t.file == f).collect();
         let sum =
@@ -224,7 +234,7 @@ fn quality_table(batch: &soilbin_ingest::IngestedBatch) -> String {
             _ => String::from("-"),
         };
         let slip = |v: Option<f64>| if one { fmt(v, 3) } else { String::from("-") };
-        rows.push([
+        table.row(vec![
             f.to_string(),
             runs.len().to_string(),
             sum(|t| t.samples).to_string(),
@@ -235,41 +245,12 @@ fn quality_table(batch: &soilbin_ingest::IngestedBatch) -> String {
             slip(t.slip),
         ]);
     }
-    let header = [
-        "file",
-        "runs",
-        "samples",
-        "dropped_rows",
-        "spikes_removed",
-        "steady_window_s",
-        "slip_set",
-        "slip",
-    ];
-    let mut width = header.map(str::len);
-    for r in &rows {
-        for (w, c) in width.iter_mut().zip(r) {
-            *w = (*w).max(c.chars().count());
-        }
-    }
-    let mut out = format!("batch {:?} ({}):\n", batch.name, batch.source_dir.display());
-    let line = |cells: &[&str], out: &mut String| {
-        let mut s = String::from("  ");
-        for (i, (c, w)) in cells.iter().zip(width).enumerate() {
-            // Numbers right-aligned, the file name left-aligned.
-            if i == 0 {
-                s.push_str(&format!("{c:<w$}  "));
-            } else {
-                s.push_str(&format!("{c:>w$}  "));
-            }
-        }
-        out.push_str(s.trim_end());
-        out.push('\n');
-    };
-    line(&header, &mut out);
-    for r in &rows {
-        line(&r.iter().map(String::as_str).collect::<Vec<_>>(), &mut out);
-    }
-    out
+    format!(
+        "batch {:?} ({}):\n{}",
+        batch.name,
+        batch.source_dir.display(),
+        table.render()
+    )
 }
 
 fn counts(e: &BatchEntry) -> String {
@@ -284,7 +265,7 @@ pub fn run_trials(args: TrialsArgs) -> anyhow::Result<ExitCode> {
     let out = match args.out {
         None => None,
         Some(path) => {
-            crate::output::refuse_inside("--out", &path, "--catalog", &args.catalog)?;
+            soilbin_workflow::output::refuse_inside("--out", &path, "--catalog", &args.catalog)?;
             let format = TableFormat::from_path(&path)?;
             Some((path, format))
         }
@@ -313,7 +294,7 @@ pub fn run_trials(args: TrialsArgs) -> anyhow::Result<ExitCode> {
     drop(reader);
     match &plan.out {
         Some((path, format)) => {
-            crate::output::write_atomic(path, |w| {
+            soilbin_workflow::output::write_atomic(path, |w| {
                 write_table(&mut df, *format, w, path)?;
                 Ok(())
             })?;

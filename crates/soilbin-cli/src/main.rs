@@ -11,10 +11,8 @@ mod demo;
 mod discover;
 mod fit;
 mod ingest;
-mod output;
 mod predict;
 mod report;
-mod runs;
 mod simulate;
 
 /// Single-wheel soil-bin experiments on lunar-rover wheels.
@@ -75,6 +73,23 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Run `work` under a spinner saying `what` on a terminal (none with `quiet` or when stderr is
+/// not a terminal).
+pub(crate) fn spinner<T>(quiet: bool, what: &str, work: impl FnOnce() -> T) -> T {
+    use std::io::IsTerminal;
+    let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.set_message(what.to_string());
+        b.enable_steady_tick(std::time::Duration::from_millis(120));
+        b
+    });
+    let out = work();
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    out
 }
 
 /// The error and its causes on one line, like anyhow's `{:#}`, but without repeating a cause

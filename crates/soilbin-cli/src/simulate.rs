@@ -2,6 +2,7 @@
 //! soilbin-sim, write.
 
 use anyhow::Context;
+use soilbin_workflow::output;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -47,7 +48,7 @@ struct Settings {
 fn resolve(args: Args) -> anyhow::Result<Settings> {
     let mut campaign = soilbin_sim::Campaign::from_path(&args.config)?;
     if let Some(path) = &args.model {
-        let file = crate::predict::read_model_file(path)?;
+        let file = soilbin_workflow::model_file::read_model_file(path)?;
         campaign = campaign
             .with_model(&file)
             .with_context(|| format!("--model {}", path.display()))?;
@@ -57,10 +58,7 @@ fn resolve(args: Args) -> anyhow::Result<Settings> {
     // not leave a written batch behind.
     if let Some(truth) = &args.truth {
         // The truth must never be delivered with the batch it describes.
-        let (t, o) = (
-            crate::output::resolved(truth)?,
-            crate::output::resolved(&args.out)?,
-        );
+        let (t, o) = (output::resolved(truth)?, output::resolved(&args.out)?);
         if t.starts_with(&o) {
             anyhow::bail!(
                 "--truth {} is inside the batch folder {}: expected a path outside it (the truth is kept out of the batch)",
@@ -70,7 +68,7 @@ fn resolve(args: Args) -> anyhow::Result<Settings> {
         }
     }
     if let Some(truth) = &args.truth {
-        crate::output::check_output("--truth", truth)?;
+        output::check_output("--truth", truth)?;
     }
     Ok(Settings {
         campaign,
@@ -87,9 +85,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .write(&s.out)
         .with_context(|| format!("writing the batch to {}", s.out.display()))?;
     if let Some(path) = &s.truth {
-        let json = batch.truth_json();
-        crate::output::write_atomic(path, |w| Ok(w.write_all(json.as_bytes())?))
-            .context("writing the truth (--truth)")?;
+        let json = soilbin_workflow::to_json("the truth", batch.truth())?;
+        output::write_bytes(path, json.as_bytes()).context("writing the truth (--truth)")?;
     }
     let t = batch.truth();
     eprintln!(

@@ -597,9 +597,7 @@ pub fn discover(
         candidates_info.push(CandidateInfo {
             effect: id.as_str().into(),
             explanation: id.explanation().into(),
-            acts_on: id
-                .acts_on()
-                .to_vec(),
+            acts_on: id.acts_on().to_vec(),
             coefficients: coefs,
             applicable: why.is_none(),
             why_not: why.map(str::to_string),
@@ -809,9 +807,7 @@ pub fn discover(
         steps.push(Step {
             effect: id.as_str().into(),
             explanation: id.explanation().into(),
-            acts_on: id
-                .acts_on()
-                .to_vec(),
+            acts_on: id.acts_on().to_vec(),
             where_statement,
             exposed_by,
             evidence: Evidence {

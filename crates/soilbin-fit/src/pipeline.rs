@@ -3,6 +3,7 @@
 //! sensitivity to soil-test error and the bootstrap; the result is a model file with a typed
 //! `fit` section.
 
+use crate::classical::{Classical, check_wheel_status};
 use crate::corrections::{CorrectionFit, CorrectionOptions, fit_corrections};
 use crate::error::FitError;
 use crate::lm::{LmOptions, VarBound};
@@ -12,7 +13,6 @@ use crate::soiltests::{PlateData, ProblemFit, ShearData};
 use crate::stats::{Analysis, Estimate, FitStats};
 use crate::tables;
 use crate::wheel::{RunData, Scales, StateModels, WheelFit, fit_wheel_runs, predict_runs};
-use crate::classical::{Classical, check_wheel_status};
 use soilbin_model::fit_record::{
     EstimateRecord, FitRecord, ProblemRecord, SoilSource, SolverStatus, StatsRecord,
 };

@@ -3,12 +3,12 @@
 //! the data's operating points, and one-at-a-time shares (each parameter moved by ± its
 //! standard error alone; share = its squared change over the sum).
 
-use soilbin_model::Quantity;
 use crate::linalg::cholesky;
 use crate::rng::Rng;
 use crate::soiltests::ProblemFit;
 use crate::wheel::RunData;
 use rayon::prelude::*;
+use soilbin_model::Quantity;
 use soilbin_model::fit_record::SensitivityRecord;
 use soilbin_model::{Model, SoilState};
 use std::collections::BTreeMap;

@@ -2,9 +2,9 @@
 //! identifiable parameters, standard errors, Student-t 95 % intervals, correlations, at-bound
 //! and identifiability flags, and the fit statistics (χ², AIC, AICc, BIC, R²).
 
-use soilbin_model::fit_record::SolverStatus;
 use crate::linalg::{Mat, gram, sym_eigen};
 use crate::lm::VarBound;
+use soilbin_model::fit_record::SolverStatus;
 
 /// One fitted coefficient.
 #[derive(Debug, Clone, PartialEq)]
@@ -339,7 +339,16 @@ mod tests {
             VarBound::closed(0.0, 1.0),
             VarBound::closed(f64::NEG_INFINITY, f64::INFINITY),
         ];
-        let an = analyze(&names, &[1.0, 2.0], &b, &j, &r, 1.0, SolverStatus::Solved, 1);
+        let an = analyze(
+            &names,
+            &[1.0, 2.0],
+            &b,
+            &j,
+            &r,
+            1.0,
+            SolverStatus::Solved,
+            1,
+        );
         assert!(an.estimates[0].at_bound && an.estimates[0].std_err.is_none());
         assert!(!an.estimates[1].at_bound && an.estimates[1].ci95.is_some());
         assert_eq!(an.stats.parameters, 1);

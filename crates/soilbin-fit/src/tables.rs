@@ -152,7 +152,76 @@ pub fn quads(solves: &[Solve]) -> Vec<Option<Quad>> {
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
     use super::*;
+    use soilbin_model::{OperatingPoint, Prediction, SoilState, Wheel};
+
+    fn run(i: usize, slip: f64, sinkage_m: f64, drawbar_n: f64, torque_nm: f64) -> RunData {
+        RunData {
+            trial_id: format!("t{i}"),
+            condition: format!("c{i}"),
+            wheel_id: "SC".into(),
+            wheel: Wheel::cylinder(0.15, 0.11).unwrap(),
+            state: SoilState::Natural,
+            point: OperatingPoint::new(60.0, slip, 0.01).unwrap(),
+            sinkage_m: Some(sinkage_m),
+            drawbar_n: Some(drawbar_n),
+            torque_nm: Some(torque_nm),
+        }
+    }
+
+    fn solve(sinkage_m: f64, drawbar_n: f64, torque_nm: f64) -> Solve {
+        Solve::Converged(Prediction {
+            sinkage_m,
+            entry_angle_rad: 0.3,
+            max_stress_angle_rad: 0.1,
+            exit_angle_rad: 0.0,
+            load_n: 60.0,
+            drawbar_n,
+            torque_nm,
+            efficiency: None,
+            rolling_resistance_n: soilbin_model::rolling_resistance_n(torque_nm, 0.15, drawbar_n),
+            theta_v_rad: 0.5,
+            theta_v_in_contact: true,
+            evaluations: 4,
+        })
+    }
+
+    #[test]
+    fn the_table_is_mean_and_worst_per_wheel_state_and_quantity() {
+        // Sinkage 10 mm and 12 mm measured, 8 mm predicted: errors 0.2 and 1/3.
+        // Drawbar 1.5 N (below 5 % of 60 N: relative to the load) and 20 N, predicted 3 N and
+        // 18 N: errors 1.5/60 and 0.1.
+        let runs = [run(0, 0.1, 0.010, 1.5, 2.0), run(1, 0.4, 0.012, 20.0, 4.0)];
+        let classical = [solve(0.008, 3.0, 2.0), solve(0.008, 18.0, 4.4)];
+        let rows = error_table(&runs, &classical, None, None);
+        // Four quantities of one wheel in one state, in print order.
+        let order: Vec<Quantity> = rows.iter().map(|r| r.quantity).collect();
+        assert_eq!(order, QUANTITIES);
+        let sink = &rows[0];
+        assert!((sink.classical_mean - (0.2 + 1.0 / 3.0) / 2.0).abs() < 1e-12);
+        assert!((sink.classical_worst - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!((sink.runs, sink.relative_to_load), (2, 0));
+        assert_eq!((sink.model_mean, sink.corrected_mean), (None, None));
+        let dp = rows
+            .iter()
+            .find(|r| r.quantity == Quantity::Drawbar)
+            .unwrap();
+        assert!((dp.classical_mean - (1.5 / 60.0 + 0.1) / 2.0).abs() < 1e-12);
+        assert_eq!(dp.relative_to_load, 1);
+        // A quantity no run measures has no row: torque left out of both runs.
+        let mut no_torque = runs.clone();
+        for r in &mut no_torque {
+            r.torque_nm = None;
+        }
+        let rows = error_table(&no_torque, &classical, None, None);
+        assert!(
+            rows.iter().all(
+                |r| r.quantity != Quantity::Torque && r.quantity != Quantity::RollingResistance
+            )
+        );
+        assert_eq!(rows.len(), 2);
+    }
 
     #[test]
     fn near_zero_forces_are_relative_to_the_load() {

@@ -3,7 +3,7 @@
 
 use crate::figures::{Figure, Section};
 use crate::input::ReportInput;
-use crate::summary::{ErrorRow, percent};
+use crate::summary::percent;
 
 /// Column alignment.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -41,16 +41,23 @@ pub enum Block {
 }
 
 /// Header of the error table (checked in the PDF's text layer by the tests).
-pub const ERROR_HEADER: [&str; 8] = [
+pub const ERROR_HEADER: [&str; 7] = [
     "Wheel",
     "Soil",
     "Quantity",
     "Runs",
-    "Classical mean",
-    "Classical worst",
-    "Corrected mean",
-    "Corrected worst",
+    "Classical mean / worst",
+    "Model mean / worst",
+    "Corrected mean / worst",
 ];
+
+/// "mean / worst" as percentages; "–" when either is absent.
+fn pair(mean: Option<f64>, worst: Option<f64>) -> String {
+    match (mean, worst) {
+        (Some(_), Some(_)) => format!("{} / {}", percent(mean), percent(worst)),
+        _ => "–".into(),
+    }
+}
 
 fn num(v: f64, decimals: usize) -> String {
     if !v.is_finite() {
@@ -81,7 +88,8 @@ fn sig(v: f64) -> String {
 }
 
 /// The blocks of the report, in order.
-pub fn blocks(input: &ReportInput, figures: &[Figure], errors: &[ErrorRow]) -> Vec<Block> {
+pub fn blocks(input: &ReportInput, figures: &[Figure]) -> Vec<Block> {
+    let errors = &input.error_table;
     let mut b = vec![Block::Title(input.title.clone())];
     let wheels: Vec<String> = input
         .wheels
@@ -204,14 +212,13 @@ pub fn blocks(input: &ReportInput, figures: &[Figure], errors: &[ErrorRow]) -> V
                     e.soil_state.clone(),
                     e.quantity.clone(),
                     e.runs.to_string(),
-                    percent(e.classical_mean),
-                    percent(e.classical_worst),
-                    percent(e.corrected_mean),
-                    percent(e.corrected_worst),
+                    pair(e.classical_mean, e.classical_worst),
+                    pair(e.model_mean, e.model_worst),
+                    pair(e.corrected_mean, e.corrected_worst),
                 ]
             })
             .collect(),
-        widths: vec![0.5, 0.65, 1.3, 0.45, 1.1, 1.1, 1.1, 1.1],
+        widths: vec![0.5, 0.65, 1.2, 0.45, 1.5, 1.5, 1.5],
         align: vec![
             Align::Left,
             Align::Left,
@@ -220,18 +227,21 @@ pub fn blocks(input: &ReportInput, figures: &[Figure], errors: &[ErrorRow]) -> V
             Align::Right,
             Align::Right,
             Align::Right,
-            Align::Right,
         ],
-        size: 8.5,
+        size: 8.0,
     }));
-    b.push(Block::Note(
+    b.push(Block::Note(format!(
         "Relative error |predicted − measured| / |measured| over the runs of each wheel and soil \
          state; for drawbar pull and rolling resistance below 5 % of the load, relative to the \
-         load. Classical: the Bekker/Wong-Reece model with the plate- and shear-test parameters \
-         and the classical stress distribution. Corrected: the fitted model (effects) times its \
-         correction factors."
-            .into(),
-    ));
+         load. A quantity a wheel's runs do not measure has no row (not measured). Classical: {}. \
+         Model: the fitted model (its effects, no correction factors; – when no effect was \
+         fitted). Corrected: the fitted model times its correction factors.",
+        input
+            .classical
+            .description
+            .strip_prefix("classical: ")
+            .unwrap_or(&input.classical.description)
+    )));
 
     b.push(Block::Heading("Fit".into()));
     if input.fits.is_empty() && input.coefficients.is_empty() {
@@ -265,7 +275,7 @@ pub fn blocks(input: &ReportInput, figures: &[Figure], errors: &[ErrorRow]) -> V
                         num(f.aicc, 1),
                         num(f.bic, 1),
                         num(f.r2, 4),
-                        f.status.clone(),
+                        f.status.as_str().to_string(),
                     ]
                 })
                 .collect(),

@@ -343,9 +343,10 @@ fn parity(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {
     Ok(Figure {
         id: format!("parity-{}", q.id()),
         caption: format!(
-            "Each run's measured {} against the classical prediction (left) and the corrected one \
+            "Each run's measured {} against the {} prediction (left) and the corrected one \
              (right); points on the dashed line are predicted exactly.",
-            q.name()
+            q.name(),
+            input.classical.short()
         ),
         title,
         section: Section::Parity,
@@ -512,8 +513,9 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
         id: format!("slip-{}-{}", slug(wheel), slug(state)),
         caption: format!(
             "Wheel {wheel}, {state} soil: mean of the replicates with their run-to-run standard \
-             deviation (the steady-window deviation where a condition has one run); classical \
-             (dashed) and corrected (solid) predictions per load, darker for heavier loads."
+             deviation (the steady-window deviation where a condition has one run); {} \
+             (dashed) and corrected (solid) predictions per load, darker for heavier loads.",
+            input.classical.short()
         ),
         title,
         section: Section::Slip,
@@ -710,7 +712,7 @@ fn stress_base(s: &crate::input::StressStudy) -> Result<Figure, ReportError> {
         caption: format!(
             "Wong-Reece normal stress σ(θ) and Janosi-Hanamoto shear stress τ(θ) along the contact, \
              from the exit angle θ2 to the entry angle θ1 = {:.1}°; θm = {:.1}° marks the maximum normal stress, \
-             θv = {:.1}° (rim point moving straight down) lies {} the contact.",
+             θv = {:.1}° (rim point moving straight down) lies {} the contact. Base case: {}.",
             deg(s.base.theta_1_rad),
             deg(s.base.theta_m_rad),
             deg(s.base.theta_v_rad),
@@ -718,7 +720,8 @@ fn stress_base(s: &crate::input::StressStudy) -> Result<Figure, ReportError> {
                 "inside"
             } else {
                 "outside"
-            }
+            },
+            s.description
         ),
         title,
         section: Section::Stress,

@@ -16,12 +16,17 @@ pub struct ReportInput {
     pub notes: Vec<String>,
     /// soilbin version that made the report.
     pub soilbin_version: String,
+    /// What "classical" means in every table and caption of this report.
+    pub classical: ClassicalInfo,
     /// The wheels, in the order their colours are assigned.
     pub wheels: Vec<WheelRow>,
     /// Provenance of every batch the runs came from.
     pub batches: Vec<BatchProvenance>,
     /// One row per run: measured values and the two predictions.
     pub runs: Vec<RunRow>,
+    /// Mean and worst relative error per wheel × soil state × quantity (computed by the caller
+    /// with the fit's one error-table rule).
+    pub error_table: Vec<ErrorRow>,
     /// Predicted quantities against slip, per wheel × soil state × load.
     pub curves: Vec<SlipCurve>,
     /// The stress-distribution study under a smooth cylindrical wheel.
@@ -38,6 +43,85 @@ pub struct ReportInput {
     pub fits: Vec<FitSummary>,
     /// The discrepancy-discovery steps, if a discovery was given.
     pub discovery: Option<Discovery>,
+}
+
+/// The classical model of the report: the Wong-Reece stress distribution with a0, a1
+/// calibrated on the runs, the soil of each state, no effects.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct ClassicalInfo {
+    pub a0: f64,
+    pub a1: f64,
+    /// Runs a0 and a1 were calibrated on.
+    pub runs: usize,
+    /// In words, with the soil of each state.
+    pub description: String,
+}
+
+impl ClassicalInfo {
+    /// "classical (a0 = 0.4123, a1 = 0.1532 calibrated on 60 runs)".
+    pub fn short(&self) -> String {
+        format!(
+            "classical (a0 = {:.4}, a1 = {:.4} calibrated on {} runs)",
+            self.a0, self.a1, self.runs
+        )
+    }
+}
+
+/// Relative errors of one quantity at one wheel × soil state: mean and worst
+/// |predicted − measured| / |measured| over the runs (relative to the load for forces near zero),
+/// for the classical, the fitted and the corrected model.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct ErrorRow {
+    pub wheel: String,
+    pub soil_state: String,
+    /// "sinkage", "drawbar pull", "torque" or "rolling resistance".
+    pub quantity: String,
+    /// Runs with a measured value.
+    pub runs: usize,
+    /// Runs whose error is relative to the load.
+    pub relative_to_load: usize,
+    /// Mean relative error of the classical model (fraction, 0.1 = 10 %).
+    pub classical_mean: Option<f64>,
+    pub classical_worst: Option<f64>,
+    /// The fitted model (effects, no correction factors); None when no effect was fitted.
+    pub model_mean: Option<f64>,
+    pub model_worst: Option<f64>,
+    /// The fitted model times its correction factors; None without corrections.
+    pub corrected_mean: Option<f64>,
+    pub corrected_worst: Option<f64>,
+}
+
+/// How a fit's solver ended (the fit record's statuses).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum FitStatus {
+    #[default]
+    Converged,
+    IterationLimit,
+    StepFailed,
+    Solved,
+    AlmostSolved,
+    PrimalInfeasible,
+    DualInfeasible,
+    MaxIterations,
+    NumericalError,
+}
+
+impl FitStatus {
+    /// As written in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FitStatus::Converged => "converged",
+            FitStatus::IterationLimit => "iteration_limit",
+            FitStatus::StepFailed => "step_failed",
+            FitStatus::Solved => "solved",
+            FitStatus::AlmostSolved => "almost_solved",
+            FitStatus::PrimalInfeasible => "primal_infeasible",
+            FitStatus::DualInfeasible => "dual_infeasible",
+            FitStatus::MaxIterations => "max_iterations",
+            FitStatus::NumericalError => "numerical_error",
+        }
+    }
 }
 
 /// A test wheel.
@@ -106,7 +190,7 @@ pub struct RunRow {
     pub measured: Quantities,
     /// Standard deviations over the steady window (efficiency and RR not given).
     pub measured_std: Quantities,
-    /// Classical model (Bekker/Wong-Reece with plate- and shear-test parameters).
+    /// Classical model (see [`ReportInput::classical`]).
     pub classical: Option<Quantities>,
     /// Fitted model with its corrections.
     pub corrected: Option<Quantities>,
@@ -217,7 +301,7 @@ pub struct FitSummary {
     pub aicc: f64,
     pub bic: f64,
     pub r2: f64,
-    pub status: String,
+    pub status: FitStatus,
 }
 
 /// The discovery steps.

@@ -17,7 +17,7 @@ pub mod summary;
 
 pub use figures::{Figure, Section, figures};
 pub use input::*;
-pub use summary::{ErrorRow, Summary, error_table};
+pub use summary::Summary;
 
 /// A rendered report: what `soilbin report` writes into its output folder.
 #[derive(Debug, Clone)]
@@ -32,23 +32,13 @@ pub struct Report {
     pub summary: Summary,
 }
 
-impl Report {
-    /// `summary.json` as written (pretty, with a final newline).
-    pub fn summary_json(&self) -> String {
-        let mut s = serde_json::to_string_pretty(&self.summary).unwrap_or_default();
-        s.push('\n');
-        s
-    }
-}
-
 /// Draw every figure and assemble the documents.
 pub fn render(input: &ReportInput) -> Result<Report, ReportError> {
     let figures = figures::figures(input)?;
-    let errors = summary::error_table(input);
-    let blocks = document::blocks(input, &figures, &errors);
+    let blocks = document::blocks(input, &figures);
     let (pdf, figure_pages, pages) = pdf::write(&input.title, &blocks, &figures)?;
     let html = html::write(&input.title, &blocks, &figures);
-    let summary = summary::summary(input, &errors, &figures, &figure_pages, pages);
+    let summary = summary::summary(input, &figures, &figure_pages, pages);
     Ok(Report {
         figures,
         pdf,

@@ -138,6 +138,25 @@ pub fn sample_input() -> ReportInput {
         title: "Unit-test report".into(),
         notes: vec!["A hand-made input.".into()],
         soilbin_version: "0.1.0".into(),
+        classical: ClassicalInfo {
+            a0: 0.4123,
+            a1: 0.1532,
+            runs: 48,
+            description: "classical: the Wong-Reece stress distribution with a0 = 0.4123, a1 = 0.1532 calibrated on 48 runs, no effects".into(),
+        },
+        error_table: vec![ErrorRow {
+            wheel: "SC".into(),
+            soil_state: "natural".into(),
+            quantity: "sinkage".into(),
+            runs: 12,
+            relative_to_load: 0,
+            classical_mean: Some(0.2012),
+            classical_worst: Some(0.2157),
+            model_mean: Some(0.0511),
+            model_worst: None,
+            corrected_mean: Some(0.0196),
+            corrected_worst: Some(0.0392),
+        }],
         wheels,
         batches: vec![BatchProvenance {
             name: "b".into(),
@@ -214,7 +233,7 @@ pub fn sample_input() -> ReportInput {
             aicc: -20.0,
             bic: -15.0,
             r2: 0.97,
-            status: "converged".into(),
+            status: FitStatus::Converged,
         }],
         discovery: Some(Discovery {
             steps: vec![

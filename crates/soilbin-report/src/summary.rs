@@ -5,85 +5,10 @@ use std::collections::BTreeMap;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::figures::{Figure, Q, wheel_states};
-use crate::input::{CoefficientRow, DiscoveryStep, FitSummary, ModelKind, ReportInput};
-
-/// Relative errors of one quantity at one wheel × soil state, in the laboratory's form: mean
-/// and worst |predicted − measured| / |measured| over the runs, for both models.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
-pub struct ErrorRow {
-    pub wheel: String,
-    pub soil_state: String,
-    /// "sinkage", "drawbar pull", "driving torque" or "rolling resistance".
-    pub quantity: String,
-    /// Runs with a measured value.
-    pub runs: usize,
-    /// Mean relative error of the classical model (fraction, 0.1 = 10 %); None without predictions.
-    pub classical_mean: Option<f64>,
-    pub classical_worst: Option<f64>,
-    pub corrected_mean: Option<f64>,
-    pub corrected_worst: Option<f64>,
-}
-
-/// The error table. Relative error = |predicted − measured| / |measured|; for drawbar pull
-/// and rolling resistance, where |measured| is below 5 % of the load (near the self-propelled
-/// point), relative to the load instead (the rule of the fit record's error table).
-pub fn error_table(input: &ReportInput) -> Vec<ErrorRow> {
-    let mut out = Vec::new();
-    for (wheel, state) in wheel_states(input) {
-        let runs: Vec<_> = input
-            .runs
-            .iter()
-            .filter(|r| r.wheel == wheel && r.soil_state == state)
-            .collect();
-        for q in Q::PARITY {
-            let measured: Vec<f64> = runs.iter().filter_map(|r| q.get(&r.measured)).collect();
-            if measured.is_empty() {
-                continue;
-            }
-            let by_load = matches!(q, Q::Drawbar | Q::RollingResistance);
-            let stats = |kind: ModelKind| -> (Option<f64>, Option<f64>) {
-                let errs: Vec<f64> = runs
-                    .iter()
-                    .filter_map(|r| {
-                        let m = q.get(&r.measured)?;
-                        let p = match kind {
-                            ModelKind::Classical => r.classical.as_ref(),
-                            ModelKind::Corrected => r.corrected.as_ref(),
-                        }
-                        .and_then(|p| q.get(p))?;
-                        let d = if by_load && m.abs() < 0.05 * r.load_n {
-                            r.load_n
-                        } else {
-                            m.abs()
-                        };
-                        (d > 0.0).then(|| (p - m).abs() / d)
-                    })
-                    .collect();
-                if errs.is_empty() {
-                    (None, None)
-                } else {
-                    let mean = errs.iter().sum::<f64>() / errs.len() as f64;
-                    let worst = errs.iter().copied().fold(0.0, f64::max);
-                    (Some(mean), Some(worst))
-                }
-            };
-            let (cm, cw) = stats(ModelKind::Classical);
-            let (km, kw) = stats(ModelKind::Corrected);
-            out.push(ErrorRow {
-                wheel: wheel.clone(),
-                soil_state: state.clone(),
-                quantity: q.name().to_string(),
-                runs: measured.len(),
-                classical_mean: cm,
-                classical_worst: cw,
-                corrected_mean: km,
-                corrected_worst: kw,
-            });
-        }
-    }
-    out
-}
+use crate::figures::Figure;
+use crate::input::{
+    ClassicalInfo, CoefficientRow, DiscoveryStep, ErrorRow, FitSummary, ReportInput,
+};
 
 /// One batch in the summary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -117,6 +42,8 @@ pub struct Summary {
     /// Runs per wheel.
     pub runs_per_wheel: BTreeMap<String, usize>,
     pub runs: usize,
+    /// What "classical" means in the error table.
+    pub classical: ClassicalInfo,
     pub error_table: Vec<ErrorRow>,
     pub fit: Vec<FitSummary>,
     pub coefficients: Vec<CoefficientRow>,
@@ -130,7 +57,6 @@ pub struct Summary {
 
 pub(crate) fn summary(
     input: &ReportInput,
-    errors: &[ErrorRow],
     figures: &[Figure],
     pages_of_figures: &[usize],
     pages: usize,
@@ -156,7 +82,8 @@ pub(crate) fn summary(
             .collect(),
         runs_per_wheel,
         runs: input.runs.len(),
-        error_table: errors.to_vec(),
+        classical: input.classical.clone(),
+        error_table: input.error_table.clone(),
         fit: input.fits.clone(),
         coefficients: input.coefficients.clone(),
         discovery_steps: input

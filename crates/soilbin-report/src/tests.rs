@@ -248,33 +248,28 @@ fn the_pdf_carries_every_title_and_the_error_header_as_text() {
 }
 
 #[test]
-fn the_error_table_is_computed_from_the_runs() {
+fn the_error_table_and_the_classical_model_are_shown_as_given() {
     let input = sample_input();
-    let rows = error_table(&input);
-    // 2 wheels × 2 states × 4 quantities.
-    assert_eq!(rows.len(), 16);
-    // Sinkage: measured values are q(1.0) and q(1.02), classical q(0.8): relative errors 0.2 and
-    // 1 − 0.8/1.02; corrected 0.02 and 1 − 0.98/1.02.
-    let r = rows
-        .iter()
-        .find(|r| r.wheel == "SC" && r.soil_state == "natural" && r.quantity == "sinkage")
-        .expect("row");
-    let c_mean = (0.2 + (1.0 - 0.8 / 1.02)) / 2.0;
-    assert!((r.classical_mean.expect("mean") - c_mean).abs() < 1e-12);
-    assert!((r.classical_worst.expect("worst") - (1.0 - 0.8 / 1.02)).abs() < 1e-12);
-    assert!((r.corrected_mean.expect("mean") - (0.02 + (1.0 - 0.98 / 1.02)) / 2.0).abs() < 1e-12);
-    assert_eq!(r.runs, 12);
-    // Drawbar pull: at slips 0.1 and 0.2 |DP| = 0.025·load·f < 5 % of the load, so the error is
-    // relative to the load: 0.025·(f − 0.8); at slip 0.4 relative to DP: (f − 0.8)/f.
-    let d = rows
-        .iter()
-        .find(|r| r.wheel == "SC" && r.soil_state == "natural" && r.quantity == "drawbar pull")
-        .expect("row");
-    let expect = (0.025 * 0.2 * 2.0 + 0.2 + 0.025 * 0.22 * 2.0 + 0.22 / 1.02) / 6.0;
-    assert!(
-        (d.classical_mean.expect("mean") - expect).abs() < 1e-12,
-        "{d:?}"
-    );
+    let report = render(&input).expect("render");
+    // summary.json carries the caller's rows and the classical model's definition unchanged.
+    assert_eq!(report.summary.error_table, input.error_table);
+    assert_eq!(report.summary.classical, input.classical);
+    // The HTML table shows mean / worst as percentages; a pair with a value absent (the model's
+    // worst here) as a dash.
+    for cell in ["20.1 % / 21.6 %", "2.0 % / 3.9 %"] {
+        assert!(report.html.contains(cell), "{cell}");
+    }
+    // Every caption that says "classical" names its a0 and a1.
+    for f in &report.figures {
+        if f.caption.contains("classical") {
+            assert!(
+                f.caption.contains("a0 = 0.4123") && f.caption.contains("a1 = 0.1532"),
+                "{}: {}",
+                f.id,
+                f.caption
+            );
+        }
+    }
 }
 
 /// `SOILBIN_REPORT_DUMP=DIR cargo test -p soilbin-report schema_dump` writes this crate's schemas.

@@ -1,40 +1,75 @@
-//! The catalog's data as the fit's plain data: one conversion, used by `fit`, `discover` and
-//! `report`, so the three cannot disagree on which runs they use or why one was left out.
+//! The catalog's data as the fit's plain data: one conversion, used by `fit`, `discover`,
+//! `report`, `predict --catalog` and the demo, so they cannot disagree on which runs they use or
+//! why one was left out.
 //!
 //! Every run goes through `TrialSummary::point_spec` → `PointSpec::resolve`, the model's one
-//! rule from a table row to a wheel and an operating point. A run is left out, with a reason
-//! the command prints, when it has no measured slip or speed, no steady value at all, or an
+//! rule from a table row to a wheel and an operating point. A run is left out, with its reason
+//! ([`Skipped`]), when it has no measured slip or speed, no steady value at all, or an
 //! operating point the model cannot take (a measured slip below 0: the wheel was pushed, not
 //! driven); it is never silently dropped and never stops the command.
 
 use soilbin_fit::{FitInput, PlateData, RunData, ShearData};
+use soilbin_ingest::TrialSummary;
 use soilbin_ingest::catalog::CatalogData;
 
-/// The fit's input from a catalog, and the runs left out with why.
-#[derive(Debug)]
-pub(crate) struct CatalogRuns {
+/// A run left out, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Skipped {
+    pub trial_id: String,
+    pub batch: String,
+    /// Why, in words (e.g. "no measured slip or speed").
+    pub reason: String,
+}
+
+impl std::fmt::Display for Skipped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "trial {} (batch {}): {}; left out",
+            self.trial_id, self.batch, self.reason
+        )
+    }
+}
+
+/// The fit's input from a catalog, the runs left out with why, and which trial each run is.
+#[derive(Debug, Clone)]
+pub struct CatalogRuns {
     pub input: FitInput,
-    pub skipped: Vec<String>,
+    pub skipped: Vec<Skipped>,
+    /// For each run of `input.runs`, its index in the catalog data's `trials`.
+    pub trial_index: Vec<usize>,
+}
+
+impl CatalogRuns {
+    /// The catalog row of run `i` of `input.runs`.
+    pub fn trial<'d>(&self, data: &'d CatalogData, i: usize) -> Option<&'d TrialSummary> {
+        self.trial_index.get(i).and_then(|&k| data.trials.get(k))
+    }
 }
 
 /// Convert what `CatalogReader::load` gave.
-pub(crate) fn from_catalog(data: &CatalogData) -> CatalogRuns {
+pub fn from_catalog(data: &CatalogData) -> CatalogRuns {
     let mut runs = Vec::new();
     let mut skipped = Vec::new();
-    for t in &data.trials {
-        let at = format!("trial {} (batch {})", t.trial_id, t.batch);
+    let mut trial_index = Vec::new();
+    for (k, t) in data.trials.iter().enumerate() {
+        let skip = |reason: String| Skipped {
+            trial_id: t.trial_id.clone(),
+            batch: t.batch.clone(),
+            reason,
+        };
         let Some(spec) = t.point_spec() else {
-            skipped.push(format!("{at}: no measured slip or speed, left out"));
+            skipped.push(skip("no measured slip or speed".into()));
             continue;
         };
         if t.sinkage_m.is_none() && t.drawbar_n.is_none() && t.torque_nm.is_none() {
-            skipped.push(format!("{at}: no steady value, left out"));
+            skipped.push(skip("no steady value".into()));
             continue;
         }
         let (state, wheel, point) = match spec.resolve() {
             Ok(v) => v,
             Err(e) => {
-                skipped.push(format!("{at}: {e}; left out"));
+                skipped.push(skip(e.to_string()));
                 continue;
             }
         };
@@ -51,6 +86,7 @@ pub(crate) fn from_catalog(data: &CatalogData) -> CatalogRuns {
             drawbar_n: t.drawbar_n,
             torque_nm: t.torque_nm,
         });
+        trial_index.push(k);
     }
     let plate_tests = data
         .plate_tests
@@ -87,11 +123,13 @@ pub(crate) fn from_catalog(data: &CatalogData) -> CatalogRuns {
             batches: data.batches.iter().map(|b| b.name.clone()).collect(),
         },
         skipped,
+        trial_index,
     }
 }
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
     use super::*;
     use std::path::Path;
 
@@ -115,8 +153,9 @@ mod tests {
         assert_eq!(out.input.runs.len(), data.trials.len());
         assert_eq!(out.input.plate_tests.len(), data.plate_tests.len());
         assert_eq!(out.input.shear_tests.len(), data.shear_tests.len());
-        for (r, t) in out.input.runs.iter().zip(&data.trials) {
+        for (i, (r, t)) in out.input.runs.iter().zip(&data.trials).enumerate() {
             assert_eq!(r.trial_id, t.trial_id);
+            assert_eq!(out.trial(&data, i).unwrap().trial_id, t.trial_id);
             assert_eq!(r.condition, t.condition());
             assert_eq!(Some(r.point.slip()), t.slip);
             assert_eq!(r.point.load_n(), t.load_n);
@@ -143,16 +182,13 @@ mod tests {
                 .iter()
                 .all(|r| r.trial_id != pushed && r.trial_id != empty)
         );
+        // The index maps each kept run to its own row, past the two left out.
+        for (i, r) in out.input.runs.iter().enumerate() {
+            assert_eq!(out.trial(&data, i).unwrap().trial_id, r.trial_id);
+        }
         assert_eq!(out.skipped.len(), 2, "{:?}", out.skipped);
-        assert!(
-            out.skipped[0].contains(&pushed) && out.skipped[0].contains("slip"),
-            "{}",
-            out.skipped[0]
-        );
-        assert!(
-            out.skipped[1].contains(&empty) && out.skipped[1].contains("no steady value"),
-            "{}",
-            out.skipped[1]
-        );
+        let (a, b) = (out.skipped[0].to_string(), out.skipped[1].to_string());
+        assert!(a.contains(&pushed) && a.contains("slip"), "{a}");
+        assert!(b.contains(&empty) && b.contains("no steady value"), "{b}");
     }
 }

@@ -1,0 +1,266 @@
+//! `soilbin discover`: the catalog's runs through the one conversion, the soil of each state by
+//! the one rule (`soilbin_fit::soil`), the discovery (soilbin-discover), and its outputs
+//! (discovery.json, model.json, the SVG figures) written atomically after every path is checked.
+
+use crate::figures::discovery_figures;
+use crate::runs::{CatalogRuns, from_catalog};
+use crate::table::{Align, Table, sig};
+use crate::{Result, WorkflowError, load_catalog, output, to_json};
+use soilbin_discover::{Discovery, Gap, Options, Outcome, StateModels, Tick};
+use soilbin_fit::{StateSoil, soils_of};
+use soilbin_model::{Model, ModelFile, Soil, Stress};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// What `soilbin discover` runs on.
+#[derive(Debug, Clone)]
+pub struct DiscoverSettings {
+    pub catalog: PathBuf,
+    /// Batches to use (empty: all).
+    pub batches: Vec<String>,
+    /// Seed of the cross-validation folds.
+    pub seed: u64,
+    /// Output folder (created if missing).
+    pub out: PathBuf,
+}
+
+/// A discovery and what it ran on.
+#[derive(Debug, Clone)]
+pub struct DiscoverRun {
+    pub outcome: Outcome,
+    pub runs: CatalogRuns,
+    /// The soil of each state, with where it came from.
+    pub soils: Vec<StateSoil>,
+    /// Warnings of the soil rule.
+    pub warnings: Vec<String>,
+    /// Batch names.
+    pub batches: Vec<String>,
+    pub seed: u64,
+    /// Files written.
+    pub written: Vec<PathBuf>,
+}
+
+/// The outputs whose names do not depend on the discovery.
+const FIXED_OUTPUTS: [&str; 3] = ["discovery.json", "model.json", "discovery-gap.svg"];
+
+/// Checks the output folder before the slow part.
+pub fn check(s: &DiscoverSettings) -> Result<()> {
+    output::refuse_inside("--out", &s.out, "--catalog", &s.catalog)?;
+    output::check_output_folder("--out", &s.out, &FIXED_OUTPUTS)?;
+    Ok(())
+}
+
+/// `soilbin discover`: check, load, discover, write. `progress` is called as fits finish.
+pub fn run(s: &DiscoverSettings, progress: &(dyn Fn(Tick) + Sync)) -> Result<DiscoverRun> {
+    let (_reader, data) = load_catalog(&s.catalog, &s.batches)?;
+    if data.trials.is_empty() {
+        return Err(WorkflowError::NoRuns {
+            catalog: s.catalog.clone(),
+            what: "no trials".into(),
+            batches: s.batches.clone(),
+        });
+    }
+    check(s)?;
+    let runs = from_catalog(&data);
+    let mut warnings = Vec::new();
+    let soils = soils_of(&runs.input, &mut warnings)?;
+    let mut models = BTreeMap::new();
+    for so in &soils {
+        let soil = Soil::new(so.params).map_err(|source| WorkflowError::Model {
+            what: format!("soil state '{}': soil parameters {:?}", so.state, so.params),
+            source,
+        })?;
+        models.insert(so.state, Model::classical(soil, Stress::classical()));
+    }
+    let opts = Options {
+        seed: s.seed,
+        ..Options::default()
+    };
+    let outcome =
+        soilbin_discover::discover(&runs.input.runs, &StateModels(models), &opts, progress)?;
+    let mut run = DiscoverRun {
+        outcome,
+        runs,
+        soils,
+        warnings,
+        batches: data.batches.iter().map(|b| b.name.clone()).collect(),
+        seed: s.seed,
+        written: Vec::new(),
+    };
+    run.written = write_outputs(&s.out, &run)?;
+    Ok(run)
+}
+
+/// The final model as a model file, described.
+pub fn model_file(run: &DiscoverRun) -> Result<ModelFile> {
+    let d = &run.outcome.report;
+    let mut file = ModelFile::from_models(run.outcome.final_models.0.iter().map(|(s, m)| (*s, m)))
+        .ok_or_else(|| WorkflowError::NoRuns {
+            catalog: PathBuf::from("."),
+            what: "the final model has no soil state".into(),
+            batches: run.batches.clone(),
+        })?;
+    file.description = Some(format!(
+        "soilbin discover on {}: classical model{} refitted on all {} runs (seed {})",
+        run.batches.join(", "),
+        if d.named_effects.is_empty() {
+            String::new()
+        } else {
+            format!(" + {}", d.named_effects.join(" + "))
+        },
+        d.runs,
+        run.seed
+    ));
+    Ok(file)
+}
+
+/// Renders every output, checks every path (the per-step figures' names are known only now),
+/// then writes each through the one atomic write.
+fn write_outputs(out: &Path, run: &DiscoverRun) -> Result<Vec<PathBuf>> {
+    let d = &run.outcome.report;
+    let mut outputs: Vec<(PathBuf, String)> = Vec::new();
+    outputs.push((out.join("discovery.json"), to_json("discovery.json", d)?));
+    outputs.push((
+        out.join("model.json"),
+        to_json("model.json", &model_file(run)?)?,
+    ));
+    let input = soilbin_report::ReportInput {
+        discovery: Some(discovery_figures(d, &run.runs.input.runs)),
+        ..Default::default()
+    };
+    let figures = soilbin_report::figures(&input)?;
+    for f in figures
+        .iter()
+        .filter(|f| f.section == soilbin_report::Section::Discovery)
+    {
+        outputs.push((out.join(format!("{}.svg", f.id)), f.svg.clone()));
+    }
+    std::fs::create_dir_all(out).map_err(|e| output::OutputError::Refused {
+        flag: "--out".into(),
+        path: out.to_path_buf(),
+        why: format!(": cannot create the folder: {e}"),
+    })?;
+    for (path, _) in &outputs {
+        output::check_output("--out", path)?;
+    }
+    let mut written = Vec::new();
+    for (path, text) in outputs {
+        output::write_bytes(&path, text.as_bytes())?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+fn gap_text(g: &Gap) -> String {
+    let q = |v: Option<f64>| v.map_or_else(|| "not measured".to_string(), |v| format!("{v:.3}"));
+    format!(
+        "{:.3} (sinkage {}, drawbar {}, torque {})",
+        g.combined,
+        q(g.sinkage),
+        q(g.drawbar),
+        q(g.torque)
+    )
+}
+
+/// What `soilbin discover` prints.
+pub fn summary(run: &DiscoverRun) -> String {
+    let d: &Discovery = &run.outcome.report;
+    let mut out = format!(
+        "discover: {} runs of {} ({} conditions, {} folds, seed {})\n",
+        d.runs,
+        run.batches.join(", "),
+        d.conditions,
+        d.folds,
+        run.seed
+    );
+    for so in &run.soils {
+        out.push_str(&format!("  soil {}: {}\n", so.state, so.describe()));
+    }
+    for w in &run.warnings {
+        out.push_str(&format!("  warning: {w}\n"));
+    }
+    if !run.runs.skipped.is_empty() {
+        out.push_str(&format!(
+            "  skipped {} runs: {}\n",
+            run.runs.skipped.len(),
+            run.runs
+                .skipped
+                .iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>()
+                .join("; ")
+        ));
+    }
+    out.push_str(&format!(
+        "baseline (classical, a0 and a1 calibrated): held-out gap {}\n",
+        gap_text(&d.baseline.gap)
+    ));
+    for w in d.baseline.where_statements.iter().take(5) {
+        out.push_str(&format!("  where: {}\n", w.text));
+    }
+    for st in &d.steps {
+        let e = &st.evidence;
+        out.push_str(&format!(
+            "+ {}: held-out gap {:.3} -> {:.3} (-{:.0} %, {:.1} standard errors, dAICc {:.1})\n",
+            st.effect,
+            e.gap_before.combined,
+            e.gap_after.combined,
+            100.0 * e.relative_drop,
+            e.drop_in_se,
+            e.delta_aicc
+        ));
+        if let Some(w) = &st.where_statement {
+            out.push_str(&format!(
+                "  exposed by {}: {}\n",
+                w.covariate.label(),
+                w.text
+            ));
+        }
+    }
+    for p in &d.confounded {
+        out.push_str(&format!(
+            "confounded: {} and {} (|cos| = {:.3}): {}\n",
+            p.a, p.b, p.cos, p.decision
+        ));
+    }
+    out.push_str(&format!(
+        "final [{}]: held-out gap {}\n",
+        d.named_effects.join(", "),
+        gap_text(&d.final_stage.gap)
+    ));
+    let mut t = Table::new(&[
+        ("coefficient", Align::Left),
+        ("value", Align::Right),
+        ("ci95", Align::Left),
+        ("note", Align::Left),
+    ]);
+    for c in &d.final_stage.coefficients {
+        t.row(vec![
+            c.name.clone(),
+            sig(c.value, 4),
+            c.ci95.map_or_else(
+                || "-".into(),
+                |[lo, hi]| format!("[{}, {}]", sig(lo, 4), sig(hi, 4)),
+            ),
+            if c.at_bound {
+                "AT BOUND".into()
+            } else if !c.identifiable {
+                "NOT IDENTIFIABLE".into()
+            } else {
+                String::new()
+            },
+        ]);
+    }
+    out.push_str("final model's coefficients (fit on all runs, the values in model.json):\n");
+    out.push_str(&t.render());
+    if d.unexplained.is_empty() {
+        out.push_str("unexplained: no structure left above the thresholds\n");
+    }
+    for u in &d.unexplained {
+        out.push_str(&format!("unexplained: {}\n", u.text));
+    }
+    for p in &run.written {
+        out.push_str(&format!("wrote {}\n", p.display()));
+    }
+    out
+}

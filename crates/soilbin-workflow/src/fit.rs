@@ -1,0 +1,237 @@
+//! `soilbin fit`: the catalog's runs through the one conversion, `soilbin_fit::fit_all`, the
+//! fit file written atomically, and what the command prints.
+
+use crate::runs::{CatalogRuns, from_catalog};
+use crate::table::{Align, Table, pct, sig, stats_cells, stats_columns};
+use crate::{Result, WorkflowError, load_catalog, output, to_json};
+use soilbin_fit::pipeline::{FitOptions, FitOutcome, fit_all};
+use soilbin_ingest::catalog::CatalogData;
+use soilbin_model::ModelFile;
+use soilbin_model::fit_record::FitRecord;
+use std::path::{Path, PathBuf};
+
+/// What `soilbin fit` runs on.
+#[derive(Debug, Clone)]
+pub struct FitSettings {
+    /// Catalog folder (only read).
+    pub catalog: PathBuf,
+    /// Batches to use (empty: all).
+    pub batches: Vec<String>,
+    /// The fit's options.
+    pub options: FitOptions,
+    /// Fit file to write.
+    pub out: PathBuf,
+}
+
+/// A fit and what it ran on.
+#[derive(Debug, Clone)]
+pub struct FitRun {
+    pub outcome: FitOutcome,
+    pub runs: CatalogRuns,
+}
+
+impl FitRun {
+    /// The fit file (a model file with corrections and the fit record).
+    pub fn model_file(&self) -> &ModelFile {
+        &self.outcome.model_file
+    }
+}
+
+/// The options `soilbin fit` uses by default, with this soilbin's version in the record.
+pub fn default_options() -> FitOptions {
+    FitOptions {
+        version: Some(crate::VERSION.to_string()),
+        ..FitOptions::default()
+    }
+}
+
+/// Checks the output before the slow part: a bad --out must not cost the user the fit's time.
+pub fn check(s: &FitSettings) -> Result<()> {
+    output::check_output("--out", &s.out)?;
+    output::refuse_inside("--out", &s.out, "--catalog", &s.catalog)?;
+    Ok(())
+}
+
+/// Fit loaded catalog data (the one conversion, then `fit_all`); the fitted model file is
+/// checked to build.
+pub fn fit_data(
+    catalog: &Path,
+    batches: &[String],
+    data: &CatalogData,
+    options: &FitOptions,
+) -> Result<FitRun> {
+    let runs = from_catalog(data);
+    if runs.input.runs.is_empty() {
+        return Err(WorkflowError::NoRuns {
+            catalog: catalog.to_path_buf(),
+            what: "no trial with a measured slip and speed".into(),
+            batches: batches.to_vec(),
+        });
+    }
+    let outcome = fit_all(&runs.input, options)?;
+    outcome
+        .model_file
+        .build()
+        .map_err(|source| WorkflowError::Spec {
+            what: "the fitted model file does not validate".into(),
+            source,
+        })?;
+    Ok(FitRun { outcome, runs })
+}
+
+/// `soilbin fit`: check, load, fit, write the fit file.
+pub fn run(s: &FitSettings) -> Result<FitRun> {
+    check(s)?;
+    let (_reader, data) = load_catalog(&s.catalog, &s.batches)?;
+    let run = fit_data(&s.catalog, &s.batches, &data, &s.options)?;
+    write_fit(&s.out, run.model_file())?;
+    Ok(run)
+}
+
+/// Write a fit file atomically.
+pub fn write_fit(out: &Path, file: &ModelFile) -> Result<()> {
+    let text = to_json("the fit", file)?;
+    output::write_bytes(out, text.as_bytes())?;
+    Ok(())
+}
+
+/// The error table of a fit record as text (the one table `fit` prints and the report shows).
+pub fn error_table_text(rec: &FitRecord) -> String {
+    let mut t = Table::new(&[
+        ("wheel", Align::Left),
+        ("state", Align::Left),
+        ("quantity", Align::Left),
+        ("runs", Align::Right),
+        ("classical", Align::Right),
+        ("model", Align::Right),
+        ("corrected", Align::Right),
+    ]);
+    let cell = |m: Option<f64>, w: Option<f64>| match (m, w) {
+        (Some(_), Some(_)) => format!("{} / {}", pct(m), pct(w)),
+        _ => "-".to_string(),
+    };
+    for r in &rec.error_tables {
+        t.row(vec![
+            r.wheel.clone(),
+            r.soil_state.to_string(),
+            r.quantity.to_string(),
+            r.runs.to_string(),
+            cell(Some(r.classical_mean), Some(r.classical_worst)),
+            cell(r.model_mean, r.model_worst),
+            cell(r.corrected_mean, r.corrected_worst),
+        ]);
+    }
+    t.render()
+}
+
+/// What `soilbin fit` prints: the inputs, where each soil state's parameters come from, what
+/// "classical" is, every problem's statistics and estimates, the error table, the sensitivity
+/// to soil-test error, the runs left out and the warnings.
+pub fn summary(run: &FitRun) -> String {
+    let file = run.model_file();
+    let input = &run.runs.input;
+    let Some(rec) = file.fit.as_ref() else {
+        return String::new();
+    };
+    let mut out = format!(
+        "fit of {} runs, {} plate and {} shear tests from {}; effects: {}\n",
+        input.runs.len(),
+        input.plate_tests.len(),
+        input.shear_tests.len(),
+        rec.batches.join(", "),
+        if rec.effects.is_empty() {
+            "none".to_string()
+        } else {
+            rec.effects.join(", ")
+        }
+    );
+    for so in &rec.soils {
+        out.push_str(&format!(
+            "soil state {}: parameters {}: {}\n",
+            so.soil_state, so.source, so.description
+        ));
+    }
+    if let Some(c) = &rec.classical {
+        out.push_str(&format!("{}\n", c.description));
+    }
+    let mut stats = Table::new(&stats_columns());
+    for p in &rec.problems {
+        stats.row(stats_cells(&p.problem, &p.stats));
+    }
+    out.push_str("\nproblems:\n");
+    out.push_str(&stats.render());
+    for p in &rec.problems {
+        out.push_str(&format!(
+            "\n[{}]{}\n",
+            p.problem,
+            if p.left_out > 0 {
+                format!(" ({} points left out)", p.left_out)
+            } else {
+                String::new()
+            }
+        ));
+        let mut t = Table::new(&[
+            ("parameter", Align::Left),
+            ("value", Align::Right),
+            ("std_err", Align::Right),
+            ("ci95", Align::Left),
+            ("note", Align::Left),
+        ]);
+        for e in &p.estimates {
+            let mut note = Vec::new();
+            if let Some([lo, hi]) = e.bootstrap_ci95 {
+                note.push(format!("bootstrap [{}, {}]", sig(lo, 4), sig(hi, 4)));
+            }
+            if let Some(g) = e.given {
+                note.push(format!("given {}", sig(g, 4)));
+            }
+            if e.at_bound {
+                note.push("AT BOUND".into());
+            } else if !e.identifiable {
+                note.push("NOT IDENTIFIABLE".into());
+            }
+            t.row(vec![
+                e.name.clone(),
+                sig(e.value, 6),
+                e.std_err.map_or_else(|| "-".into(), |v| sig(v, 3)),
+                e.ci95.map_or_else(
+                    || "-".into(),
+                    |[lo, hi]| format!("[{}, {}]", sig(lo, 4), sig(hi, 4)),
+                ),
+                note.join("; "),
+            ]);
+        }
+        out.push_str(&t.render());
+    }
+    out.push_str(
+        "\nerror table: mean / worst relative error (|pred - meas| / |meas|; drawbar pull and rolling resistance relative to the load where |meas| < 5 % of the load)\n",
+    );
+    out.push_str(&error_table_text(rec));
+    if !rec.sensitivity.is_empty() {
+        out.push_str("\nsensitivity to soil-test error (kc, kphi, n; 90 % relative change):\n");
+        let mut t = Table::new(&[
+            ("state", Align::Left),
+            ("quantity", Align::Left),
+            ("mean", Align::Right),
+            ("worst", Align::Right),
+            ("dominant", Align::Left),
+        ]);
+        for x in &rec.sensitivity {
+            t.row(vec![
+                x.soil_state.to_string(),
+                x.quantity.to_string(),
+                pct(Some(x.rel_error_90)),
+                pct(Some(x.worst_rel_error_90)),
+                x.dominant.clone(),
+            ]);
+        }
+        out.push_str(&t.render());
+    }
+    for s in &run.runs.skipped {
+        out.push_str(&format!("warning: {s}\n"));
+    }
+    for w in &rec.warnings {
+        out.push_str(&format!("warning: {w}\n"));
+    }
+    out
+}

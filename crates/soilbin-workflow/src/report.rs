@@ -1,0 +1,796 @@
+//! `soilbin report`: the report's input from the catalog, the fit file and discovery.json, read
+//! through their Rust types; every prediction from `soilbin_model`'s one solver; "classical" the
+//! one definition (`soilbin_fit::classical`, calibrated on the report's runs); the error table
+//! the fit's one rule (`soilbin_fit::tables::error_table`), so for the same runs it equals the
+//! fit file's; the discovery figures the one conversion ([`crate::figures`]).
+
+use crate::figures::discovery_figures;
+use crate::model_file::{read_discovery, read_model};
+use crate::runs::{CatalogRuns, from_catalog};
+use crate::{Result, WorkflowError, load_catalog, output};
+use soilbin_discover::Discovery;
+use soilbin_fit::tables::{self, Quad};
+use soilbin_fit::{Classical, RunData, StateModels, classical, predict_runs};
+use soilbin_ingest::TrialSummary;
+use soilbin_ingest::catalog::{CatalogData, CatalogReader};
+use soilbin_model::fit_record::{FitRecord, SolverStatus};
+use soilbin_model::{
+    Corrections, Job, Model, ModelFile, ModelSet, OperatingPoint, Prediction, ShapeKind, SoilState,
+    Solve, Wheel, solve_batch, tractive_efficiency,
+};
+use soilbin_report::{
+    BatchProvenance, ClassicalInfo, CoefficientRow, ErrorRow, FileRow, FitStatus, FitSummary,
+    ModelKind, Quantities, Report, ReportInput, RunRow, SensitivityRow, SlipCurve, StressProfile,
+    StressStudy, StressVariation, TimeSeries, WheelRow,
+};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// What `soilbin report` runs on.
+#[derive(Debug, Clone)]
+pub struct ReportSettings {
+    pub catalog: PathBuf,
+    /// Batches to use (empty: all).
+    pub batches: Vec<String>,
+    /// A fit file; without it the report fits first, as `soilbin fit` with its defaults.
+    pub fit: Option<PathBuf>,
+    /// A discovery folder holding discovery.json.
+    pub discovery: Option<PathBuf>,
+    /// Output folder.
+    pub out: PathBuf,
+}
+
+/// The fitted model file a report shows and where it came from.
+#[derive(Debug, Clone)]
+pub struct FitSource {
+    pub file: ModelFile,
+    pub models: ModelSet,
+    /// In words, e.g. "the fitted model fit.json".
+    pub from: String,
+}
+
+/// What a report is made from, resolved and validated.
+#[derive(Debug)]
+pub struct Sources {
+    /// The catalog folder.
+    pub catalog: PathBuf,
+    pub reader: CatalogReader,
+    pub data: CatalogData,
+    pub runs: CatalogRuns,
+    pub fit: Option<FitSource>,
+    pub discovery: Option<Discovery>,
+    pub notes: Vec<String>,
+}
+
+/// Checks before anything slow: writing inside the catalog could replace its files.
+pub fn check(s: &ReportSettings) -> Result<()> {
+    output::refuse_inside("--out", &s.out, "--catalog", &s.catalog)?;
+    Ok(())
+}
+
+/// Read every input; without `--fit`, fit as `soilbin fit` does with its defaults.
+pub fn resolve(s: &ReportSettings) -> Result<Sources> {
+    check(s)?;
+    let (reader, data) = load_catalog(&s.catalog, &s.batches)?;
+    if data.trials.is_empty() {
+        return Err(WorkflowError::NoRuns {
+            catalog: s.catalog.clone(),
+            what: "no runs".into(),
+            batches: s.batches.clone(),
+        });
+    }
+    let mut notes = Vec::new();
+    let fit = match &s.fit {
+        Some(p) => {
+            let (file, models) = read_model(p)?;
+            Some(FitSource {
+                file,
+                models,
+                from: format!("the fitted model {}", p.display()),
+            })
+        }
+        None => {
+            let run = crate::fit::fit_data(
+                &s.catalog,
+                &s.batches,
+                &data,
+                &crate::fit::default_options(),
+            )?;
+            let file = run.outcome.model_file;
+            let models = file.build().map_err(|source| WorkflowError::Spec {
+                what: "the fitted model file".into(),
+                source,
+            })?;
+            Some(FitSource {
+                file,
+                models,
+                from: "a fit made for this report (as `soilbin fit` with its defaults)".into(),
+            })
+        }
+    };
+    let discovery = match &s.discovery {
+        Some(dir) => Some(read_discovery(&dir.join("discovery.json"))?),
+        None => {
+            notes.push("No --discovery given: the discovery section is left out.".to_string());
+            None
+        }
+    };
+    let runs = from_catalog(&data);
+    Ok(Sources {
+        catalog: s.catalog.clone(),
+        reader,
+        data,
+        runs,
+        fit,
+        discovery,
+        notes,
+    })
+}
+
+/// `soilbin report`: resolve, build, render, write.
+pub fn run(s: &ReportSettings) -> Result<Report> {
+    let sources = resolve(s)?;
+    let input = build_input(&sources, &title_of(&sources.data))?;
+    let report = soilbin_report::render(&input)?;
+    write_report(&s.out, &report)?;
+    Ok(report)
+}
+
+/// "soilbin report: <batches>".
+pub fn title_of(data: &CatalogData) -> String {
+    let names: Vec<&str> = data.batches.iter().map(|b| b.name.as_str()).collect();
+    format!("soilbin report: {}", names.join(", "))
+}
+
+/// What `soilbin report` prints.
+pub fn summary(out: &Path, report: &Report, elapsed: std::time::Duration) -> String {
+    let mut s = format!(
+        "report: {} runs, {} figures, {} pages in {:.1} s -> {}\n",
+        report.summary.runs,
+        report.figures.len(),
+        report.summary.pages,
+        elapsed.as_secs_f64(),
+        out.join("report.pdf").display()
+    );
+    for n in &report.summary.notes {
+        s.push_str(&format!("  note: {n}\n"));
+    }
+    s
+}
+
+fn quantities(p: &Prediction) -> Quantities {
+    Quantities {
+        sinkage_m: Some(p.sinkage_m),
+        drawbar_n: Some(p.drawbar_n),
+        torque_nm: Some(p.torque_nm),
+        rolling_resistance_n: Some(p.rolling_resistance_n),
+        efficiency: p.efficiency,
+    }
+}
+
+fn corrected_quantities(
+    c: &Corrections,
+    state: SoilState,
+    wheel: &Wheel,
+    point: &OperatingPoint,
+    p: &Prediction,
+) -> Quantities {
+    let k = c.apply(state, wheel, point, p);
+    Quantities {
+        sinkage_m: Some(k.sinkage_m),
+        drawbar_n: Some(k.drawbar_n),
+        torque_nm: Some(k.torque_nm),
+        rolling_resistance_n: Some(k.rolling_resistance_n),
+        efficiency: tractive_efficiency(k.drawbar_n, k.torque_nm, wheel.radius_m(), point.slip()),
+    }
+}
+
+/// The fit file's models as the fit crate's per-state models.
+fn state_models(set: &ModelSet) -> StateModels {
+    StateModels(
+        set.states()
+            .filter_map(|s| set.get(s).map(|m| (s, m.clone())))
+            .collect(),
+    )
+}
+
+/// The report's status of a fit record's status (the same variants).
+fn status(s: SolverStatus) -> FitStatus {
+    match s {
+        SolverStatus::Converged => FitStatus::Converged,
+        SolverStatus::IterationLimit => FitStatus::IterationLimit,
+        SolverStatus::StepFailed => FitStatus::StepFailed,
+        SolverStatus::Solved => FitStatus::Solved,
+        SolverStatus::AlmostSolved => FitStatus::AlmostSolved,
+        SolverStatus::PrimalInfeasible => FitStatus::PrimalInfeasible,
+        SolverStatus::DualInfeasible => FitStatus::DualInfeasible,
+        SolverStatus::MaxIterations => FitStatus::MaxIterations,
+        SolverStatus::NumericalError => FitStatus::NumericalError,
+    }
+}
+
+/// The error table rows for the report (the fit's one rule), quantities named in words.
+fn error_rows(rows: &[soilbin_model::fit_record::ErrorRow]) -> Vec<ErrorRow> {
+    rows.iter()
+        .map(|r| ErrorRow {
+            wheel: r.wheel.clone(),
+            soil_state: r.soil_state.to_string(),
+            quantity: r.quantity.label().to_string(),
+            runs: r.runs,
+            relative_to_load: r.relative_to_load,
+            classical_mean: Some(r.classical_mean).filter(|v| v.is_finite()),
+            classical_worst: Some(r.classical_worst).filter(|v| v.is_finite()),
+            model_mean: r.model_mean,
+            model_worst: r.model_worst,
+            corrected_mean: r.corrected_mean,
+            corrected_worst: r.corrected_worst,
+        })
+        .collect()
+}
+
+/// Fill the report's input from the sources. Every prediction comes from `Model::solve`.
+pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
+    let data = &s.data;
+    let runs = &s.runs.input.runs;
+    let mut notes = s.notes.clone();
+    for k in &s.runs.skipped {
+        notes.push(format!("Run {k}."));
+    }
+    let mut warnings = Vec::new();
+    let classical: Classical = classical(&s.runs.input, &mut warnings)?;
+    notes.extend(warnings.iter().map(|w| format!("Classical model: {w}.")));
+    let classical_solves = predict_runs(runs, classical.models());
+    let fitted = s.fit.as_ref().map(|f| state_models(&f.models));
+    let model_solves: Option<Vec<Solve>> = fitted.as_ref().map(|m| predict_runs(runs, m));
+    let corrections = s.fit.as_ref().and_then(|f| f.models.corrections().cloned());
+    let corrected_quads: Option<Vec<Option<Quad>>> = match (&model_solves, &corrections) {
+        (Some(m), Some(c)) => Some(tables::corrected(runs, m, c)),
+        _ => None,
+    };
+    let has_effects = s
+        .fit
+        .as_ref()
+        .is_some_and(|f| f.file.fit.as_ref().is_some_and(|r| !r.effects.is_empty()));
+    let error_table = error_rows(&tables::error_table(
+        runs,
+        &classical_solves,
+        model_solves.as_deref().filter(|_| has_effects),
+        corrected_quads.as_deref(),
+    ));
+
+    let mut wheels: Vec<WheelRow> = Vec::new();
+    for t in &data.trials {
+        if !wheels.iter().any(|w| w.id == t.wheel) {
+            wheels.push(WheelRow {
+                id: t.wheel.clone(),
+                shape: t.shape.as_str().to_string(),
+                radius_m: t.radius_m,
+                width_m: t.width_m,
+                lug_count: t.lug_count,
+                lug_height_m: t.lug_height_m,
+            });
+        }
+    }
+    // Smooth before lugged, cylinders before drums: SC, LC, SD, LD.
+    wheels.sort_by_key(|w| (w.shape != "cylinder", w.lug_count > 0, w.id.clone()));
+
+    let mut rows = Vec::with_capacity(runs.len());
+    for (i, r) in runs.iter().enumerate() {
+        let Some(t) = s.runs.trial(data, i) else {
+            continue;
+        };
+        let corrected = match (&model_solves, &corrections) {
+            (Some(m), Some(c)) => m[i]
+                .converged()
+                .map(|p| corrected_quantities(c, r.state, &r.wheel, &r.point, p)),
+            (Some(m), None) => m[i].converged().map(quantities),
+            _ => None,
+        };
+        rows.push(RunRow {
+            trial_id: t.trial_id.clone(),
+            batch: t.batch.clone(),
+            condition: r.condition.clone(),
+            wheel: r.wheel_id.clone(),
+            soil_state: r.state.as_str().to_string(),
+            load_n: r.point.load_n(),
+            slip: r.point.slip(),
+            speed_m_s: r.point.speed_m_s(),
+            measured: Quantities {
+                sinkage_m: t.sinkage_m,
+                drawbar_n: t.drawbar_n,
+                torque_nm: t.torque_nm,
+                rolling_resistance_n: t.rolling_resistance_n,
+                efficiency: t.efficiency,
+            },
+            measured_std: Quantities {
+                sinkage_m: t.sinkage_std_m,
+                drawbar_n: t.drawbar_std_n,
+                torque_nm: t.torque_std_nm,
+                rolling_resistance_n: None,
+                efficiency: None,
+            },
+            classical: classical_solves[i].converged().map(quantities),
+            corrected,
+        });
+    }
+
+    let curves = slip_curves(
+        runs,
+        &classical.models().0,
+        fitted.as_ref().map(|m| &m.0),
+        corrections.as_ref(),
+    );
+    let info = ClassicalInfo {
+        a0: classical.a0(),
+        a1: classical.a1(),
+        runs: classical.runs,
+        description: classical.describe(),
+    };
+    let (stress, sensitivity, sensitivity_point) =
+        stress_and_sensitivity(runs, &classical.models().0, &info, &mut notes);
+    let time_series = lug_time_series(&s.catalog, &s.reader, data)?;
+    if time_series.is_none() {
+        notes.push(
+            "No logged lugged run with a steady window: the time-series figure is left out.".into(),
+        );
+    }
+    let batches = data
+        .batches
+        .iter()
+        .map(|b| {
+            let trials: Vec<&TrialSummary> =
+                data.trials.iter().filter(|t| t.batch == b.name).collect();
+            BatchProvenance {
+                name: b.name.clone(),
+                source_dir: display_dir(&b.source_dir),
+                soil: b.soil.clone(),
+                files: b
+                    .files
+                    .iter()
+                    .map(|f| FileRow {
+                        path: f.path.clone(),
+                        size_bytes: f.size_bytes,
+                        sha256: f.sha256.clone(),
+                    })
+                    .collect(),
+                trials: trials.len() as u64,
+                dropped_rows: trials.iter().map(|t| t.dropped_rows).sum(),
+                spikes_removed: trials.iter().map(|t| t.spikes_removed).sum(),
+            }
+        })
+        .collect();
+    let (mut coefficients, mut fits) = match s.fit.as_ref().and_then(|f| f.file.fit.as_ref()) {
+        Some(rec) => fit_tables(rec),
+        None => (Vec::new(), Vec::new()),
+    };
+    let discovery = s.discovery.as_ref().map(|d| {
+        let group = "discovered model".to_string();
+        coefficients.extend(d.final_stage.coefficients.iter().map(|c| CoefficientRow {
+            group: group.clone(),
+            name: c.name.clone(),
+            value: c.value,
+            std_err: c.std_err,
+            ci95: c.ci95.map(|[a, b]| (a, b)),
+            at_bound: c.at_bound,
+            identifiable: c.identifiable,
+        }));
+        let f = &d.final_stage.fit;
+        fits.push(FitSummary {
+            group,
+            points: f.points,
+            parameters: f.parameters,
+            reduced_chi2: f.reduced_chi2,
+            aicc: f.aicc,
+            bic: f.bic,
+            r2: f.r2,
+            status: status(f.status),
+        });
+        discovery_figures(d, runs)
+    });
+    if let Some(rec) = s.fit.as_ref().and_then(|f| f.file.fit.as_ref()) {
+        notes.extend(rec.warnings.iter().map(|w| format!("Fit: {w}")));
+    }
+    if let Some(f) = &s.fit {
+        notes.push(format!("Corrected predictions: {}.", f.from));
+    }
+    Ok(ReportInput {
+        title: title.to_string(),
+        notes,
+        soilbin_version: crate::VERSION.to_string(),
+        classical: info,
+        wheels,
+        batches,
+        runs: rows,
+        error_table,
+        curves,
+        stress,
+        sensitivity,
+        sensitivity_point,
+        time_series,
+        coefficients,
+        fits,
+        discovery,
+    })
+}
+
+/// The fit record's problems as the report's tables: statistics per problem, every estimate
+/// with its interval.
+fn fit_tables(rec: &FitRecord) -> (Vec<CoefficientRow>, Vec<FitSummary>) {
+    let mut coefficients = Vec::new();
+    let mut fits = Vec::new();
+    for p in &rec.problems {
+        fits.push(FitSummary {
+            group: p.problem.clone(),
+            points: p.stats.points,
+            parameters: p.stats.parameters,
+            reduced_chi2: p.stats.reduced_chi2.unwrap_or(f64::NAN),
+            aicc: p.stats.aicc.unwrap_or(f64::NAN),
+            bic: p.stats.bic.unwrap_or(f64::NAN),
+            r2: p.stats.r2.unwrap_or(f64::NAN),
+            status: status(p.stats.status),
+        });
+        for e in &p.estimates {
+            coefficients.push(CoefficientRow {
+                group: p.problem.clone(),
+                name: e.name.clone(),
+                value: e.value,
+                std_err: e.std_err,
+                ci95: e.bootstrap_ci95.or(e.ci95).map(|[a, b]| (a, b)),
+                at_bound: e.at_bound,
+                identifiable: e.identifiable,
+            });
+        }
+    }
+    (coefficients, fits)
+}
+
+/// A batch's source folder as shown: relative to the working directory when under it, so the
+/// committed example does not carry the machine's paths.
+fn display_dir(dir: &str) -> String {
+    let p = Path::new(dir);
+    std::env::current_dir()
+        .ok()
+        .and_then(|cwd| p.strip_prefix(&cwd).ok().map(|r| r.display().to_string()))
+        .unwrap_or_else(|| dir.to_string())
+}
+
+const CURVE_SLIPS: usize = 28;
+
+fn slip_curves(
+    runs: &[RunData],
+    classical: &BTreeMap<SoilState, Model>,
+    fitted: Option<&BTreeMap<SoilState, Model>>,
+    corrections: Option<&Corrections>,
+) -> Vec<SlipCurve> {
+    // One curve per wheel × state × load, at the median measured speed of those runs.
+    let mut groups: BTreeMap<(String, SoilState, i64), Vec<&RunData>> = BTreeMap::new();
+    for r in runs {
+        groups
+            .entry((r.wheel_id.clone(), r.state, r.point.load_n().round() as i64))
+            .or_default()
+            .push(r);
+    }
+    let slips: Vec<f64> = (0..CURVE_SLIPS)
+        .map(|i| 0.02 + 0.68 * i as f64 / (CURVE_SLIPS - 1) as f64)
+        .collect();
+    let mut specs = Vec::new();
+    for ((wheel, state, _), rs) in &groups {
+        let mut speeds: Vec<f64> = rs.iter().map(|r| r.point.speed_m_s()).collect();
+        speeds.sort_by(f64::total_cmp);
+        let speed = speeds[speeds.len() / 2];
+        let r0 = rs[0];
+        for kind in [ModelKind::Classical, ModelKind::Corrected] {
+            let model = match kind {
+                ModelKind::Classical => classical.get(state),
+                ModelKind::Corrected => fitted.and_then(|m| m.get(state)),
+            };
+            if let Some(model) = model {
+                specs.push((wheel.clone(), r0, speed, kind, model));
+            }
+        }
+    }
+    let mut jobs = Vec::new();
+    let mut points = Vec::new();
+    for (_, r0, speed, _, model) in &specs {
+        for &s in &slips {
+            let point = OperatingPoint::new(r0.point.load_n(), s, *speed).ok();
+            points.push(point);
+            if let Some(point) = point {
+                jobs.push(Job {
+                    model,
+                    wheel: r0.wheel,
+                    point,
+                });
+            }
+        }
+    }
+    let mut solves = solve_batch(&jobs).into_iter();
+    let solved: Vec<Option<Solve>> = points
+        .iter()
+        .map(|p| p.and_then(|_| solves.next()))
+        .collect();
+    specs
+        .iter()
+        .enumerate()
+        .map(|(k, (wheel, r0, speed, kind, _))| SlipCurve {
+            wheel: wheel.clone(),
+            soil_state: r0.state.as_str().to_string(),
+            load_n: r0.point.load_n(),
+            speed_m_s: *speed,
+            model: *kind,
+            slip: slips.clone(),
+            values: (0..slips.len())
+                .map(|i| {
+                    let at = k * slips.len() + i;
+                    let p = solved
+                        .get(at)
+                        .and_then(|s| s.as_ref()?.converged().copied());
+                    match (p, points.get(at).copied().flatten()) {
+                        (Some(p), Some(point)) => match (kind, corrections) {
+                            (ModelKind::Corrected, Some(c)) => {
+                                corrected_quantities(c, r0.state, &r0.wheel, &point, &p)
+                            }
+                            _ => quantities(&p),
+                        },
+                        _ => Quantities::default(),
+                    }
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+fn profile_of(
+    model: &Model,
+    wheel: &Wheel,
+    point: &OperatingPoint,
+    label: String,
+) -> Option<StressProfile> {
+    let p = *model.solve(wheel, point).converged()?;
+    let prof = model.profile(wheel, point, p.sinkage_m, 90);
+    Some(StressProfile {
+        label,
+        theta_rad: prof.theta_rad,
+        sigma_pa: prof.sigma_pa,
+        tau_pa: prof.tau_pa,
+        theta_m_rad: p.max_stress_angle_rad,
+        theta_v_rad: p.theta_v_rad,
+        theta_v_in_contact: p.theta_v_in_contact,
+        theta_1_rad: p.entry_angle_rad,
+        theta_2_rad: p.exit_angle_rad,
+    })
+}
+
+type StressParts = (Option<StressStudy>, Vec<SensitivityRow>, String);
+
+/// The stress-distribution study and the sensitivities, under a smooth cylinder of the data
+/// (or a 150 mm × 110 mm one) in natural soil (or the first state) at 60 N and slip 0.2, with
+/// the classical model (its a0, a1 calibrated on the runs, stated in the description).
+fn stress_and_sensitivity(
+    runs: &[RunData],
+    classical: &BTreeMap<SoilState, Model>,
+    info: &ClassicalInfo,
+    notes: &mut Vec<String>,
+) -> StressParts {
+    let state = if classical.contains_key(&SoilState::Natural) {
+        SoilState::Natural
+    } else if let Some(s) = classical.keys().next() {
+        *s
+    } else {
+        notes.push(
+            "No soil parameters in the catalog: no stress study and no sensitivities.".into(),
+        );
+        return (None, Vec::new(), String::new());
+    };
+    let Some(model) = classical.get(&state) else {
+        return (None, Vec::new(), String::new());
+    };
+    let smooth = runs
+        .iter()
+        .find(|r| r.wheel.shape() == ShapeKind::Cylinder && r.wheel.lugs().is_none())
+        .map(|r| (r.wheel_id.clone(), r.wheel));
+    let (wheel_id, wheel) = match smooth {
+        Some(w) => w,
+        None => match Wheel::cylinder(0.15, 0.11) {
+            Ok(w) => ("r = 150 mm, b = 110 mm".to_string(), w),
+            Err(_) => return (None, Vec::new(), String::new()),
+        },
+    };
+    let (load, slip, speed) = (60.0, 0.2, 0.01);
+    let Ok(point) = OperatingPoint::new(load, slip, speed) else {
+        return (None, Vec::new(), String::new());
+    };
+    let where_ = format!(
+        "wheel {wheel_id}, {} soil, classical model (a0 = {:.4}, a1 = {:.4} calibrated on {} runs), {load:.0} N, slip {slip}",
+        state.as_str(),
+        info.a0,
+        info.a1,
+        info.runs
+    );
+    let params = model.parameters();
+    let value = |name: &str| params.iter().find(|p| p.name == name).map(|p| p.value);
+    let mut variations = Vec::new();
+    let soil_study: [(&str, &str, f64, [f64; 3]); 4] = [
+        ("n", "n", 1.0, [0.8, 1.0, 1.2]),
+        ("kphi", "kphi (kN/m^(n+2))", 1e-3, [0.6, 1.0, 1.4]),
+        ("c", "c (kPa)", 1e-3, [0.0, 1.0, 2.0]),
+        ("phi_deg", "φ (deg)", 1.0, [0.85, 1.0, 1.15]),
+    ];
+    for (name, label, show, factors) in soil_study {
+        let Some(v0) = value(name) else { continue };
+        let profiles: Vec<StressProfile> = factors
+            .iter()
+            .filter_map(|f| {
+                let v = v0 * f;
+                let m = model.with_parameters(&[(name, v)]).ok()?;
+                profile_of(
+                    &m,
+                    &wheel,
+                    &point,
+                    format!(
+                        "{} = {}",
+                        label.split(' ').next().unwrap_or(label),
+                        short(v * show)
+                    ),
+                )
+            })
+            .collect();
+        variations.push(StressVariation {
+            parameter: label.to_string(),
+            profiles,
+        });
+    }
+    let radii: Vec<StressProfile> = [0.1, 0.15, 0.2]
+        .iter()
+        .filter_map(|&r| {
+            let w = Wheel::new(r, wheel.width_m(), ShapeKind::Cylinder, None, None).ok()?;
+            profile_of(model, &w, &point, format!("r = {:.0} mm", r * 1000.0))
+        })
+        .collect();
+    variations.insert(
+        2,
+        StressVariation {
+            parameter: "r (m)".into(),
+            profiles: radii,
+        },
+    );
+    let slips: Vec<StressProfile> = [0.1, 0.3, 0.6]
+        .iter()
+        .filter_map(|&s| {
+            let p = OperatingPoint::new(load, s, speed).ok()?;
+            profile_of(model, &wheel, &p, format!("s = {s}"))
+        })
+        .collect();
+    variations.push(StressVariation {
+        parameter: "slip (-)".into(),
+        profiles: slips,
+    });
+    let stress = profile_of(model, &wheel, &point, "base".into()).map(|base| StressStudy {
+        description: where_.clone(),
+        base,
+        variations,
+    });
+    if stress.is_none() {
+        notes.push(format!(
+            "The stress-study base case ({where_}) did not converge."
+        ));
+    }
+    let names = ["n", "kc", "kphi"];
+    let sensitivity = match model.sensitivities(&wheel, &point, &names) {
+        Ok(sens) => {
+            let b = sens.base;
+            names
+                .iter()
+                .enumerate()
+                .filter_map(|(i, name)| {
+                    let p = value(name)?;
+                    let dz = sens.d_sinkage_m.get(i)?;
+                    let ddp = sens.d_drawbar_n.get(i)?;
+                    let dt = sens.d_torque_nm.get(i)?;
+                    let drr = dt / wheel.radius_m() - ddp;
+                    Some(SensitivityRow {
+                        parameter: name.to_string(),
+                        sinkage_elasticity: dz * p / b.sinkage_m,
+                        rolling_resistance_elasticity: drr * p / b.rolling_resistance_n,
+                    })
+                })
+                .collect()
+        }
+        Err(e) => {
+            notes.push(format!("Sensitivities at {where_} failed: {e}"));
+            Vec::new()
+        }
+    };
+    (stress, sensitivity, where_)
+}
+
+fn short(v: f64) -> String {
+    let a = v.abs();
+    if a >= 100.0 {
+        format!("{v:.0}")
+    } else if a >= 10.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+/// A lugged run's samples: the logged lugged run with a steady window whose slip is nearest 0.2.
+fn lug_time_series(
+    catalog: &Path,
+    reader: &CatalogReader,
+    data: &CatalogData,
+) -> Result<Option<TimeSeries>> {
+    let pick = data
+        .trials
+        .iter()
+        .filter(|t| {
+            t.lug_count > 0
+                && t.samples > 0
+                && t.steady_start_s.is_some()
+                && t.steady_end_s.is_some()
+        })
+        .min_by(|a, b| {
+            let d = |t: &TrialSummary| {
+                (t.slip.unwrap_or(1.0) - 0.2).abs() + (t.load_n - 60.0).abs() / 1000.0
+            };
+            d(a).total_cmp(&d(b))
+        });
+    let Some(t) = pick else { return Ok(None) };
+    let samples = reader
+        .samples(std::slice::from_ref(&t.trial_id))
+        .map_err(|source| WorkflowError::Catalog {
+            action: "read the samples from",
+            path: catalog.to_path_buf(),
+            source: Box::new(source),
+        })?;
+    let Some(s) = samples.into_iter().next() else {
+        return Ok(None);
+    };
+    Ok(Some(TimeSeries {
+        trial_id: t.trial_id.clone(),
+        wheel: t.wheel.clone(),
+        lug_count: t.lug_count,
+        time_s: s.time_s,
+        sinkage_m: s.sinkage_m,
+        torque_nm: s.torque_nm,
+        drawbar_n: s.drawbar_n,
+        steady_start_s: t.steady_start_s,
+        steady_end_s: t.steady_end_s,
+    }))
+}
+
+/// Write the report folder: each file through the one atomic write; figures of an earlier
+/// report that this one does not have are removed.
+pub fn write_report(out: &Path, report: &Report) -> Result<()> {
+    let figures = out.join("figures");
+    std::fs::create_dir_all(&figures).map_err(|e| output::OutputError::Refused {
+        flag: "--out".into(),
+        path: figures.clone(),
+        why: format!(": cannot create the folder: {e}"),
+    })?;
+    for f in &report.figures {
+        output::write_bytes(&figures.join(format!("{}.svg", f.id)), f.svg.as_bytes())?;
+    }
+    let keep: Vec<String> = report
+        .figures
+        .iter()
+        .map(|f| format!("{}.svg", f.id))
+        .collect();
+    if let Ok(entries) = std::fs::read_dir(&figures) {
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.ends_with(".svg") && !keep.contains(&name) {
+                std::fs::remove_file(e.path()).map_err(|source| output::OutputError::Write {
+                    path: e.path(),
+                    source: Box::new(source),
+                })?;
+            }
+        }
+    }
+    output::write_bytes(&out.join("report.pdf"), &report.pdf)?;
+    output::write_bytes(&out.join("report.html"), report.html.as_bytes())?;
+    let summary = crate::to_json("summary.json", &report.summary)?;
+    output::write_bytes(&out.join("summary.json"), summary.as_bytes())?;
+    Ok(())
+}

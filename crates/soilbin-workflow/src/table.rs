@@ -1,0 +1,185 @@
+//! The printer for every table a command prints: named columns (with their unit in the name),
+//! left- or right-aligned, numbers to stated significant digits, absent values as `-`. `fit`,
+//! `report` and `discover` print their statistics through [`stats_columns`] and [`stats_cells`],
+//! so the same statistic has the same name everywhere.
+
+use soilbin_model::fit_record::StatsRecord;
+
+/// Alignment of a column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Align {
+    Left,
+    Right,
+}
+
+/// A text table.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Table {
+    columns: Vec<(String, Align)>,
+    rows: Vec<Vec<String>>,
+    /// Spaces before every line.
+    pub indent: usize,
+}
+
+impl Table {
+    /// A table with these columns (name, alignment).
+    pub fn new(columns: &[(&str, Align)]) -> Table {
+        Table {
+            columns: columns.iter().map(|(n, a)| (n.to_string(), *a)).collect(),
+            rows: Vec::new(),
+            indent: 2,
+        }
+    }
+
+    /// Append a row (missing cells are empty, extra cells are dropped).
+    pub fn row(&mut self, mut cells: Vec<String>) {
+        cells.resize(self.columns.len(), String::new());
+        self.rows.push(cells);
+    }
+
+    /// Rows so far.
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Whether the table has no rows.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// The table as text: a header line and one line per row, columns two spaces apart, lines
+    /// without trailing spaces, each ending in a newline.
+    pub fn render(&self) -> String {
+        let mut width: Vec<usize> = self.columns.iter().map(|c| c.0.chars().count()).collect();
+        for r in &self.rows {
+            for (w, c) in width.iter_mut().zip(r) {
+                *w = (*w).max(c.chars().count());
+            }
+        }
+        let mut out = String::new();
+        let header: Vec<String> = self.columns.iter().map(|c| c.0.clone()).collect();
+        for cells in std::iter::once(&header).chain(&self.rows) {
+            let mut line = " ".repeat(self.indent);
+            for (i, c) in cells.iter().enumerate() {
+                let w = width[i];
+                let pad = w.saturating_sub(c.chars().count());
+                match self.columns[i].1 {
+                    Align::Left => {
+                        line.push_str(c);
+                        line.push_str(&" ".repeat(pad));
+                    }
+                    Align::Right => {
+                        line.push_str(&" ".repeat(pad));
+                        line.push_str(c);
+                    }
+                }
+                line.push_str("  ");
+            }
+            out.push_str(line.trim_end());
+            out.push('\n');
+        }
+        out
+    }
+}
+
+/// `v` to `digits` significant digits, without an exponent for magnitudes from 1e-4 to 1e7
+/// (e.g. `sig(0.0123456, 3)` = `0.0123`, `sig(820000.0, 3)` = `820000`), `-` when not finite.
+pub fn sig(v: f64, digits: usize) -> String {
+    if !v.is_finite() {
+        return "-".to_string();
+    }
+    if v == 0.0 {
+        return "0".to_string();
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if !(-4..7).contains(&mag) {
+        return format!("{:.*e}", digits.saturating_sub(1), v);
+    }
+    let decimals = (digits as i32 - 1 - mag).max(0) as usize;
+    let rounded = format!("{v:.decimals$}");
+    // Rounding can carry into a new digit (9.996 → 10.00): one decimal fewer then.
+    match rounded.parse::<f64>() {
+        Ok(x) if decimals > 0 && x.abs() >= 10f64.powi(mag + 1) => {
+            format!("{v:.*}", decimals - 1)
+        }
+        _ => rounded,
+    }
+}
+
+/// An optional number to `digits` significant digits, `-` when absent.
+pub fn sig_opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or_else(|| "-".to_string(), |v| sig(v, digits))
+}
+
+/// A fraction as a percentage with one decimal (`0.123` → `12.3%`), `-` when absent.
+pub fn pct(v: Option<f64>) -> String {
+    match v {
+        Some(v) if v.is_finite() => format!("{:.1}%", 100.0 * v),
+        _ => "-".to_string(),
+    }
+}
+
+/// The columns of a fit's statistics, in print order: the one list `fit`, `report` and
+/// `discover` use (lmfit's report: points, free parameters, status, iterations, reduced χ²,
+/// R², AICc, BIC).
+pub fn stats_columns() -> Vec<(&'static str, Align)> {
+    vec![
+        ("problem", Align::Left),
+        ("points", Align::Right),
+        ("parameters", Align::Right),
+        ("status", Align::Left),
+        ("iterations", Align::Right),
+        ("reduced_chi2", Align::Right),
+        ("R2", Align::Right),
+        ("AICc", Align::Right),
+        ("BIC", Align::Right),
+    ]
+}
+
+/// One row of [`stats_columns`].
+pub fn stats_cells(problem: &str, s: &StatsRecord) -> Vec<String> {
+    vec![
+        problem.to_string(),
+        s.points.to_string(),
+        s.parameters.to_string(),
+        s.status.to_string(),
+        s.iterations.to_string(),
+        sig_opt(s.reduced_chi2, 4),
+        s.r2.map_or_else(|| "-".to_string(), |v| format!("{v:.4}")),
+        s.aicc
+            .map_or_else(|| "-".to_string(), |v| format!("{v:.1}")),
+        s.bic.map_or_else(|| "-".to_string(), |v| format!("{v:.1}")),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn significant_digits_round_and_switch_to_exponents_far_from_one() {
+        assert_eq!(sig(0.0123456, 3), "0.0123");
+        assert_eq!(sig(820_000.0, 3), "820000");
+        assert_eq!(sig(1.23456, 4), "1.235");
+        assert_eq!(sig(-2.5e-6, 2), "-2.5e-6");
+        assert_eq!(sig(3.2e9, 3), "3.20e9");
+        assert_eq!(sig(9.996, 3), "10.0");
+        assert_eq!(sig(f64::NAN, 3), "-");
+        assert_eq!(sig(0.0, 3), "0");
+        assert_eq!(pct(Some(0.1234)), "12.3%");
+        assert_eq!(pct(None), "-");
+    }
+
+    #[test]
+    fn columns_align_and_lines_have_no_trailing_space() {
+        let mut t = Table::new(&[("file", Align::Left), ("runs", Align::Right)]);
+        t.row(vec!["a-long-name.txt".into(), "1".into()]);
+        t.row(vec!["b.csv".into(), "12".into()]);
+        let text = t.render();
+        assert_eq!(
+            text,
+            "  file             runs\n  a-long-name.txt     1\n  b.csv              12\n"
+        );
+        assert!(text.lines().all(|l| !l.ends_with(' ')));
+    }
+}
