@@ -285,7 +285,7 @@ fn round_numbers(text: &str) -> String {
         }
         let word = &text[i..j];
         match (decimal, word.parse::<f64>()) {
-            (true, Ok(v)) => out.push_str(&format!("{}", sig3(v))),
+            (true, Ok(v)) => out.push_str(&sig3(v)),
             _ => out.push_str(word),
         }
         i = j;
