@@ -621,4 +621,59 @@ fn report_with_a_fit_file_and_a_discovery_shows_both() {
             .iter()
             .any(|c| c["name"] == "slip_sinkage.n1")
     );
+    // For the same runs the report's error table is the fit file's, value for value: one
+    // definition of "classical", one error-table rule.
+    let fit_file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&fit).unwrap()).unwrap();
+    let theirs = fit_file["fit"]["error_tables"].as_array().unwrap();
+    let ours = summary["error_table"].as_array().unwrap();
+    assert_eq!(ours.len(), theirs.len());
+    let label = |q: &str| {
+        match q {
+            "drawbar" => "drawbar pull",
+            "rolling_resistance" => "rolling resistance",
+            other => other,
+        }
+        .to_string()
+    };
+    for (a, b) in ours.iter().zip(theirs) {
+        assert_eq!(a["wheel"], b["wheel"]);
+        assert_eq!(a["soil_state"], b["soil_state"]);
+        assert_eq!(
+            a["quantity"].as_str().unwrap(),
+            label(b["quantity"].as_str().unwrap())
+        );
+        for k in [
+            "runs",
+            "relative_to_load",
+            "classical_mean",
+            "classical_worst",
+            "model_mean",
+            "model_worst",
+            "corrected_mean",
+            "corrected_worst",
+        ] {
+            let (x, y) = (&a[k], &b[k]);
+            assert!(
+                x == y || (x.is_null() && y.is_null()),
+                "{} {} {}: {k} report {x} vs fit {y}",
+                a["wheel"],
+                a["soil_state"],
+                a["quantity"]
+            );
+        }
+    }
+    assert_eq!(
+        summary["classical"]["a0"],
+        fit_file["fit"]["classical"]["a0"]
+    );
+    // A figure of one name is one figure: discover's SVGs and the report's are the same bytes.
+    for e in std::fs::read_dir(&disc).unwrap() {
+        let path = e.unwrap().path();
+        if path.extension().is_some_and(|x| x == "svg") {
+            let theirs = std::fs::read(&path).unwrap();
+            let ours = std::fs::read(out.join("figures").join(path.file_name().unwrap())).unwrap();
+            assert!(ours == theirs, "{} differs", path.display());
+        }
+    }
 }

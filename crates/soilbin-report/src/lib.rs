@@ -50,8 +50,10 @@ pub fn render(input: &ReportInput) -> Result<Report, ReportError> {
 /// Parse an SVG the way the PDF writer does (DejaVu fonts, sans-serif = DejaVu Sans); returns
 /// its size in px. For checking written figures.
 pub fn parse_svg(svg: &str) -> Result<(f32, f32), ReportError> {
-    let tree = usvg::Tree::from_str(svg, &pdf::svg_options())
-        .map_err(|e| ReportError::Svg(String::new(), e.to_string()))?;
+    let tree = usvg::Tree::from_str(svg, &pdf::svg_options()).map_err(|e| ReportError::Svg {
+        figure: String::new(),
+        message: e.to_string(),
+    })?;
     Ok((tree.size().width(), tree.size().height()))
 }
 
@@ -60,18 +62,52 @@ pub fn json_schemas() -> Vec<(&'static str, schemars::Schema)> {
     vec![("report-summary.schema.json", schemars::schema_for!(Summary))]
 }
 
-/// What can go wrong while drawing or assembling a report.
+/// What can go wrong while drawing or assembling a report; each variant names the figure or
+/// the part of the document and carries the library's own words.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
-    /// plotters refused to draw (carries its message).
-    #[error("drawing a figure: {0}")]
-    Plot(String),
-    /// A figure's SVG did not parse (figure id, parser message).
-    #[error("figure {0}: SVG does not parse: {1}")]
-    Svg(String, String),
-    /// The PDF writer failed.
-    #[error("writing the PDF: {0}")]
-    Pdf(String),
+    /// plotters refused to draw a figure.
+    #[error("figure {figure}: drawing failed: {message}")]
+    Plot {
+        /// The figure's title.
+        figure: String,
+        /// plotters' error.
+        message: String,
+    },
+    /// A figure's SVG did not parse.
+    #[error("figure {figure}: SVG does not parse: {message}")]
+    Svg {
+        /// The figure's id (empty for an SVG given to [`parse_svg`]).
+        figure: String,
+        /// usvg's error.
+        message: String,
+    },
+    /// A bundled font did not load.
+    #[error("the bundled font {font} does not load")]
+    Font {
+        /// Which font.
+        font: &'static str,
+    },
+    /// A page or a figure has a size the PDF writer refuses (width, height in pt).
+    #[error("{what}: size {width} × {height} pt is not drawable")]
+    Size {
+        /// Which page or figure.
+        what: String,
+        width: f32,
+        height: f32,
+    },
+    /// A figure did not draw into the PDF.
+    #[error("figure {figure} did not draw into the PDF")]
+    Draw {
+        /// The figure's id.
+        figure: String,
+    },
+    /// krilla refused to finish the document.
+    #[error("writing the PDF: {message}")]
+    Pdf {
+        /// krilla's error.
+        message: String,
+    },
 }
 
 #[cfg(test)]

@@ -43,7 +43,10 @@ pub fn svg_options() -> usvg::Options<'static> {
 
 /// Parse a figure's SVG with the report's fonts.
 pub fn parse_figure(f: &Figure, opts: &usvg::Options) -> Result<usvg::Tree, ReportError> {
-    usvg::Tree::from_str(&f.svg, opts).map_err(|e| ReportError::Svg(f.id.clone(), e.to_string()))
+    usvg::Tree::from_str(&f.svg, opts).map_err(|e| ReportError::Svg {
+        figure: f.id.clone(),
+        message: e.to_string(),
+    })
 }
 
 /// Text widths from per-character advances measured once by laying text out with usvg (the
@@ -365,10 +368,12 @@ pub fn write(
         }
     }
     let total = l.pages.len();
-    let regular = Font::new(dejavu::sans::regular().into(), 0)
-        .ok_or_else(|| ReportError::Pdf("the DejaVu Sans font does not load".into()))?;
-    let bold = Font::new(dejavu::sans::bold().into(), 0)
-        .ok_or_else(|| ReportError::Pdf("the DejaVu Sans Bold font does not load".into()))?;
+    let regular = Font::new(dejavu::sans::regular().into(), 0).ok_or(ReportError::Font {
+        font: "DejaVu Sans",
+    })?;
+    let bold = Font::new(dejavu::sans::bold().into(), 0).ok_or(ReportError::Font {
+        font: "DejaVu Sans Bold",
+    })?;
     let mut doc = Document::new();
     doc.set_metadata(
         Metadata::new()
@@ -388,8 +393,11 @@ pub fn write(
         ..Default::default()
     };
     for (n, items) in l.pages.iter().enumerate() {
-        let settings = PageSettings::from_wh(PAGE_W, PAGE_H)
-            .ok_or_else(|| ReportError::Pdf("bad page size".into()))?;
+        let settings = PageSettings::from_wh(PAGE_W, PAGE_H).ok_or_else(|| ReportError::Size {
+            what: format!("page {}", n + 1),
+            width: PAGE_W,
+            height: PAGE_H,
+        })?;
         let mut page = doc.start_page_with(settings);
         let mut s = page.surface();
         for it in items {
@@ -443,12 +451,15 @@ pub fn write(
                     let Some(tree) = trees.get(*figure) else {
                         continue;
                     };
-                    let size = Size::from_wh(*w, *h)
-                        .ok_or_else(|| ReportError::Pdf("bad figure size".into()))?;
+                    let size = Size::from_wh(*w, *h).ok_or_else(|| ReportError::Size {
+                        what: format!("figure {}", figures[*figure].id),
+                        width: *w,
+                        height: *h,
+                    })?;
                     s.push_transform(&Transform::from_translate(*x, *y));
                     s.draw_svg(tree, size, SvgSettings::default())
-                        .ok_or_else(|| {
-                            ReportError::Pdf(format!("figure {} did not draw", figures[*figure].id))
+                        .ok_or_else(|| ReportError::Draw {
+                            figure: figures[*figure].id.clone(),
                         })?;
                     s.pop();
                 }
@@ -467,8 +478,8 @@ pub fn write(
         s.finish();
         page.finish();
     }
-    let pdf = doc
-        .finish()
-        .map_err(|e| ReportError::Pdf(format!("{e:?}")))?;
+    let pdf = doc.finish().map_err(|e| ReportError::Pdf {
+        message: format!("{e:?}"),
+    })?;
     Ok((pdf, l.figure_pages, total))
 }

@@ -234,8 +234,12 @@ pub fn tick_label(v: f64, span: f64) -> String {
     }
 }
 
+/// plotters' error; [`render`] names the figure.
 fn err<E: std::fmt::Debug>(e: E) -> ReportError {
-    ReportError::Plot(format!("{e:?}"))
+    ReportError::Plot {
+        figure: String::new(),
+        message: format!("{e:?}"),
+    }
 }
 
 /// Estimated width of a label in px at a plotters font size (generous, so nothing overlaps).
@@ -377,6 +381,16 @@ pub struct BarPanel {
 
 /// Render a figure into an SVG string.
 pub fn render(spec: &FigureSpec) -> Result<String, ReportError> {
+    draw(spec).map_err(|e| match e {
+        ReportError::Plot { message, .. } => ReportError::Plot {
+            figure: spec.title.clone(),
+            message,
+        },
+        other => other,
+    })
+}
+
+fn draw(spec: &FigureSpec) -> Result<String, ReportError> {
     let rows_n = spec.panels.len().div_ceil(spec.cols.max(1));
     let legend_h = legend_rows(&spec.legend, WIDTH).len() as u32 * LEGEND_ROW_H;
     let height = TITLE_H + legend_h + rows_n as u32 * spec.panel_h + 6;
