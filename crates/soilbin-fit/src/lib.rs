@@ -27,4 +27,7 @@ pub use qp::{Qp, QpError, QpSolution, QpStatus, Row};
 pub use soil::{PartSource, StateSoil, soils_of, state_soil};
 pub use soiltests::{PlateData, ProblemFit, ShearData, fit_plate, fit_shear};
 pub use stats::{Estimate, FitStats};
-pub use wheel::{RunData, Scales, StateModels, WheelFit, fit_wheel_runs, predict_runs};
+pub use wheel::{
+    FreeParam, Prior, RunData, Scales, StateModels, WheelFit, WheelProblem, fit_wheel,
+    fit_wheel_runs, predict_runs,
+};

@@ -97,9 +97,39 @@ pub fn analyze(
     status: SolverStatus,
     iterations: u32,
 ) -> Analysis {
+    analyze_with_priors(
+        names,
+        x,
+        bounds,
+        jacobian,
+        residuals,
+        residuals.len(),
+        sst,
+        status,
+        iterations,
+    )
+}
+
+/// [`analyze`] of a problem whose first `data_rows` residuals are data and the rest prior
+/// rows (a Gaussian prior on a parameter as a pseudo-observation): the covariance comes from
+/// every row (the posterior's), the statistics (points, χ², AIC, AICc, BIC, R²) from the data
+/// rows only, so they compare with those of a problem without priors.
+#[allow(clippy::too_many_arguments)]
+pub fn analyze_with_priors(
+    names: &[String],
+    x: &[f64],
+    bounds: &[VarBound],
+    jacobian: &[Vec<f64>],
+    residuals: &[f64],
+    data_rows: usize,
+    sst: f64,
+    status: SolverStatus,
+    iterations: u32,
+) -> Analysis {
     let k = x.len();
-    let m = residuals.len();
-    let ssr: f64 = residuals.iter().map(|r| r * r).sum();
+    let data_rows = data_rows.min(residuals.len());
+    let m = data_rows;
+    let ssr: f64 = residuals[..data_rows].iter().map(|r| r * r).sum();
     let at: Vec<bool> = (0..k).map(|j| at_bound(x[j], &bounds[j])).collect();
 
     // Identifiability over the parameters off their bounds: scaled JᵀJ eigen-directions.

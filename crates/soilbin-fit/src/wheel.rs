@@ -166,24 +166,115 @@ type FreeSet = (Vec<f64>, Vec<VarBound>, Vec<Row>);
 /// One run's prediction and derivatives, or (trial id, why not).
 type RunEval = Result<([f64; 3], Option<[Vec<f64>; 3]>), (String, String)>;
 
-/// Bounds of `free` (intersection over the states' models) and the models' linear constraints
-/// restricted to the free parameters (fixed terms moved to the bounds of the row; one row per
-/// state where fixed values differ).
-fn free_bounds_and_rows(start: &StateModels, free: &[&str]) -> Result<FreeSet, FitError> {
+/// A free parameter of a wheel-run fit: shared by every state's model (`state: None`, e.g.
+/// `a0`, `slip_sinkage.n1`) or one state's own (`state: Some(s)`, e.g. that state's `n`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FreeParam {
+    pub state: Option<SoilState>,
+    /// The model's parameter name (`Model::parameters`).
+    pub name: String,
+    /// Bounds narrower than the model's (intersected with them), e.g. a soil parameter held
+    /// within a factor of its given value.
+    pub bounds: Option<(f64, f64)>,
+}
+
+impl FreeParam {
+    /// A parameter shared by every state's model.
+    pub fn shared(name: &str) -> FreeParam {
+        FreeParam {
+            state: None,
+            name: name.to_string(),
+            bounds: None,
+        }
+    }
+
+    /// One state's own parameter.
+    pub fn of_state(state: SoilState, name: &str) -> FreeParam {
+        FreeParam {
+            state: Some(state),
+            name: name.to_string(),
+            bounds: None,
+        }
+    }
+
+    /// The name estimates carry: `name`, or `name[state]` for a state's own parameter.
+    pub fn label(&self) -> String {
+        match self.state {
+            None => self.name.clone(),
+            Some(s) => format!("{}[{s}]", self.name),
+        }
+    }
+
+    fn applies(&self, state: SoilState) -> bool {
+        self.state.is_none_or(|s| s == state)
+    }
+}
+
+/// A Gaussian prior on a free parameter, added to the least squares as a pseudo-observation
+/// (x − mean)/sd, or (ln x − ln mean)/sd with `log`, scaled by the fit's noise level so that it
+/// weighs as an observation of that precision would.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prior {
+    /// Index into the free parameters.
+    pub index: usize,
+    pub mean: f64,
+    /// Standard deviation (of ln x with `log`).
+    pub sd: f64,
+    pub log: bool,
+}
+
+/// The free parameters and priors of a wheel-run fit.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct WheelProblem {
+    pub free: Vec<FreeParam>,
+    pub priors: Vec<Prior>,
+    /// The data's noise level in scaled residual units (the RMS residual of a fit without the
+    /// priors); a prior's row is multiplied by it. 1 when there are no priors.
+    pub noise: f64,
+}
+
+impl WheelProblem {
+    /// Shared parameters only, no priors: what [`fit_wheel_runs`] fits.
+    pub fn shared(names: &[&str]) -> WheelProblem {
+        WheelProblem {
+            free: names.iter().map(|n| FreeParam::shared(n)).collect(),
+            priors: Vec::new(),
+            noise: 1.0,
+        }
+    }
+}
+
+/// Bounds of `free` (intersection over the states' models it applies to) and the models'
+/// linear constraints restricted to the free parameters (fixed terms moved to the bounds of the
+/// row; one row per state where fixed values differ).
+fn free_bounds_and_rows(start: &StateModels, free: &[FreeParam]) -> Result<FreeSet, FitError> {
     let mut x0 = vec![f64::NAN; free.len()];
     let mut bounds: Vec<Option<VarBound>> = vec![None; free.len()];
     let mut rows: Vec<Row> = Vec::new();
-    for model in start.0.values() {
+    for (&state, model) in &start.0 {
         let params = model.parameters();
-        for (i, name) in free.iter().enumerate() {
+        for (i, fp) in free.iter().enumerate() {
+            if !fp.applies(state) {
+                continue;
+            }
             let p = params
                 .iter()
-                .find(|p| p.name == *name)
-                .ok_or_else(|| FitError::UnknownParameter(name.to_string()))?;
+                .find(|p| p.name == fp.name)
+                .ok_or_else(|| FitError::UnknownParameter(fp.name.clone()))?;
             if x0[i].is_nan() {
                 x0[i] = p.value;
             }
-            let b = fit_bounds(p);
+            let mut b = fit_bounds(p);
+            if let Some((lo, hi)) = fp.bounds {
+                if lo > b.lower {
+                    b.lower = lo;
+                    b.lower_open = false;
+                }
+                if hi < b.upper {
+                    b.upper = hi;
+                    b.upper_open = false;
+                }
+            }
             bounds[i] = Some(match bounds[i] {
                 None => b,
                 Some(o) => VarBound {
@@ -199,7 +290,7 @@ fn free_bounds_and_rows(start: &StateModels, free: &[&str]) -> Result<FreeSet, F
             let mut shift = 0.0;
             let mut any = false;
             for &(name, coef) in &c.terms {
-                if let Some(i) = free.iter().position(|f| *f == name) {
+                if let Some(i) = free.iter().position(|f| f.name == name && f.applies(state)) {
                     coefs[i] += coef;
                     any = true;
                 } else if let Some(p) = params.iter().find(|p| p.name == name) {
@@ -220,11 +311,33 @@ fn free_bounds_and_rows(start: &StateModels, free: &[&str]) -> Result<FreeSet, F
             }
         }
     }
+    if let Some(i) = x0.iter().position(|v| v.is_nan()) {
+        return Err(FitError::UnknownParameter(free[i].label()));
+    }
     let bounds = bounds
         .into_iter()
         .map(|b| b.unwrap_or(VarBound::closed(f64::NEG_INFINITY, f64::INFINITY)))
         .collect();
     Ok((x0, bounds, rows))
+}
+
+/// Every state's model with the free values that apply to it.
+fn models_at(
+    start: &StateModels,
+    free: &[FreeParam],
+    x: &[f64],
+) -> Result<StateModels, soilbin_model::ModelError> {
+    let mut out = BTreeMap::new();
+    for (&s, m) in &start.0 {
+        let values: Vec<(&str, f64)> = free
+            .iter()
+            .zip(x)
+            .filter(|(f, _)| f.applies(s))
+            .map(|(f, v)| (f.name.as_str(), *v))
+            .collect();
+        out.insert(s, m.with_parameters(&values)?);
+    }
+    Ok(StateModels(out))
 }
 
 /// The residual vector layout: for each run, sinkage, drawbar pull, torque where measured.
@@ -320,6 +433,19 @@ pub fn fit_wheel_runs(
     scales: &Scales,
     opts: &LmOptions,
 ) -> Result<WheelFit, FitError> {
+    fit_wheel(runs, start, &WheelProblem::shared(free), scales, opts)
+}
+
+/// [`fit_wheel_runs`] of any [`WheelProblem`]: shared and per-state parameters, with priors.
+/// Estimates are named by [`FreeParam::label`]; the statistics are the data rows' (see
+/// [`stats::analyze_with_priors`]).
+pub fn fit_wheel(
+    runs: &[RunData],
+    start: &StateModels,
+    problem: &WheelProblem,
+    scales: &Scales,
+    opts: &LmOptions,
+) -> Result<WheelFit, FitError> {
     if runs.is_empty() {
         return Err(FitError::NoRuns);
     }
@@ -328,6 +454,7 @@ pub fn fit_wheel_runs(
             return Err(FitError::NoModelForState(r.state));
         }
     }
+    let free = &problem.free;
     let (x0, bounds, rows) = free_bounds_and_rows(start, free)?;
     let layout = residual_layout(runs);
     if layout.is_empty() {
@@ -336,12 +463,26 @@ pub fn fit_wheel_runs(
             what: "no run has a measured sinkage, drawbar pull or torque".into(),
         });
     }
+    // Per state: the free parameters that apply and their names for the sensitivities.
+    let mine: BTreeMap<SoilState, (Vec<usize>, Vec<&str>)> = start
+        .0
+        .keys()
+        .map(|&s| {
+            let idx: Vec<usize> = (0..free.len()).filter(|&j| free[j].applies(s)).collect();
+            let names = idx.iter().map(|&j| free[j].name.as_str()).collect();
+            (s, (idx, names))
+        })
+        .collect();
     let guesses: Mutex<Vec<f64>> = Mutex::new(vec![f64::NAN; runs.len()]);
     let first_error: Mutex<Option<FitError>> = Mutex::new(None);
+    let noise = if problem.noise.is_finite() && problem.noise > 0.0 {
+        problem.noise
+    } else {
+        1.0
+    };
 
     let mut eval = |x: &[f64], want_jac: bool| -> lm::Eval {
-        let values: Vec<(&str, f64)> = free.iter().copied().zip(x.iter().copied()).collect();
-        let models = start.with_parameters(&values).map_err(|e| e.to_string())?;
+        let models = models_at(start, free, x).map_err(|e| e.to_string())?;
         let g: Vec<f64> = guesses.lock().map(|g| g.clone()).unwrap_or_default();
         // Per run: (sinkage, drawbar, torque) and derivatives.
         let per_run: Vec<RunEval> = runs
@@ -352,8 +493,9 @@ pub fn fit_wheel_runs(
                     return Err((r.trial_id.clone(), "no model".to_string()));
                 };
                 if want_jac {
+                    let names = mine.get(&r.state).map(|m| m.1.as_slice()).unwrap_or(&[]);
                     let s = model
-                        .sensitivities(&r.wheel, &r.point, free)
+                        .sensitivities(&r.wheel, &r.point, names)
                         .map_err(|e| (r.trial_id.clone(), e.to_string()))?;
                     let b = s.base;
                     Ok((
@@ -400,21 +542,42 @@ pub fn fit_wheel_runs(
                 *gi = p[0];
             }
         }
-        let r: Vec<f64> = layout
+        let mut r: Vec<f64> = layout
             .iter()
             .map(|&(i, q)| (preds[i][q] - measured(&runs[i], q)) / scale_of(scales, q))
             .collect();
+        for p in &problem.priors {
+            let v = x[p.index];
+            r.push(if p.log {
+                noise * (v.max(f64::MIN_POSITIVE).ln() - p.mean.ln()) / p.sd
+            } else {
+                noise * (v - p.mean) / p.sd
+            });
+        }
         let j: Option<Mat> = want_jac.then(|| {
-            layout
+            let mut j: Mat = layout
                 .iter()
                 .map(|&(i, q)| {
                     let s = scale_of(scales, q);
-                    jacs[i]
-                        .as_ref()
-                        .map(|d| d[q].iter().map(|v| v / s).collect())
-                        .unwrap_or_else(|| vec![0.0; free.len()])
+                    let mut row = vec![0.0; free.len()];
+                    if let (Some(d), Some((idx, _))) = (&jacs[i], mine.get(&runs[i].state)) {
+                        for (k, &col) in idx.iter().enumerate() {
+                            row[col] = d[q][k] / s;
+                        }
+                    }
+                    row
                 })
-                .collect()
+                .collect();
+            for p in &problem.priors {
+                let mut row = vec![0.0; free.len()];
+                row[p.index] = if p.log {
+                    noise / (p.sd * x[p.index].max(f64::MIN_POSITIVE))
+                } else {
+                    noise / p.sd
+                };
+                j.push(row);
+            }
+            j
         });
         Ok((r, j))
     };
@@ -434,8 +597,7 @@ pub fn fit_wheel_runs(
                 .join(", "),
         ));
     }
-    let values: Vec<(&str, f64)> = free.iter().copied().zip(out.x.iter().copied()).collect();
-    let models = start.with_parameters(&values)?;
+    let models = models_at(start, free, &out.x)?;
     // R²: observations scaled like the residuals, centred per quantity.
     let obs: Vec<f64> = layout
         .iter()
@@ -443,13 +605,14 @@ pub fn fit_wheel_runs(
         .collect();
     let groups: Vec<usize> = layout.iter().map(|&(_, q)| q).collect();
     let sst = stats::grouped_sst(&obs, &groups);
-    let names: Vec<String> = free.iter().map(|s| s.to_string()).collect();
-    let an = stats::analyze(
+    let names: Vec<String> = free.iter().map(FreeParam::label).collect();
+    let an = stats::analyze_with_priors(
         &names,
         &out.x,
         &bounds,
         &out.jacobian,
         &out.residuals,
+        layout.len(),
         sst,
         out.status.record(),
         out.iterations,
@@ -599,6 +762,59 @@ mod tests {
             "{:?}",
             fit.estimates
         );
+    }
+
+    #[test]
+    fn a_state_s_own_parameter_is_recovered_and_a_prior_holds_it() {
+        // Truth: natural n = 1.0; the start says n = 1.2 for both states.
+        let truth = truth_models(0.4, 0.3);
+        let data = runs(&truth, &[0.05, 0.2, 0.4, 0.6]);
+        let mut start = truth.clone();
+        for m in start.0.values_mut() {
+            *m = m.with_parameters(&[("n", m.soil().n() + 0.2)]).unwrap();
+        }
+        let free = vec![
+            FreeParam::shared("a0"),
+            FreeParam::shared("a1"),
+            FreeParam::of_state(SoilState::Natural, "n"),
+        ];
+        let scales = Scales::of(&data);
+        let open = WheelProblem {
+            free: free.clone(),
+            priors: Vec::new(),
+            noise: 1.0,
+        };
+        let fit = fit_wheel(&data, &start, &open, &scales, &LmOptions::default()).unwrap();
+        let n = &fit.estimates[2];
+        assert_eq!(n.name, "n[natural]");
+        assert!((n.value - 1.0).abs() < 0.03, "{n:?}");
+        // Only the natural model moved; the loose one keeps the start's n.
+        assert_eq!(
+            fit.models.get(SoilState::Natural).unwrap().soil().n(),
+            n.value
+        );
+        assert_eq!(
+            fit.models.get(SoilState::Loose).unwrap().soil().n(),
+            start.get(SoilState::Loose).unwrap().soil().n()
+        );
+        // A prior at the start value ten times tighter than the data's own precision holds n
+        // near 1.2; its statistics count the data rows only.
+        let se = n.std_err.unwrap();
+        let held = WheelProblem {
+            free,
+            priors: vec![Prior {
+                index: 2,
+                mean: 1.2,
+                sd: se / 10.0,
+                log: false,
+            }],
+            noise: fit.stats.reduced_chi2.sqrt(),
+        };
+        let fit2 = fit_wheel(&data, &start, &held, &scales, &LmOptions::default()).unwrap();
+        let n2 = &fit2.estimates[2];
+        assert!((n2.value - 1.2).abs() < 0.2 * 0.2, "{n2:?}");
+        assert_eq!(fit2.stats.points, fit.stats.points);
+        assert!(n2.std_err.unwrap() < se / 5.0);
     }
 
     #[test]
