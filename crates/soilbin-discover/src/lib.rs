@@ -3,30 +3,40 @@
 //!
 //! The workflow ([`discover`]), on plain data (the fit crate's [`RunData`]):
 //! 1. **Baseline**: the classical model (no effects) with the soil parameters given per state,
-//!    a0 and a1 calibrated by [`soilbin_fit::fit_wheel_runs`].
-//! 2. **Where**: residuals of sinkage, drawbar pull and torque, each divided by the RMS of the
-//!    measured quantity, tested against every covariate ([`structure`]): plain-words statements
-//!    with numbers.
-//! 3. **Name**: the candidate library is the model crate's [`EffectId::ALL`] (`slip_sinkage`,
-//!    `lug`, `wheel_shape`, `speed`, `bulldozing`, `load_sinkage`): each with its explanation,
-//!    the quantities it acts on, coefficient bounds from [`soilbin_model::Model::parameters`]
-//!    and applicability from [`EffectId::identifiable`]. Every applicable candidate not yet in
-//!    the model is refitted (free: a0, a1 and the coefficients of every effect in the model plus
-//!    the candidate's) and scored on held-out runs.
-//! 4. **Add**: the candidate with the lowest held-out gap is added only if it passes every test
-//!    of [`Thresholds`]; repeat until none passes. Before each round, pairs of candidates whose
-//!    sensitivities are near-collinear on these runs are flagged ([`Thresholds::confounded_cos`]);
-//!    when the best candidate's partner passes as well, neither is added and the pair is
-//!    reported instead of one being picked at random.
-//! 5. **Show**: held-out gaps per step, per quantity and combined, coefficients with intervals,
-//!    the covariate that exposed each effect, what remains unexplained ([`Discovery`]).
+//!    a0 and a1 calibrated by [`soilbin_fit::fit_wheel`].
+//! 2. **Where**: residuals of every measured quantity (sinkage, drawbar pull, torque), each
+//!    divided by the RMS of the measured quantity, tested against every covariate
+//!    ([`structure`]): plain-words statements with numbers. A quantity no run measures is left
+//!    out of residuals, scales, cross-validation and statements.
+//! 3. **Candidates**: the model crate's effects ([`EffectId::ALL`]), each a candidate only when
+//!    the design varies the covariate it acts through (the effect's own rule,
+//!    [`EffectId::identifiable`]) and a run measures a quantity it acts on; beside them the
+//!    nuisance candidate `soil` ([`Candidate::Soil`]): per soil state n and kphi refitted from
+//!    the wheel runs, held to the soil tests' estimate (or the given values) by a prior. It
+//!    stands for parameter error, the largest misfit of many real batches, and is reported as
+//!    what the wheel runs imply, never as a physical effect.
+//! 4. **Select**: forward selection; every candidate not yet in the model is refitted (a0, a1,
+//!    the model's coefficients and the candidate's free) and scored on held-out test conditions
+//!    (leave-one-condition-out when the conditions are few, grouped K-fold otherwise). The best
+//!    candidate that passes every test of [`Thresholds`] is added; a physical effect is named
+//!    only when it beats the nuisance, keeps its sign and interval in most folds and ends off its
+//!    bounds; pairs whose sensitivities the design cannot separate are reported, not guessed.
+//! 5. **Verdicts**: every candidate ends with an [`Outcome`] and a one-line reason (named,
+//!    adopted, not supported, insufficient data with what would decide, confounded with whom,
+//!    not identifiable, at a bound).
+//! 6. **An honest gain**: the final held-out gap from an outer cross-validation loop in which
+//!    the whole selection is redone without the held-out conditions ([`NestedOut`]), beside the
+//!    inner figure that selected the effects; with two or more wheels, a leave-one-wheel-out
+//!    gap ([`WheelOut`]).
 //!
-//! The gap: the root-mean-square, over held-out runs and over the three quantities, of
+//! The gap: the root-mean-square, over held-out runs and over the measured quantities, of
 //! (prediction − measurement)/scale, with scale the RMS of the measured quantity over all runs;
 //! cross-validation is grouped by [`RunData::condition`] ([`cv`]).
 
 mod cv;
+mod nested;
 mod result;
+mod select;
 pub mod stats;
 pub mod structure;
 
@@ -35,11 +45,8 @@ pub use result::*;
 pub use soilbin_fit::{LmOptions, RunData, Scales, StateModels, WheelFit};
 pub use structure::{Covariate, Quantity, RunResidual, Statement, StructureThresholds};
 
-use rayon::prelude::*;
-use soilbin_fit::{FitError, fit_wheel_runs, predict_runs};
-use soilbin_model::Design;
-use soilbin_model::{EffectId, Model, SoilState};
-use std::collections::BTreeMap;
+use soilbin_fit::FitError;
+use soilbin_model::{EffectId, SoilState};
 
 /// The thresholds of the selection and of the where-statements.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,6 +79,14 @@ pub struct Thresholds {
     /// exceeds this (0.95: what distinguishes one from the other is under √(1 − 0.95²) ≈ 31 % of
     /// its signature, below what the run-to-run scatter of these designs lets a fit resolve).
     pub confounded_cos: f64,
+    /// A named effect's coefficients keep the sign of the all-runs fit and stay inside its 95 %
+    /// interval in at least this share of the cross-validation folds (0.8).
+    ///
+    /// Why: an effect whose coefficient flips or leaves its interval when a fifth of the
+    /// conditions is held out is carried by a few conditions, not by the design; 0.8 tolerates one
+    /// deviant fold in five (sampling alone moves a fold's estimate by about half a standard
+    /// error).
+    pub min_stable_share: f64,
     /// Where-statements: smallest |t| (3).
     pub structure_t: f64,
     /// Where-statements: smallest relative error, % (2).
@@ -85,6 +100,7 @@ impl Default for Thresholds {
             min_drop_in_se: 2.0,
             max_delta_aicc: -10.0,
             confounded_cos: 0.95,
+            min_stable_share: 0.8,
             structure_t: 3.0,
             structure_min_error_pct: 2.0,
         }
@@ -92,12 +108,13 @@ impl Default for Thresholds {
 }
 
 impl Thresholds {
-    fn out(&self) -> ThresholdsOut {
+    pub(crate) fn out(&self) -> ThresholdsOut {
         ThresholdsOut {
             min_relative_drop: self.min_relative_drop,
             min_drop_in_se: self.min_drop_in_se,
             max_delta_aicc: self.max_delta_aicc,
             confounded_cos: self.confounded_cos,
+            min_stable_share: self.min_stable_share,
             structure_t: self.structure_t,
             structure_min_error_pct: self.structure_min_error_pct,
             why: vec![
@@ -118,6 +135,10 @@ impl Thresholds {
                     self.confounded_cos
                 ),
                 format!(
+                    "min_stable_share {}: a named effect keeps its sign and stays inside its all-runs interval in at least this share of the folds; an effect carried by a few conditions flips when they are held out",
+                    self.min_stable_share
+                ),
+                format!(
                     "structure_t {} and structure_min_error_pct {}: p of about 0.003 per test, family-wise below about 10 % over the 27 tests; errors under 2 % are not worth a statement",
                     self.structure_t, self.structure_min_error_pct
                 ),
@@ -126,17 +147,114 @@ impl Thresholds {
     }
 }
 
+/// A candidate of the selection: a physical effect of the model crate, or the soil nuisance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Candidate {
+    /// A physical effect.
+    Effect(EffectId),
+    /// Parameter error: per soil state n and kphi refitted from the wheel runs.
+    Soil,
+}
+
+impl Candidate {
+    /// The id as written in discovery.json (`soil` for the nuisance).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Candidate::Effect(id) => id.as_str(),
+            Candidate::Soil => "soil",
+        }
+    }
+}
+
+impl std::fmt::Display for Candidate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Where a soil state's n and kphi come from, and how firmly the nuisance is held to them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoilPrior {
+    pub state: SoilState,
+    /// The soil tests' (or the given) n.
+    pub n: f64,
+    /// Prior standard deviation of n.
+    pub n_sd: f64,
+    /// The soil tests' (or the given) kphi.
+    pub kphi: f64,
+    /// Prior standard deviation of ln kphi.
+    pub kphi_log_sd: f64,
+    /// Whether the values come from soil tests of this batch (else they are given values).
+    pub from_tests: bool,
+}
+
+impl SoilPrior {
+    /// Prior of given values (no soil tests): weak, n ± 0.2 and kphi within a factor of 2 (1 sd),
+    /// held within n ± 0.4 and kphi × [1/4, 4] by bounds (published parameters are often off by
+    /// that much).
+    pub const GIVEN_N_SD: f64 = 0.2;
+    /// See [`SoilPrior::GIVEN_N_SD`].
+    pub const GIVEN_KPHI_LOG_SD: f64 = std::f64::consts::LN_2;
+    /// Smallest prior sd of n from soil tests: the plate fit's standard error measures the
+    /// curve fit, not the test-to-test scatter of a soil preparation (about 0.05 in n, 15 % in
+    /// kphi on the rig's replicate plates), so the prior is never tighter than that.
+    pub const TESTS_N_SD_FLOOR: f64 = 0.05;
+    /// See [`SoilPrior::TESTS_N_SD_FLOOR`].
+    pub const TESTS_KPHI_LOG_SD_FLOOR: f64 = 0.15;
+    /// How far the nuisance may move n from the prior's value.
+    pub const N_RANGE: f64 = 0.4;
+    /// How far (as a factor) the nuisance may move kphi.
+    pub const KPHI_FACTOR: f64 = 4.0;
+
+    /// A prior on given values.
+    pub fn given(state: SoilState, n: f64, kphi: f64) -> SoilPrior {
+        SoilPrior {
+            state,
+            n,
+            n_sd: Self::GIVEN_N_SD,
+            kphi,
+            kphi_log_sd: Self::GIVEN_KPHI_LOG_SD,
+            from_tests: false,
+        }
+    }
+
+    /// A prior on soil-test estimates with their standard errors (floored, see
+    /// [`SoilPrior::TESTS_N_SD_FLOOR`]).
+    pub fn tests(state: SoilState, n: f64, n_se: f64, kphi: f64, kphi_se: f64) -> SoilPrior {
+        let rel = if kphi > 0.0 { kphi_se / kphi } else { 0.0 };
+        SoilPrior {
+            state,
+            n,
+            n_sd: n_se.max(Self::TESTS_N_SD_FLOOR),
+            kphi,
+            kphi_log_sd: rel.max(Self::TESTS_KPHI_LOG_SD_FLOOR),
+            from_tests: true,
+        }
+    }
+}
+
 /// Settings of a discovery.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
-    /// Folds of the grouped cross-validation (lowered to the number of conditions).
+    /// Folds of the grouped cross-validation when the conditions are many.
     pub folds: usize,
+    /// At or below this many test conditions, leave-one-condition-out instead of `folds` folds.
+    pub loco_max_conditions: usize,
     /// Seed of the fold assignment.
     pub seed: u64,
     /// Acceptance and reporting thresholds.
     pub thresholds: Thresholds,
-    /// Candidates to consider (default: every effect of the model crate).
+    /// Physical candidates to consider (default: every effect of the model crate).
     pub candidates: Vec<EffectId>,
+    /// Whether the soil nuisance is a candidate.
+    pub nuisance: bool,
+    /// Priors of the soil nuisance per state (a state without one gets
+    /// [`SoilPrior::given`] of its start model's values).
+    pub soil: Vec<SoilPrior>,
+    /// Outer folds of the nested cross-validation (0: none).
+    pub outer_folds: usize,
+    /// Whether to measure the leave-one-wheel-out gap (with two or more wheels).
+    pub leave_one_wheel_out: bool,
     /// Settings of every fit.
     pub lm: LmOptions,
 }
@@ -145,20 +263,20 @@ impl Default for Options {
     fn default() -> Self {
         Options {
             folds: 5,
+            loco_max_conditions: 12,
             seed: 0,
             thresholds: Thresholds::default(),
             candidates: EffectId::ALL.to_vec(),
-            lm: LmOptions {
-                max_iterations: 60,
-                ftol: 1e-9,
-                xtol: 1e-8,
-                ..LmOptions::default()
-            },
+            nuisance: true,
+            soil: Vec::new(),
+            outer_folds: 5,
+            leave_one_wheel_out: true,
+            lm: LmOptions::default(),
         }
     }
 }
 
-/// Fewest test conditions for a grouped cross-validation.
+/// Fewest test conditions for a cross-validation that can decide anything.
 pub const MIN_CONDITIONS: usize = 4;
 
 /// Why a discovery could not run.
@@ -167,16 +285,6 @@ pub enum DiscoverError {
     /// No runs.
     #[error("no wheel runs to discover from")]
     NoRuns,
-    /// Too few conditions to hold any out.
-    #[error(
-        "only {conditions} distinct test conditions: grouped cross-validation needs at least {needed}"
-    )]
-    TooFewConditions {
-        /// Conditions found.
-        conditions: usize,
-        /// Needed.
-        needed: usize,
-    },
     /// A run's soil state has no start model.
     #[error("run {trial_id}: no soil parameters for soil state '{state}'")]
     NoModelForState {
@@ -214,289 +322,14 @@ pub enum Tick {
 
 /// What [`discover`] returns: the report and the models.
 #[derive(Debug, Clone)]
-pub struct Outcome {
+pub struct Discovered {
     /// discovery.json.
     pub report: Discovery,
     /// The baseline models (classical, a0 and a1 calibrated).
     pub baseline: StateModels,
-    /// The final models (baseline plus the named effects, refitted on all runs).
+    /// The final models (baseline plus the named effects and the adopted soil, refitted on all
+    /// runs).
     pub final_models: StateModels,
-}
-
-/// A structure evaluated: its fit on all runs and its held-out residuals.
-#[derive(Debug, Clone)]
-struct Evaluated {
-    effects: Vec<EffectId>,
-    full: WheelFit,
-    residuals: Vec<RunResidual>,
-    fit_gap: Gap,
-    cv_residuals: Vec<[Option<f64>; 3]>,
-    gap: Gap,
-}
-
-/// Names of the free parameters of a structure: a0, a1 and every coefficient of its effects.
-fn free_names(models: &StateModels, effects: &[EffectId]) -> Vec<&'static str> {
-    let mut out = vec!["a0", "a1"];
-    if let Some(m) = models.0.values().next() {
-        for p in m.parameters() {
-            if effects.iter().any(|id| {
-                p.name
-                    .strip_prefix(id.as_str())
-                    .is_some_and(|r| r.starts_with('.'))
-            }) {
-                out.push(p.name);
-            }
-        }
-    }
-    out
-}
-
-/// Every state's model with one more effect, started where the fit starts it
-/// ([`EffectId::start_effect`] on the design of all runs: `speed`'s and `load_sinkage`'s
-/// references at the data's centre).
-fn with_effect(
-    models: &StateModels,
-    id: EffectId,
-    design: &Design,
-) -> Result<StateModels, FitError> {
-    let mut out = BTreeMap::new();
-    for (&s, m) in &models.0 {
-        let effects = m.effects().with(id.start_effect(design));
-        out.insert(s, m.with_effects(effects)?);
-    }
-    Ok(StateModels(out))
-}
-
-fn effect_names(effects: &[EffectId]) -> Vec<String> {
-    effects.iter().map(|e| e.as_str().to_string()).collect()
-}
-
-fn residuals_of(
-    runs: &[RunData],
-    models: &StateModels,
-    scales: &Scales,
-) -> (Vec<RunResidual>, Gap) {
-    let solves = predict_runs(runs, models);
-    let mut failed = 0;
-    let mut raw = Vec::with_capacity(runs.len());
-    let out = runs
-        .iter()
-        .zip(&solves)
-        .map(|(r, s)| {
-            let (res, pred, fail) = cv::run_residuals(r, s, scales);
-            failed += usize::from(fail);
-            raw.push(res);
-            RunResidual {
-                trial_id: r.trial_id.clone(),
-                wheel: r.wheel_id.clone(),
-                soil_state: r.state.as_str().to_string(),
-                slip: r.point.slip(),
-                load_n: r.point.load_n(),
-                speed_mm_s: r.point.speed_m_s() * 1e3,
-                sinkage: res[0],
-                drawbar: res[1],
-                torque: res[2],
-                predicted: pred,
-            }
-        })
-        .collect();
-    (out, Gap::of(&raw, failed))
-}
-
-struct Ctx<'a> {
-    runs: &'a [RunData],
-    scales: Scales,
-    fold: Vec<usize>,
-    k: usize,
-    /// The design of all runs: where candidates start ([`EffectId::start_effect`]).
-    design: Design,
-    opts: &'a Options,
-    progress: &'a (dyn Fn(Tick) + Sync),
-}
-
-impl Ctx<'_> {
-    /// Fit a structure on all runs and in every fold; held-out residuals of every run.
-    fn evaluate(&self, effects: &[EffectId], start: &StateModels) -> Result<Evaluated, FitError> {
-        let free = free_names(start, effects);
-        let fits: Vec<Result<WheelFit, FitError>> = (0..=self.k)
-            .into_par_iter()
-            .map(|f| {
-                let out = if f == self.k {
-                    fit_wheel_runs(self.runs, start, &free, &self.scales, &self.opts.lm)
-                } else {
-                    let train: Vec<RunData> = self
-                        .runs
-                        .iter()
-                        .zip(&self.fold)
-                        .filter(|(_, g)| **g != f)
-                        .map(|(r, _)| r.clone())
-                        .collect();
-                    fit_wheel_runs(&train, start, &free, &self.scales, &self.opts.lm)
-                };
-                (self.progress)(Tick::Fit);
-                out
-            })
-            .collect();
-        let mut fits = fits.into_iter().collect::<Result<Vec<_>, _>>()?;
-        let full = fits.pop().ok_or(FitError::NoRuns)?;
-        let mut cv_residuals = vec![[None; 3]; self.runs.len()];
-        let mut failed = 0;
-        for (f, fit) in fits.iter().enumerate() {
-            let idx: Vec<usize> = (0..self.runs.len())
-                .filter(|&i| self.fold[i] == f)
-                .collect();
-            let test: Vec<RunData> = idx.iter().map(|&i| self.runs[i].clone()).collect();
-            let solves = predict_runs(&test, &fit.models);
-            for (j, &i) in idx.iter().enumerate() {
-                let (res, _, fail) = cv::run_residuals(&test[j], &solves[j], &self.scales);
-                failed += usize::from(fail);
-                cv_residuals[i] = res;
-            }
-        }
-        let gap = Gap::of(&cv_residuals, failed);
-        let (residuals, fit_gap) = residuals_of(self.runs, &full.models, &self.scales);
-        Ok(Evaluated {
-            effects: effects.to_vec(),
-            full,
-            residuals,
-            fit_gap,
-            cv_residuals,
-            gap,
-        })
-    }
-
-    fn structure(&self, res: &[RunResidual]) -> Vec<Statement> {
-        let th = StructureThresholds {
-            t: self.opts.thresholds.structure_t,
-            relative_error_pct: self.opts.thresholds.structure_min_error_pct,
-        };
-        structure::analyse_all(self.runs, res, th)
-    }
-
-    /// Scaled sensitivity columns of `names` over the measured (run, quantity) entries.
-    fn columns(
-        &self,
-        models: &StateModels,
-        names: &[&str],
-    ) -> (Vec<Vec<f64>>, Vec<(usize, Quantity)>) {
-        let per_run: Vec<Option<soilbin_model::Sensitivity>> = self
-            .runs
-            .par_iter()
-            .map(|r| {
-                models
-                    .get(r.state)
-                    .and_then(|m| m.sensitivities(&r.wheel, &r.point, names).ok())
-            })
-            .collect();
-        let scale = [
-            self.scales.sinkage_m,
-            self.scales.drawbar_n,
-            self.scales.torque_nm,
-        ];
-        let mut layout = Vec::new();
-        for (i, r) in self.runs.iter().enumerate() {
-            for q in Quantity::MEASURED {
-                if r.measured(q).is_some() {
-                    layout.push((i, q));
-                }
-            }
-        }
-        let cols = (0..names.len())
-            .map(|j| {
-                layout
-                    .iter()
-                    .map(|&(i, q)| {
-                        per_run[i].as_ref().map_or(0.0, |s| {
-                            let d = match q {
-                                Quantity::Sinkage => &s.d_sinkage_m,
-                                Quantity::Drawbar => &s.d_drawbar_n,
-                                Quantity::Torque => &s.d_torque_nm,
-                                // The layout holds measured quantities only.
-                                Quantity::RollingResistance => return 0.0,
-                            };
-                            d[j] / scale[q.index()]
-                        })
-                    })
-                    .collect()
-            })
-            .collect();
-        (cols, layout)
-    }
-}
-
-fn coefficients(fit: &WheelFit) -> Vec<CoefficientOut> {
-    fit.estimates
-        .iter()
-        .map(|e| CoefficientOut {
-            name: e.name.clone(),
-            value: e.value,
-            std_err: e.std_err,
-            ci95: e.ci95.map(|(a, b)| [a, b]),
-            at_bound: e.at_bound,
-            identifiable: e.identifiable,
-        })
-        .collect()
-}
-
-fn summary(fit: &WheelFit) -> FitSummary {
-    let s = &fit.stats;
-    FitSummary {
-        points: s.points,
-        parameters: s.parameters,
-        aicc: s.aicc,
-        bic: s.bic,
-        r2: s.r2,
-        reduced_chi2: s.reduced_chi2,
-        status: s.status,
-        iterations: s.iterations,
-    }
-}
-
-fn stage(ev: &Evaluated, statements: &[Statement]) -> Stage {
-    Stage {
-        effects: effect_names(&ev.effects),
-        gap: ev.gap,
-        fit_gap: ev.fit_gap,
-        coefficients: coefficients(&ev.full),
-        fit: summary(&ev.full),
-        where_statements: structure::merge(statements)
-            .into_iter()
-            .filter(|s| s.significant)
-            .collect(),
-        residuals: ev.residuals.clone(),
-    }
-}
-
-/// The significant statement (before) whose test weakened most (after): where the effect showed.
-fn exposure(before: &[Statement], after: &[Statement]) -> Option<(Statement, Exposure)> {
-    before
-        .iter()
-        .filter(|s| s.significant)
-        .map(|b| {
-            let t_after = after
-                .iter()
-                .find(|a| a.quantity == b.quantity && a.covariate == b.covariate)
-                .map_or(0.0, |a| a.t.abs());
-            (b, t_after)
-        })
-        .max_by(|x, y| (x.0.t.abs() - x.1).total_cmp(&(y.0.t.abs() - y.1)))
-        .map(|(b, t_after)| {
-            // Say it with the most physical covariate that singles out the same runs.
-            let merged = structure::merge(before);
-            let said = merged
-                .iter()
-                .find(|m| m.quantity == b.quantity && m.members == b.members)
-                .unwrap_or(b);
-            (
-                said.clone(),
-                Exposure {
-                    quantity: said.quantity,
-                    covariate: said.covariate,
-                    t_before: b.t.abs(),
-                    t_after,
-                },
-            )
-        })
 }
 
 /// Run the discovery on `runs`, starting from `start` (one model per soil state with the soil
@@ -507,7 +340,7 @@ pub fn discover(
     start: &StateModels,
     opts: &Options,
     progress: &(dyn Fn(Tick) + Sync),
-) -> Result<Outcome, DiscoverError> {
+) -> Result<Discovered, DiscoverError> {
     if runs.is_empty() {
         return Err(DiscoverError::NoRuns);
     }
@@ -519,473 +352,16 @@ pub fn discover(
             });
         }
     }
-    let mut conditions: Vec<&str> = runs.iter().map(|r| r.condition.as_str()).collect();
-    conditions.sort_unstable();
-    conditions.dedup();
-    if conditions.len() < MIN_CONDITIONS {
-        return Err(DiscoverError::TooFewConditions {
-            conditions: conditions.len(),
-            needed: MIN_CONDITIONS,
-        });
-    }
-    let classical = StateModels(
-        start
-            .0
-            .iter()
-            .map(|(&s, m)| (s, Model::classical(*m.soil(), *m.stress())))
-            .collect(),
-    );
-    let scales = Scales::of(runs);
-    let (fold, k) = cv::folds(runs, opts.folds, opts.seed);
-    let design = Design::of(runs.iter().map(|r| (&r.wheel, &r.point)));
-    let ctx = Ctx {
-        runs,
-        scales,
-        fold,
-        k,
-        design,
-        opts,
-        progress,
-    };
-    let th = opts.thresholds;
-    let tied = tied_covariates(runs);
-
-    progress(Tick::Round {
-        what: "baseline".into(),
-        fits: k + 1,
-    });
-    let baseline = ctx
-        .evaluate(&[], &classical)
-        .map_err(DiscoverError::Baseline)?;
-    let baseline_statements = ctx.structure(&baseline.residuals);
-
-    // The candidate library on these runs.
-    let mut not_applicable: Vec<NotTried> = Vec::new();
-    let mut applicable: Vec<EffectId> = Vec::new();
-    let mut candidates_info = Vec::new();
-    for &id in &opts.candidates {
-        let why = id.identifiable(&design).err();
-        let with = with_effect(&baseline.full.models, id, &ctx.design).ok();
-        let coefs: Vec<CoefficientBounds> = with
-            .as_ref()
-            .and_then(|m| m.0.values().next().map(|m| m.parameters()))
-            .unwrap_or_default()
-            .into_iter()
-            .filter(|p| {
-                p.name
-                    .strip_prefix(id.as_str())
-                    .is_some_and(|r| r.starts_with('.'))
-            })
-            .map(|p| CoefficientBounds {
-                name: p.name.to_string(),
-                min: p.min,
-                max: p.max,
-                start: p.value,
-            })
-            .collect();
-        let signature = match (&why, &with) {
-            (None, Some(m)) => signature(&ctx, m, &coefs),
-            _ => Vec::new(),
-        };
-        match why {
-            None => applicable.push(id),
-            Some(w) => not_applicable.push(NotTried {
-                effect: id.as_str().into(),
-                why: w.into(),
-            }),
+    let mut out = select::select(runs, start, opts, progress)?;
+    if out.report.cv.folds > 0 {
+        if opts.outer_folds > 0 {
+            out.report.nested = nested::nested(runs, start, opts, &out, progress);
         }
-        candidates_info.push(CandidateInfo {
-            effect: id.as_str().into(),
-            explanation: id.explanation().into(),
-            acts_on: id.acts_on().to_vec(),
-            coefficients: coefs,
-            applicable: why.is_none(),
-            why_not: why.map(str::to_string),
-            signature,
-        });
-    }
-
-    let mut current = baseline.clone();
-    let mut current_statements = baseline_statements.clone();
-    let mut steps = Vec::new();
-    let mut rounds = Vec::new();
-    let mut confounded_all: Vec<ConfoundedPair> = Vec::new();
-    let mut excluded: Vec<EffectId> = Vec::new();
-    for round_index in 1..=applicable.len() {
-        let pool: Vec<EffectId> = applicable
-            .iter()
-            .copied()
-            .filter(|id| !current.effects.contains(id) && !excluded.contains(id))
-            .collect();
-        let mut not_tried = not_applicable.clone();
-        not_tried.extend(excluded.iter().map(|id| NotTried {
-            effect: id.as_str().into(),
-            why: "confounded with another candidate in an earlier round".into(),
-        }));
-        if pool.is_empty() {
-            break;
-        }
-        // Flag confounded pairs at the current model.
-        let pairs = confounded_pairs(&ctx, &current, &pool, th.confounded_cos, round_index);
-        progress(Tick::Round {
-            what: format!("round {round_index}: {} candidates", pool.len()),
-            fits: pool.len() * (k + 1),
-        });
-        let scored: Vec<(EffectId, Result<Evaluated, String>)> = pool
-            .par_iter()
-            .map(|&id| {
-                let mut effects = current.effects.clone();
-                effects.push(id);
-                let ev = with_effect(&current.full.models, id, &ctx.design)
-                    .and_then(|start| ctx.evaluate(&effects, &start))
-                    .map_err(|e| e.to_string());
-                (id, ev)
-            })
-            .collect();
-        let mut scores: Vec<CandidateScore> = Vec::new();
-        let mut passing: Vec<(EffectId, f64)> = Vec::new();
-        for (id, ev) in &scored {
-            match ev {
-                Err(e) => scores.push(CandidateScore {
-                    effect: id.as_str().into(),
-                    gap: None,
-                    relative_drop: None,
-                    drop_in_se: None,
-                    delta_aicc: None,
-                    passes: false,
-                    verdict: format!("a fit failed: {e}"),
-                }),
-                Ok(ev) => {
-                    // A perfect current model (gap 0) leaves nothing to drop; NaN fails every test.
-                    let rel = if current.gap.combined > 0.0 {
-                        1.0 - ev.gap.combined / current.gap.combined
-                    } else {
-                        0.0
-                    };
-                    let (drop, se) = cv::paired_drop(runs, &current.cv_residuals, &ev.cv_residuals);
-                    let in_se = if se > 0.0 {
-                        drop / se
-                    } else if drop > 0.0 {
-                        f64::INFINITY
-                    } else {
-                        0.0
-                    };
-                    let d_aicc = ev.full.stats.aicc - current.full.stats.aicc;
-                    let mut fails = Vec::new();
-                    if rel.is_nan() || rel < th.min_relative_drop {
-                        fails.push(format!(
-                            "held-out gap drops by {:.1} % (< {:.0} %)",
-                            100.0 * rel,
-                            100.0 * th.min_relative_drop
-                        ));
-                    }
-                    if in_se.is_nan() || in_se < th.min_drop_in_se {
-                        fails.push(format!(
-                            "the drop is {in_se:.1} standard errors (< {})",
-                            th.min_drop_in_se
-                        ));
-                    }
-                    if d_aicc.is_nan() || d_aicc > th.max_delta_aicc {
-                        fails.push(format!("ΔAICc = {d_aicc:.1} (> {})", th.max_delta_aicc));
-                    }
-                    let passes = fails.is_empty();
-                    let verdict = if passes {
-                        format!(
-                            "passes: held-out gap −{:.1} %, {in_se:.1} standard errors, ΔAICc = {d_aicc:.1}",
-                            100.0 * rel
-                        )
-                    } else {
-                        format!("fails: {}", fails.join("; "))
-                    };
-                    if passes {
-                        passing.push((*id, ev.gap.combined));
-                    }
-                    scores.push(CandidateScore {
-                        effect: id.as_str().into(),
-                        gap: Some(ev.gap),
-                        relative_drop: Some(rel),
-                        drop_in_se: Some(in_se.min(1e9)),
-                        delta_aicc: Some(d_aicc),
-                        passes,
-                        verdict,
-                    });
-                }
-            }
-        }
-        passing.sort_by(|a, b| a.1.total_cmp(&b.1));
-        let passes = |id: EffectId| passing.iter().any(|p| p.0 == id);
-        let mut round_pairs = pairs.clone();
-        let mut added: Option<EffectId> = None;
-        for &(id, _) in &passing {
-            if excluded.contains(&id) {
-                continue;
-            }
-            let partner = round_pairs.iter().find_map(|p| {
-                let other = if p.a == id.as_str() {
-                    &p.b
-                } else if p.b == id.as_str() {
-                    &p.a
-                } else {
-                    return None;
-                };
-                pool.iter()
-                    .copied()
-                    .find(|e| e.as_str() == other && passes(*e) && !excluded.contains(e))
-            });
-            match partner {
-                Some(other) => {
-                    for p in round_pairs.iter_mut() {
-                        if (p.a == id.as_str() && p.b == other.as_str())
-                            || (p.b == id.as_str() && p.a == other.as_str())
-                        {
-                            p.decision = format!(
-                                "neither added: both {} and {} improve the held-out gap and the design cannot tell them apart (|cos| = {:.3}); {}",
-                                id.as_str(),
-                                other.as_str(),
-                                p.cos,
-                                tied.as_deref()
-                                    .unwrap_or("runs that vary what separates them are needed")
-                            );
-                        }
-                    }
-                    excluded.push(id);
-                    excluded.push(other);
-                }
-                None => {
-                    added = Some(id);
-                    break;
-                }
-            }
-        }
-        for p in round_pairs.iter_mut() {
-            if p.decision.is_empty() {
-                let a_pass = pool.iter().any(|e| e.as_str() == p.a && passes(*e));
-                let b_pass = pool.iter().any(|e| e.as_str() == p.b && passes(*e));
-                p.decision = match (a_pass, b_pass) {
-                    (false, false) => "neither passes the acceptance tests".into(),
-                    (true, false) => format!("only {} passes the acceptance tests", p.a),
-                    (false, true) => format!("only {} passes the acceptance tests", p.b),
-                    (true, true) => "both pass; another candidate was added first".into(),
-                };
-            }
-        }
-        for p in &round_pairs {
-            if !confounded_all.iter().any(|q| q.a == p.a && q.b == p.b) {
-                confounded_all.push(p.clone());
-            } else if p.decision.starts_with("neither added") {
-                // A later round's decision about the same pair supersedes an earlier one.
-                if let Some(q) = confounded_all.iter_mut().find(|q| q.a == p.a && q.b == p.b) {
-                    *q = p.clone();
-                }
-            }
-        }
-        rounds.push(Round {
-            index: round_index,
-            model: effect_names(&current.effects),
-            gap_before: current.gap,
-            candidates: scores.clone(),
-            not_tried,
-            confounded: round_pairs,
-            added: added.map(|a| a.as_str().to_string()),
-        });
-        let Some(id) = added else {
-            break;
-        };
-        let Some(ev) = scored
-            .into_iter()
-            .find(|(e, _)| *e == id)
-            .and_then(|(_, ev)| ev.ok())
-        else {
-            break;
-        };
-        let after_statements = ctx.structure(&ev.residuals);
-        let (where_statement, exposed_by) = match exposure(&current_statements, &after_statements) {
-            Some((s, e)) => (Some(s), Some(e)),
-            None => (None, None),
-        };
-        let (drop, se) = cv::paired_drop(runs, &current.cv_residuals, &ev.cv_residuals);
-        steps.push(Step {
-            effect: id.as_str().into(),
-            explanation: id.explanation().into(),
-            acts_on: id.acts_on().to_vec(),
-            where_statement,
-            exposed_by,
-            evidence: Evidence {
-                gap_before: current.gap,
-                gap_after: ev.gap,
-                relative_drop: 1.0 - ev.gap.combined / current.gap.combined,
-                drop_in_se: if se > 0.0 { drop / se } else { 1e9 },
-                criterion: "AICc".into(),
-                aicc_before: current.full.stats.aicc,
-                aicc_after: ev.full.stats.aicc,
-                delta_aicc: ev.full.stats.aicc - current.full.stats.aicc,
-            },
-            coefficients: coefficients(&ev.full),
-            candidates: scores,
-            residuals: ev.residuals.clone(),
-        });
-        current = ev;
-        current_statements = after_statements;
-    }
-
-    let final_stage = stage(&current, &current_statements);
-    let unexplained = final_stage.where_statements.clone();
-    let report = Discovery {
-        soilbin_version: env!("CARGO_PKG_VERSION").into(),
-        runs: runs.len(),
-        conditions: conditions.len(),
-        folds: k,
-        seed: opts.seed,
-        scales: ScalesOut {
-            sinkage_m: scales.sinkage_m,
-            drawbar_n: scales.drawbar_n,
-            torque_nm: scales.torque_nm,
-        },
-        thresholds: th.out(),
-        design: DesignOut {
-            lugged: design.lugged,
-            drums: design.drums,
-            smooth_or_cylinder_reference: design.smooth_or_cylinder_reference,
-            loads: design.loads,
-            slips: design.slips,
-            speeds: design.speeds,
-            lug_heights: design.lug_heights,
-            lug_counts: design.lug_counts,
-        },
-        candidates: candidates_info,
-        baseline: stage(&baseline, &baseline_statements),
-        named_effects: effect_names(&current.effects),
-        steps,
-        rounds,
-        confounded: confounded_all,
-        final_stage,
-        unexplained,
-    };
-    Ok(Outcome {
-        report,
-        baseline: baseline.full.models,
-        final_models: current.full.models,
-    })
-}
-
-/// The candidate's sensitivity to each covariate: mean scaled ∂/∂coefficient per level.
-fn signature(ctx: &Ctx<'_>, models: &StateModels, coefs: &[CoefficientBounds]) -> Vec<Signature> {
-    let names: Vec<&str> = coefs.iter().map(|c| c.name.as_str()).collect();
-    let (cols, layout) = ctx.columns(models, &names);
-    let mut out = Vec::new();
-    for (j, name) in names.iter().enumerate() {
-        for q in Quantity::MEASURED {
-            for cov in Covariate::ALL {
-                let mut levels: Vec<(String, f64, usize)> = Vec::new();
-                for (row, &(i, qq)) in layout.iter().enumerate() {
-                    if qq != q {
-                        continue;
-                    }
-                    let label = level_label(cov, &ctx.runs[i]);
-                    match levels.iter_mut().find(|l| l.0 == label) {
-                        Some(l) => {
-                            l.1 += cols[j][row];
-                            l.2 += 1;
-                        }
-                        None => levels.push((label, cols[j][row], 1)),
-                    }
-                }
-                if levels.len() < 2 {
-                    continue;
-                }
-                levels.sort_by(|a, b| a.0.cmp(&b.0));
-                out.push(Signature {
-                    coefficient: name.to_string(),
-                    quantity: q,
-                    covariate: cov,
-                    levels: levels
-                        .into_iter()
-                        .map(|(l, s, n)| (l, s / n as f64))
-                        .collect(),
-                });
-            }
+        if opts.leave_one_wheel_out {
+            out.report.leave_one_wheel_out = nested::leave_one_wheel_out(runs, start, opts, &out);
         }
     }
-    out
-}
-
-/// A level label of a covariate for the signature: commanded-like rounding of numbers.
-fn level_label(cov: Covariate, r: &RunData) -> String {
-    match cov {
-        Covariate::Slip => format!("{:.1}", r.point.slip()),
-        Covariate::Load => format!("{:.0} N", (r.point.load_n() / 5.0).round() * 5.0),
-        Covariate::Speed => format!("{:.0} mm/s", r.point.speed_m_s() * 1e3),
-        _ => match cov.value(r) {
-            structure::Value::Cat(s) => s,
-            structure::Value::Num(x) => format!("{x}"),
-        },
-    }
-}
-
-/// Continuous covariates that vary together on these runs (|rank correlation| > 0.9), in words:
-/// the usual reason two candidates cannot be told apart.
-fn tied_covariates(runs: &[RunData]) -> Option<String> {
-    let covs = [Covariate::Slip, Covariate::Load, Covariate::Speed];
-    let mut said = Vec::new();
-    for i in 0..covs.len() {
-        for j in i + 1..covs.len() {
-            let x: Vec<f64> = runs.iter().filter_map(|r| covs[i].number(r)).collect();
-            let y: Vec<f64> = runs.iter().filter_map(|r| covs[j].number(r)).collect();
-            let rho = stats::spearman(&x, &y);
-            if rho.abs() > 0.9 {
-                said.push(format!(
-                    "on these runs {} and {} vary together (rank correlation {rho:.2}): runs that vary one at a fixed other would separate them",
-                    covs[i].label(),
-                    covs[j].label()
-                ));
-            }
-        }
-    }
-    (!said.is_empty()).then(|| said.join("; "))
-}
-
-/// Candidate pairs with near-collinear sensitivities on these runs at the current model.
-fn confounded_pairs(
-    ctx: &Ctx<'_>,
-    current: &Evaluated,
-    pool: &[EffectId],
-    threshold: f64,
-    round: usize,
-) -> Vec<ConfoundedPair> {
-    let free = free_names(&current.full.models, &current.effects);
-    let (cur_cols, _) = ctx.columns(&current.full.models, &free);
-    let basis = stats::orthonormal_basis(&cur_cols, 1e-8);
-    let spaces: Vec<(EffectId, Vec<Vec<f64>>)> = pool
-        .par_iter()
-        .filter_map(|&id| {
-            let models = with_effect(&current.full.models, id, &ctx.design).ok()?;
-            let mut effects = current.effects.clone();
-            effects.push(id);
-            let names: Vec<&str> = free_names(&models, &effects)
-                .into_iter()
-                .filter(|n| !free.contains(n))
-                .collect();
-            let (cols, _) = ctx.columns(&models, &names);
-            let (proj, _) = stats::project_out(&cols, &basis);
-            Some((id, stats::orthonormal_basis(&proj, 1e-6)))
-        })
-        .collect();
-    let mut out = Vec::new();
-    for i in 0..spaces.len() {
-        for j in i + 1..spaces.len() {
-            let cos = stats::max_principal_cos(&spaces[i].1, &spaces[j].1);
-            if cos > threshold {
-                out.push(ConfoundedPair {
-                    a: spaces[i].0.as_str().into(),
-                    b: spaces[j].0.as_str().into(),
-                    cos,
-                    round,
-                    decision: String::new(),
-                });
-            }
-        }
-    }
-    out
+    Ok(out)
 }
 
 /// JSON Schemas of the files this crate defines: (file name in schemas/, schema).

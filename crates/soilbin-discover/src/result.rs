@@ -42,6 +42,163 @@ pub struct Discovery {
     pub final_stage: Stage,
     /// Structure that remains in the final model's residuals.
     pub unexplained: Vec<Statement>,
+    /// The quantities some run measures (the others are left out of everything).
+    pub measured: Vec<Quantity>,
+    /// How the held-out gaps were measured.
+    pub cv: CvOut,
+    /// What the wheel runs imply for the soil parameters, when the selection adopted the soil
+    /// nuisance.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub soil: Option<SoilAdjustment>,
+    /// The final gap from an outer loop that redoes the whole selection without the held-out
+    /// conditions (`null` when not run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nested: Option<NestedOut>,
+    /// Whether the final model transfers to a wheel it has not seen (`null` with one wheel).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub leave_one_wheel_out: Option<WheelOut>,
+}
+
+/// How a candidate ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Added to the model as a physical effect.
+    Named,
+    /// The soil nuisance, added: the wheel runs' n and kphi are used.
+    Adopted,
+    /// Enough data to decide, and no gain.
+    NotSupported,
+    /// Too few runs or conditions to decide; `decide` says what would.
+    InsufficientData,
+    /// The design cannot tell it from another candidate (`confounded_with`).
+    Confounded,
+    /// The design does not vary the covariate it acts through, or no run measures what it acts on.
+    NotIdentifiable,
+    /// Its fit gains, but a coefficient ends at a bound: not named.
+    AtBound,
+}
+
+impl Outcome {
+    /// As written in discovery.json.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Named => "named",
+            Outcome::Adopted => "adopted",
+            Outcome::NotSupported => "not_supported",
+            Outcome::InsufficientData => "insufficient_data",
+            Outcome::Confounded => "confounded",
+            Outcome::NotIdentifiable => "not_identifiable",
+            Outcome::AtBound => "at_bound",
+        }
+    }
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The cross-validation used for every held-out gap.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CvOut {
+    /// `leave_one_condition_out`, `grouped_k_fold`, or `none` (too few conditions: the gaps are
+    /// the fits' in-sample gaps).
+    pub method: String,
+    /// Folds (0 with `none`).
+    pub folds: usize,
+    /// Test conditions.
+    pub conditions: usize,
+    /// Why this method.
+    pub why: String,
+}
+
+/// One soil state's parameters as the wheel runs imply them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SoilStateAdjustment {
+    pub soil_state: String,
+    /// `soil tests` or `given values`.
+    pub prior_source: String,
+    /// n of the soil tests (or given), and the prior's sd.
+    pub n_prior: f64,
+    pub n_prior_sd: f64,
+    /// n the wheel runs imply, with its 95 % interval (the prior included).
+    pub n: f64,
+    pub n_ci95: Option<[f64; 2]>,
+    /// kphi of the soil tests (or given), N/m^(n+2), and the prior's sd of ln kphi.
+    pub kphi_prior: f64,
+    pub kphi_prior_log_sd: f64,
+    /// kphi the wheel runs imply.
+    pub kphi: f64,
+    pub kphi_ci95: Option<[f64; 2]>,
+    /// In words.
+    pub text: String,
+}
+
+/// The soil nuisance, adopted.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SoilAdjustment {
+    pub states: Vec<SoilStateAdjustment>,
+}
+
+/// The nested cross-validation: each outer fold's conditions held out of the whole selection.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct NestedOut {
+    /// Outer folds (grouped by condition).
+    pub outer_folds: usize,
+    /// Held-out gap of the classical model calibrated on the other folds.
+    pub baseline_gap: Gap,
+    /// Held-out gap of the model each outer fold's selection chose, fitted on the other folds.
+    pub final_gap: Gap,
+    /// 1 − final/baseline: the honest gain.
+    pub relative_drop: f64,
+    /// The inner figure that selected the effects (the final stage's cross-validated gap), for
+    /// comparison: optimistic, since the selection saw those folds.
+    pub inner_gap: f64,
+    /// The inner figure's relative drop against the baseline's inner gap.
+    pub inner_relative_drop: f64,
+    /// What each outer fold's selection added.
+    pub selections: Vec<Vec<String>>,
+}
+
+/// One wheel left out.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct WheelGap {
+    pub wheel: String,
+    /// Gap on that wheel of the classical model calibrated on the other wheels.
+    pub baseline_gap: Gap,
+    /// Gap on that wheel of the final structure fitted on the other wheels.
+    pub final_gap: Gap,
+}
+
+/// Leave-one-wheel-out: does the corrected model transfer to a wheel it has not seen?
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct WheelOut {
+    pub wheels: Vec<WheelGap>,
+    /// Over every wheel's held-out runs.
+    pub baseline_gap: Gap,
+    pub final_gap: Gap,
+    /// 1 − final/baseline.
+    pub relative_drop: f64,
+}
+
+/// A coefficient's value in each cross-validation fold.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FoldCoefficients {
+    /// Parameter name.
+    pub name: String,
+    /// One per fold (`null` where the fold's fit failed).
+    pub values: Vec<Option<f64>>,
+    /// Share of folds with the all-runs fit's sign and inside its 95 % interval.
+    pub stable_share: f64,
 }
 
 /// Residual scales.
@@ -68,6 +225,8 @@ pub struct ThresholdsOut {
     pub min_drop_in_se: f64,
     /// ... and its full-data fit must change AICc by at most this (negative: lower is better).
     pub max_delta_aicc: f64,
+    /// A named effect's coefficients keep their sign and interval in this share of the folds.
+    pub min_stable_share: f64,
     /// Two candidates are confounded when the cosine of the smallest principal angle between
     /// their scaled sensitivity columns (after removing the parameters already free) exceeds
     /// this.
@@ -151,6 +310,16 @@ pub struct CandidateInfo {
     pub why_not: Option<String>,
     /// Its sensitivity to each covariate at the baseline (empty when not applicable).
     pub signature: Vec<Signature>,
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Why, in one line.
+    pub reason: String,
+    /// The candidate it is confounded with (outcome `confounded`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confounded_with: Option<String>,
+    /// What would decide (outcomes `insufficient_data`, `not_identifiable`, `confounded`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decide: Option<String>,
 }
 
 /// A fitted coefficient.
@@ -212,6 +381,8 @@ pub struct Stage {
     pub where_statements: Vec<Statement>,
     /// Scaled residuals of every run (fit on all runs).
     pub residuals: Vec<RunResidual>,
+    /// Each coefficient's value in every cross-validation fold.
+    pub fold_coefficients: Vec<FoldCoefficients>,
 }
 
 /// A candidate's score in a round.
@@ -228,6 +399,13 @@ pub struct CandidateScore {
     pub drop_in_se: Option<f64>,
     /// AICc with the candidate minus AICc without it (full-data fits).
     pub delta_aicc: Option<f64>,
+    /// Smallest share of folds in which one of its coefficients kept the all-runs sign and
+    /// interval (`null` for the soil nuisance or a failed fit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stable_share: Option<f64>,
+    /// Whether one of its coefficients ended at a bound.
+    #[serde(default)]
+    pub at_bound: bool,
     /// Whether it passes every acceptance test.
     pub passes: bool,
     /// Why it passes or not, in words.

@@ -6,7 +6,7 @@ use crate::figures::discovery_figures;
 use crate::runs::{CatalogRuns, from_catalog};
 use crate::table::{Align, Table, sig};
 use crate::{Result, WorkflowError, load_catalog, output, to_json};
-use soilbin_discover::{Discovery, Gap, Options, Outcome, StateModels, Tick};
+use soilbin_discover::{Discovered, Discovery, Gap, Options, SoilPrior, StateModels, Tick};
 use soilbin_fit::{StateSoil, soils_of};
 use soilbin_model::{Model, ModelFile, Soil, Stress};
 use std::collections::BTreeMap;
@@ -27,7 +27,7 @@ pub struct DiscoverSettings {
 /// A discovery and what it ran on.
 #[derive(Debug, Clone)]
 pub struct DiscoverRun {
-    pub outcome: Outcome,
+    pub outcome: Discovered,
     pub runs: CatalogRuns,
     /// The soil of each state, with where it came from.
     pub soils: Vec<StateSoil>,
@@ -74,6 +74,7 @@ pub fn run(s: &DiscoverSettings, progress: &(dyn Fn(Tick) + Sync)) -> Result<Dis
     }
     let opts = Options {
         seed: s.seed,
+        soil: soils.iter().map(soil_prior).collect(),
         ..Options::default()
     };
     let outcome =
@@ -89,6 +90,26 @@ pub fn run(s: &DiscoverSettings, progress: &(dyn Fn(Tick) + Sync)) -> Result<Dis
     };
     run.written = write_outputs(&s.out, &run)?;
     Ok(run)
+}
+
+/// The soil nuisance's prior of a state: the plate tests' n and kphi with their standard errors
+/// (floored by soilbin-discover), or the given values.
+pub fn soil_prior(s: &StateSoil) -> SoilPrior {
+    let est = |name: &str| {
+        s.plate_fit.as_ref().and_then(|f| {
+            f.analysis
+                .estimates
+                .iter()
+                .find(|e| e.name == name)
+                .map(|e| (e.value, e.std_err.unwrap_or(0.0)))
+        })
+    };
+    match (est("n"), est("kphi")) {
+        (Some((n, n_se)), Some((kphi, kphi_se))) => {
+            SoilPrior::tests(s.state, n, n_se, kphi, kphi_se)
+        }
+        _ => SoilPrior::given(s.state, s.params.n, s.params.kphi),
+    }
 }
 
 /// The final model as a model file, described.
@@ -224,10 +245,52 @@ pub fn summary(run: &DiscoverRun) -> String {
         ));
     }
     out.push_str(&format!(
-        "final [{}]: held-out gap {}\n",
+        "final [{}]: held-out gap {} ({} over {} conditions)\n",
         d.named_effects.join(", "),
-        gap_text(&d.final_stage.gap)
+        gap_text(&d.final_stage.gap),
+        d.cv.method.replace('_', " "),
+        d.cv.conditions
     ));
+    if let Some(n) = &d.nested {
+        out.push_str(&format!(
+            "nested cross-validation ({} outer folds, the whole selection redone without each): classical {:.3} -> final {:.3} (-{:.0} %); the inner figure that selected the effects: -{:.0} %\n",
+            n.outer_folds,
+            n.baseline_gap.combined,
+            n.final_gap.combined,
+            100.0 * n.relative_drop,
+            100.0 * n.inner_relative_drop
+        ));
+    }
+    if let Some(w) = &d.leave_one_wheel_out {
+        out.push_str(&format!(
+            "leave one wheel out (fitted without the wheel, scored on it): classical {:.3} -> final {:.3} (-{:.0} %)\n",
+            w.baseline_gap.combined,
+            w.final_gap.combined,
+            100.0 * w.relative_drop
+        ));
+    }
+    if let Some(soil) = &d.soil {
+        for st in &soil.states {
+            out.push_str(&format!("soil: {}\n", st.text));
+        }
+    }
+    out.push_str("candidates:\n");
+    let mut v = Table::new(&[
+        ("candidate", Align::Left),
+        ("outcome", Align::Left),
+        ("reason", Align::Left),
+    ]);
+    for c in &d.candidates {
+        let mut reason = c.reason.clone();
+        if let Some(w) = &c.confounded_with {
+            reason = format!("with {w}: {reason}");
+        }
+        if let Some(x) = &c.decide {
+            reason = format!("{reason}; would decide: {x}");
+        }
+        v.row(vec![c.effect.clone(), c.outcome.to_string(), reason]);
+    }
+    out.push_str(&v.render());
     let mut t = Table::new(&[
         ("coefficient", Align::Left),
         ("value", Align::Right),
