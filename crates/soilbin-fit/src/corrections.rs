@@ -301,7 +301,7 @@ mod tests {
 
     /// Data generated from a known factor, with a little deterministic noise.
     fn points<'a>(wheels: &'a [Wheel], truth: &CorrectionFactor) -> Vec<CorrectionPoint<'a>> {
-        let mut rng = crate::rng::Rng::new(3);
+        let mut rng = soilbin_model::rng::Rng::new(3);
         let mut out = Vec::new();
         for w in wheels {
             for &state in &SoilState::ALL {

@@ -9,7 +9,9 @@ pub mod linalg;
 pub mod lm;
 pub mod pipeline;
 pub mod qp;
-pub mod rng;
+/// The seeded generator of the bootstrap and the Monte Carlo sensitivity: the model crate's one
+/// ([`soilbin_model::rng`]), shared with the simulator.
+pub use soilbin_model::rng;
 pub mod sensitivity;
 pub mod soiltests;
 pub mod stats;

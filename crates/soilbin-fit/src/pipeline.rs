@@ -6,7 +6,6 @@
 use crate::corrections::{CorrectionFit, CorrectionOptions, fit_corrections};
 use crate::error::FitError;
 use crate::lm::{LmOptions, VarBound};
-use crate::rng::Rng;
 use crate::sensitivity::{SensitivityOptions, soil_sensitivity};
 use crate::soiltests::{PlateData, ProblemFit, ShearData, fit_plate, fit_shear};
 use crate::stats::{Analysis, Estimate, FitStats};
@@ -15,6 +14,7 @@ use crate::wheel::{RunData, Scales, StateModels, WheelFit, fit_wheel_runs, predi
 use soilbin_model::fit_record::{
     EstimateRecord, FitRecord, ProblemRecord, SoilSource, StatsRecord,
 };
+use soilbin_model::rng::Rng;
 use soilbin_model::{
     Corrections, Design, EffectId, Effects, Model, ModelFile, Soil, SoilParams, SoilState, Solve,
     Stress,

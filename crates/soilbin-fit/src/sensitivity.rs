@@ -4,11 +4,11 @@
 //! standard error alone; share = its squared change over the sum).
 
 use crate::linalg::cholesky;
-use crate::rng::Rng;
 use crate::soiltests::ProblemFit;
 use crate::wheel::RunData;
 use rayon::prelude::*;
 use soilbin_model::fit_record::SensitivityRecord;
+use soilbin_model::rng::Rng;
 use soilbin_model::{Model, SoilState};
 use std::collections::BTreeMap;
 

@@ -352,7 +352,7 @@ mod tests {
 
     /// Gaussian draws from a fixed-seed generator (test only).
     fn normals(seed: u64, n: usize) -> Vec<f64> {
-        let mut rng = crate::rng::Rng::new(seed);
+        let mut rng = soilbin_model::rng::Rng::new(seed);
         (0..n).map(|_| rng.normal()).collect()
     }
 

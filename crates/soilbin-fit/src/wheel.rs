@@ -502,7 +502,7 @@ mod tests {
         let wheel = Wheel::cylinder(0.15, 0.11).unwrap();
         let mut out = Vec::new();
         let mut k = 0;
-        let mut rng = crate::rng::Rng::new(11);
+        let mut rng = soilbin_model::rng::Rng::new(11);
         for &state in &SoilState::ALL {
             for &load in &[30.0, 60.0, 90.0] {
                 for &s in slips {

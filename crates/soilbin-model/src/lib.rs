@@ -23,6 +23,8 @@
 //!   by implicit differentiation through the load balance ([`sensitivity`]).
 //! - [`corrections`]: the laboratory's multiplicative correction factors (file form and
 //!   evaluation; corrected drawbar pull = T_c/r − RR_c).
+//! - [`rng`]: the project's one seeded generator (xoshiro256**), shared by the simulator and
+//!   the fit.
 //! - [`bekker`]: closed forms; [`spec`]: the model file (shared stress and effects, per-state
 //!   overrides in `states`, optional `corrections`, the `fit` record).
 //!
@@ -37,6 +39,7 @@ mod error;
 pub mod fit_record;
 mod params;
 pub mod quad;
+pub mod rng;
 pub mod sensitivity;
 mod soil;
 mod solver;

@@ -7,7 +7,7 @@
 //! [`soilbin_model::Model::solve`]; plate and shear curves from [`soilbin_model::Soil`].
 //!
 //! Determinism: every run and soil test draws from its own stream of a self-contained
-//! xoshiro256** generator ([`rng`]), keyed by the seed and the position in the batch, so the same
+//! xoshiro256** generator ([`soilbin_model::rng`]), keyed by the seed and the position in the batch, so the same
 //! campaign and seed give byte-identical files whatever the number of threads.
 //!
 //! ## The signal of a run
@@ -24,7 +24,6 @@ mod campaign;
 mod error;
 mod forms;
 mod plan;
-pub mod rng;
 mod run;
 mod truth;
 mod write;
@@ -39,8 +38,31 @@ pub use truth::{PlateTruth, RunTruth, RunTruthForm, ShearTruth, Truth};
 
 use campaign::{plate_file, shear_file};
 use rayon::prelude::*;
-use rng::{Domain, Rng};
+use soilbin_model::rng::Rng;
 use std::path::Path;
+
+/// Stream domains: which kind of draw a stream of [`Rng::stream`] is for.
+#[derive(Debug, Clone, Copy)]
+#[repr(u64)]
+pub(crate) enum Domain {
+    /// Run-to-run soil variability and rig error (actual slip and speed) of one run.
+    RunSetup = 1,
+    /// Sensor noise of one run.
+    RunNoise = 2,
+    /// Spikes, dropouts and the BOM of one run.
+    RunDefects = 3,
+    /// One plate test.
+    Plate = 4,
+    /// One shear test.
+    Shear = 5,
+}
+
+impl Domain {
+    /// The stream of this domain for item `index` (a run, plate or shear test) under `seed`.
+    pub(crate) fn stream(self, seed: u64, index: u64) -> Rng {
+        Rng::stream(seed, self as u64, index)
+    }
+}
 
 /// One file of a batch: its path relative to the batch folder (`/`-separated) and its bytes.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -177,13 +199,14 @@ pub fn simulate(campaign: &Campaign, seed: u64) -> Result<SimulatedBatch, SimErr
         if let Some(pt) = &spec.plate_tests {
             for &b in &pt.widths_m {
                 test_index += 1;
-                let mut rng = Rng::stream(seed, Domain::Plate, test_index);
+                let mut rng = Domain::Plate.stream(seed, test_index);
                 let n = pt.points as usize;
                 let points: Vec<(f64, f64)> = (0..n)
                     .map(|i| {
                         let z = pt.sinkage_min_m
                             + (pt.sinkage_max_m - pt.sinkage_min_m) * i as f64 / (n - 1) as f64;
-                        let p = soil.bekker_pressure_pa(b, z) * (1.0 + pt.noise_rel * rng.normal());
+                        let p = soil.bekker_pressure_pa(b, z)
+                            * (1.0 + pt.noise_rel * rng.normal_unpaired());
                         (z, p)
                     })
                     .collect();
@@ -203,15 +226,15 @@ pub fn simulate(campaign: &Campaign, seed: u64) -> Result<SimulatedBatch, SimErr
         if let Some(st) = &spec.shear_tests {
             for &sigma in &st.normal_stresses_pa {
                 test_index += 1;
-                let mut rng = Rng::stream(seed, Domain::Shear, test_index);
+                let mut rng = Domain::Shear.stream(seed, test_index);
                 let n = st.points as usize;
                 // Mohr-Coulomb strength: the Janosi-Hanamoto curve at full displacement.
                 let strength = soil.shear_stress_pa(sigma, f64::INFINITY);
                 let points: Vec<(f64, f64)> = (0..n)
                     .map(|i| {
                         let j = st.disp_max_m * i as f64 / (n - 1) as f64;
-                        let tau =
-                            soil.shear_stress_pa(sigma, j) + st.noise_rel * strength * rng.normal();
+                        let tau = soil.shear_stress_pa(sigma, j)
+                            + st.noise_rel * strength * rng.normal_unpaired();
                         (j, tau)
                     })
                     .collect();

@@ -1,10 +1,11 @@
 //! One run: its draws (soil, rig error), its steady state from the model, and its log.
 
+use crate::Domain;
 use crate::campaign::{Campaign, LogFormat, Plan, PlannedRun, SpikeChannel};
 use crate::error::{RunFailure, SimError};
-use crate::rng::{Domain, Rng};
 use crate::truth::RunTruth;
 use crate::write::{log_header, log_row};
+use soilbin_model::rng::Rng;
 use soilbin_model::{Model, OperatingPoint, Soil, SoilParams, StaticSinkage};
 
 /// A simulated run: its truth and the bytes of its log.
@@ -19,7 +20,7 @@ fn vary_soil(c: &Campaign, nominal: SoilParams, rng: &mut Rng) -> SoilParams {
     let v = &c.variability;
     // Always draw the same number of normals, so the stream position does not depend on which
     // spreads are switched on.
-    let g: [f64; 6] = std::array::from_fn(|_| rng.normal());
+    let g: [f64; 6] = std::array::from_fn(|_| rng.normal_unpaired());
     SoilParams {
         kc: nominal.kc * (v.kc_log_sd * g[0]).exp(),
         kphi: nominal.kphi * (v.kphi_log_sd * g[1]).exp(),
@@ -50,11 +51,12 @@ pub(crate) fn simulate_run(
         .params();
 
     // Draws of the set-up: soil, actual slip and speed.
-    let mut setup = Rng::stream(seed, Domain::RunSetup, run.index);
+    let mut setup = Domain::RunSetup.stream(seed, run.index);
     let soil_params = vary_soil(c, nominal, &mut setup);
     let v = &c.variability;
-    let slip = (run.slip_set + v.slip_sd * setup.normal()).clamp(0.0, 0.98);
-    let speed_mm_s = (run.speed_set_mm_s * (1.0 + v.speed_rel_sd * setup.normal())).max(0.1);
+    let slip = (run.slip_set + v.slip_sd * setup.normal_unpaired()).clamp(0.0, 0.98);
+    let speed_mm_s =
+        (run.speed_set_mm_s * (1.0 + v.speed_rel_sd * setup.normal_unpaired())).max(0.1);
 
     // Steady state: one physics, the model crate's, for this run's model after the truth forms.
     let formed = crate::forms::apply(
@@ -105,8 +107,8 @@ pub(crate) fn simulate_run(
     let rows = ((t_end * fs) - 1e-9).ceil().max(1.0) as u64;
     let ms_per_sample = 1000 / u64::from(d.sample_rate_hz);
 
-    let mut noise = Rng::stream(seed, Domain::RunNoise, run.index);
-    let mut defects = Rng::stream(seed, Domain::RunDefects, run.index);
+    let mut noise = Domain::RunNoise.stream(seed, run.index);
+    let mut defects = Domain::RunDefects.stream(seed, run.index);
     let bom = defects.chance(d.bom_fraction) && run.format == LogFormat::JluDaqV1;
 
     let lug = wheel.lugs().map(|l| {
@@ -167,19 +169,19 @@ pub(crate) fn simulate_run(
         let mut th = theta;
         let nz = &s.noise;
         if nz.carriage_x_m > 0.0 {
-            xv += nz.carriage_x_m * noise.normal();
+            xv += nz.carriage_x_m * noise.normal_unpaired();
         }
         if nz.sinkage_m > 0.0 {
-            z += nz.sinkage_m * noise.normal();
+            z += nz.sinkage_m * noise.normal_unpaired();
         }
         if nz.wheel_angle_rad > 0.0 {
-            th += nz.wheel_angle_rad * noise.normal();
+            th += nz.wheel_angle_rad * noise.normal_unpaired();
         }
         if nz.torque_nm > 0.0 {
-            tq += nz.torque_nm * noise.normal();
+            tq += nz.torque_nm * noise.normal_unpaired();
         }
         if nz.drawbar_n > 0.0 {
-            dp += nz.drawbar_n * noise.normal();
+            dp += nz.drawbar_n * noise.normal_unpaired();
         }
         let mut vals = [z, tq, dp];
         if s.spikes.rate_per_sample > 0.0 {
