@@ -1,10 +1,8 @@
-//! What a set of runs can identify: the design (wheels, loads, slips, speeds) and, per effect,
-//! whether its coefficients can be told from the data at all.
+//! What a set of runs can identify: the design (wheels, loads, slips, speeds) and the
+//! covariates it informs ([`DesignCovariate`]), from which each effect says whether its
+//! coefficients can be told from the data at all ([`crate::EffectId::identifiable`]).
 
-use crate::corrections::Quantity;
-use crate::effects::{
-    Bulldozing, Effect, EffectId, LoadSinkage, LugEffect, SlipSinkage, SpeedEffect, WheelShape,
-};
+use crate::effects::SpeedEffect;
 use crate::wheel::{OperatingPoint, ShapeKind, Wheel};
 
 /// Two loads closer than this fraction of the larger are one load level (replicates, load-cell
@@ -38,7 +36,7 @@ pub struct Design {
     pub lug_counts: usize,
     /// Median carriage speed of the runs, m/s, each speed taken at or above
     /// [`SpeedEffect::V_FLOOR_M_S`] (`None` without runs): `speed`'s reference
-    /// ([`EffectId::start_effect`]).
+    /// ([`crate::EffectId::start_effect`]).
     pub median_speed_m_s: Option<f64>,
 }
 
@@ -105,95 +103,34 @@ impl Design {
     }
 }
 
-impl EffectId {
-    /// The quantities (of sinkage, drawbar pull and torque) the effect changes at a point
-    /// where it applies. Rolling resistance T/r − DP follows from torque and drawbar pull.
-    ///
-    /// Every effect that changes the stresses on the rim moves all three, since the shear
-    /// stress carries part of the load; `bulldozing` is a horizontal resistance ahead of the
-    /// rim and changes only the drawbar pull.
-    pub fn acts_on(self) -> &'static [Quantity] {
-        const ALL3: &[Quantity] = &[Quantity::Sinkage, Quantity::Drawbar, Quantity::Torque];
-        match self {
-            EffectId::Bulldozing => &[Quantity::Drawbar],
-            EffectId::SlipSinkage
-            | EffectId::Lug
-            | EffectId::WheelShape
-            | EffectId::Speed
-            | EffectId::LoadSinkage => ALL3,
-        }
-    }
+/// A covariate of a design along which an effect shows
+/// ([`crate::effects::EffectLaw::COVARIATES`]): an effect is identifiable from runs whose
+/// design informs one of its covariates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum DesignCovariate {
+    /// The slip (two or more slip levels).
+    Slip,
+    /// The load (two or more load levels).
+    Load,
+    /// The carriage speed (two or more speed levels).
+    Speed,
+    /// Lugs (some wheel has lugs).
+    Lugs,
+    /// The wheel shape (some wheel is a drum).
+    Shape,
+}
 
-    /// Whether runs of this design can identify the effect's coefficients; `Err` says why not.
-    pub fn identifiable(self, d: &Design) -> Result<(), &'static str> {
-        let need = |ok: bool, why: &'static str| if ok { Ok(()) } else { Err(why) };
+impl DesignCovariate {
+    /// Whether runs of design `d` inform this covariate: two or more levels of slip, load or
+    /// speed; some lugged wheel for [`DesignCovariate::Lugs`]; some drum for
+    /// [`DesignCovariate::Shape`].
+    pub fn informs(self, d: &Design) -> bool {
         match self {
-            EffectId::SlipSinkage => need(d.slips >= 2, "every run is at one slip"),
-            EffectId::Lug => need(d.lugged, "no lugged wheel in the data"),
-            EffectId::WheelShape => need(d.drums, "no drum wheel in the data"),
-            EffectId::Speed => need(d.speeds >= 2, "every run is at one carriage speed"),
-            EffectId::LoadSinkage => need(d.loads >= 2, "every run is at one load"),
-            EffectId::Bulldozing => need(
-                d.slips >= 2 || d.loads >= 2,
-                "every run is at one load and one slip, so the sinkage takes one value",
-            ),
-        }
-    }
-
-    /// Where the fit and the discovery start this effect on runs of design `d`: the one rule.
-    ///
-    /// The coefficients are those of [`EffectId::default_effect`]; `speed`'s fixed reference
-    /// v_ref is put at the median carriage speed of the runs (clamped into the constructor's
-    /// range), so the factor is 1 at the data's centre and α is the log-slope there. A
-    /// reference outside the data would also scale the shear strength at every run by a
-    /// constant that the soil parameters (held at the soil tests') already fix, and that offset
-    /// would bias the other coefficients or stay unexplained. Without runs the default's
-    /// 10 mm/s is kept.
-    ///
-    /// `load_sinkage` keeps W_ref = [`LoadSinkage::W_REF_N`], the middle of the rig's 0–100 N
-    /// range, which the rig's designs bracket: at a median reference, on runs whose load grows
-    /// with slip as ln W = ln W_ref + c·s, its exponent shift would differ from
-    /// `slip_sinkage`'s by a constant in n alone, and a pair the design cannot tell apart would
-    /// be told apart by the soil's own exponent instead of being reported as confounded.
-    pub fn start_effect(self, d: &Design) -> Effect {
-        let e = self.default_effect();
-        match e {
-            Effect::Speed(sp) => d
-                .median_speed_m_s
-                .and_then(|v| {
-                    SpeedEffect::new(sp.alpha(), v.clamp(SpeedEffect::V_FLOOR_M_S, 1.0)).ok()
-                })
-                .map_or(e, Effect::Speed),
-            _ => e,
-        }
-    }
-
-    /// A starting value inside the bounds for a fit: a moderate, physically plausible size of
-    /// the effect (never exactly zero, so every coefficient moves the prediction). `speed` takes
-    /// its reference speed at 10 mm/s, the middle of the rig's range (on data,
-    /// [`EffectId::start_effect`] puts it at the runs' median speed), and `load_sinkage` its
-    /// reference load at 50 N.
-    pub fn default_effect(self) -> Effect {
-        // Each value lies inside its constructor's bounds; the fallbacks are never taken.
-        match self {
-            EffectId::SlipSinkage => Effect::SlipSinkage(
-                SlipSinkage::new(0.2).unwrap_or_else(|_| unreachable!("0.2 is in [0, 2]")),
-            ),
-            EffectId::Lug => Effect::Lug(
-                LugEffect::new(0.5, 0.3).unwrap_or_else(|_| unreachable!("inside [0, 1]")),
-            ),
-            EffectId::WheelShape => Effect::WheelShape(WheelShape::default()),
-            EffectId::Speed => Effect::Speed(
-                SpeedEffect::new(0.05, 0.01).unwrap_or_else(|_| unreachable!("inside bounds")),
-            ),
-            EffectId::Bulldozing => Effect::Bulldozing(
-                Bulldozing::new(0.5, Bulldozing::JLU2A_UNIT_WEIGHT_N_M3)
-                    .unwrap_or_else(|_| unreachable!("inside bounds")),
-            ),
-            EffectId::LoadSinkage => Effect::LoadSinkage(
-                LoadSinkage::new(0.05, LoadSinkage::W_REF_N)
-                    .unwrap_or_else(|_| unreachable!("inside bounds")),
-            ),
+            DesignCovariate::Slip => d.slips >= 2,
+            DesignCovariate::Load => d.loads >= 2,
+            DesignCovariate::Speed => d.speeds >= 2,
+            DesignCovariate::Lugs => d.lugged,
+            DesignCovariate::Shape => d.drums,
         }
     }
 }
@@ -201,6 +138,7 @@ impl EffectId {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::effects::EffectId;
     use crate::wheel::Lugs;
 
     #[test]
@@ -238,60 +176,5 @@ mod tests {
         assert!(EffectId::LoadSinkage.identifiable(&one).is_err());
         assert_eq!(EffectId::Lug.identifiable(&one), Ok(()));
         assert_eq!(EffectId::WheelShape.identifiable(&one), Ok(()));
-    }
-
-    #[test]
-    fn start_effects_put_the_references_at_the_data_centre() {
-        let w = Wheel::cylinder(0.15, 0.11).unwrap();
-        // Speeds 30, 40, 60, 90 mm/s (median 50 mm/s, far from the default 10 mm/s); loads
-        // 20, 20, 30, 90 N.
-        let pts: Vec<OperatingPoint> = [(20.0, 0.03), (20.0, 0.04), (30.0, 0.06), (90.0, 0.09)]
-            .iter()
-            .map(|&(l, v)| OperatingPoint::new(l, 0.2, v).unwrap())
-            .collect();
-        let d = Design::of(pts.iter().map(|p| (&w, p)));
-        assert_eq!(d.median_speed_m_s, Some(0.05));
-        let Effect::Speed(sp) = EffectId::Speed.start_effect(&d) else {
-            panic!("not speed")
-        };
-        assert_eq!(sp.v_ref_m_s(), 0.05);
-        let Effect::Speed(dflt) = EffectId::Speed.default_effect() else {
-            panic!("not speed")
-        };
-        assert_eq!(sp.alpha(), dflt.alpha());
-        // load_sinkage keeps the rig's 50 N reference.
-        assert_eq!(
-            EffectId::LoadSinkage.start_effect(&d),
-            EffectId::LoadSinkage.default_effect()
-        );
-        // The speed at the floor: a standing run counts at 0.5 mm/s; an odd count's median is
-        // the middle run.
-        let slow: Vec<OperatingPoint> = [0.0, 0.0, 0.02]
-            .iter()
-            .map(|&v| OperatingPoint::new(40.0, 0.2, v).unwrap())
-            .collect();
-        let d = Design::of(slow.iter().map(|p| (&w, p)));
-        assert_eq!(d.median_speed_m_s, Some(SpeedEffect::V_FLOOR_M_S));
-        // Without runs the defaults' references are kept; other effects are their defaults.
-        let none = Design::default();
-        for id in EffectId::ALL {
-            assert_eq!(id.start_effect(&none), id.default_effect(), "{id}");
-        }
-        assert_eq!(
-            EffectId::Lug.start_effect(&d),
-            EffectId::Lug.default_effect()
-        );
-    }
-
-    #[test]
-    fn default_effects_carry_their_id_and_lie_inside_their_bounds() {
-        for id in EffectId::ALL {
-            let e = id.default_effect();
-            assert_eq!(e.id(), id);
-            for c in e.coefficients() {
-                assert!(c.min < c.value && c.value < c.max, "{id}: {c:?}");
-            }
-            assert!(!id.acts_on().is_empty());
-        }
     }
 }

@@ -17,9 +17,7 @@ pub enum ModelError {
     #[error("effect `{0}` is given more than once")]
     DuplicateEffect(&'static str),
     /// An effect id that the model does not know.
-    #[error(
-        "unknown effect `{0}`: expected one of slip_sinkage, lug, wheel_shape, speed, bulldozing, load_sinkage"
-    )]
+    #[error("unknown effect `{0}`: expected one of {ids}", ids = crate::EffectId::all_ids())]
     UnknownEffect(String),
     /// A parameter name that the model does not have (see [`crate::Model::parameters`]).
     #[error("unknown parameter `{0}`: not a parameter of this model")]

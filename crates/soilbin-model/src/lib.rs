@@ -9,11 +9,12 @@
 //!   the same rule, refusals naming the field ([`PointError`]).
 //! - [`Effect`]s: named, composable modifiers applied inside the one solver: `slip_sinkage`,
 //!   `lug`, `wheel_shape`, `speed`, `bulldozing` (passive earth pressure on the soil wedge ahead
-//!   of the rim, drawbar pull only) and `load_sinkage` (n + β·ln(W/W_ref)). Each [`EffectId`]
-//!   has an explanation, the quantities it acts on ([`EffectId::acts_on`]), whether a
-//!   [`Design`] of runs can identify it ([`EffectId::identifiable`]), and where the fit and
-//!   the discovery start it on those runs ([`EffectId::start_effect`]: `speed`'s v_ref at their
-//!   median speed).
+//!   of the rim, drawbar pull only) and `load_sinkage` (n + β·ln(W/W_ref)), one module each in
+//!   [`effects`], each a struct implementing [`EffectLaw`] and listed once in its registry.
+//!   Each [`EffectId`] has an explanation, the quantities it acts on ([`EffectId::acts_on`]),
+//!   whether a [`Design`] of runs can identify it ([`EffectId::identifiable`], from the
+//!   [`DesignCovariate`]s it needs), and where the fit and the discovery start it on those runs
+//!   ([`EffectId::start_effect`]: `speed`'s v_ref at their median speed).
 //! - [`Model`]: soil + stress + effects; [`Model::solve`] (or [`Model::solve_from`], warm
 //!   started) balances the vertical load and returns a [`Solve`] status with a [`Prediction`].
 //! - The parameter-vector view for fits: [`Model::parameters`] (names, values and the bounds
@@ -49,10 +50,10 @@ mod wheel;
 pub use corrections::{
     Corrected, CorrectionFactor, Corrections, Quantity, lug_terms, shape_terms, slip_terms,
 };
-pub use design::Design;
+pub use design::{Design, DesignCovariate};
 pub use effects::{
-    Bulldozing, Coefficient, Effect, EffectId, Effects, LoadSinkage, LugEffect, SlipSinkage,
-    SpeedEffect, WheelShape,
+    Bulldozing, Coefficient, Effect, EffectId, EffectLaw, Effects, LoadSinkage, LugEffect,
+    SlipSinkage, SpeedEffect, WheelShape,
 };
 pub use error::ModelError;
 pub use params::{Bounds, LinearConstraint, Param};

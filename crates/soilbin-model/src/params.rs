@@ -2,12 +2,12 @@
 //! that tie parameters together, and values in → validated model out.
 //!
 //! The bounds exported here are the constants the constructors check ([`Soil::KC`],
-//! [`Stress::A0`], [`LugEffect::LAMBDA`], ...), so a fit that keeps every parameter inside
+//! [`Stress::A0`], [`crate::LugEffect::LAMBDA`], ...), so a fit that keeps every parameter inside
 //! [`Param::min`, `Param::max`] and every [`LinearConstraint`] satisfied builds a model the
 //! constructors accept. Names: soil `kc`, `kphi`, `n`, `c`, `phi_deg`, `K`; stress `a0`, `a1`,
 //! `b0`, `b1`; effects `<effect id>.<coefficient>` (only for effects present in the model).
 
-use crate::effects::{Effect, EffectId, Effects};
+use crate::effects::{Effect, Effects};
 use crate::error::ModelError;
 use crate::soil::{Soil, SoilParams, Stress, StressParams};
 use crate::solver::Model;
@@ -147,23 +147,9 @@ impl LinearConstraint {
     }
 }
 
-/// The parameter name of an effect coefficient: `<effect id>.<coefficient>`.
-pub(crate) fn effect_param_name(id: EffectId, coefficient: &str) -> Option<&'static str> {
-    Some(match (id, coefficient) {
-        (EffectId::SlipSinkage, "n1") => "slip_sinkage.n1",
-        (EffectId::Lug, "lambda") => "lug.lambda",
-        (EffectId::Lug, "thrust") => "lug.thrust",
-        (EffectId::WheelShape, "crown_exponent") => "wheel_shape.crown_exponent",
-        (EffectId::Speed, "alpha") => "speed.alpha",
-        (EffectId::Bulldozing, "coefficient") => "bulldozing.coefficient",
-        (EffectId::LoadSinkage, "beta") => "load_sinkage.beta",
-        _ => return None,
-    })
-}
-
 impl Model {
     /// Every parameter of this model with its value and bounds: soil, stress, then the
-    /// coefficients of the effects present, in [`EffectId::ALL`] order.
+    /// coefficients of the effects present, in [`crate::EffectId::ALL`] order.
     pub fn parameters(&self) -> Vec<Param> {
         let soil = self.soil();
         let st = self.stress();
@@ -179,19 +165,18 @@ impl Model {
             Param::new("b0", st.b0(), Stress::B0),
             Param::new("b1", st.b1(), Stress::B1),
         ];
-        for e in self.effect_list() {
-            for c in e.coefficients() {
-                if let Some(name) = effect_param_name(e.id(), c.name) {
-                    v.push(Param::new(name, c.value, Bounds::closed(c.min, c.max)));
-                }
+        for e in self.effects().iter() {
+            for (c, &name) in e.coefficients().iter().zip(e.parameter_names()) {
+                v.push(Param::new(name, c.value, Bounds::closed(c.min, c.max)));
             }
         }
         v
     }
 
     /// The linear constraints between parameters that the constructors enforce:
-    /// `0 <= a0 + a1 <= 1`, `-1 <= b0 + b1 <= 0`, and with `slip_sinkage`
-    /// `n + slip_sinkage.n1 <= 2.5`.
+    /// `0 <= a0 + a1 <= 1`, `-1 <= b0 + b1 <= 0`, and those of the effects present, in
+    /// [`crate::EffectId::ALL`] order ([`crate::effects::EffectLaw::constraints`]: with `slip_sinkage`
+    /// `n + slip_sinkage.n1 <= 2.5`).
     pub fn constraints(&self) -> Vec<LinearConstraint> {
         let mut v = vec![
             LinearConstraint {
@@ -207,13 +192,8 @@ impl Model {
                 upper: Stress::B_SUM.max,
             },
         ];
-        if self.effects().contains(EffectId::SlipSinkage) {
-            v.push(LinearConstraint {
-                name: "n + slip_sinkage.n1 <= 2.5",
-                terms: vec![("n", 1.0), ("slip_sinkage.n1", 1.0)],
-                lower: f64::NEG_INFINITY,
-                upper: Soil::N_MAX,
-            });
+        for e in self.effects().iter() {
+            v.extend(e.id().constraints());
         }
         v
     }
@@ -232,8 +212,8 @@ impl Model {
             b1: Some(st.b1()),
         };
         let mut effects: Vec<(Effect, Vec<f64>)> = self
-            .effect_list()
-            .into_iter()
+            .effects()
+            .iter()
             .map(|e| (e, e.coefficients().iter().map(|c| c.value).collect()))
             .collect();
         for &(name, value) in values {
@@ -250,9 +230,9 @@ impl Model {
                 "b1" => stress.b1 = Some(value),
                 other => {
                     let slot = effects.iter_mut().find_map(|(e, vals)| {
-                        e.coefficients()
+                        e.parameter_names()
                             .iter()
-                            .position(|c| effect_param_name(e.id(), c.name) == Some(other))
+                            .position(|&name| name == other)
                             .map(|i| &mut vals[i])
                     });
                     match slot {

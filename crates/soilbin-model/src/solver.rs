@@ -6,7 +6,7 @@ use crate::effects::{Effect, Effects};
 use crate::error::ModelError;
 use crate::quad::ClusteredRule;
 use crate::soil::{Soil, Stress};
-use crate::wheel::{OperatingPoint, ShapeKind, Wheel};
+use crate::wheel::{OperatingPoint, Wheel};
 use rayon::prelude::*;
 use std::sync::OnceLock;
 
@@ -324,16 +324,12 @@ impl Strip {
 impl Model {
     /// A model from validated soil and stress parameters and a set of effects.
     ///
-    /// Refuses a `slip_sinkage` coefficient that would take the exponent past
-    /// [`Soil::N_MAX`] at some slip.
+    /// Each effect checks itself against the soil
+    /// ([`EffectLaw::check_soil`](crate::effects::EffectLaw::check_soil)): a `slip_sinkage`
+    /// coefficient that would take the exponent past [`Soil::N_MAX`] at some slip is refused.
     pub fn new(soil: Soil, stress: Stress, effects: Effects) -> Result<Self, ModelError> {
-        if let Some(e) = effects.slip_sinkage {
-            crate::error::check(
-                "slip_sinkage.n1",
-                e.n1(),
-                |n1| soil.n() + n1 <= Soil::N_MAX,
-                "n + n1 <= 2.5 (the sinkage exponent stays in range at every slip)",
-            )?;
+        for e in effects.iter() {
+            e.check_soil(&soil)?;
         }
         Ok(Model {
             soil,
@@ -374,9 +370,12 @@ impl Model {
     }
 
     /// Sinkage exponent at slip s (with `slip_sinkage`: n0 + n1·s), without the load term of
-    /// `load_sinkage` (see [`Model::sinkage_exponent_at`]).
+    /// `load_sinkage` (see [`Model::sinkage_exponent_at`]): the soil's n through each effect's
+    /// [`EffectLaw::exponent_at_slip`](crate::effects::EffectLaw::exponent_at_slip).
     pub fn sinkage_exponent(&self, slip: f64) -> f64 {
-        self.soil.n() + self.effects.slip_sinkage.map_or(0.0, |e| e.n1() * slip)
+        self.effects
+            .iter()
+            .fold(self.soil.n(), |n, e| e.exponent_at_slip(n, slip))
     }
 
     /// Sinkage exponent at an operating point: [`Model::sinkage_exponent`] at its slip, plus
@@ -386,14 +385,14 @@ impl Model {
         self.exponent(point.slip(), point.load_n())
     }
 
+    /// [`Model::sinkage_exponent`] through each effect's
+    /// [`EffectLaw::exponent_at_load`](crate::effects::EffectLaw::exponent_at_load).
     fn exponent(&self, slip: f64, load_n: f64) -> f64 {
-        let n = self.sinkage_exponent(slip);
-        match self.effects.load_sinkage {
-            Some(e) => {
-                (n + e.shift(load_n)).clamp(crate::effects::LoadSinkage::N_EFF_MIN, Soil::N_MAX)
-            }
-            None => n,
-        }
+        self.effects
+            .iter()
+            .fold(self.sinkage_exponent(slip), |n, e| {
+                e.exponent_at_load(n, load_n)
+            })
     }
 
     fn strip(&self, wheel: &Wheel, point: &OperatingPoint, r: f64) -> Strip {
@@ -401,26 +400,26 @@ impl Model {
         let s_wheel = point.slip();
         // Strips of smaller radius turn at the wheel's ω: their own slip is lower.
         let s = 1.0 - (1.0 - s_wheel) * wheel.radius_m() / r;
+        // The effects through their hooks (see `EffectLaw`), in registry order: the shear
+        // factors multiply; the shearing-radius increases, the extra shear strengths (already
+        // scaled by the shear factor) and the horizontal resistances add.
         let speed = self
             .effects
-            .speed
-            .map_or(1.0, |e| e.factor(point.speed_m_s()));
+            .iter()
+            .fold(1.0, |f, e| f * e.shear_factor(point.speed_m_s()));
         let (mut c_eff, mut tan_eff) = (soil.cohesion_pa() * speed, soil.tan_phi() * speed);
-        let mut r_s = r;
-        if let (Some(lug), Some(lugs)) = (self.effects.lug, wheel.lugs()) {
-            r_s = r + lug.lambda() * lugs.height_m();
-            // Rankine passive pressure on the lug faces, spread over the lug pitch.
-            let n_phi = (std::f64::consts::FRAC_PI_4 + 0.5 * soil.phi_rad())
-                .tan()
-                .powi(2);
-            let spread = lug.thrust() * f64::from(lugs.count()) * lugs.height_m()
-                / (std::f64::consts::TAU * r);
-            c_eff += spread * 2.0 * soil.cohesion_pa() * n_phi.sqrt() * speed;
-            tan_eff += spread * (n_phi - 1.0) * speed;
+        let mut dr_s = 0.0;
+        let (mut bull_lin, mut bull_quad) = (0.0, 0.0);
+        for e in self.effects.iter() {
+            dr_s += e.shearing_radius_increase_m(wheel);
+            let (dc, dtan) = e.extra_shear_strength(soil, wheel, r, speed);
+            c_eff += dc;
+            tan_eff += dtan;
+            let (lin, quad) = e.resistance_per_width(soil);
+            bull_lin += lin;
+            bull_quad += quad;
         }
-        let (bull_lin, bull_quad) = self.effects.bulldozing.map_or((0.0, 0.0), |e| {
-            e.per_width(soil.cohesion_pa(), soil.phi_rad())
-        });
+        let r_s = r + dr_s;
         Strip {
             r,
             r_s,
@@ -437,12 +436,11 @@ impl Model {
         }
     }
 
-    /// Whether the rim is integrated across the width (a drum wheel with `wheel_shape`).
+    /// Whether the rim is integrated across the width (a drum wheel with `wheel_shape`): the
+    /// crown exponent of the first effect with a
+    /// [`EffectLaw::crown_profile`](crate::effects::EffectLaw::crown_profile).
     fn crown_exponent(&self, wheel: &Wheel) -> Option<f64> {
-        match (wheel.shape(), self.effects.wheel_shape) {
-            (ShapeKind::Drum, Some(e)) => Some(e.crown_exponent()),
-            _ => None,
-        }
+        self.effects.iter().find_map(|e| e.crown_profile(wheel))
     }
 
     /// Forces at a given centre-plane sinkage `sinkage_m` (≥ 0; clamped to the rim radius).
@@ -696,7 +694,11 @@ impl Model {
     /// With `load_sinkage` the exponent is taken at its reference load (no load term); see
     /// [`Model::static_sinkage`] for the exponent at the wheel's own load.
     pub fn static_load_n(&self, wheel: &Wheel, sinkage_m: f64) -> f64 {
-        let load_n = self.effects.load_sinkage.map_or(1.0, |e| e.w_ref_n());
+        let load_n = self
+            .effects
+            .iter()
+            .find_map(|e| e.reference_load_n())
+            .unwrap_or(1.0);
         self.static_load_at(wheel, sinkage_m, load_n)
     }
 

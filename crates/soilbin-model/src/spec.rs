@@ -5,9 +5,7 @@
 //! from these types (schemas/model.schema.json).
 
 use crate::corrections::Corrections;
-use crate::effects::{
-    Bulldozing, Effect, Effects, LoadSinkage, LugEffect, SlipSinkage, SpeedEffect, WheelShape,
-};
+use crate::effects::Effects;
 use crate::error::{ModelError, check};
 use crate::soil::{Soil, SoilParams, SoilState, Stress, StressParams};
 use crate::solver::Model;
@@ -15,6 +13,13 @@ use crate::wheel::{Lugs, OperatingPoint, ShapeKind, Wheel};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+
+/// The model file's `effects` object and each effect's section, defined with the effects
+/// ([`crate::effects`], generated from its registry).
+pub use crate::effects::{
+    BulldozingSpec, EffectsSpec, LoadSinkageSpec, LugSpec, SlipSinkageSpec, SpeedSpec,
+    WheelShapeSpec,
+};
 
 /// A model file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -87,177 +92,6 @@ where
         }
     }
     d.deserialize_map(Unique)
-}
-
-/// Effects by id.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct EffectsSpec {
-    /// n = n0 + n1·s.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub slip_sinkage: Option<SlipSinkageSpec>,
-    /// Lugs: shearing radius r + λ·h and lug thrust.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub lug: Option<LugSpec>,
-    /// Drum wheels integrated across the width.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub wheel_shape: Option<WheelShapeSpec>,
-    /// Shear strength × (1 + α·ln(v/v_ref)).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub speed: Option<SpeedSpec>,
-    /// Passive earth pressure of the soil wedge ahead of the rim (drawbar pull only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub bulldozing: Option<BulldozingSpec>,
-    /// Sinkage exponent n + β·ln(W/W_ref).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub load_sinkage: Option<LoadSinkageSpec>,
-}
-
-/// `bulldozing` coefficients: R_b = κ·b·(c·z·K_c + ½·γ·z²·K_γ), Rankine passive K from φ.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct BulldozingSpec {
-    /// κ, the mobilized fraction of the passive resistance, 0..2.
-    pub coefficient: f64,
-    /// Unit weight γ of the simulant, N/m³, 1000..30000 (default 15696: JLU-2a at 1.6 g/cm³
-    /// under Earth gravity).
-    #[serde(rename = "unit_weight_N_m3", default = "default_unit_weight")]
-    pub unit_weight_n_m3: f64,
-}
-
-fn default_unit_weight() -> f64 {
-    Bulldozing::JLU2A_UNIT_WEIGHT_N_M3
-}
-
-/// `load_sinkage` coefficients: n_eff = n + β·ln(W/W_ref), clipped to [0.05, 2.5].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct LoadSinkageSpec {
-    /// β, −0.3..0.3.
-    pub beta: f64,
-    /// Reference load W_ref, N, 1..10000 (default 50).
-    #[serde(rename = "load_ref_N", default = "default_load_ref")]
-    pub load_ref_n: f64,
-}
-
-fn default_load_ref() -> f64 {
-    LoadSinkage::W_REF_N
-}
-
-/// `slip_sinkage` coefficients.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct SlipSinkageSpec {
-    /// n1 in n = n0 + n1·s, 0..2.
-    pub n1: f64,
-}
-
-/// `lug` coefficients.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct LugSpec {
-    /// λ in r_s = r + λ·h, 0..1.
-    pub lambda: f64,
-    /// Mobilized fraction κ of the passive lug resistance, 0..1 (default 0: no lug thrust).
-    #[serde(default)]
-    pub thrust: f64,
-}
-
-/// `wheel_shape` coefficients.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct WheelShapeSpec {
-    /// Crown exponent p of r(y) = R − (R − r_e)|2y/b|^p, 1..8 (default 2, parabolic).
-    #[serde(default = "default_crown")]
-    pub crown_exponent: f64,
-}
-
-fn default_crown() -> f64 {
-    2.0
-}
-
-/// `speed` coefficients.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct SpeedSpec {
-    /// α, −0.5..0.5.
-    pub alpha: f64,
-    /// Reference carriage speed, mm/s.
-    pub v_ref_mm_s: f64,
-}
-
-impl EffectsSpec {
-    /// Validate into an effect set.
-    pub fn build(&self) -> Result<Effects, ModelError> {
-        let mut list = Vec::new();
-        if let Some(e) = self.slip_sinkage {
-            list.push(Effect::SlipSinkage(SlipSinkage::new(e.n1)?));
-        }
-        if let Some(e) = self.lug {
-            list.push(Effect::Lug(LugEffect::new(e.lambda, e.thrust)?));
-        }
-        if let Some(e) = self.wheel_shape {
-            list.push(Effect::WheelShape(WheelShape::new(e.crown_exponent)?));
-        }
-        if let Some(e) = self.speed {
-            // In the file's unit, kept as written: the refusal quotes it and the file
-            // round-trips exactly.
-            list.push(Effect::Speed(SpeedEffect::from_mm_s(
-                e.alpha,
-                e.v_ref_mm_s,
-            )?));
-        }
-        if let Some(e) = self.bulldozing {
-            list.push(Effect::Bulldozing(Bulldozing::new(
-                e.coefficient,
-                e.unit_weight_n_m3,
-            )?));
-        }
-        if let Some(e) = self.load_sinkage {
-            list.push(Effect::LoadSinkage(LoadSinkage::new(e.beta, e.load_ref_n)?));
-        }
-        Effects::new(list)
-    }
-
-    /// The file form of an effect set.
-    pub fn from_effects(effects: &Effects) -> Self {
-        let mut out = EffectsSpec::default();
-        for e in effects.list() {
-            match e {
-                Effect::SlipSinkage(x) => out.slip_sinkage = Some(SlipSinkageSpec { n1: x.n1() }),
-                Effect::Lug(x) => {
-                    out.lug = Some(LugSpec {
-                        lambda: x.lambda(),
-                        thrust: x.thrust(),
-                    })
-                }
-                Effect::WheelShape(x) => {
-                    out.wheel_shape = Some(WheelShapeSpec {
-                        crown_exponent: x.crown_exponent(),
-                    })
-                }
-                Effect::Speed(x) => {
-                    out.speed = Some(SpeedSpec {
-                        alpha: x.alpha(),
-                        v_ref_mm_s: x.v_ref_mm_s(),
-                    })
-                }
-                Effect::Bulldozing(x) => {
-                    out.bulldozing = Some(BulldozingSpec {
-                        coefficient: x.coefficient(),
-                        unit_weight_n_m3: x.unit_weight_n_m3(),
-                    })
-                }
-                Effect::LoadSinkage(x) => {
-                    out.load_sinkage = Some(LoadSinkageSpec {
-                        beta: x.beta(),
-                        load_ref_n: x.w_ref_n(),
-                    })
-                }
-            }
-        }
-        out
-    }
 }
 
 /// A wheel as the laboratory writes it: the `[[wheel]]` table of batch.toml, also used by
@@ -682,6 +516,7 @@ mod tests {
 mod state_tests {
     use super::*;
     use crate::corrections::CorrectionFactor;
+    use crate::effects::{Bulldozing, Effect, LoadSinkage, SlipSinkage};
 
     fn soil(phi_deg: f64, n: f64) -> Soil {
         Soil::new(SoilParams {
