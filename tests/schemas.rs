@@ -73,18 +73,16 @@ fn model_schema_and_reader_agree_on_the_example_and_on_unknown_keys() {
     assert_eq!(schema["additionalProperties"], serde_json::json!(false));
     let effects = &schema["$defs"]["EffectsSpec"];
     assert_eq!(effects["additionalProperties"], serde_json::json!(false));
-    let ids: Vec<&String> = effects["properties"].as_object().unwrap().keys().collect();
-    assert_eq!(
-        ids,
-        [
-            "bulldozing",
-            "load_sinkage",
-            "lug",
-            "slip_sinkage",
-            "speed",
-            "wheel_shape"
-        ]
-    );
+    let ids: Vec<&str> = effects["properties"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .collect();
+    // Every id of the model's registry, in the file's (alphabetical) order.
+    let mut registry = soilbin_model::EffectId::ALL.map(soilbin_model::EffectId::as_str);
+    registry.sort_unstable();
+    assert_eq!(ids, registry);
     let typo = r#"{"soils": {}, "stress": {"a0": 0.4, "a1": 0.3}, "effects": {"slip_sinkge": {"n1": 0.4}}}"#;
     let err = serde_json::from_str::<soilbin_model::ModelFile>(typo).unwrap_err();
     assert!(

@@ -15,6 +15,14 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+/// The help of `--effects`, naming the ids of the model's registry.
+fn effects_help() -> String {
+    format!(
+        "Effects to fit: `none`, `all` (every effect the design can identify) or a comma list of ids ({})",
+        soilbin_model::EffectId::all_ids()
+    )
+}
+
 /// Flags of `soilbin fit`.
 #[derive(Debug, clap::Args)]
 #[command(
@@ -31,9 +39,8 @@ pub struct Args {
     /// Only these batches (repeatable; default: every batch of the catalog).
     #[arg(long = "batch")]
     pub batches: Vec<String>,
-    /// Effects to fit: `none`, `all` (every effect the design can identify) or a comma list of
-    /// ids (slip_sinkage, lug, wheel_shape, speed, bulldozing, load_sinkage).
-    #[arg(long, default_value = "all")]
+    // The help lists the ids from the model's registry (`effects_help`).
+    #[arg(long, default_value = "all", help = effects_help())]
     pub effects: String,
     /// Do not fit correction factors.
     #[arg(long)]

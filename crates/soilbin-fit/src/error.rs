@@ -45,7 +45,8 @@ pub enum FitError {
     #[error("{problem}: {what}")]
     Design { problem: String, what: String },
     #[error(
-        "effect '{0}' is not an effect id (expected one of slip_sinkage, lug, wheel_shape, speed, bulldozing, load_sinkage)"
+        "effect '{0}' is not an effect id (expected one of {ids})",
+        ids = soilbin_model::EffectId::all_ids()
     )]
     UnknownEffect(String),
     #[error("effect '{id}' cannot be identified from this data: {why}")]

@@ -2,7 +2,7 @@
 //!
 //! Its JSON Schema (schemas/campaign.schema.json) is generated from these types. Soil, stress and
 //! effect parameters are the model crate's own file types, so effect ids are the same strings as
-//! in a model file (`slip_sinkage`, `lug`, `wheel_shape`, `speed`).
+//! in a model file ([`soilbin_model::EffectId::ALL`]).
 
 use crate::error::SimError;
 use crate::forms::TruthForms;
