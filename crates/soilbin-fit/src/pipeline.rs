@@ -7,7 +7,6 @@ use crate::classical::{Classical, check_wheel_status};
 use crate::corrections::{CorrectionFit, CorrectionOptions, fit_corrections};
 use crate::error::FitError;
 use crate::lm::{LmOptions, VarBound};
-use crate::rng::Rng;
 use crate::sensitivity::{SensitivityOptions, soil_sensitivity};
 use crate::soiltests::{PlateData, ProblemFit, ShearData};
 use crate::stats::{Analysis, Estimate, FitStats};
@@ -16,6 +15,7 @@ use crate::wheel::{RunData, Scales, StateModels, WheelFit, fit_wheel_runs, predi
 use soilbin_model::fit_record::{
     EstimateRecord, FitRecord, ProblemRecord, SoilSource, SolverStatus, StatsRecord,
 };
+use soilbin_model::rng::Rng;
 use soilbin_model::{
     Corrections, Design, EffectId, Effects, Model, ModelFile, SoilParams, SoilState, Solve,
 };
