@@ -2,7 +2,9 @@
 
 #![allow(clippy::unwrap_used)] // a test crate: helpers outside #[test] fns unwrap too
 
-use polars::prelude::*;
+use polars_core::prelude::*;
+use polars_io::SerReader;
+use polars_io::parquet::read::ParquetReader;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
@@ -315,58 +317,133 @@ fn a_folder_that_is_no_catalog_is_refused_clearly() {
     assert!(err.contains(&dir.path().display().to_string()), "{err}");
 }
 
+/// What a hive reader (polars' `scan_parquet` with hive partitioning, DuckDB, Spark) sees of
+/// `root/<table>/` without the manifest: the `batch=<value>` folders, their values
+/// percent-decoded (by a decoder of this test's own), and every `*.parquet` file in them read
+/// whole by the eager reader, as (batch, path relative to `root`, frame), in folder order.
+fn hive_parts(root: &Path, table: &str) -> Vec<(String, String, DataFrame)> {
+    fn decode(s: &str) -> String {
+        let b = s.as_bytes();
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i < b.len() {
+            if b[i] == b'%' {
+                out.push(
+                    u8::from_str_radix(std::str::from_utf8(&b[i + 1..i + 3]).unwrap(), 16).unwrap(),
+                );
+                i += 3;
+            } else {
+                out.push(b[i]);
+                i += 1;
+            }
+        }
+        String::from_utf8(out).unwrap()
+    }
+    let sorted = |dir: &Path| {
+        let mut v: Vec<std::fs::DirEntry> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap())
+            .collect();
+        v.sort_by_key(std::fs::DirEntry::file_name);
+        v
+    };
+    let mut out = Vec::new();
+    for p in sorted(&root.join(table)) {
+        let pname = p.file_name().to_string_lossy().into_owned();
+        let value = pname
+            .strip_prefix("batch=")
+            .unwrap_or_else(|| panic!("{table}/{pname}"));
+        for f in sorted(&p.path()) {
+            let fname = f.file_name().to_string_lossy().into_owned();
+            if fname.ends_with(".parquet") {
+                out.push((
+                    decode(value),
+                    format!("{table}/{pname}/{fname}"),
+                    read_parquet(&f.path()),
+                ));
+            }
+        }
+    }
+    out
+}
+
 #[test]
 fn the_catalog_reads_as_is_with_hive_partitioning() {
-    // What polars (like DuckDB or Spark) sees reading the folders without the manifest.
+    // What a hive reader sees reading the folders without the manifest: per table, one
+    // `batch=<name>` folder per batch holding exactly the part the manifest lists, of the form
+    // `<table>/batch=<name>/part-<16 hex>.parquet`, with the documented columns (no `batch`:
+    // it is the partition key) and the rows the manifest records.
     let root = catalog();
-    let scan = |table: &str| {
-        let glob = format!("{}/{table}/**/*.parquet", root.display());
-        let args = ScanArgsParquet {
-            hive_options: HiveOptions {
-                schema: Some(Arc::new(Schema::from_iter([Field::new(
-                    "batch".into(),
-                    DataType::String,
-                )]))),
-                ..HiveOptions::new_enabled()
-            },
-            ..Default::default()
-        };
-        LazyFrame::scan_parquet(PlRefPath::new(glob.as_str()), args)
-            .unwrap()
-            .collect()
-            .unwrap()
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(root.join("manifest.json")).unwrap()).unwrap();
+    let batches = manifest["batches"].as_array().unwrap();
+    let batch_names: Vec<&str> = batches
+        .iter()
+        .map(|b| b["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(batch_names, ["2011-05-natural", "2011-06-loose"]);
+    let is_part = |path: &str, table: &str, name: &str| {
+        path.strip_prefix(&format!("{table}/batch={name}/part-"))
+            .and_then(|id| id.strip_suffix(".parquet"))
+            .is_some_and(|id| id.len() == 16 && id.bytes().all(|b| b.is_ascii_hexdigit()))
     };
-    let trials = scan("trials");
-    assert_eq!(trials.height(), 60);
-    let samples = scan("samples");
-    let total: i64 = trials
-        .column("samples")
-        .unwrap()
-        .i64()
-        .unwrap()
-        .sum()
-        .unwrap();
-    assert_eq!(samples.height() as i64, total);
-    let loose = samples
-        .clone()
-        .lazy()
-        .filter(col("batch").eq(lit("2011-06-loose")))
-        .collect()
-        .unwrap();
-    assert_eq!(loose.height(), 21_042);
-    for c in [
-        "trial_id",
-        "time_s",
-        "sinkage_m",
-        "torque_Nm",
-        "drawbar_N",
-        "slip",
-        "spike",
-    ] {
-        assert!(names(&samples).contains(&c.to_string()), "{c}");
+    let mut frames = std::collections::BTreeMap::new();
+    for table in ["trials", "samples", "plate", "shear"] {
+        let parts = hive_parts(root, table);
+        let got: Vec<&str> = parts.iter().map(|(b, _, _)| b.as_str()).collect();
+        assert_eq!(got, batch_names, "{table}: one folder per batch");
+        for (b, (_, path, df)) in batches.iter().zip(&parts) {
+            let listed = &b["tables"][table];
+            // These names need no percent-encoding.
+            assert!(is_part(path, table, b["name"].as_str().unwrap()), "{path}");
+            assert_eq!(listed["path"], path.as_str(), "{table}");
+            assert_eq!(listed["rows"], df.height() as u64, "{path}");
+            assert!(!names(df).contains(&"batch".to_string()), "{path}");
+        }
+        frames.insert(table, parts);
     }
-    assert!(scan("plate").height() > 0);
-    assert!(scan("shear").height() > 0);
+    let trials = &frames["trials"];
+    let trial_rows: usize = trials.iter().map(|(_, _, df)| df.height()).sum();
+    assert_eq!(trial_rows, 60);
+    let mut file_columns = COLUMNS.to_vec();
+    file_columns.retain(|c| *c != "batch");
+    for (_, path, df) in trials {
+        assert_eq!(names(df), file_columns, "{path}");
+    }
+    // The samples: as many rows as the trials count, per batch, with the documented columns.
+    for ((b, _, t), (sb, path, s)) in trials.iter().zip(&frames["samples"]) {
+        assert_eq!(b, sb);
+        let total: i64 = t.column("samples").unwrap().i64().unwrap().sum().unwrap();
+        assert_eq!(s.height() as i64, total, "{path}");
+        assert_eq!(
+            names(s),
+            [
+                "trial_id",
+                "time_s",
+                "carriage_x_m",
+                "sinkage_m",
+                "wheel_angle_rad",
+                "torque_Nm",
+                "drawbar_N",
+                "carriage_speed_m_s",
+                "wheel_speed_rad_s",
+                "slip",
+                "spike"
+            ],
+            "{path}"
+        );
+    }
+    let loose = frames["samples"]
+        .iter()
+        .find(|(b, _, _)| b == "2011-06-loose")
+        .unwrap();
+    assert_eq!(loose.2.height(), 21_042);
+    for table in ["plate", "shear"] {
+        assert!(
+            frames[table].iter().all(|(_, _, df)| df.height() > 0),
+            "{table}"
+        );
+    }
 }
 
 /// The JSON output against the committed schemas/trials.schema.json: each row has exactly the

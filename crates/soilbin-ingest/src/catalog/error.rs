@@ -58,7 +58,7 @@ pub enum CatalogError {
         op: &'static str,
         path: PathBuf,
         #[source]
-        source: polars::error::PolarsError,
+        source: polars_core::error::PolarsError,
     },
     /// The catalog path (or a folder on the way to it) is a file.
     #[error("catalog {}: {} is a file, not a folder: expected a catalog folder (or a path where one can be created)", path.display(), file.display())]
@@ -101,6 +101,14 @@ pub enum CatalogError {
         path.display()
     )]
     UnknownOutputFormat { path: PathBuf, ext: String },
+    /// A column whose type the CSV and JSON writers do not know (the catalog's tables hold
+    /// text, floats, integers and booleans only).
+    #[error("cannot write table {}: column {column} has type {dtype}, which CSV and JSON output does not support", path.display())]
+    UnsupportedColumn {
+        path: PathBuf,
+        column: String,
+        dtype: String,
+    },
     /// A cell of a catalog table that no soilbin writes (a table edited or written by hand).
     #[error("{}: row {} (column {column}): expected {expected}, found {found}", path.display(), row + 1)]
     BadCell {
@@ -148,7 +156,7 @@ impl CatalogError {
     pub(crate) fn table(
         op: &'static str,
         path: impl Into<PathBuf>,
-    ) -> impl FnOnce(polars::error::PolarsError) -> Self {
+    ) -> impl FnOnce(polars_core::error::PolarsError) -> Self {
         let path = path.into();
         move |source| CatalogError::Table { op, path, source }
     }

@@ -7,7 +7,9 @@ use super::manifest::BatchEntry;
 use super::query::CatalogReader;
 use super::tables::from_mm;
 use crate::{PlateTest, RunSamples, ShearTest, SourceFormat, TrialSummary};
-use polars::prelude::*;
+use polars_core::prelude::{Column, DataFrame};
+use polars_io::SerReader;
+use polars_io::parquet::read::ParquetReader;
 use soilbin_model::{ShapeKind, SoilParams, SoilState};
 use std::path::{Path, PathBuf};
 
@@ -358,7 +360,7 @@ fn samples_from_frame(
 
 impl CatalogReader {
     /// Reads one Parquet part listed by the manifest.
-    fn read_part(&self, rel: &str) -> Result<(DataFrame, PathBuf), CatalogError> {
+    pub(super) fn read_part(&self, rel: &str) -> Result<(DataFrame, PathBuf), CatalogError> {
         let path = self.root().join(rel);
         let file = std::fs::File::open(&path).map_err(CatalogError::io("open", &path))?;
         let df = ParquetReader::new(file)

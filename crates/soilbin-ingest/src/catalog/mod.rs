@@ -24,6 +24,7 @@
 //! crash after it leaves the new one. The next writer removes what no manifest lists.
 
 mod error;
+mod export;
 mod load;
 pub mod manifest;
 mod query;
@@ -34,15 +35,17 @@ mod time;
 mod tests;
 
 pub use error::{CatalogError, FileChange};
+pub use export::{TableFormat, write_table};
 pub use load::CatalogData;
 pub use manifest::{
     BatchCounts, BatchEntry, BatchTables, CATALOG_VERSION, Manifest, ManifestFile, TablePart,
     manifest_schema,
 };
-pub use query::{CatalogReader, TableFormat, TrialsFilter, write_table};
+pub use query::{CatalogReader, TrialsFilter};
 
 use crate::IngestedBatch;
-use polars::prelude::{DataFrame, ParquetCompression, ParquetWriter};
+use polars_core::prelude::DataFrame;
+use polars_io::parquet::write::{ParquetCompression, ParquetWriter};
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::{self, File};
 use std::io::{BufWriter, Write};

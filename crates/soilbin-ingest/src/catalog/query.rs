@@ -1,13 +1,12 @@
-//! Reading a catalog: the trials table, filtered, and writing it out.
+//! Reading a catalog: the trials table, filtered.
 
 use super::error::CatalogError;
 use super::manifest::{BatchEntry, Manifest};
 use super::tables::{trial_columns, trials_frame};
 use super::{LOCK_FILE, read_manifest};
-use polars::prelude::*;
+use polars_core::prelude::{ChunkCompareEq, Column, DataFrame, PolarsResult};
 use soilbin_model::SoilState;
 use std::fs::File;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// A catalog open for reading: holds a shared lock (when the catalog has a lock file), so no
@@ -100,34 +99,19 @@ impl CatalogReader {
                 }
             },
         };
-        let columns: Vec<Expr> = trial_columns().into_iter().map(col).collect();
-        let mut frames = Vec::with_capacity(batches.len().max(1));
-        if batches.is_empty() {
-            let empty = trials_frame(&[])
-                .map_err(CatalogError::table("build", &self.root))?
-                .lazy()
-                .with_column(lit("").alias("batch"));
-            frames.push(empty);
-        }
+        // Each batch's trials part, read whole with the eager reader, gets its hive key back as
+        // the `batch` column (second), then the parts are stacked in name order.
+        let mut df = trials_frame(&[])
+            .and_then(|empty| with_batch_column(empty, ""))
+            .map_err(CatalogError::table("build", &self.root))?;
         for b in &batches {
-            let path = self.root.join(&b.tables.trials.path);
-            let args = ScanArgsParquet {
-                hive_options: HiveOptions::new_disabled(),
-                glob: false,
-                cache: false,
-                ..Default::default()
-            };
-            let lf = PlRefPath::try_from_path(&path)
-                .and_then(|p| LazyFrame::scan_parquet(p, args))
-                .map_err(CatalogError::table("read", &path))?
-                .with_column(lit(b.name.as_str()).alias("batch"));
-            frames.push(lf);
+            let (part, path) = self.read_part(&b.tables.trials.path)?;
+            let part =
+                with_batch_column(part, &b.name).map_err(CatalogError::table("read", &path))?;
+            df.vstack_mut(&part)
+                .map_err(CatalogError::table("read", &path))?;
         }
-        let all = concat(frames, UnionArgs::default())
-            .and_then(|lf| lf.select(columns).collect())
-            .map_err(CatalogError::table("read", self.root.join("trials")))?;
         // A filter that matches nothing is an error listing what there is, as for batches.
-        let mut df = all;
         let filters = [
             ("wheel", filter.wheel.clone()),
             (
@@ -160,58 +144,10 @@ impl CatalogReader {
     }
 }
 
-/// Output format of a table, chosen by file extension.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TableFormat {
-    /// Comma-separated, one header row, empty cells for nulls.
-    Csv,
-    /// One JSON array of row objects, `null` for nulls.
-    Json,
-    /// Parquet (Snappy).
-    Parquet,
-}
-
-impl TableFormat {
-    /// The format named by `path`'s extension (`.csv`, `.json`, `.parquet`, any case).
-    pub fn from_path(path: &Path) -> Result<Self, CatalogError> {
-        let ext = path
-            .extension()
-            .map(|e| e.to_string_lossy().to_ascii_lowercase())
-            .unwrap_or_default();
-        match ext.as_str() {
-            "csv" => Ok(TableFormat::Csv),
-            "json" => Ok(TableFormat::Json),
-            "parquet" => Ok(TableFormat::Parquet),
-            _ => Err(CatalogError::UnknownOutputFormat {
-                path: path.to_path_buf(),
-                ext: if ext.is_empty() {
-                    String::from("(none)")
-                } else {
-                    format!(".{ext}")
-                },
-            }),
-        }
-    }
-}
-
-/// Writes `df` to `out` in `format` (`what` names the destination in errors). The library
-/// writes to any `Write`; replacing a file atomically is the CLI's one helper.
-pub fn write_table(
-    df: &mut DataFrame,
-    format: TableFormat,
-    out: &mut dyn Write,
-    what: &Path,
-) -> Result<(), CatalogError> {
-    let err = CatalogError::table("write", what);
-    match format {
-        TableFormat::Csv => CsvWriter::new(out).include_header(true).finish(df),
-        TableFormat::Json => JsonWriter::new(out)
-            .with_json_format(JsonFormat::Json)
-            .finish(df),
-        TableFormat::Parquet => ParquetWriter::new(out)
-            .with_compression(ParquetCompression::Snappy)
-            .finish(df)
-            .map(|_| ()),
-    }
-    .map_err(err)
+/// `df` (a trials part, as stored) with the `batch` column holding `name`, in the column order
+/// of [`trial_columns`].
+fn with_batch_column(mut df: DataFrame, name: &str) -> PolarsResult<DataFrame> {
+    let batch = Column::new("batch".into(), vec![name; df.height()]);
+    df.with_column(batch)?;
+    df.select(trial_columns())
 }

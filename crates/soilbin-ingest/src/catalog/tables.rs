@@ -2,7 +2,7 @@
 //! key, so it is not stored in the files).
 
 use crate::{IngestedBatch, PlateTest, RunSamples, ShearTest, TrialSummary};
-use polars::prelude::*;
+use polars_core::prelude::*;
 
 /// Column names of the trials table as stored in a partition file (no `batch`), in order.
 pub const TRIAL_FILE_COLUMNS: [&str; 38] = [

@@ -2,7 +2,9 @@
 
 use super::*;
 use crate::{PlateTest, RawFile, RunSamples, ShearTest, SourceFormat, TrialSummary};
-use polars::prelude::*;
+use polars_core::prelude::*;
+use polars_io::SerReader;
+use polars_io::parquet::read::ParquetReader;
 use soilbin_model::{ShapeKind, SoilParams, SoilState};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -281,46 +283,163 @@ fn trials_read_back_with_the_documented_columns_values_and_nulls() {
     assert_eq!(f64_at(&df, "sinkage_m", 2), Some(0.012));
 }
 
+/// A percent-decoder written apart from the encoder (`batch_name::partition_dir_name`), as a
+/// hive reader (polars, DuckDB, Spark) decodes a partition value.
+fn percent_decode(s: &str) -> String {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = std::str::from_utf8(&b[i + 1..i + 3]).unwrap();
+            out.push(u8::from_str_radix(hex, 16).unwrap());
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).unwrap()
+}
+
+/// What a hive reader sees of `root/<table>/` without the manifest: every `batch=<value>`
+/// folder, its value percent-decoded, and every `*.parquet` file in it read whole by the eager
+/// reader, as (decoded batch, path relative to `root`, frame), in folder order.
+fn hive_parts(root: &Path, table: &str) -> Vec<(String, String, DataFrame)> {
+    let mut out = Vec::new();
+    let mut partitions: Vec<_> = std::fs::read_dir(root.join(table))
+        .unwrap()
+        .map(|e| e.unwrap())
+        .collect();
+    partitions.sort_by_key(|e| e.file_name());
+    for p in partitions {
+        let pname = p.file_name().to_string_lossy().into_owned();
+        let value = pname
+            .strip_prefix("batch=")
+            .unwrap_or_else(|| panic!("{pname}"));
+        let mut files: Vec<_> = std::fs::read_dir(p.path())
+            .unwrap()
+            .map(|e| e.unwrap())
+            .collect();
+        files.sort_by_key(|e| e.file_name());
+        for f in files {
+            let fname = f.file_name().to_string_lossy().into_owned();
+            if !fname.ends_with(".parquet") {
+                continue;
+            }
+            let df = ParquetReader::new(std::fs::File::open(f.path()).unwrap())
+                .finish()
+                .unwrap();
+            out.push((
+                percent_decode(value),
+                format!("{table}/{pname}/{fname}"),
+                df,
+            ));
+        }
+    }
+    out
+}
+
+/// Whether `path` is `<table>/batch=<encoded>/part-<16 hex digits>.parquet`.
+fn is_hive_part(path: &str, table: &str, encoded: &str) -> bool {
+    let Some(file) = path
+        .strip_prefix(&format!("{table}/batch={encoded}/"))
+        .and_then(|f| f.strip_prefix("part-"))
+        .and_then(|f| f.strip_suffix(".parquet"))
+    else {
+        return false;
+    };
+    file.len() == 16 && file.bytes().all(|b| b.is_ascii_hexdigit())
+}
+
 #[test]
-fn partitions_read_as_hive_by_polars_with_string_keys() {
+fn partitions_read_as_hive_with_string_keys() {
+    // The property a hive reader (polars' `scan_parquet` with hive partitioning, DuckDB,
+    // Spark) relies on: under `<table>/` there are only `batch=<percent-encoded name>` folders
+    // holding `part-<id>.parquet` files; each file is a plain Parquet table with the
+    // documented columns and no `batch` column; the files under a folder are exactly the
+    // parts the manifest lists for that batch, and their rows are the rows it records.
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path();
-    for name in ["2011-05-a", "b c/d=e"] {
+    let names = ["2011-05-a", "b c/d=e"];
+    for name in names {
         ingest_batch(root, &batch(name, "v"), &IngestSettings::default()).unwrap();
     }
     assert!(root.join("trials/batch=2011-05-a").is_dir());
     assert!(root.join("trials/batch=b%20c%2Fd%3De").is_dir());
-    for (table, rows) in [("trials", 3), ("samples", 6), ("plate", 2), ("shear", 3)] {
-        let glob = format!("{}/{table}/**/*.parquet", root.display());
-        let df = LazyFrame::scan_parquet(
-            PlRefPath::new(glob.as_str()),
-            ScanArgsParquet {
-                hive_options: HiveOptions {
-                    enabled: Some(true),
-                    schema: Some(Arc::new(Schema::from_iter([Field::new(
-                        "batch".into(),
-                        DataType::String,
-                    )]))),
-                    ..HiveOptions::new_enabled()
-                },
-                ..Default::default()
-            },
-        )
-        .unwrap()
-        .collect()
-        .unwrap();
-        assert_eq!(df.height(), 2 * rows, "{table}");
-        let batches = df
-            .column("batch")
-            .unwrap()
-            .str()
-            .unwrap()
-            .unique()
-            .unwrap()
-            .sort(false);
-        let got: Vec<&str> = (0..batches.len()).filter_map(|i| batches.get(i)).collect();
-        // polars percent-decodes the partition value.
-        assert_eq!(got, ["2011-05-a", "b c/d=e"], "{table}");
+    let manifest = read_manifest(root).unwrap();
+    let encoded = ["2011-05-a", "b%20c%2Fd%3De"];
+    let trial_file_columns: Vec<&str> = tables::TRIAL_FILE_COLUMNS.to_vec();
+    let documented: [(&str, usize, Vec<&str>); 4] = [
+        ("trials", 3, trial_file_columns),
+        (
+            "samples",
+            6,
+            vec![
+                "trial_id",
+                "time_s",
+                "carriage_x_m",
+                "sinkage_m",
+                "wheel_angle_rad",
+                "torque_Nm",
+                "drawbar_N",
+                "carriage_speed_m_s",
+                "wheel_speed_rad_s",
+                "slip",
+                "spike",
+            ],
+        ),
+        (
+            "plate",
+            2,
+            vec![
+                "file",
+                "soil_state",
+                "plate_width_m",
+                "sinkage_m",
+                "pressure_Pa",
+            ],
+        ),
+        (
+            "shear",
+            3,
+            vec![
+                "file",
+                "soil_state",
+                "normal_stress_Pa",
+                "shear_disp_m",
+                "shear_stress_Pa",
+            ],
+        ),
+    ];
+    for (table, rows, columns) in documented {
+        let parts = hive_parts(root, table);
+        // Every batch once, its folder value decoding to its name (in folder order, which is
+        // the order of the encoded names).
+        let got: Vec<&str> = parts.iter().map(|(b, _, _)| b.as_str()).collect();
+        assert_eq!(got, names, "{table}");
+        for (entry, enc) in manifest.batches.iter().zip(encoded) {
+            let part = entry
+                .tables
+                .parts()
+                .into_iter()
+                .find(|(t, _)| *t == table)
+                .map(|(_, p)| p)
+                .unwrap();
+            assert!(is_hive_part(&part.path, table, enc), "{}", part.path);
+            // The one file under the batch's folder is the listed part.
+            let (_, path, df) = parts.iter().find(|(b, _, _)| *b == entry.name).unwrap();
+            assert_eq!(*path, part.path, "{table}");
+            let got: Vec<String> = (df.get_column_names().iter())
+                .map(|s| s.to_string())
+                .collect();
+            assert_eq!(got, columns, "{table}: columns of {path}");
+            assert_eq!(df.height(), rows, "{table}: rows of {path}");
+            assert_eq!(part.rows, rows as u64, "{table}: rows the manifest records");
+        }
+        // The union of the parts: every row of every batch.
+        let total: usize = parts.iter().map(|(_, _, df)| df.height()).sum();
+        assert_eq!(total, 2 * rows, "{table}");
     }
     let samples = ParquetReader::new(
         std::fs::File::open(
@@ -756,6 +875,72 @@ fn output_formats_by_extension() {
         .filter(|n| n.contains(".tmp-"))
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn csv_and_json_text_cells_are_quoted_and_escaped_as_polars_wrote_them() {
+    // An empty text is `""` in CSV (an empty cell is a null); a comma, a quote or a line break
+    // quotes the cell, quotes doubled; JSON escapes as JSON does; numbers are the shortest text
+    // that reads back as the value, integers as integers, booleans as words.
+    let text: Vec<Option<&str>> = vec![
+        Some(""),
+        Some("a,b"),
+        Some("say \"hi\""),
+        Some("l1\nl2"),
+        None,
+        Some("月 é"),
+    ];
+    let mut df = DataFrame::new(
+        6,
+        vec![
+            Column::new("t".into(), text),
+            Column::new(
+                "x".into(),
+                vec![
+                    Some(0.0),
+                    Some(-1.5),
+                    Some(9.813201256131103e-5),
+                    Some(4.27890468120375e-13),
+                    None,
+                    Some(20.000000000000004),
+                ],
+            ),
+            Column::new(
+                "n".into(),
+                vec![Some(0i64), Some(-3), Some(i64::MAX), None, Some(7), Some(1)],
+            ),
+            Column::new(
+                "b".into(),
+                vec![
+                    Some(true),
+                    Some(false),
+                    None,
+                    Some(true),
+                    Some(false),
+                    Some(true),
+                ],
+            ),
+        ],
+    )
+    .unwrap();
+    let render = |format: TableFormat, df: &mut DataFrame| {
+        let mut bytes = Vec::new();
+        write_table(df, format, &mut bytes, Path::new("t")).unwrap();
+        String::from_utf8(bytes).unwrap()
+    };
+    assert_eq!(
+        render(TableFormat::Csv, &mut df),
+        "t,x,n,b\n\"\",0.0,0,true\n\"a,b\",-1.5,-3,false\n\"say \"\"hi\"\"\",0.00009813201256131103,9223372036854775807,\n\"l1\nl2\",4.27890468120375e-13,,true\n,,7,false\n月 é,20.000000000000004,1,true\n"
+    );
+    assert_eq!(
+        render(TableFormat::Json, &mut df),
+        r#"[{"t":"","x":0.0,"n":0,"b":true},{"t":"a,b","x":-1.5,"n":-3,"b":false},{"t":"say \"hi\"","x":0.00009813201256131103,"n":9223372036854775807,"b":null},{"t":"l1\nl2","x":4.27890468120375e-13,"n":null,"b":true},{"t":null,"x":null,"n":7,"b":false},{"t":"月 é","x":20.000000000000004,"n":1,"b":true}]"#
+    );
+    // A column type the tables never hold is refused by name, not written wrongly.
+    let mut odd = DataFrame::new(1, vec![Column::new("u".into(), vec![1u32])]).unwrap();
+    let mut bytes = Vec::new();
+    let err = write_table(&mut odd, TableFormat::Csv, &mut bytes, Path::new("t.csv")).unwrap_err();
+    assert!(err.to_string().contains("column u has type u32"), "{err}");
 }
 
 /// NaN-aware equality of sample vectors (slip is NaN where the wheel does not turn).
