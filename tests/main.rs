@@ -10,6 +10,7 @@ mod discover;
 mod fit;
 mod ingest;
 mod ingest_accuracy;
+mod lockfile;
 mod predict;
 mod report;
 mod schemas;
