@@ -5,8 +5,9 @@
 //! of each and its factor to SI, the canonical slot each column fills, the header keys and the
 //! soil-state words of the header. soilbin-ingest reads every format through [`parse_table`],
 //! the simulator writes through [`LogFormat::write_header`], [`LogFormat::write_column_row`] and
-//! [`LogFormat::write_row`]; neither has a copy of a name, a key or a unit. A new DAQ export is
-//! one new table.
+//! [`LogFormat::write_row`]; neither has a copy of a name, a key or a unit. Every list of formats
+//! iterates the registry ([`SourceFormat::ALL`]): a new DAQ export is one new table plus one
+//! registry line.
 //!
 //! Nothing here touches the file system: the parser reads a byte slice, the writer appends to a
 //! `String`.
@@ -21,54 +22,116 @@ mod write;
 pub use error::FormatError;
 pub use parse::{HeaderValue, ParsedTable, parse_table};
 pub use tables::{
-    CANONICAL_LOG_COLUMNS, GENERIC_V1, JLU_DAQ_V1, LOG_FORMATS, PLATE_V1, SHEAR_V1, SUMMARY_V1,
-    TRIAL_FORMAT_NAMES, log_format, slot, summary_slot,
+    CANONICAL_LOG_COLUMNS, GENERIC_V1, JLU_DAQ_V1, PLATE_V1, SHEAR_V1, SUMMARY_V1, log_format,
+    slot, summary_slot,
 };
 pub use write::{Cell, FieldValue, number_text};
 
 use soilbin_model::SoilState;
 
-/// The formats a batch.toml entry may name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum SourceFormat {
-    /// Chinese header keys and column names, mm / ° / ms.
-    JluDaqV1,
-    /// Plain CSV in SI units, metadata in batch.toml.
-    GenericV1,
-    /// Steady values only, one row per run.
-    SummaryV1,
+/// The registry of the formats a batch.toml entry may name: one line per format, its
+/// `SourceFormat` variant, its batch.toml name and its table. Everything that lists formats
+/// iterates [`SourceFormat::ALL`] (and [`SOIL_TEST_FORMATS`] for the soil tests): batch.toml's
+/// format names and their messages, the catalog reading a `format` cell back, the fuzz harness,
+/// the simulator's run logs. A new DAQ export is its table in `tables.rs` plus one line here.
+macro_rules! registry {
+    ($($(#[$doc:meta])* $variant:ident => $name:literal, $table:ident;)+) => {
+        /// A format a batch.toml entry may name (see the registry above).
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum SourceFormat {
+            $($(#[$doc])* $variant,)+
+        }
+
+        impl SourceFormat {
+            /// Every format, in registry order (FORMATS.md order).
+            pub const ALL: [SourceFormat; [$($name),+].len()] = [$(SourceFormat::$variant),+];
+
+            /// The exact format name used in batch.toml.
+            pub const fn as_str(self) -> &'static str {
+                match self {
+                    $(SourceFormat::$variant => $name,)+
+                }
+            }
+
+            /// The table of the format.
+            pub const fn table(self) -> &'static LogFormat {
+                match self {
+                    $(SourceFormat::$variant => &$table,)+
+                }
+            }
+        }
+    };
 }
 
+registry! {
+    /// Chinese header keys and column names, mm / ° / ms.
+    JluDaqV1 => "jlu-daq-v1", JLU_DAQ_V1;
+    /// Plain CSV in SI units, metadata in batch.toml.
+    GenericV1 => "generic-v1", GENERIC_V1;
+    /// Steady values only, one row per run.
+    SummaryV1 => "summary-v1", SUMMARY_V1;
+}
+
+/// The soil-test formats (plate and shear tests), which batch.toml lists by section, not by a
+/// format name.
+pub const SOIL_TEST_FORMATS: [&LogFormat; 2] = [&PLATE_V1, &SHEAR_V1];
+
 impl SourceFormat {
-    /// Every format, in FORMATS.md order.
-    pub const ALL: [SourceFormat; 3] = [
-        SourceFormat::JluDaqV1,
-        SourceFormat::GenericV1,
-        SourceFormat::SummaryV1,
-    ];
-
-    /// The exact format name used in batch.toml.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            SourceFormat::JluDaqV1 => "jlu-daq-v1",
-            SourceFormat::GenericV1 => "generic-v1",
-            SourceFormat::SummaryV1 => "summary-v1",
-        }
-    }
-
     /// The format of a batch.toml format name (the inverse of [`SourceFormat::as_str`]).
     pub fn from_name(name: &str) -> Option<Self> {
         SourceFormat::ALL.into_iter().find(|f| f.as_str() == name)
     }
 
-    /// The table of the format.
-    pub const fn table(self) -> &'static LogFormat {
-        match self {
-            SourceFormat::JluDaqV1 => &JLU_DAQ_V1,
-            SourceFormat::GenericV1 => &GENERIC_V1,
-            SourceFormat::SummaryV1 => &SUMMARY_V1,
-        }
+    /// What a file of the format holds.
+    pub const fn kind(self) -> FileKind {
+        self.table().kind
     }
+
+    /// Whether the format is a run log (the six channels of one run over time): the formats a
+    /// `[[trial]]` entry names, and the ones the simulator writes.
+    pub const fn is_run_log(self) -> bool {
+        matches!(self.kind(), FileKind::RunLog)
+    }
+
+    /// The registry's formats of `kind`, in registry order.
+    pub fn of_kind(kind: FileKind) -> impl Iterator<Item = SourceFormat> {
+        SourceFormat::ALL
+            .into_iter()
+            .filter(move |f| f.kind() == kind)
+    }
+
+    /// The run-log formats, in registry order.
+    pub fn run_logs() -> impl Iterator<Item = SourceFormat> {
+        SourceFormat::of_kind(FileKind::RunLog)
+    }
+}
+
+/// Every table: the registry's formats, then the soil tests.
+pub fn every_table() -> impl Iterator<Item = &'static LogFormat> {
+    (SourceFormat::ALL.into_iter().map(SourceFormat::table)).chain(SOIL_TEST_FORMATS)
+}
+
+/// Format names for a message, `a, b or c` (`a` alone for one).
+pub fn names_in_words(formats: impl IntoIterator<Item = SourceFormat>) -> String {
+    let names: Vec<&str> = formats.into_iter().map(SourceFormat::as_str).collect();
+    match names.split_last() {
+        None => String::new(),
+        Some((last, [])) => (*last).to_string(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+    }
+}
+
+/// What a file of a format holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FileKind {
+    /// One run's channels over time (the canonical log slots).
+    RunLog,
+    /// Steady values of many runs, one row each.
+    Summary,
+    /// A plate (pressure-sinkage) test.
+    PlateTest,
+    /// A shear test.
+    ShearTest,
 }
 
 impl std::fmt::Display for SourceFormat {
@@ -254,6 +317,14 @@ pub struct HeaderKeySpec {
 pub struct LogFormat {
     /// The batch.toml format name; `None` for plate and shear tests, which have none.
     pub format: Option<SourceFormat>,
+    /// What a file of the format holds.
+    pub kind: FileKind,
+    /// The extension the laboratory's files of this format have (without the dot).
+    pub extension: &'static str,
+    /// Whether the laboratory's exporter sometimes starts a file with a UTF-8 byte-order mark
+    /// (the parser accepts one in every format; the simulator writes one only where this is
+    /// true).
+    pub bom: bool,
     /// Header lines start with this; `None`: no header lines, the first line is the column row.
     pub header_prefix: Option<&'static str>,
     /// The title line the laboratory writes first (after the prefix); the reader skips it like

@@ -1,7 +1,8 @@
 //! The tables: one constant per format, as FORMATS.md describes it.
 
 use crate::{
-    ColumnSpec, HeaderKeySpec, LogFormat, MetaField, MetaKind, Scale, SoilState, SourceFormat,
+    ColumnSpec, FileKind, HeaderKeySpec, LogFormat, MetaField, MetaKind, Scale, SoilState,
+    SourceFormat,
 };
 
 /// Slots of the canonical SI table of a trial log.
@@ -49,6 +50,9 @@ const fn key(key: &'static str, field: MetaField, kind: MetaKind, required: bool
 /// `jlu-daq-v1`: Chinese header keys and column names, mm / ° / ms, optional BOM.
 pub const JLU_DAQ_V1: LogFormat = LogFormat {
     format: Some(SourceFormat::JluDaqV1),
+    kind: FileKind::RunLog,
+    extension: "txt",
+    bom: true,
     header_prefix: Some("#"),
     title: Some("轻载荷月壤—车轮土槽测试系统 数据文件"),
     header_separators: &[':', '：'],
@@ -100,6 +104,9 @@ pub const JLU_DAQ_V1: LogFormat = LogFormat {
 /// `generic-v1`: plain CSV in SI, metadata in batch.toml.
 pub const GENERIC_V1: LogFormat = LogFormat {
     format: Some(SourceFormat::GenericV1),
+    kind: FileKind::RunLog,
+    extension: "csv",
+    bom: false,
     header_prefix: None,
     title: None,
     header_separators: &[],
@@ -134,6 +141,9 @@ pub const CANONICAL_LOG_COLUMNS: [&str; slot::LOG_COUNT] = {
 /// refusals quote the value as written.
 pub const SUMMARY_V1: LogFormat = LogFormat {
     format: Some(SourceFormat::SummaryV1),
+    kind: FileKind::Summary,
+    extension: "csv",
+    bom: false,
     header_prefix: None,
     title: None,
     header_separators: &[],
@@ -158,6 +168,9 @@ pub const SUMMARY_V1: LogFormat = LogFormat {
 /// Plate test `plate/*.csv`: `sinkage_m,pressure_Pa` (slots 0, 1).
 pub const PLATE_V1: LogFormat = LogFormat {
     format: None,
+    kind: FileKind::PlateTest,
+    extension: "csv",
+    bom: false,
     header_prefix: None,
     title: None,
     header_separators: &[],
@@ -175,6 +188,9 @@ pub const PLATE_V1: LogFormat = LogFormat {
 /// Shear test `shear/*.csv`: `shear_disp_m,shear_stress_Pa` (slots 0, 1).
 pub const SHEAR_V1: LogFormat = LogFormat {
     format: None,
+    kind: FileKind::ShearTest,
+    extension: "csv",
+    bom: false,
     header_prefix: None,
     title: None,
     header_separators: &[],
@@ -189,25 +205,9 @@ pub const SHEAR_V1: LogFormat = LogFormat {
     drop_empty_rows: false,
 };
 
-/// The trial log formats, in FORMATS.md order.
-pub const LOG_FORMATS: [&LogFormat; 2] = [&JLU_DAQ_V1, &GENERIC_V1];
-
-/// Every format name batch.toml may use for `[[trial]]`.
-pub const TRIAL_FORMAT_NAMES: [&str; LOG_FORMATS.len()] = {
-    let mut names = [""; LOG_FORMATS.len()];
-    let mut i = 0;
-    while i < LOG_FORMATS.len() {
-        if let Some(f) = LOG_FORMATS[i].format {
-            names[i] = f.as_str();
-        }
-        i += 1;
-    }
-    names
-};
-
-/// The log format of a batch.toml format name (`None` for summary-v1 and unknown names).
+/// The run-log format of a batch.toml format name (`None` for summary-v1 and unknown names).
 pub fn log_format(name: &str) -> Option<&'static LogFormat> {
-    LOG_FORMATS
-        .into_iter()
-        .find(|f| f.format.is_some_and(|f| f.as_str() == name))
+    SourceFormat::from_name(name)
+        .filter(|f| f.is_run_log())
+        .map(SourceFormat::table)
 }

@@ -5,7 +5,7 @@ use crate::*;
 /// Every table fills each of its slots from exactly one column.
 #[test]
 fn every_table_fills_each_slot_once() {
-    for fmt in [&JLU_DAQ_V1, &GENERIC_V1, &SUMMARY_V1, &PLATE_V1, &SHEAR_V1] {
+    for fmt in every_table() {
         for s in 0..fmt.slots {
             let n = fmt.columns.iter().filter(|c| c.slot == s).count();
             assert_eq!(n, 1, "{:?} slot {s}", fmt.format);
@@ -53,7 +53,8 @@ fn column_names_carry_their_units() {
 
 #[test]
 fn format_names_come_from_the_tables() {
-    assert_eq!(TRIAL_FORMAT_NAMES, ["jlu-daq-v1", "generic-v1"]);
+    let names: Vec<&str> = SourceFormat::run_logs().map(SourceFormat::as_str).collect();
+    assert_eq!(names, ["jlu-daq-v1", "generic-v1"]);
     assert_eq!(log_format("jlu-daq-v1"), Some(&JLU_DAQ_V1));
     assert_eq!(log_format("generic-v1"), Some(&GENERIC_V1));
     assert_eq!(log_format("summary-v1"), None);
@@ -63,11 +64,55 @@ fn format_names_come_from_the_tables() {
         assert_eq!(f.table().format, Some(f));
     }
     assert_eq!(SourceFormat::from_name("jlu-daq-v2"), None);
+    assert_eq!(
+        names_in_words(SourceFormat::ALL),
+        "jlu-daq-v1, generic-v1 or summary-v1"
+    );
+    assert_eq!(
+        names_in_words(SourceFormat::of_kind(FileKind::Summary)),
+        "summary-v1"
+    );
+}
+
+/// The registry holds every table once (tables are compared by value: a `const` has no one
+/// address), and a table's kind is what its columns are: a run log
+/// fills the canonical log slots with time increasing, the others do not.
+#[test]
+fn the_registry_holds_every_table_once_with_its_kind() {
+    let tables: Vec<&LogFormat> = every_table().collect();
+    let expected = [
+        (&JLU_DAQ_V1, FileKind::RunLog),
+        (&GENERIC_V1, FileKind::RunLog),
+        (&SUMMARY_V1, FileKind::Summary),
+        (&PLATE_V1, FileKind::PlateTest),
+        (&SHEAR_V1, FileKind::ShearTest),
+    ];
+    assert_eq!(tables.len(), expected.len());
+    for (table, kind) in expected {
+        assert_eq!(
+            tables.iter().filter(|t| **t == table).count(),
+            1,
+            "{:?}",
+            table.format
+        );
+        assert_eq!(table.kind, kind, "{:?}", table.format);
+        let log_slots = table.slots == slot::LOG_COUNT && table.increasing == Some(slot::TIME);
+        assert_eq!(kind == FileKind::RunLog, log_slots, "{:?}", table.format);
+        // A format batch.toml names is a registry format, and the other way round.
+        assert_eq!(
+            table.format.is_some(),
+            SourceFormat::ALL.iter().any(|f| f.table() == table),
+            "{kind:?}"
+        );
+    }
+    for f in SourceFormat::ALL {
+        assert_eq!(f.is_run_log(), f.kind() == FileKind::RunLog, "{f}");
+    }
 }
 
 #[test]
 fn a_header_with_soil_states_names_every_state() {
-    for fmt in LOG_FORMATS {
+    for fmt in every_table() {
         if fmt
             .header_keys
             .iter()

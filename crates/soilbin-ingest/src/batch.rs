@@ -452,10 +452,11 @@ fn read_trial(
     src: Source<'_>,
     index: usize,
     t: &Spanned<TrialEntry>,
-    fmt: &'static LogFormat,
+    format: SourceFormat,
     manifest: &Manifest,
     wheels: &HashMap<String, WheelInfo>,
 ) -> Result<LoggedRun, IngestError> {
+    let fmt = format.table();
     let file = t.get_ref().file.get_ref();
     let entry_name = format!("[[trial]] #{} (file = {:?})", index + 1, file);
     let (bytes, raw) = read_listed(dir, src, &t.get_ref().file)?;
@@ -547,7 +548,7 @@ fn read_trial(
         spikes_removed: st.spikes_removed,
         steady_start_s: Some(st.start_s),
         steady_end_s: Some(st.end_s),
-        format: fmt.format.unwrap_or(SourceFormat::GenericV1),
+        format,
         file: raw.path.clone(),
         date: meta.date,
         gravity_m_s2: *manifest.gravity_m_s2.get_ref(),
@@ -869,21 +870,21 @@ fn validate_soil_parameters(
 
 /// The formats of every entry and each file listed once, before any file is read; the log
 /// format of each `[[trial]]`.
-fn check_entries(
-    src: Source<'_>,
-    manifest: &Manifest,
-) -> Result<Vec<&'static LogFormat>, IngestError> {
+fn check_entries(src: Source<'_>, manifest: &Manifest) -> Result<Vec<SourceFormat>, IngestError> {
     let mut trial_formats = Vec::with_capacity(manifest.trial.len());
     for (i, t) in manifest.trial.iter().enumerate() {
         let t = t.get_ref();
-        let Some(fmt) = formats::log_format(t.format.get_ref()) else {
+        let Some(fmt) = SourceFormat::from_name(t.format.get_ref()).filter(|f| f.is_run_log())
+        else {
             return Err(manifest_err(
                 src.pos(t.format.span()),
                 format!("[[trial]] #{} (file = {:?})", i + 1, t.file.get_ref()),
                 format!(
                     "unknown format {:?}: expected one of {}",
                     t.format.get_ref(),
-                    formats::TRIAL_FORMAT_NAMES.join(", ")
+                    (SourceFormat::run_logs().map(SourceFormat::as_str))
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             ));
         };
@@ -896,8 +897,9 @@ fn check_entries(
                 src.pos(s.format.span()),
                 format!("[[summary]] #{} (file = {:?})", i + 1, s.file.get_ref()),
                 format!(
-                    "unknown format {:?}: expected summary-v1",
-                    s.format.get_ref()
+                    "unknown format {:?}: expected {}",
+                    s.format.get_ref(),
+                    SourceFormat::SummaryV1
                 ),
             ));
         }
@@ -994,7 +996,7 @@ fn read_logged_trials(
     dir: &Path,
     src: Source<'_>,
     manifest: &Manifest,
-    trial_formats: &[&'static LogFormat],
+    trial_formats: &[SourceFormat],
     wheels: &HashMap<String, WheelInfo>,
     ids: &mut HashMap<String, String>,
     files: &mut Vec<RawFile>,
@@ -1004,7 +1006,7 @@ fn read_logged_trials(
         .par_iter()
         .zip(trial_formats.par_iter())
         .enumerate()
-        .map(|(i, (t, fmt))| read_trial(dir, src, i, t, fmt, manifest, wheels))
+        .map(|(i, (t, fmt))| read_trial(dir, src, i, t, *fmt, manifest, wheels))
         .collect();
     let mut trials = Vec::new();
     let mut samples = Vec::new();

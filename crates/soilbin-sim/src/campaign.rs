@@ -8,7 +8,7 @@ use crate::error::SimError;
 use crate::forms::TruthForms;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use soilbin_formats::number_text;
+use soilbin_formats::{MetaField, SourceFormat, number_text};
 use soilbin_model::spec::EffectsSpec;
 use soilbin_model::{
     ModelFile, Soil, SoilParams, SoilState, Stress, StressParams, Wheel, WheelSpec,
@@ -421,24 +421,6 @@ impl Default for LugOscillation {
     }
 }
 
-/// Output format of one run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
-pub enum LogFormat {
-    /// The laboratory's DAQ text files (Chinese header, mm/°/ms).
-    #[serde(rename = "jlu-daq-v1")]
-    JluDaqV1,
-    /// Plain SI CSV with metadata in batch.toml.
-    #[serde(rename = "generic-v1")]
-    GenericV1,
-}
-
-impl LogFormat {
-    /// The exact string used in batch.toml.
-    pub fn as_str(self) -> &'static str {
-        self.source().as_str()
-    }
-}
-
 /// A validated wheel of the campaign.
 #[derive(Debug, Clone)]
 pub(crate) struct PlannedWheel {
@@ -453,7 +435,8 @@ pub(crate) struct PlannedRun {
     pub index: u64,
     pub trial_id: String,
     pub file: String,
-    pub format: LogFormat,
+    /// A run-log format of the formats registry.
+    pub format: SourceFormat,
     pub wheel: usize,
     pub state: SoilState,
     pub load_n: f64,
@@ -547,6 +530,19 @@ impl Campaign {
         }
         c.validate()?;
         Ok(c)
+    }
+}
+
+/// File of a run's log, named as the laboratory names them: after the trial id when the
+/// format's header carries it (`N-LC-060-20-15-r1.txt`), by position in the batch otherwise
+/// (`run-0002.csv`); the extension is the format's.
+pub(crate) fn log_file(format: SourceFormat, trial_id: &str, index: u64) -> String {
+    let table = format.table();
+    let named = (table.header_keys.iter()).any(|k| k.field == MetaField::TrialId);
+    if named {
+        format!("{trial_id}.{}", table.extension)
+    } else {
+        format!("run-{index:04}.{}", table.extension)
     }
 }
 

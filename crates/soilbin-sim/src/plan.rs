@@ -2,9 +2,10 @@
 //! function, in the order the first refusal is looked for.
 
 use crate::campaign::{
-    Campaign, LogFormat, Plan, PlannedRun, PlannedWheel, SpeedPlan, plate_file, shear_file,
+    Campaign, Plan, PlannedRun, PlannedWheel, SpeedPlan, log_file, plate_file, shear_file,
 };
 use crate::error::SimError;
+use soilbin_formats::SourceFormat;
 use soilbin_model::{Effects, ModelFile, Soil, SoilState, Stress};
 use std::collections::BTreeMap;
 
@@ -466,14 +467,11 @@ impl Campaign {
                                     ((index as f64) * d.generic_fraction + 1e-9).floor() as u64;
                                 let format = if target > generic_so_far {
                                     generic_so_far = target;
-                                    LogFormat::GenericV1
+                                    SourceFormat::GenericV1
                                 } else {
-                                    LogFormat::JluDaqV1
+                                    SourceFormat::JluDaqV1
                                 };
-                                let file = match format {
-                                    LogFormat::JluDaqV1 => format!("{trial_id}.txt"),
-                                    LogFormat::GenericV1 => format!("run-{index:04}.csv"),
-                                };
+                                let file = log_file(format, &trial_id, index);
                                 runs.push(PlannedRun {
                                     index,
                                     trial_id,

@@ -1,6 +1,6 @@
 //! One run: its draws (soil, rig error), its steady state from the model, and its log.
 
-use crate::campaign::{Campaign, LogFormat, Plan, PlannedRun, SpikeChannel};
+use crate::campaign::{Campaign, Plan, PlannedRun, SpikeChannel};
 use crate::error::{RunFailure, SimError};
 use crate::rng::{Domain, Rng};
 use crate::truth::RunTruth;
@@ -107,7 +107,8 @@ pub(crate) fn simulate_run(
 
     let mut noise = Rng::stream(seed, Domain::RunNoise, run.index);
     let mut defects = Rng::stream(seed, Domain::RunDefects, run.index);
-    let bom = defects.chance(d.bom_fraction) && run.format == LogFormat::JluDaqV1;
+    // Drawn for every run, so the stream does not depend on the format.
+    let bom = defects.chance(d.bom_fraction) && run.format.table().bom;
 
     let lug = wheel.lugs().map(|l| {
         let o = &s.lug_oscillation;

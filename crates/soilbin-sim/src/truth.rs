@@ -1,9 +1,9 @@
 //! The hidden truth of a simulated batch (TRUTH.json): never written into the batch itself.
 
-use crate::campaign::LogFormat;
 use crate::forms::TruthForms;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
+use soilbin_formats::SourceFormat;
 use soilbin_model::spec::EffectsSpec;
 use soilbin_model::{ModelFile, ShapeKind, SoilParams};
 
@@ -37,8 +37,10 @@ pub struct RunTruth {
     pub trial_id: String,
     /// Log file, relative to the batch folder.
     pub file: String,
-    /// `jlu-daq-v1` or `generic-v1`.
-    pub format: LogFormat,
+    /// The log's format: a run-log format of the formats registry (`jlu-daq-v1`, `generic-v1`).
+    #[serde(with = "run_log_format")]
+    #[schemars(schema_with = "run_log_format::schema")]
+    pub format: SourceFormat,
     /// Wheel id.
     pub wheel: String,
     /// `natural` or `loose`.
@@ -133,4 +135,33 @@ pub struct ShearTruth {
     pub normal_stress_pa: f64,
     /// Soil parameters used (the state's nominal values).
     pub soil: SoilParams,
+}
+
+/// A run's `format` in TRUTH.json: the batch.toml name of a run-log format of the registry.
+mod run_log_format {
+    use serde::de::Error as _;
+    use serde::{Deserialize, Deserializer, Serializer};
+    use soilbin_formats::{SourceFormat, names_in_words};
+
+    pub(super) fn serialize<S: Serializer>(f: &SourceFormat, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(f.as_str())
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<SourceFormat, D::Error> {
+        let name = String::deserialize(d)?;
+        SourceFormat::from_name(&name)
+            .filter(|f| f.is_run_log())
+            .ok_or_else(|| {
+                D::Error::custom(format!(
+                    "unknown log format {name:?}: expected {}",
+                    names_in_words(SourceFormat::run_logs())
+                ))
+            })
+    }
+
+    /// The names of the registry's run-log formats.
+    pub(super) fn schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        let names: Vec<&str> = SourceFormat::run_logs().map(SourceFormat::as_str).collect();
+        schemars::json_schema!({ "type": "string", "enum": names })
+    }
 }

@@ -1,29 +1,9 @@
 //! The laboratory's text formats (FORMATS.md), written byte for byte like the example batches.
 
-use crate::campaign::{Campaign, LogFormat, PlannedRun};
+use crate::campaign::{Campaign, PlannedRun};
 use crate::truth::{PlateTruth, RunTruth, ShearTruth};
-use soilbin_formats::{
-    Cell, FieldValue, GENERIC_V1, JLU_DAQ_V1, MetaField, PLATE_V1, SHEAR_V1, SourceFormat,
-};
+use soilbin_formats::{Cell, FieldValue, MetaField, PLATE_V1, SHEAR_V1, SourceFormat};
 use std::fmt::Write as _;
-
-impl LogFormat {
-    /// The laboratory's format this is.
-    pub fn source(self) -> SourceFormat {
-        match self {
-            LogFormat::JluDaqV1 => SourceFormat::JluDaqV1,
-            LogFormat::GenericV1 => SourceFormat::GenericV1,
-        }
-    }
-
-    /// The format's table (soilbin-formats): what the simulator writes and ingest reads.
-    pub fn table(self) -> &'static soilbin_formats::LogFormat {
-        match self {
-            LogFormat::JluDaqV1 => &JLU_DAQ_V1,
-            LogFormat::GenericV1 => &GENERIC_V1,
-        }
-    }
-}
 
 /// The header lines (formats that have them) and the column row of a run's log.
 pub(crate) fn log_header(out: &mut String, c: &Campaign, run: &PlannedRun, wheel_id: &str) {
@@ -44,7 +24,12 @@ pub(crate) fn log_header(out: &mut String, c: &Campaign, run: &PlannedRun, wheel
 
 /// One row of a run's log, in SI: time, carriage travel, sinkage, wheel angle, torque, drawbar
 /// pull; `dropped` is the slot written empty (a channel that dropped out).
-pub(crate) fn log_row(out: &mut String, format: LogFormat, si: [f64; 6], dropped: Option<usize>) {
+pub(crate) fn log_row(
+    out: &mut String,
+    format: SourceFormat,
+    si: [f64; 6],
+    dropped: Option<usize>,
+) {
     let mut cells = si.map(Cell::Number);
     if let Some(cell) = dropped.and_then(|s| cells.get_mut(s)) {
         *cell = Cell::Empty;

@@ -5,7 +5,8 @@
 mod common;
 
 use common::*;
-use soilbin_sim::{Campaign, LogFormat, SimError, simulate};
+use soilbin_formats::SourceFormat;
+use soilbin_sim::{Campaign, SimError, simulate};
 use std::collections::BTreeSet;
 
 fn keys(t: &toml::Table) -> BTreeSet<&str> {
@@ -105,11 +106,11 @@ fn batch_toml_has_exactly_the_documented_layout() {
         listed.insert(run.file.clone());
     }
     // Alternating formats, like the example batches.
-    let formats: Vec<LogFormat> = batch.truth().runs.iter().map(|r| r.format).collect();
+    let formats: Vec<SourceFormat> = batch.truth().runs.iter().map(|r| r.format).collect();
     assert!(
         formats
             .chunks(2)
-            .all(|p| p == [LogFormat::JluDaqV1, LogFormat::GenericV1])
+            .all(|p| p == [SourceFormat::JluDaqV1, SourceFormat::GenericV1])
     );
     for p in &batch.truth().plate_tests {
         listed.insert(p.file.clone());
@@ -175,7 +176,7 @@ fn logs_are_in_the_formats_and_agree_with_the_truth() {
     let batch = simulate(&c, 11).unwrap();
     let mut boms = 0;
     for run in &batch.truth().runs {
-        let jlu = run.format == LogFormat::JluDaqV1;
+        let jlu = run.format == SourceFormat::JluDaqV1;
         let log = parse_log(&batch.file(&run.file).unwrap().contents, jlu);
         boms += usize::from(log.bom);
         assert_eq!(log.bom, run.bom);

@@ -108,17 +108,6 @@ fn parse_state(
         .map_err(|_| cells.bad(column, row, &format!("{s:?}"), "natural or loose"))
 }
 
-/// The format a `format` cell names.
-fn format_named(name: &str) -> Option<SourceFormat> {
-    [
-        SourceFormat::JluDaqV1,
-        SourceFormat::GenericV1,
-        SourceFormat::SummaryV1,
-    ]
-    .into_iter()
-    .find(|f| f.as_str() == name)
-}
-
 /// The trials of one batch's part, as the reading half produced them.
 pub(crate) fn trials_from_frame(
     df: &DataFrame,
@@ -185,12 +174,12 @@ pub(crate) fn trials_from_frame(
         let shape_kind: ShapeKind = shape[i]
             .parse()
             .map_err(|_| c.bad("shape", i, &format!("{:?}", shape[i]), "cylinder or drum"))?;
-        let fmt = format_named(&format[i]).ok_or_else(|| {
+        let fmt = SourceFormat::from_name(&format[i]).ok_or_else(|| {
             c.bad(
                 "format",
                 i,
                 &format!("{:?}", format[i]),
-                "jlu-daq-v1, generic-v1 or summary-v1",
+                &soilbin_formats::names_in_words(SourceFormat::ALL),
             )
         })?;
         let lugs = lug_count[i]

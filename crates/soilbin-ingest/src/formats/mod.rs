@@ -2,14 +2,15 @@
 //! `soilbin-formats` (shared with the simulator, which writes them); this module turns what the
 //! parser gives into ingest's types (its refusals are [`IngestError::Format`]).
 //!
-//! A new DAQ export is a new [`LogFormat`] table in soilbin-formats, not new parsing code.
+//! A new DAQ export is a new [`LogFormat`] table in soilbin-formats plus its line in the
+//! registry there (`SourceFormat`), not new parsing code.
 
 mod summary;
 
 pub use soilbin_formats::{
-    CANONICAL_LOG_COLUMNS, CellKind, ColumnSpec, FormatError, GENERIC_V1, HeaderKeySpec,
-    HeaderValue, JLU_DAQ_V1, LOG_FORMATS, LogFormat, MetaField, MetaKind, PLATE_V1, ParsedTable,
-    SHEAR_V1, SUMMARY_V1, Scale, TRIAL_FORMAT_NAMES, log_format, slot, summary_slot,
+    CANONICAL_LOG_COLUMNS, CellKind, ColumnSpec, FileKind, FormatError, GENERIC_V1, HeaderKeySpec,
+    HeaderValue, JLU_DAQ_V1, LogFormat, MetaField, MetaKind, PLATE_V1, ParsedTable, SHEAR_V1,
+    SOIL_TEST_FORMATS, SUMMARY_V1, Scale, every_table, log_format, slot, summary_slot,
 };
 pub use summary::{SummaryRow, parse_summary};
 
