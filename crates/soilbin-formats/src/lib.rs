@@ -12,6 +12,7 @@
 //! Nothing here touches the file system: the parser reads a byte slice, the writer appends to a
 //! `String`.
 
+mod date;
 mod error;
 mod parse;
 mod tables;
@@ -19,6 +20,7 @@ mod tables;
 mod tests;
 mod write;
 
+pub use date::is_calendar_date;
 pub use error::FormatError;
 pub use parse::{HeaderValue, ParsedTable, parse_table};
 pub use tables::{

@@ -111,6 +111,38 @@ fn the_registry_holds_every_table_once_with_its_kind() {
 }
 
 #[test]
+fn dates_are_real_calendar_dates() {
+    for ok in [
+        "2011-05-14",
+        "2011-02-28",
+        "2012-02-29",
+        "2000-02-29",
+        "2011-12-31",
+        "0001-01-01",
+    ] {
+        assert!(is_calendar_date(ok), "{ok}");
+    }
+    for bad in [
+        "2011-02-31",
+        "2011-02-29",
+        "1900-02-29",
+        "2011-04-31",
+        "2011-13-01",
+        "2011-00-10",
+        "2011-01-00",
+        "2011-1-01",
+        "2011/01/01",
+        "14.05.2011",
+        "+011-01-01",
+        "2011-05-14 ",
+        "２０１１-05-14",
+        "",
+    ] {
+        assert!(!is_calendar_date(bad), "{bad:?}");
+    }
+}
+
+#[test]
 fn a_header_with_soil_states_names_every_state() {
     for fmt in every_table() {
         if fmt

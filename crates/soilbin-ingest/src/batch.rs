@@ -10,6 +10,7 @@ use crate::steady;
 use crate::{IngestedBatch, PlateTest, RawFile, RunSamples, ShearTest, SourceFormat, TrialSummary};
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
+use soilbin_formats::is_calendar_date;
 use soilbin_model::{ModelError, ShapeKind, Soil, SoilParams, SoilState, Wheel, WheelSpec};
 use std::collections::HashMap;
 use std::ops::Range;
@@ -212,34 +213,6 @@ fn utf16_guess(bytes: &[u8]) -> Option<&'static str> {
     } else {
         None
     }
-}
-
-/// Whether `s` is a real calendar date written `YYYY-MM-DD` (proleptic Gregorian).
-pub fn is_calendar_date(s: &str) -> bool {
-    let b = s.as_bytes();
-    if b.len() != 10 || b[4] != b'-' || b[7] != b'-' {
-        return false;
-    }
-    let digits = |r: std::ops::Range<usize>| -> Option<u32> {
-        let part = s.get(r)?;
-        if part.bytes().all(|c| c.is_ascii_digit()) {
-            part.parse().ok()
-        } else {
-            None
-        }
-    };
-    let (Some(y), Some(m), Some(d)) = (digits(0..4), digits(5..7), digits(8..10)) else {
-        return false;
-    };
-    let leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
-    let days = match m {
-        1 | 3 | 5 | 7 | 8 | 10 | 12 => 31,
-        4 | 6 | 9 | 11 => 30,
-        2 if leap => 29,
-        2 => 28,
-        _ => return false,
-    };
-    (1..=days).contains(&d)
 }
 
 /// Read a file that batch.toml lists at `file` (a path inside the batch folder).

@@ -5,7 +5,7 @@ use crate::campaign::{
     Campaign, Plan, PlannedRun, PlannedWheel, SpeedPlan, log_file, plate_file, shear_file,
 };
 use crate::error::SimError;
-use soilbin_formats::SourceFormat;
+use soilbin_formats::{SourceFormat, is_calendar_date};
 use soilbin_model::{Effects, ModelFile, Soil, SoilState, Stress};
 use std::collections::BTreeMap;
 
@@ -45,11 +45,12 @@ impl Campaign {
         one_line("campaign", &self.campaign)?;
         one_line("soil", &self.soil)?;
         finite_in("gravity_m_s2", self.gravity_m_s2, |g| g > 0.0, "> 0")?;
-        if !valid_date(&self.date) {
+        // The rule ingest applies to the header the date is written into.
+        if !is_calendar_date(&self.date) {
             return Err(SimError::range(
                 "date",
                 format!("{:?}", self.date),
-                "a date YYYY-MM-DD",
+                "a calendar date YYYY-MM-DD (e.g. 2011-05-14)",
             ));
         }
         let stress = Stress::new(self.stress).map_err(|source| SimError::Model {
@@ -538,18 +539,6 @@ fn non_negative(key: &str, v: f64) -> Result<f64, SimError> {
 
 fn probability(key: &str, v: f64) -> Result<f64, SimError> {
     finite_in(key, v, |x| (0.0..=1.0).contains(&x), "0 <= value <= 1")
-}
-
-fn valid_date(s: &str) -> bool {
-    let b = s.as_bytes();
-    b.len() == 10
-        && b[4] == b'-'
-        && b[7] == b'-'
-        && b.iter()
-            .enumerate()
-            .all(|(i, c)| i == 4 || i == 7 || c.is_ascii_digit())
-        && matches!(s[5..7].parse::<u32>(), Ok(1..=12))
-        && matches!(s[8..10].parse::<u32>(), Ok(1..=31))
 }
 
 /// A name that is safe on one line of a header and in a TOML basic string.

@@ -458,6 +458,26 @@ fn bad_campaigns_are_refused_naming_the_place() {
     assert!(e.contains("slip_sinkage.n1"), "{e}");
     let e = refusal(&good.replace("date = \"2011-05-14\"", "date = \"14.05.2011\""));
     assert!(e.contains("date"), "{e}");
+    // The calendar rule is ingest's (soilbin-formats has the one rule): a date ingest would
+    // refuse in the header it is written into is refused here, naming the field and the value.
+    for (date, ok) in [
+        ("2011-02-31", false),
+        ("2011-02-29", false),
+        ("2011-04-31", false),
+        ("2012-02-29", true),
+    ] {
+        let text = good.replace("date = \"2011-05-14\"", &format!("date = \"{date}\""));
+        if ok {
+            assert!(Campaign::from_toml_str(&text).is_ok(), "{date}");
+        } else {
+            assert_eq!(
+                refusal(&text),
+                format!(
+                    "campaign: date = \"{date}\" is out of range: expected a calendar date YYYY-MM-DD (e.g. 2011-05-14)"
+                )
+            );
+        }
+    }
     let e = refusal(&good.replace("rate_per_row = 0.02", "rate_per_row = 2.0"));
     assert!(e.contains("signal.dropouts.rate_per_row = 2"), "{e}");
 }
