@@ -22,6 +22,7 @@
 
 mod campaign;
 mod error;
+mod folder;
 mod forms;
 mod plan;
 pub mod rng;
@@ -88,68 +89,13 @@ impl SimulatedBatch {
 
     /// Write the batch into `dir`, which must not exist or be empty (a batch is delivered as a
     /// whole: nothing is mixed with an earlier batch). The files are written into a fresh hidden
-    /// folder beside `dir` first. A `dir` that does not exist is then that folder, renamed into
-    /// place; into an existing empty one (`.`, say, or a link to a folder) its entries are moved
-    /// one by one, batch.toml last, so that a failure midway never leaves a folder that reads as a
-    /// delivered batch.
+    /// folder beside `dir` first, batch.toml last, and synced to disk with their folders. A `dir`
+    /// that does not exist is then that folder, renamed into place as the last step; into an
+    /// existing empty one (`.`, say, or a link to a folder) its entries are moved, batch.toml
+    /// last, or, on a failure, not at all. So an interrupted write never leaves a folder that
+    /// reads as a delivered batch.
     pub fn write(&self, dir: &Path) -> Result<(), SimError> {
-        let io = |path: &Path| {
-            let path = path.to_path_buf();
-            move |source| SimError::Io { path, source }
-        };
-        let existing = dir.exists();
-        if existing {
-            let mut entries = std::fs::read_dir(dir).map_err(io(dir))?;
-            if entries.next().is_some() {
-                return Err(SimError::OutputNotEmpty(dir.to_path_buf()));
-            }
-        }
-        // The folder itself (links and `.` resolved) and the one it sits in.
-        let target = if existing {
-            std::fs::canonicalize(dir).map_err(io(dir))?
-        } else {
-            std::path::absolute(dir).map_err(io(dir))?
-        };
-        let parent = target.parent().unwrap_or(Path::new("/")).to_path_buf();
-        std::fs::create_dir_all(&parent).map_err(io(&parent))?;
-        let name = target
-            .file_name()
-            .map_or_else(|| "batch".into(), |n| n.to_string_lossy().into_owned());
-        // A fresh name: never a leftover of an interrupted run. Removed on drop unless kept.
-        let staging = tempfile::Builder::new()
-            .prefix(&format!(".{name}.partial-"))
-            .tempdir_in(&parent)
-            .map_err(io(&parent))?;
-        for f in &self.files {
-            let path = f
-                .path
-                .split('/')
-                .fold(staging.path().to_path_buf(), |p, part| p.join(part));
-            if let Some(parent) = path.parent() {
-                std::fs::create_dir_all(parent).map_err(io(parent))?;
-            }
-            std::fs::write(&path, &f.contents).map_err(io(&path))?;
-        }
-        if existing {
-            let mut entries: Vec<std::path::PathBuf> = std::fs::read_dir(staging.path())
-                .map_err(io(staging.path()))?
-                .map(|e| e.map(|e| e.path()))
-                .collect::<Result<_, _>>()
-                .map_err(io(staging.path()))?;
-            // batch.toml last: without it the folder is no batch.
-            entries.sort_by_key(|p| p.file_name().is_some_and(|n| n == "batch.toml"));
-            for from in entries {
-                let to = target.join(from.file_name().unwrap_or_default());
-                std::fs::rename(&from, &to).map_err(io(&to))?;
-            }
-        } else {
-            let kept = staging.keep();
-            if let Err(e) = std::fs::rename(&kept, &target) {
-                let _ = std::fs::remove_dir_all(&kept);
-                return Err(io(&target)(e));
-            }
-        }
-        Ok(())
+        folder::write_batch_folder(&self.files, dir)
     }
 }
 
