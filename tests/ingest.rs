@@ -394,8 +394,57 @@ fn a_crash_during_a_replace_keeps_either_the_old_or_the_new_batch() {
     }
 }
 
+/// Part files under `catalog` that its manifest does not list (what an interrupted commit
+/// leaves for the next writer to remove).
+fn unlisted_parts(catalog: &Path) -> Vec<String> {
+    let m = manifest(catalog);
+    let listed: Vec<&str> = (m["batches"].as_array().unwrap().iter())
+        .flat_map(|b| b["tables"].as_object().unwrap().values())
+        .map(|p| p["path"].as_str().unwrap())
+        .collect();
+    snapshot(catalog)
+        .into_keys()
+        .filter(|k| k.ends_with(".parquet") && !k.starts_with(".staging"))
+        .filter(|k| !listed.contains(&k.as_str()))
+        .collect()
+}
+
+/// Runs `soilbin ingest <batch> --catalog <catalog> --replace`, watching the catalog: returns
+/// the child once its commit has started (`.staging/` exists) or it has ended, and whether the
+/// commit was seen to start.
+fn replace_until_its_commit_starts(batch: &Path, catalog: &Path) -> (std::process::Child, bool) {
+    let mut child = Command::new(BIN)
+        .args([
+            "ingest".as_ref(),
+            batch.as_os_str(),
+            "--catalog".as_ref(),
+            catalog.as_os_str(),
+            "--replace".as_ref(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    loop {
+        if catalog.join(".staging").exists() {
+            return (child, true);
+        }
+        if child.try_wait().unwrap().is_some() {
+            return (child, false);
+        }
+        std::thread::sleep(Duration::from_micros(20));
+    }
+}
+
 #[test]
 fn killed_at_random_moments_the_catalog_stays_consistent() {
+    // The crash-point tests above stop a commit exactly after a step; this one kills real
+    // processes at moments inside the steps (a part half written into staging, some parts moved
+    // into their partitions and others not, old parts half deleted). Each replace is killed a
+    // random time after its commit starts, within the length of a commit measured first, and
+    // the test counts the kills that left a commit unfinished (`.staging/` or parts the
+    // manifest does not list, for the next writer to remove): at least one must have, or the
+    // test showed nothing about a kill inside a commit.
     let dir = tempfile::tempdir().unwrap();
     let cat = dir.path().join("catalog");
     let a = dir.path().join("a");
@@ -403,32 +452,41 @@ fn killed_at_random_moments_the_catalog_stays_consistent() {
     copy_dir(&loose(), &a);
     copy_dir(&loose(), &b);
     touch_a_value(&b.join("run-0008.csv"));
+    let hash_a = sha256_hex(&std::fs::read(a.join("run-0008.csv")).unwrap());
     ok(&soilbin(&[&"ingest", &a, &"--catalog", &cat]));
-    // Time one replace to spread the kills over it.
+    // The batch the catalog does not hold: replacing with it always commits.
+    let other = |cat: &Path| {
+        let m = manifest(cat);
+        let files = m["batches"][0]["files"].as_array().unwrap();
+        let f = files.iter().find(|f| f["path"] == "run-0008.csv").unwrap();
+        if f["sha256"] == hash_a.as_str() {
+            &b
+        } else {
+            &a
+        }
+    };
+    // How long a commit keeps `.staging/`: from its first sight to the process's end.
+    let (mut child, started) = replace_until_its_commit_starts(other(&cat), &cat);
     let t0 = std::time::Instant::now();
-    ok(&soilbin(&[&"ingest", &b, &"--catalog", &cat, &"--replace"]));
-    let full = t0.elapsed().as_micros() as u64;
+    assert!(child.wait().unwrap().success());
+    assert!(started, "the commit of a replace was never seen");
+    let commit_us = t0.elapsed().as_micros() as u64;
+
     let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut unfinished = 0;
     for i in 0..12 {
         seed ^= seed << 13;
         seed ^= seed >> 7;
         seed ^= seed << 17;
-        let src = if i % 2 == 0 { &a } else { &b };
-        let mut child = Command::new(BIN)
-            .args([
-                "ingest".as_ref(),
-                src.as_os_str(),
-                "--catalog".as_ref(),
-                cat.as_os_str(),
-                "--replace".as_ref(),
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_micros(seed % (full + 1)));
+        let (mut child, started) = replace_until_its_commit_starts(other(&cat), &cat);
+        if started {
+            std::thread::sleep(Duration::from_micros(seed % (commit_us + 1)));
+        }
         let _ = child.kill();
         child.wait().unwrap();
+        if cat.join(".staging").exists() || !unlisted_parts(&cat).is_empty() {
+            unfinished += 1;
+        }
         // Whatever the moment, the catalog reads whole: 12 runs, every listed file present.
         assert_eq!(trial_rows(&cat).len(), 12, "kill {i}");
         let m = manifest(&cat);
@@ -438,6 +496,11 @@ fn killed_at_random_moments_the_catalog_stays_consistent() {
             assert!(cat.join(p).is_file(), "kill {i}: {p}");
         }
     }
+    assert!(
+        unfinished > 0,
+        "none of 12 kills landed inside a commit (a commit takes {commit_us} µs here)"
+    );
+    // The next writer finishes the clean-up whatever the last kill left.
     ok(&soilbin(&[&"ingest", &a, &"--catalog", &cat, &"--replace"]));
     let parts = snapshot(&cat)
         .keys()
@@ -445,6 +508,7 @@ fn killed_at_random_moments_the_catalog_stays_consistent() {
         .count();
     assert_eq!(parts, 4);
     assert!(!cat.join(".staging").exists());
+    assert!(unlisted_parts(&cat).is_empty());
 }
 
 #[test]
