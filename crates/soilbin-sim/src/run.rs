@@ -1,7 +1,7 @@
 //! One run: its draws (soil, rig error), its steady state from the model, and its log.
 
 use crate::Domain;
-use crate::campaign::{Campaign, LogFormat, Plan, PlannedRun, SpikeChannel};
+use crate::campaign::{Campaign, Plan, PlannedRun, SpikeChannel};
 use crate::error::{RunFailure, SimError};
 use crate::truth::RunTruth;
 use crate::write::{log_header, log_row};
@@ -109,7 +109,8 @@ pub(crate) fn simulate_run(
 
     let mut noise = Domain::RunNoise.stream(seed, run.index);
     let mut defects = Domain::RunDefects.stream(seed, run.index);
-    let bom = defects.chance(d.bom_fraction) && run.format == LogFormat::JluDaqV1;
+    // Drawn for every run, so the stream does not depend on the format.
+    let bom = defects.chance(d.bom_fraction) && run.format.table().bom;
 
     let lug = wheel.lugs().map(|l| {
         let o = &s.lug_oscillation;

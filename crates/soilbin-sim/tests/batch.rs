@@ -5,7 +5,8 @@
 mod common;
 
 use common::*;
-use soilbin_sim::{Campaign, LogFormat, SimError, simulate};
+use soilbin_formats::SourceFormat;
+use soilbin_sim::{Campaign, SimError, simulate};
 use std::collections::BTreeSet;
 
 fn keys(t: &toml::Table) -> BTreeSet<&str> {
@@ -105,11 +106,11 @@ fn batch_toml_has_exactly_the_documented_layout() {
         listed.insert(run.file.clone());
     }
     // Alternating formats, like the example batches.
-    let formats: Vec<LogFormat> = batch.truth().runs.iter().map(|r| r.format).collect();
+    let formats: Vec<SourceFormat> = batch.truth().runs.iter().map(|r| r.format).collect();
     assert!(
         formats
             .chunks(2)
-            .all(|p| p == [LogFormat::JluDaqV1, LogFormat::GenericV1])
+            .all(|p| p == [SourceFormat::JluDaqV1, SourceFormat::GenericV1])
     );
     for p in &batch.truth().plate_tests {
         listed.insert(p.file.clone());
@@ -175,7 +176,7 @@ fn logs_are_in_the_formats_and_agree_with_the_truth() {
     let batch = simulate(&c, 11).unwrap();
     let mut boms = 0;
     for run in &batch.truth().runs {
-        let jlu = run.format == LogFormat::JluDaqV1;
+        let jlu = run.format == SourceFormat::JluDaqV1;
         let log = parse_log(&batch.file(&run.file).unwrap().contents, jlu);
         boms += usize::from(log.bom);
         assert_eq!(log.bom, run.bom);
@@ -457,6 +458,26 @@ fn bad_campaigns_are_refused_naming_the_place() {
     assert!(e.contains("slip_sinkage.n1"), "{e}");
     let e = refusal(&good.replace("date = \"2011-05-14\"", "date = \"14.05.2011\""));
     assert!(e.contains("date"), "{e}");
+    // The calendar rule is ingest's (soilbin-formats has the one rule): a date ingest would
+    // refuse in the header it is written into is refused here, naming the field and the value.
+    for (date, ok) in [
+        ("2011-02-31", false),
+        ("2011-02-29", false),
+        ("2011-04-31", false),
+        ("2012-02-29", true),
+    ] {
+        let text = good.replace("date = \"2011-05-14\"", &format!("date = \"{date}\""));
+        if ok {
+            assert!(Campaign::from_toml_str(&text).is_ok(), "{date}");
+        } else {
+            assert_eq!(
+                refusal(&text),
+                format!(
+                    "campaign: date = \"{date}\" is out of range: expected a calendar date YYYY-MM-DD (e.g. 2011-05-14)"
+                )
+            );
+        }
+    }
     let e = refusal(&good.replace("rate_per_row = 0.02", "rate_per_row = 2.0"));
     assert!(e.contains("signal.dropouts.rate_per_row = 2"), "{e}");
 }

@@ -7,7 +7,9 @@ use super::manifest::BatchEntry;
 use super::query::CatalogReader;
 use super::tables::from_mm;
 use crate::{PlateTest, RunSamples, ShearTest, SourceFormat, TrialSummary};
-use polars::prelude::*;
+use polars_core::prelude::{Column, DataFrame};
+use polars_io::SerReader;
+use polars_io::parquet::read::ParquetReader;
 use soilbin_model::{ShapeKind, SoilParams, SoilState};
 use std::path::{Path, PathBuf};
 
@@ -106,17 +108,6 @@ fn parse_state(
         .map_err(|_| cells.bad(column, row, &format!("{s:?}"), "natural or loose"))
 }
 
-/// The format a `format` cell names.
-fn format_named(name: &str) -> Option<SourceFormat> {
-    [
-        SourceFormat::JluDaqV1,
-        SourceFormat::GenericV1,
-        SourceFormat::SummaryV1,
-    ]
-    .into_iter()
-    .find(|f| f.as_str() == name)
-}
-
 /// The trials of one batch's part, as the reading half produced them.
 pub(crate) fn trials_from_frame(
     df: &DataFrame,
@@ -183,12 +174,12 @@ pub(crate) fn trials_from_frame(
         let shape_kind: ShapeKind = shape[i]
             .parse()
             .map_err(|_| c.bad("shape", i, &format!("{:?}", shape[i]), "cylinder or drum"))?;
-        let fmt = format_named(&format[i]).ok_or_else(|| {
+        let fmt = SourceFormat::from_name(&format[i]).ok_or_else(|| {
             c.bad(
                 "format",
                 i,
                 &format!("{:?}", format[i]),
-                "jlu-daq-v1, generic-v1 or summary-v1",
+                &soilbin_formats::names_in_words(SourceFormat::ALL),
             )
         })?;
         let lugs = lug_count[i]
@@ -358,7 +349,7 @@ fn samples_from_frame(
 
 impl CatalogReader {
     /// Reads one Parquet part listed by the manifest.
-    fn read_part(&self, rel: &str) -> Result<(DataFrame, PathBuf), CatalogError> {
+    pub(super) fn read_part(&self, rel: &str) -> Result<(DataFrame, PathBuf), CatalogError> {
         let path = self.root().join(rel);
         let file = std::fs::File::open(&path).map_err(CatalogError::io("open", &path))?;
         let df = ParquetReader::new(file)
