@@ -152,7 +152,7 @@ impl Thresholds {
 pub enum Candidate {
     /// A physical effect.
     Effect(EffectId),
-    /// Parameter error: per soil state n and kphi refitted from the wheel runs.
+    /// Parameter error: per soil state n, kphi and φ refitted from the wheel runs.
     Soil,
 }
 
@@ -184,6 +184,10 @@ pub struct SoilPrior {
     pub kphi: f64,
     /// Prior standard deviation of ln kphi.
     pub kphi_log_sd: f64,
+    /// The shear tests' (or the given) friction angle, degrees.
+    pub phi_deg: f64,
+    /// Prior standard deviation of φ, degrees.
+    pub phi_sd_deg: f64,
     /// Whether the values come from soil tests of this batch (else they are given values).
     pub from_tests: bool,
 }
@@ -205,29 +209,46 @@ impl SoilPrior {
     pub const N_RANGE: f64 = 0.4;
     /// How far (as a factor) the nuisance may move kphi.
     pub const KPHI_FACTOR: f64 = 4.0;
+    /// Prior sd of a given friction angle, degrees (published shear parameters of a simulant
+    /// differ by a few degrees between preparations).
+    pub const GIVEN_PHI_SD_DEG: f64 = 3.0;
+    /// Smallest prior sd of φ from shear tests, degrees: the test-to-test scatter of a
+    /// preparation (the curve fit's own error is smaller).
+    pub const TESTS_PHI_SD_FLOOR_DEG: f64 = 1.5;
+    /// How far the nuisance may move φ, degrees.
+    pub const PHI_RANGE_DEG: f64 = 8.0;
 
     /// A prior on given values.
-    pub fn given(state: SoilState, n: f64, kphi: f64) -> SoilPrior {
+    pub fn given(state: SoilState, n: f64, kphi: f64, phi_deg: f64) -> SoilPrior {
         SoilPrior {
             state,
             n,
             n_sd: Self::GIVEN_N_SD,
             kphi,
             kphi_log_sd: Self::GIVEN_KPHI_LOG_SD,
+            phi_deg,
+            phi_sd_deg: Self::GIVEN_PHI_SD_DEG,
             from_tests: false,
         }
     }
 
-    /// A prior on soil-test estimates with their standard errors (floored, see
-    /// [`SoilPrior::TESTS_N_SD_FLOOR`]).
-    pub fn tests(state: SoilState, n: f64, n_se: f64, kphi: f64, kphi_se: f64) -> SoilPrior {
-        let rel = if kphi > 0.0 { kphi_se / kphi } else { 0.0 };
+    /// A prior on soil-test estimates (value, standard error) of n, kphi and φ, the errors
+    /// floored (see [`SoilPrior::TESTS_N_SD_FLOOR`]).
+    pub fn tests(
+        state: SoilState,
+        n: (f64, f64),
+        kphi: (f64, f64),
+        phi_deg: (f64, f64),
+    ) -> SoilPrior {
+        let rel = if kphi.0 > 0.0 { kphi.1 / kphi.0 } else { 0.0 };
         SoilPrior {
             state,
-            n,
-            n_sd: n_se.max(Self::TESTS_N_SD_FLOOR),
-            kphi,
+            n: n.0,
+            n_sd: n.1.max(Self::TESTS_N_SD_FLOOR),
+            kphi: kphi.0,
             kphi_log_sd: rel.max(Self::TESTS_KPHI_LOG_SD_FLOOR),
+            phi_deg: phi_deg.0,
+            phi_sd_deg: phi_deg.1.max(Self::TESTS_PHI_SD_FLOOR_DEG),
             from_tests: true,
         }
     }

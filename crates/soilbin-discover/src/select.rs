@@ -200,6 +200,18 @@ impl Ctx<'_> {
                     log: true,
                 });
                 free.push(k);
+                let mut phi = FreeParam::of_state(state, "phi_deg");
+                phi.bounds = Some((
+                    (p.phi_deg - SoilPrior::PHI_RANGE_DEG).max(1.0),
+                    p.phi_deg + SoilPrior::PHI_RANGE_DEG,
+                ));
+                priors.push(Prior {
+                    index: free.len(),
+                    mean: p.phi_deg,
+                    sd: p.phi_sd_deg,
+                    log: false,
+                });
+                free.push(phi);
             }
         }
         WheelProblem {
@@ -481,7 +493,7 @@ struct Score {
     tests_pass: bool,
 }
 
-const SOIL_EXPLANATION: &str = "the wheel runs disagree with the soil tests' (or the given) pressure-sinkage parameters: parameter error, corrected inside the model by refitting n and kphi per soil state from the wheel runs, held to the soil tests by a prior; not a physical effect";
+const SOIL_EXPLANATION: &str = "the wheel runs disagree with the soil tests' (or the given) soil parameters: parameter error, corrected inside the model by refitting n, kphi and the friction angle per soil state from the wheel runs, held to the soil tests by a prior; not a physical effect";
 
 /// The conditions needed for a drop of `in_se` standard errors to reach `needed`, with `g`
 /// conditions now: the standard error of a mean over conditions shrinks as 1/√G.
@@ -651,7 +663,9 @@ pub(crate) fn select(
                 .iter()
                 .find(|p| p.state == s)
                 .copied()
-                .unwrap_or_else(|| SoilPrior::given(s, m.soil().n(), m.soil().kphi()))
+                .unwrap_or_else(|| {
+                    SoilPrior::given(s, m.soil().n(), m.soil().kphi(), m.soil().phi_deg())
+                })
         })
         .collect();
     let mut ctx = Ctx {
@@ -754,6 +768,12 @@ pub(crate) fn select(
                                 min: p.kphi / SoilPrior::KPHI_FACTOR,
                                 max: p.kphi * SoilPrior::KPHI_FACTOR,
                                 start: p.kphi,
+                            },
+                            CoefficientBounds {
+                                name: format!("phi_deg[{}]", p.state),
+                                min: (p.phi_deg - SoilPrior::PHI_RANGE_DEG).max(1.0),
+                                max: p.phi_deg + SoilPrior::PHI_RANGE_DEG,
+                                start: p.phi_deg,
                             },
                         ]
                     })
@@ -893,12 +913,20 @@ pub(crate) fn select(
                         && d_aicc <= th.max_delta_aicc;
                     let (stable_share, at_bound) = match c {
                         Candidate::Effect(id) => {
-                            let at = ev.full.estimates.iter().any(|e| {
-                                e.at_bound
-                                    && e.name
+                            // Pinned when every coefficient of the effect ends at a bound (an
+                            // effect of two coefficients with one at a bound still has a value).
+                            let mine: Vec<bool> = ev
+                                .full
+                                .estimates
+                                .iter()
+                                .filter(|e| {
+                                    e.name
                                         .strip_prefix(id.as_str())
                                         .is_some_and(|r| r.starts_with('.'))
-                            });
+                                })
+                                .map(|e| e.at_bound)
+                                .collect();
+                            let at = !mine.is_empty() && mine.iter().all(|&a| a);
                             (stable_share(ev, id.as_str()), at)
                         }
                         Candidate::Soil => (None, false),
@@ -1232,6 +1260,7 @@ fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
         .filter_map(|p| {
             let n = est(format!("n[{}]", p.state))?;
             let kphi = est(format!("kphi[{}]", p.state))?;
+            let phi = est(format!("phi_deg[{}]", p.state))?;
             let src = if p.from_tests {
                 "soil tests"
             } else {
@@ -1242,7 +1271,8 @@ fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
                     .map_or(String::new(), |(a, b)| format!(" [{a:.4}, {b:.4}]"))
             };
             let text = format!(
-                "the wheel runs imply n = {:.3}{} instead of the {src}' {:.3} (± {:.3}), and kphi = {:.4e}{} instead of {:.4e} ({} soil)",
+                "{} soil: the wheel runs imply n = {:.3}{} instead of the {src}' {:.3} (± {:.3}), kphi = {:.4e}{} instead of {:.4e}, and φ = {:.1}° instead of {:.1}°",
+                p.state,
                 n.value,
                 ci(n),
                 p.n,
@@ -1251,7 +1281,8 @@ fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
                 kphi.ci95
                     .map_or(String::new(), |(a, b)| format!(" [{a:.4e}, {b:.4e}]")),
                 p.kphi,
-                p.state
+                phi.value,
+                p.phi_deg
             );
             Some(SoilStateAdjustment {
                 soil_state: p.state.as_str().into(),
@@ -1264,6 +1295,10 @@ fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
                 kphi_prior_log_sd: p.kphi_log_sd,
                 kphi: kphi.value,
                 kphi_ci95: kphi.ci95.map(|(a, b)| [a, b]),
+                phi_prior_deg: p.phi_deg,
+                phi_prior_sd_deg: p.phi_sd_deg,
+                phi_deg: phi.value,
+                phi_ci95_deg: phi.ci95.map(|(a, b)| [a, b]),
                 text,
             })
         })
@@ -1348,7 +1383,10 @@ fn tied_covariates(runs: &[RunData]) -> Option<String> {
 }
 
 /// Candidate pairs with near-collinear sensitivities on these runs at the current model, the
-/// soil nuisance included.
+/// soil nuisance included. Two physical candidates are compared after removing the directions
+/// of the parameters already free and of the soil nuisance (two effects that differ only by a
+/// constant shift of the soil's n cannot be told apart when n itself is uncertain); a physical
+/// candidate and the nuisance after removing the free parameters' only.
 fn confounded_pairs(
     ctx: &Ctx<'_>,
     current: &Evaluated,
@@ -1359,7 +1397,25 @@ fn confounded_pairs(
     let free = ctx.problem(&current.full.models, &current.structure).free;
     let (cur_cols, _) = ctx.columns(&current.full.models, &free);
     let basis = stats::orthonormal_basis(&cur_cols, 1e-8);
-    let spaces: Vec<(Candidate, Vec<Vec<f64>>)> = pool
+    // The free parameters' and the nuisance's directions, when the nuisance is a candidate.
+    let with_soil = pool.contains(&Candidate::Soil).then(|| {
+        let soil: Vec<FreeParam> = ctx
+            .problem(
+                &current.full.models,
+                &current.structure.with(Candidate::Soil),
+            )
+            .free
+            .into_iter()
+            .filter(|f| !free.contains(f))
+            .collect();
+        let (soil_cols, _) = ctx.columns(&current.full.models, &soil);
+        let mut all = cur_cols.clone();
+        all.extend(soil_cols);
+        stats::orthonormal_basis(&all, 1e-8)
+    });
+    // (candidate, its space without the free directions, without the free and soil directions)
+    type Spaces = (Candidate, Vec<Vec<f64>>, Option<Vec<Vec<f64>>>);
+    let spaces: Vec<Spaces> = pool
         .par_iter()
         .filter_map(|&c| {
             let models = with_candidate(&current.full.models, c, &ctx.design).ok()?;
@@ -1367,17 +1423,28 @@ fn confounded_pairs(
             let mine: Vec<FreeParam> = all.into_iter().filter(|f| !free.contains(f)).collect();
             let (cols, _) = ctx.columns(&models, &mine);
             let (proj, _) = stats::project_out(&cols, &basis);
-            Some((c, stats::orthonormal_basis(&proj, 1e-6)))
+            let beyond_soil = match (c, &with_soil) {
+                (Candidate::Effect(_), Some(b)) => {
+                    let (p, _) = stats::project_out(&cols, b);
+                    Some(stats::orthonormal_basis(&p, 1e-6))
+                }
+                _ => None,
+            };
+            Some((c, stats::orthonormal_basis(&proj, 1e-6), beyond_soil))
         })
         .collect();
     let mut out = Vec::new();
     for i in 0..spaces.len() {
         for j in i + 1..spaces.len() {
-            let cos = stats::max_principal_cos(&spaces[i].1, &spaces[j].1);
+            let (a, b) = (&spaces[i], &spaces[j]);
+            let cos = match (&a.2, &b.2) {
+                (Some(x), Some(y)) => stats::max_principal_cos(x, y),
+                _ => stats::max_principal_cos(&a.1, &b.1),
+            };
             if cos > threshold {
                 out.push(ConfoundedPair {
-                    a: spaces[i].0.as_str().into(),
-                    b: spaces[j].0.as_str().into(),
+                    a: a.0.as_str().into(),
+                    b: b.0.as_str().into(),
                     cos,
                     round,
                     decision: String::new(),
@@ -1415,7 +1482,9 @@ pub(crate) fn outer_ctx<'a>(
                 .iter()
                 .find(|p| p.state == s)
                 .copied()
-                .unwrap_or_else(|| SoilPrior::given(s, m.soil().n(), m.soil().kphi()))
+                .unwrap_or_else(|| {
+                    SoilPrior::given(s, m.soil().n(), m.soil().kphi(), m.soil().phi_deg())
+                })
         })
         .collect();
     Ctx {

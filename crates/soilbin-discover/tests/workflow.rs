@@ -13,19 +13,22 @@ use soilbin_discover::{Covariate, Discovery, Options, Quantity, discover};
 use soilbin_model::spec::{LugSpec, SlipSinkageSpec, SpeedSpec, WheelShapeSpec};
 use soilbin_sim::{Campaign, LugForm, SlipSinkageForm, SpeedForm};
 
+/// The selection alone (the nested loop and the leave-one-wheel-out gap are tested on their
+/// own): what names the effects.
+pub fn quick(seed: u64) -> Options {
+    Options {
+        seed,
+        outer_folds: 0,
+        leave_one_wheel_out: false,
+        ..Options::default()
+    }
+}
+
 fn run(c: &Campaign, seed: u64) -> Discovery {
     let runs = data(c, seed);
-    discover(
-        &runs,
-        &start_models(c),
-        &Options {
-            seed,
-            ..Options::default()
-        },
-        &|_| {},
-    )
-    .unwrap()
-    .report
+    discover(&runs, &start_models(c), &quick(seed), &|_| {})
+        .unwrap()
+        .report
 }
 
 fn coefficient(d: &Discovery, name: &str) -> f64 {
@@ -182,9 +185,12 @@ fn three_effects_hidden_together_are_named_and_nothing_else() {
         lambda: 0.5,
         thrust: 0.3,
     });
+    // The truth's reference speed at the design's median (25 mm/s of 10 and 40), where the
+    // candidate puts its own: a reference elsewhere is a shear-strength offset the soil nuisance
+    // takes as parameter error (see the note on `speed` in ARCHITECTURE.md).
     a.effects.speed = Some(SpeedSpec {
         alpha: 0.1,
-        v_ref_mm_s: 10.0,
+        v_ref_mm_s: 25.0,
     });
     let mut b = small(&["SC", "SD", "LC"], &[25.0]);
     b.design.loads_n = vec![30.0, 60.0, 90.0];
@@ -262,24 +268,42 @@ fn effects_the_design_cannot_separate_are_reported_confounded() {
                 li == si
             })
             .collect();
-        let d = discover(&runs, &start_models(&c), &Options::default(), &|_| {})
+        let d = discover(&runs, &start_models(&c), &quick(0), &|_| {})
             .unwrap()
             .report;
+        // The hidden slip-sinkage cannot be told from a load-dependent exponent, nor from an
+        // error in the soil's n and kphi: it is reported confounded, not named.
+        let slip = d
+            .candidates
+            .iter()
+            .find(|c| c.effect == "slip_sinkage")
+            .unwrap();
+        assert_eq!(
+            slip.outcome,
+            soilbin_discover::Outcome::Confounded,
+            "{slip:?}\n{}",
+            rounds(&d)
+        );
+        assert!(
+            matches!(
+                slip.confounded_with.as_deref(),
+                Some("soil") | Some("load_sinkage")
+            ),
+            "{slip:?}"
+        );
+        assert!(
+            slip.decide
+                .as_deref()
+                .unwrap()
+                .contains("slip and load vary together"),
+            "{slip:?}"
+        );
         let pair = d
             .confounded
             .iter()
-            .find(|p| {
-                let mut ab = [p.a.as_str(), p.b.as_str()];
-                ab.sort();
-                ab == ["load_sinkage", "slip_sinkage"]
-            })
+            .find(|p| p.a == "slip_sinkage" || p.b == "slip_sinkage")
             .unwrap_or_else(|| panic!("{:#?}", d.confounded));
         assert!(pair.cos > 0.95, "{pair:?}");
-        assert!(pair.decision.starts_with("neither added"), "{pair:?}");
-        assert!(
-            pair.decision.contains("slip and load vary together"),
-            "{pair:?}"
-        );
         assert!(
             !d.named_effects
                 .iter()
@@ -293,8 +317,14 @@ fn effects_the_design_cannot_separate_are_reported_confounded() {
     c.design.loads_n = loads.to_vec();
     c.effects.slip_sinkage = Some(SlipSinkageSpec { n1: 0.4 });
     let d = run(&c, 5);
-    assert!(d.confounded.is_empty(), "{:?}", d.confounded);
-    assert_eq!(d.named_effects, ["slip_sinkage"]);
+    assert!(
+        !d.confounded
+            .iter()
+            .any(|p| p.a == "slip_sinkage" || p.b == "slip_sinkage"),
+        "{:?}",
+        d.confounded
+    );
+    assert_eq!(d.named_effects, ["slip_sinkage"], "{}", rounds(&d));
 }
 
 #[test]
@@ -440,23 +470,56 @@ fn a_smooth_cylinder_only_design_does_not_try_lug_or_wheel_shape() {
 fn refusals_name_the_problem() {
     let c = small(&["SC"], &[25.0]);
     let runs = data(&c, 1);
-    let e = discover(&runs[..3], &start_models(&c), &Options::default(), &|_| {}).unwrap_err();
-    assert_eq!(
-        e.to_string(),
-        "only 3 distinct test conditions: grouped cross-validation needs at least 4"
-    );
     let mut natural_only = start_models(&c);
     natural_only.0.remove(&soilbin_model::SoilState::Loose);
-    let e = discover(&runs, &natural_only, &Options::default(), &|_| {}).unwrap_err();
+    let e = discover(&runs, &natural_only, &quick(0), &|_| {}).unwrap_err();
     assert!(
         e.to_string()
             .contains("no soil parameters for soil state 'loose'"),
         "{e}"
     );
     assert_eq!(
-        discover(&[], &start_models(&c), &Options::default(), &|_| {})
+        discover(&[], &start_models(&c), &quick(0), &|_| {})
             .unwrap_err()
             .to_string(),
         "no wheel runs to discover from"
     );
+}
+
+#[test]
+fn too_few_conditions_say_so_instead_of_naming_nothing() {
+    let c = small(&["SC"], &[25.0]);
+    let runs = data(&c, 1);
+    // Three runs of three conditions: nothing can be held out.
+    let d = discover(&runs[..3], &start_models(&c), &quick(0), &|_| {})
+        .unwrap()
+        .report;
+    assert_eq!(d.cv.method, "none");
+    assert_eq!(d.folds, 0);
+    assert!(d.named_effects.is_empty());
+    let insufficient: Vec<&str> = d
+        .candidates
+        .iter()
+        .filter(|c| c.outcome == soilbin_discover::Outcome::InsufficientData)
+        .map(|c| c.effect.as_str())
+        .collect();
+    assert!(!insufficient.is_empty(), "{:#?}", d.candidates);
+    for c in &d.candidates {
+        // Every candidate has an outcome and a reason; the design's refusals say what would
+        // decide.
+        assert!(!c.reason.is_empty(), "{}", c.effect);
+        match c.outcome {
+            soilbin_discover::Outcome::InsufficientData => {
+                assert!(c.reason.contains("only 3 test conditions"), "{}", c.reason);
+                assert!(
+                    c.decide
+                        .as_deref()
+                        .unwrap()
+                        .contains("more test conditions")
+                );
+            }
+            soilbin_discover::Outcome::NotIdentifiable => assert!(c.decide.is_some()),
+            other => panic!("{}: {other}", c.effect),
+        }
+    }
 }

@@ -1,6 +1,6 @@
 //! "Classical", defined once for the fit, the discovery and the report: the Wong-Reece stress
 //! distribution with a0 and a1 calibrated on the runs (Levenberg-Marquardt from the classical
-//! start 0.4, 0.15, [`LmOptions::default`]), the soil of each state by the one rule
+//! start 0.4, 0.15; the one set of defaults is [`LmOptions::default`]), the soil of each state by the one rule
 //! ([`crate::soil`]), no effects. Every table and caption that says "classical" carries
 //! [`Classical::describe`] (or the record's copy of it).
 
@@ -85,11 +85,15 @@ pub fn describe(a0: f64, a1: f64, runs: usize, soils: &[StateSoil]) -> String {
 
 /// The soil by the one rule, then a0 and a1 calibrated on `input.runs`. Warnings of the soil
 /// rule and of the calibration (an iteration limit) are pushed onto `warnings`.
-pub fn classical(input: &FitInput, warnings: &mut Vec<String>) -> Result<Classical, FitError> {
+pub fn classical(
+    input: &FitInput,
+    lm: &LmOptions,
+    warnings: &mut Vec<String>,
+) -> Result<Classical, FitError> {
     if input.runs.is_empty() {
         return Err(FitError::NoRuns);
     }
-    let soils = soils_of(input, warnings)?;
+    let soils = soils_of(input, lm, warnings)?;
     let mut base = BTreeMap::new();
     for s in &soils {
         base.insert(
@@ -99,13 +103,7 @@ pub fn classical(input: &FitInput, warnings: &mut Vec<String>) -> Result<Classic
     }
     let base = StateModels(base);
     let scales = Scales::of(&input.runs);
-    let calibration = fit_wheel_runs(
-        &input.runs,
-        &base,
-        &["a0", "a1"],
-        &scales,
-        &LmOptions::default(),
-    )?;
+    let calibration = fit_wheel_runs(&input.runs, &base, &["a0", "a1"], &scales, lm)?;
     check_wheel_status("calibration", &calibration, warnings)?;
     Ok(Classical {
         soils,

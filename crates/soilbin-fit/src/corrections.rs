@@ -177,6 +177,7 @@ pub fn fit_correction(
             upper: f64::INFINITY,
         });
     }
+    let rows = qp.rows.clone();
     let sol = qp.solve()?;
     if !sol.status.is_solved() {
         return Err(FitError::Solver {
@@ -220,6 +221,7 @@ pub fn fit_correction(
             analysis,
             bounds,
             left_out,
+            active_constraints: crate::qp::active_rows(&rows, &x),
         },
     })
 }
@@ -262,27 +264,53 @@ pub fn correction_points<'a>(
 
 /// The three factors (sinkage, torque, rolling resistance; drawbar pull follows as
 /// T_c/r − RR_c).
+/// The correction factors of sinkage, torque and rolling resistance. A quantity no run
+/// measures, or whose points cannot carry a fit, is not fitted: its factor is 1, and it comes
+/// back with why (quantity, reason) instead of stopping the fit.
 pub fn fit_corrections(
     runs: &[RunData],
     classical: &[Solve],
     opts: &CorrectionOptions,
-) -> Result<(Corrections, Vec<CorrectionFit>), FitError> {
+) -> Result<NotFittedCorrections, FitError> {
     let mut fits = Vec::new();
+    let mut skipped = Vec::new();
+    let mut corrections = Corrections::default();
     for q in [
         Quantity::Sinkage,
         Quantity::Torque,
         Quantity::RollingResistance,
     ] {
+        if runs.iter().all(|r| r.measured(q).is_none()) {
+            let why = match q {
+                Quantity::RollingResistance => {
+                    "rolling resistance T/r - DP needs torque and drawbar pull, and no run measures both"
+                        .to_string()
+                }
+                _ => format!("{} is not measured", q.label()),
+            };
+            skipped.push((q, why));
+            continue;
+        }
         let pts = correction_points(q, runs, classical);
-        fits.push(fit_correction(q, &pts, opts)?);
+        match fit_correction(q, &pts, opts) {
+            Ok(f) => {
+                match q {
+                    Quantity::Sinkage => corrections.sinkage = f.factor.clone(),
+                    Quantity::Torque => corrections.torque = f.factor.clone(),
+                    _ => corrections.rolling_resistance = f.factor.clone(),
+                }
+                fits.push(f);
+            }
+            Err(FitError::Design { what, .. }) => skipped.push((q, what)),
+            Err(e) => return Err(e),
+        }
     }
-    let corrections = Corrections {
-        sinkage: fits[0].factor.clone(),
-        torque: fits[1].factor.clone(),
-        rolling_resistance: fits[2].factor.clone(),
-    };
-    Ok((corrections, fits))
+    Ok((corrections, fits, skipped))
 }
+
+/// What [`fit_corrections`] gives: the factors, the fits made, and the quantities not fitted
+/// with why.
+pub type NotFittedCorrections = (Corrections, Vec<CorrectionFit>, Vec<(Quantity, String)>);
 
 #[cfg(test)]
 mod tests {

@@ -120,6 +120,94 @@ pub fn cholesky(a: &Mat) -> Mat {
     l
 }
 
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn norm(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// Orthonormal basis of the span of `cols` by modified Gram-Schmidt (twice, for stability);
+/// a column whose remaining norm is below `rel_tol` of its own norm adds nothing.
+pub fn orthonormal_basis(cols: &[Vec<f64>], rel_tol: f64) -> Vec<Vec<f64>> {
+    let mut basis: Vec<Vec<f64>> = Vec::new();
+    for c in cols {
+        let n0 = norm(c);
+        if n0 == 0.0 || !n0.is_finite() {
+            continue;
+        }
+        let mut v = c.clone();
+        for _ in 0..2 {
+            for q in &basis {
+                let p = dot(&v, q);
+                v.iter_mut().zip(q).for_each(|(x, y)| *x -= p * y);
+            }
+        }
+        let n = norm(&v);
+        if n > rel_tol * n0 {
+            basis.push(v.iter().map(|x| x / n).collect());
+        }
+    }
+    basis
+}
+
+/// `cols` with their components along the orthonormal `basis` removed, and the fraction of each
+/// column's norm that remains.
+pub fn project_out(cols: &[Vec<f64>], basis: &[Vec<f64>]) -> (Vec<Vec<f64>>, Vec<f64>) {
+    cols.iter()
+        .map(|c| {
+            let n0 = norm(c);
+            let mut v = c.clone();
+            for q in basis {
+                let p = dot(&v, q);
+                v.iter_mut().zip(q).for_each(|(x, y)| *x -= p * y);
+            }
+            let frac = if n0 > 0.0 { norm(&v) / n0 } else { 0.0 };
+            (v, frac)
+        })
+        .unzip()
+}
+
+/// Cosine of the smallest principal angle between the spans of two orthonormal bases: the
+/// largest singular value of QaᵀQb (by power iteration on its Gram matrix; the bases here have
+/// one to three columns).
+pub fn max_principal_cos(qa: &[Vec<f64>], qb: &[Vec<f64>]) -> f64 {
+    if qa.is_empty() || qb.is_empty() {
+        return 0.0;
+    }
+    let m: Vec<Vec<f64>> = qa
+        .iter()
+        .map(|a| qb.iter().map(|b| dot(a, b)).collect())
+        .collect();
+    // G = MᵀM (kb × kb), symmetric positive semidefinite.
+    let kb = qb.len();
+    let g: Vec<Vec<f64>> = (0..kb)
+        .map(|i| {
+            (0..kb)
+                .map(|j| m.iter().map(|row| row[i] * row[j]).sum())
+                .collect()
+        })
+        .collect();
+    let mut x = vec![1.0 / (kb as f64).sqrt(); kb];
+    let mut lambda = 0.0;
+    for _ in 0..200 {
+        let y: Vec<f64> = g.iter().map(|row| dot(row, &x)).collect();
+        let n = norm(&y);
+        if n == 0.0 {
+            return 0.0;
+        }
+        let next = n;
+        x = y.iter().map(|v| v / n).collect();
+        if (next - lambda).abs() <= 1e-14 * next {
+            lambda = next;
+            break;
+        }
+        lambda = next;
+    }
+    lambda.sqrt().min(1.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -13,11 +13,13 @@ use crate::stats::{Analysis, Estimate, FitStats};
 use crate::tables;
 use crate::wheel::{RunData, Scales, StateModels, WheelFit, fit_wheel_runs, predict_runs};
 use soilbin_model::fit_record::{
-    EstimateRecord, FitRecord, ProblemRecord, SoilSource, SolverStatus, StatsRecord,
+    ConfoundedRecord, ErrorRow, EstimateRecord, FitRecord, NotFitted, ProblemRecord, SoilSource,
+    SolverStatus, StatsRecord,
 };
 use soilbin_model::rng::Rng;
 use soilbin_model::{
-    Corrections, Design, EffectId, Effects, Model, ModelFile, SoilParams, SoilState, Solve,
+    Corrections, Design, EffectId, Effects, Model, ModelFile, Quantity, SoilParams, SoilState,
+    Solve,
 };
 use std::collections::BTreeMap;
 
@@ -170,6 +172,7 @@ pub fn problem_record(
         residual: residual.to_string(),
         stats: stats_record(stats),
         left_out,
+        active_constraints: Vec::new(),
         estimates: estimates
             .iter()
             .enumerate()
@@ -221,7 +224,7 @@ fn wheel_record(problem: &str, w: &WheelFit, soil_propagated: bool) -> ProblemRe
     } else {
         "(predicted - measured) / RMS(measured), per quantity (sinkage, drawbar pull, torque)"
     };
-    problem_record(
+    let mut rec = problem_record(
         problem,
         residual,
         &w.estimates,
@@ -230,7 +233,9 @@ fn wheel_record(problem: &str, w: &WheelFit, soil_propagated: bool) -> ProblemRe
         &w.correlation,
         &w.stats,
         0,
-    )
+    );
+    rec.active_constraints = w.active_constraints.clone();
+    rec
 }
 
 /// Add the soil-test uncertainty to a wheel-run fit's covariance: the wheel-run estimates β̂
@@ -391,6 +396,96 @@ fn warn_estimates(problem: &str, est: &[Estimate], warnings: &mut Vec<String>) {
     }
 }
 
+/// A fit with as many free parameters as independent pieces of data can pass through every one
+/// of them (R² near 1) and its values then say nothing.
+fn warn_dof(problem: &str, parameters: usize, data: usize, what: &str, warnings: &mut Vec<String>) {
+    if parameters >= data {
+        warnings.push(format!(
+            "{problem}: {parameters} free parameters from {data} {what}: the fit can pass through every one of them (R² near 1) and its values are not determined by the data; use more {what} or fewer parameters"
+        ));
+    }
+}
+
+/// The cells (wheel × soil state × quantity) whose mean error the correction factors make worse
+/// than the model's own (the classical model's when no effect was fitted).
+fn warn_worse_cells(rows: &[ErrorRow], warnings: &mut Vec<String>) {
+    let worse: Vec<String> = rows
+        .iter()
+        .filter_map(|r| {
+            let before = r.model_mean.unwrap_or(r.classical_mean);
+            let after = r.corrected_mean?;
+            (after > before).then(|| {
+                format!(
+                    "{} {} {} {:.1} % -> {:.1} %",
+                    r.wheel,
+                    r.soil_state,
+                    r.quantity,
+                    100.0 * before,
+                    100.0 * after
+                )
+            })
+        })
+        .collect();
+    if !worse.is_empty() {
+        warnings.push(format!(
+            "corrections: the correction factors make the mean error worse in {} of {} wheel × state × quantity cells ({}): the factors are shared across wheels and states and do not fit every cell",
+            worse.len(),
+            rows.len(),
+            worse.join(", ")
+        ));
+    }
+}
+
+/// Pairs of fitted effects whose scaled sensitivity columns, after removing a0's and a1's,
+/// span nearly the same directions (the smallest principal angle's cosine above 0.95, the
+/// discovery's threshold).
+fn confounded_effects(
+    runs: &[RunData],
+    models: &StateModels,
+    effects: &[EffectId],
+    scales: &Scales,
+) -> Vec<ConfoundedRecord> {
+    use crate::linalg::{max_principal_cos, orthonormal_basis, project_out};
+    let transpose = |m: Vec<Vec<f64>>| -> Vec<Vec<f64>> {
+        let k = m.first().map_or(0, Vec::len);
+        (0..k)
+            .map(|j| m.iter().map(|row| row[j]).collect())
+            .collect()
+    };
+    let cols = |names: &[&str]| -> Option<Vec<Vec<f64>>> {
+        let c: Vec<(Option<SoilState>, &str)> = names.iter().map(|n| (None, *n)).collect();
+        crate::wheel::residual_jacobian(runs, models, &c, scales)
+            .ok()
+            .map(transpose)
+    };
+    let Some(base) = cols(&["a0", "a1"]) else {
+        return Vec::new();
+    };
+    let basis = orthonormal_basis(&base, 1e-8);
+    let spaces: Vec<(EffectId, Vec<Vec<f64>>)> = effects
+        .iter()
+        .filter_map(|&id| {
+            let c = cols(id.parameter_names())?;
+            let (proj, _) = project_out(&c, &basis);
+            Some((id, orthonormal_basis(&proj, 1e-6)))
+        })
+        .collect();
+    let mut out = Vec::new();
+    for i in 0..spaces.len() {
+        for j in i + 1..spaces.len() {
+            let cos = max_principal_cos(&spaces[i].1, &spaces[j].1);
+            if cos > 0.95 {
+                out.push(ConfoundedRecord {
+                    a: spaces[i].0.as_str().into(),
+                    b: spaces[j].0.as_str().into(),
+                    cos,
+                });
+            }
+        }
+    }
+    out
+}
+
 /// Percentile interval.
 fn percentile_ci(mut v: Vec<f64>) -> Option<[f64; 2]> {
     v.retain(|x| x.is_finite());
@@ -416,7 +511,22 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
     let mut problems = Vec::new();
     // 1. Soil parameters per state (the one rule), 2. the stress calibration with the soil
     // held: together the one definition of "classical".
-    let classical_fit = crate::classical::classical(input, &mut warnings)?;
+    let classical_fit = crate::classical::classical(input, &opts.lm, &mut warnings)?;
+    let mut conditions: Vec<&str> = input.runs.iter().map(|r| r.condition.as_str()).collect();
+    conditions.sort_unstable();
+    conditions.dedup();
+    let conditions = conditions.len();
+    let mut confounded = Vec::new();
+    let not_measured: Vec<Quantity> = Quantity::ALL
+        .into_iter()
+        .filter(|&q| input.runs.iter().all(|r| r.measured(q).is_none()))
+        .collect();
+    for q in &not_measured {
+        warnings.push(format!(
+            "no run measures {}: it is left out of the residuals, the correction factors and the error table",
+            q.label()
+        ));
+    }
     let states: Vec<SoilState> = classical_fit.soils.iter().map(|s| s.state).collect();
     let mut soils = Vec::new();
     let mut soil_fits = Vec::new();
@@ -471,6 +581,13 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
     }
     let scales = Scales::of(&input.runs);
     let mut calibration = classical_fit.calibration.clone();
+    warn_dof(
+        "calibration",
+        2,
+        conditions,
+        "test conditions",
+        &mut warnings,
+    );
     let prop = propagate_soil(&mut calibration, &input.runs, &soil_fits, &scales)?;
     warn_estimates("calibration", &calibration.estimates, &mut warnings);
     problems.push(wheel_record("calibration", &calibration, prop));
@@ -498,6 +615,20 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
         free.extend(effect_params(first, &effects));
         let mut fit = fit_wheel_runs(&input.runs, &start, &free, &scales, &opts.lm)?;
         check_wheel_status("effects", &fit, &mut warnings)?;
+        warn_dof(
+            "effects",
+            free.len(),
+            conditions,
+            "test conditions",
+            &mut warnings,
+        );
+        confounded = confounded_effects(&input.runs, &fit.models, &effects, &scales);
+        for c in &confounded {
+            warnings.push(format!(
+                "effects: {} and {} cannot be told apart on these runs (|cos| = {:.3} between their sensitivities): their values trade off and neither is determined alone; runs that vary one without the other would separate them",
+                c.a, c.b, c.cos
+            ));
+        }
         let prop = propagate_soil(&mut fit, &input.runs, &soil_fits, &scales)?;
         warn_estimates("effects", &fit.estimates, &mut warnings);
         problems.push(wheel_record("effects", &fit, prop));
@@ -511,16 +642,28 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
     } else {
         classical_solves.clone()
     };
+    let mut not_fitted = Vec::new();
     let corrections = if opts.corrections {
-        let (c, fits) = fit_corrections(&input.runs, &model_solves, &opts.correction)?;
+        let (c, fits, skipped) = fit_corrections(&input.runs, &model_solves, &opts.correction)?;
+        for (q, why) in skipped {
+            warnings.push(format!(
+                "corrections.{q}: not fitted ({why}); its factor is 1"
+            ));
+            not_fitted.push(NotFitted {
+                quantity: q,
+                reason: why,
+            });
+        }
         for f in &fits {
-            problems.push(analysis_record(
+            let mut rec = analysis_record(
                 &f.fit.problem,
                 "ln measured - ln predicted - ln factor",
                 &f.fit.analysis,
                 &f.fit.bounds,
                 f.fit.left_out,
-            ));
+            );
+            rec.active_constraints = f.fit.active_constraints.clone();
+            problems.push(rec);
             if f.fit.left_out > 0 {
                 warnings.push(format!(
                     "{}: {} runs left out (measured or predicted value not positive)",
@@ -528,11 +671,26 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
                 ));
             }
             warn_estimates(&f.fit.problem, &f.fit.analysis.estimates, &mut warnings);
+            warn_dof(
+                &f.fit.problem,
+                f.fit.analysis.estimates.len(),
+                f.fit.analysis.stats.points,
+                "points",
+                &mut warnings,
+            );
         }
         Some((c, fits))
     } else {
         None
     };
+    for p in &problems {
+        for c in &p.active_constraints {
+            warnings.push(format!(
+                "{}: the constraint {c} is active at the solution: the parameters in it sit on it, like a parameter at a bound, and their intervals are not symmetric",
+                p.problem
+            ));
+        }
+    }
 
     // 5. Error tables.
     let corr = corrections
@@ -544,6 +702,7 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
         effects_fit.as_ref().map(|_| model_solves.as_slice()),
         corr.as_deref(),
     );
+    warn_worse_cells(&error_tables, &mut warnings);
     let failed = model_solves
         .iter()
         .filter(|s| s.converged().is_none())
@@ -623,6 +782,9 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
         error_tables,
         sensitivity,
         warnings,
+        not_measured,
+        corrections_not_fitted: not_fitted,
+        confounded,
     });
     Ok(FitOutcome {
         model_file,
@@ -699,7 +861,7 @@ fn bootstrap(
         }
         if opts.corrections {
             let solves = predict_runs(&runs, fitted);
-            if let Ok((_, fits)) = fit_corrections(&runs, &solves, &opts.correction) {
+            if let Ok((_, fits, _)) = fit_corrections(&runs, &solves, &opts.correction) {
                 for f in fits {
                     push(&f.fit.problem, &f.fit.analysis.estimates);
                 }

@@ -99,6 +99,35 @@ pub struct Row {
     pub upper: f64,
 }
 
+/// The rows of `rows` active at `x`: the row's value within a small tolerance of a finite
+/// bound (1e-7 of the larger of |value| and the coefficients' scale). A row whose name repeats
+/// is listed once (a grid of rows for one rule, such as a monotone slip factor, shares a name's
+/// prefix before " at ").
+pub fn active_rows(rows: &[Row], x: &[f64]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for r in rows {
+        let v: f64 = r.coefs.iter().zip(x).map(|(a, b)| a * b).sum();
+        let scale: f64 = r
+            .coefs
+            .iter()
+            .zip(x)
+            .map(|(a, b)| (a * b).abs())
+            .sum::<f64>()
+            .max(r.coefs.iter().map(|a| a.abs()).sum::<f64>())
+            .max(1e-12);
+        let tol = 1e-7 * scale.max(v.abs());
+        let at = (r.lower.is_finite() && (v - r.lower).abs() <= tol)
+            || (r.upper.is_finite() && (v - r.upper).abs() <= tol);
+        if at {
+            let name = r.name.split(" at ").next().unwrap_or(&r.name).to_string();
+            if !out.contains(&name) {
+                out.push(name);
+            }
+        }
+    }
+    out
+}
+
 /// min ½ xᵀ P x + qᵀ x subject to lower ≤ x ≤ upper and the rows.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Qp {

@@ -1,8 +1,8 @@
 //! The one rule for a soil state's parameters, used by `soilbin fit`, `soilbin discover` and
 //! `soilbin report`: the soil tests first (kc, kphi, n from the plate tests; c, φ, K from the
 //! shear tests), the batches' given `[soil_parameters.<state>]` for a part without tests, and
-//! both reported when both exist. The fits use [`LmOptions::default`], the one set of solver
-//! options.
+//! both reported when both exist. The callers pass their solver options, by default
+//! [`LmOptions::default`], the one set of defaults.
 
 use crate::error::FitError;
 use crate::lm::LmOptions;
@@ -104,9 +104,9 @@ pub fn state_soil(
     plates: &[PlateData],
     shears: &[ShearData],
     given: &[(SoilState, SoilParams)],
+    lm: &LmOptions,
     warnings: &mut Vec<String>,
 ) -> Result<StateSoil, FitError> {
-    let lm = LmOptions::default();
     let given_all: Vec<SoilParams> = given
         .iter()
         .filter(|(s, _)| *s == state)
@@ -119,12 +119,12 @@ pub fn state_soil(
         ));
     }
     let plate_fit = if plates.iter().any(|t| t.state == state) {
-        Some(fit_plate(state, plates, &lm)?)
+        Some(fit_plate(state, plates, lm)?)
     } else {
         None
     };
     let shear_fit = if shears.iter().any(|t| t.state == state) {
-        Some(fit_shear(state, shears, &lm)?)
+        Some(fit_shear(state, shears, lm)?)
     } else {
         None
     };
@@ -183,7 +183,11 @@ pub fn state_soil(
 }
 
 /// The soil of every state the runs are in, by [`state_soil`], in state order.
-pub fn soils_of(input: &FitInput, warnings: &mut Vec<String>) -> Result<Vec<StateSoil>, FitError> {
+pub fn soils_of(
+    input: &FitInput,
+    lm: &LmOptions,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<StateSoil>, FitError> {
     let mut states: Vec<SoilState> = input.runs.iter().map(|r| r.state).collect();
     states.sort();
     states.dedup();
@@ -195,6 +199,7 @@ pub fn soils_of(input: &FitInput, warnings: &mut Vec<String>) -> Result<Vec<Stat
                 &input.plate_tests,
                 &input.shear_tests,
                 &input.given,
+                lm,
                 warnings,
             )
         })

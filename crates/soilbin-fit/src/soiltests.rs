@@ -49,6 +49,8 @@ pub struct ProblemFit {
     pub bounds: Vec<VarBound>,
     /// Points left out (not positive for a log-space fit).
     pub left_out: usize,
+    /// Linear constraints active at the solution (by name).
+    pub active_constraints: Vec<String>,
 }
 
 impl ProblemFit {
@@ -220,6 +222,7 @@ fn finish(
         analysis,
         bounds,
         left_out,
+        active_constraints: Vec::new(),
     })
 }
 

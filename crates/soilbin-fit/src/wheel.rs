@@ -110,6 +110,8 @@ pub struct WheelFit {
     pub scales: Scales,
     /// Bounds used for each free parameter (the model's, narrowed by [`fit_bounds`]).
     pub bounds: Vec<VarBound>,
+    /// The models' linear constraints active at the solution (by name, e.g. `a0 + a1 <= 1`).
+    pub active_constraints: Vec<String>,
 }
 
 /// Predictions of every run by its state's model (`Model::solve`); a run whose state has no
@@ -625,6 +627,7 @@ pub fn fit_wheel(
         covariance: an.covariance,
         scales: *scales,
         bounds,
+        active_constraints: crate::qp::active_rows(&rows, &out.x),
     })
 }
 

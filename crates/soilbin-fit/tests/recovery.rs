@@ -493,7 +493,7 @@ fn ill_posed_designs_give_clear_messages() {
     let e = fit_all(&inp, &opts).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "effect 'slip_sinkage' cannot be identified from this data: every run is at one slip"
+        "effect 'slip_sinkage' cannot be identified from this data: the slip takes 1 level spanning 0.00: run at least 3 slips spanning 0.15"
     );
     // A lug effect without lugged wheels.
     let opts = FitOptions {

@@ -38,7 +38,41 @@ pub struct Design {
     /// [`SpeedEffect::V_FLOOR_M_S`] (`None` without runs): `speed`'s reference
     /// ([`crate::EffectId::start_effect`]).
     pub median_speed_m_s: Option<f64>,
+    /// Median load of the runs, N (`None` without runs): `load_sinkage`'s reference.
+    pub median_load_n: Option<f64>,
+    /// Largest over smallest load (1 without runs).
+    pub load_ratio: f64,
+    /// Largest over smallest carriage speed, each at or above the floor (1 without runs).
+    pub speed_ratio: f64,
+    /// Largest minus smallest slip (0 without runs).
+    pub slip_range: f64,
+    /// Some wheel has no lugs.
+    pub smooth: bool,
+    /// Some wheel is a cylinder.
+    pub cylinders: bool,
 }
+
+/// The rules of [`DesignCovariate::informs`], stated once: slip at least
+/// [`MIN_SLIP_LEVELS`] levels spanning [`MIN_SLIP_RANGE`]; load at least [`MIN_LOAD_LEVELS`]
+/// levels with largest/smallest at least [`MIN_LOAD_RATIO`]; speed at least two levels with
+/// largest/smallest at least [`MIN_SPEED_RATIO`]; lugs a lugged and a smooth wheel, or two lug
+/// heights or counts; shape a drum and a cylinder.
+///
+/// Why: an effect's coefficient is told from the soil's and the stress distribution's (which
+/// every fit frees or holds) only along a covariate the design moves by more than its run-to-run
+/// scatter. A dead-weight load scatters ±10 % from run to run (a ratio of about 1.25): 1.5 and
+/// three levels keep such accidental variation out; slip is set by the rig to ±0.01, so three
+/// levels 0.15 apart carry a trend; a rate effect grows with ln v, which a factor of 2 moves by
+/// 0.7; a lug or crown effect shows only against a wheel without it.
+pub const MIN_SLIP_LEVELS: usize = 3;
+/// See [`MIN_SLIP_LEVELS`].
+pub const MIN_SLIP_RANGE: f64 = 0.15;
+/// See [`MIN_SLIP_LEVELS`].
+pub const MIN_LOAD_LEVELS: usize = 3;
+/// See [`MIN_SLIP_LEVELS`].
+pub const MIN_LOAD_RATIO: f64 = 1.5;
+/// See [`MIN_SLIP_LEVELS`].
+pub const MIN_SPEED_RATIO: f64 = 2.0;
 
 /// The median of the finite `values` (the mean of the two middle ones for an even count).
 fn median(mut values: Vec<f64>) -> Option<f64> {
@@ -77,10 +111,16 @@ impl Design {
         let (mut loads, mut slips, mut speeds, mut heights) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut counts = Vec::new();
-        let mut d = Design::default();
+        let mut d = Design {
+            load_ratio: 1.0,
+            speed_ratio: 1.0,
+            ..Design::default()
+        };
         for (w, p) in runs {
             d.lugged |= w.lugs().is_some();
+            d.smooth |= w.lugs().is_none();
             d.drums |= w.shape() == ShapeKind::Drum;
+            d.cylinders |= w.shape() == ShapeKind::Cylinder;
             d.smooth_or_cylinder_reference |=
                 w.lugs().is_none() || w.shape() == ShapeKind::Cylinder;
             loads.push(p.load_n());
@@ -92,6 +132,31 @@ impl Design {
             }
         }
         d.median_speed_m_s = median(speeds.clone());
+        d.median_load_n = median(loads.clone());
+        let ratio = |v: &[f64]| {
+            let (lo, hi) = v
+                .iter()
+                .filter(|x| x.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
+            if lo > 0.0 && hi.is_finite() {
+                hi / lo
+            } else {
+                1.0
+            }
+        };
+        d.load_ratio = ratio(&loads);
+        d.speed_ratio = ratio(&speeds);
+        d.slip_range = {
+            let (lo, hi) = slips
+                .iter()
+                .filter(|x| x.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
+            if hi >= lo { hi - lo } else { 0.0 }
+        };
         d.loads = levels(loads, rel_close(LOAD_LEVEL_REL));
         d.slips = levels(slips, |a, b| (b - a).abs() <= SLIP_LEVEL_ABS);
         d.speeds = levels(speeds, rel_close(SPEED_LEVEL_REL));
@@ -108,29 +173,66 @@ impl Design {
 /// design informs one of its covariates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum DesignCovariate {
-    /// The slip (two or more slip levels).
+    /// The slip ([`MIN_SLIP_LEVELS`] levels spanning [`MIN_SLIP_RANGE`]).
     Slip,
-    /// The load (two or more load levels).
+    /// The load ([`MIN_LOAD_LEVELS`] levels, largest/smallest [`MIN_LOAD_RATIO`]).
     Load,
-    /// The carriage speed (two or more speed levels).
+    /// The carriage speed (two levels, largest/smallest [`MIN_SPEED_RATIO`]).
     Speed,
-    /// Lugs (some wheel has lugs).
+    /// Lugs (a lugged and a smooth wheel, or two lug heights or counts).
     Lugs,
-    /// The wheel shape (some wheel is a drum).
+    /// The wheel shape (a drum and a cylinder).
     Shape,
 }
 
 impl DesignCovariate {
-    /// Whether runs of design `d` inform this covariate: two or more levels of slip, load or
-    /// speed; some lugged wheel for [`DesignCovariate::Lugs`]; some drum for
-    /// [`DesignCovariate::Shape`].
+    /// Whether runs of design `d` vary this covariate enough to identify an effect along it,
+    /// by the rules stated at [`MIN_SLIP_LEVELS`].
     pub fn informs(self, d: &Design) -> bool {
         match self {
-            DesignCovariate::Slip => d.slips >= 2,
-            DesignCovariate::Load => d.loads >= 2,
-            DesignCovariate::Speed => d.speeds >= 2,
-            DesignCovariate::Lugs => d.lugged,
-            DesignCovariate::Shape => d.drums,
+            DesignCovariate::Slip => d.slips >= MIN_SLIP_LEVELS && d.slip_range >= MIN_SLIP_RANGE,
+            DesignCovariate::Load => d.loads >= MIN_LOAD_LEVELS && d.load_ratio >= MIN_LOAD_RATIO,
+            DesignCovariate::Speed => d.speeds >= 2 && d.speed_ratio >= MIN_SPEED_RATIO,
+            DesignCovariate::Lugs => {
+                d.lugged && (d.smooth || d.lug_heights >= 2 || d.lug_counts >= 2)
+            }
+            DesignCovariate::Shape => d.drums && d.cylinders,
+        }
+    }
+
+    /// Why `d` does not inform this covariate, with its numbers, and what would.
+    pub fn why_not(self, d: &Design) -> String {
+        let levels = |n: usize| format!("{n} level{}", if n == 1 { "" } else { "s" });
+        match self {
+            DesignCovariate::Slip => format!(
+                "the slip takes {} spanning {:.2}: run at least {MIN_SLIP_LEVELS} slips spanning {MIN_SLIP_RANGE}",
+                levels(d.slips),
+                d.slip_range
+            ),
+            DesignCovariate::Load => format!(
+                "the load takes {} spanning a factor of {:.2} (a dead weight varies only by accident): vary the load over at least {MIN_LOAD_LEVELS} levels spanning a factor of {MIN_LOAD_RATIO}",
+                levels(d.loads),
+                d.load_ratio
+            ),
+            DesignCovariate::Speed => format!(
+                "the carriage speed takes {} spanning a factor of {:.2}: vary it by at least a factor of {MIN_SPEED_RATIO}",
+                levels(d.speeds),
+                d.speed_ratio
+            ),
+            DesignCovariate::Lugs => {
+                if d.lugged {
+                    "every wheel is lugged, at one lug height and count: add a smooth wheel, or a second lug height".into()
+                } else {
+                    "no lugged wheel in the data".into()
+                }
+            }
+            DesignCovariate::Shape => {
+                if d.drums {
+                    "every wheel is a drum: add a cylinder of the same radius".into()
+                } else {
+                    "no drum wheel in the data".into()
+                }
+            }
         }
     }
 }
@@ -141,40 +243,215 @@ mod tests {
     use crate::effects::EffectId;
     use crate::wheel::Lugs;
 
+    fn points(specs: &[(f64, f64, f64)]) -> Vec<OperatingPoint> {
+        specs
+            .iter()
+            .map(|&(w, s, v)| OperatingPoint::new(w, s, v).unwrap())
+            .collect()
+    }
+
+    /// The design of `pts` on `wheels` (each point on each wheel).
+    fn design(wheels: &[Wheel], pts: &[OperatingPoint]) -> Design {
+        let pairs: Vec<(&Wheel, &OperatingPoint)> = wheels
+            .iter()
+            .flat_map(|w| pts.iter().map(move |p| (w, p)))
+            .collect();
+        Design::of(pairs)
+    }
+
+    /// One case: the effect, whether the design identifies it, and a phrase its refusal must
+    /// contain.
+    fn check(case: &str, d: &Design, id: EffectId, ok: bool, says: &str) {
+        match id.identifiable(d) {
+            Ok(()) => assert!(ok, "{case}: {id} identified, expected not"),
+            Err(why) => {
+                assert!(!ok, "{case}: {id} refused: {why}");
+                assert!(why.contains(says), "{case}: {id}: {why:?} lacks {says:?}");
+            }
+        }
+    }
+
     #[test]
     fn design_counts_levels_and_says_what_cannot_be_identified() {
         let smooth = Wheel::cylinder(0.15, 0.11).unwrap();
         let lugs = Some(Lugs::new(16, 0.01, 0.003).unwrap());
+        let lugged = Wheel::new(0.15, 0.11, ShapeKind::Cylinder, None, lugs).unwrap();
         let lugged_drum = Wheel::new(0.15, 0.11, ShapeKind::Drum, Some(0.13), lugs).unwrap();
+        let drum = Wheel::new(0.15, 0.11, ShapeKind::Drum, Some(0.13), None).unwrap();
+        let taller = Wheel::new(
+            0.15,
+            0.11,
+            ShapeKind::Cylinder,
+            None,
+            Some(Lugs::new(16, 0.02, 0.003).unwrap()),
+        )
+        .unwrap();
         // Loads 30 and 30.9 N are one level (3 %), 60 N another; slips 0.1/0.11 one level.
-        let pts: Vec<OperatingPoint> = [(30.0, 0.1), (30.9, 0.11), (60.0, 0.1)]
-            .iter()
-            .map(|&(w, s)| OperatingPoint::new(w, s, 0.01).unwrap())
-            .collect();
-        let d = Design::of(pts.iter().map(|p| (&smooth, p)));
+        let d = design(
+            &[smooth],
+            &points(&[(30.0, 0.1, 0.01), (30.9, 0.11, 0.01), (60.0, 0.1, 0.01)]),
+        );
         assert_eq!((d.loads, d.slips, d.speeds), (2, 1, 1));
-        assert!(!d.lugged && !d.drums && d.smooth_or_cylinder_reference);
-        assert_eq!(
-            EffectId::SlipSinkage.identifiable(&d),
-            Err("every run is at one slip")
-        );
-        assert_eq!(
-            EffectId::Lug.identifiable(&d),
-            Err("no lugged wheel in the data")
-        );
-        assert_eq!(
-            EffectId::WheelShape.identifiable(&d),
-            Err("no drum wheel in the data")
-        );
-        assert!(EffectId::Speed.identifiable(&d).is_err());
-        assert_eq!(EffectId::LoadSinkage.identifiable(&d), Ok(()));
-        assert_eq!(EffectId::Bulldozing.identifiable(&d), Ok(()));
-        let one = Design::of([(&lugged_drum, &pts[0])]);
-        assert!(one.lugged && one.drums && !one.smooth_or_cylinder_reference);
-        assert_eq!((one.lug_heights, one.lug_counts), (1, 1));
-        assert!(EffectId::Bulldozing.identifiable(&one).is_err());
-        assert!(EffectId::LoadSinkage.identifiable(&one).is_err());
-        assert_eq!(EffectId::Lug.identifiable(&one), Ok(()));
-        assert_eq!(EffectId::WheelShape.identifiable(&one), Ok(()));
+        assert!(!d.lugged && !d.drums && d.smooth && d.cylinders);
+        assert_eq!(d.median_load_n, Some(30.9));
+        assert!((d.load_ratio - 2.0).abs() < 1e-12);
+        // A dead weight: ±12 % around 50 N chains into one level.
+        let dead: Vec<(f64, f64, f64)> = [44.0, 46.0, 48.0, 50.0, 52.0, 54.0, 56.0]
+            .iter()
+            .enumerate()
+            .map(|(i, &w)| (w, 0.1 + 0.1 * i as f64, 0.01))
+            .collect();
+        let dead = design(&[smooth], &points(&dead));
+        assert_eq!(dead.loads, 1);
+        // Slip: three levels spanning 0.15 (at), 0.14 (just outside), two levels (outside).
+        let slips = |s: &[f64]| {
+            let p: Vec<(f64, f64, f64)> = s.iter().map(|&s| (50.0, s, 0.01)).collect();
+            design(&[smooth], &points(&p))
+        };
+        // Loads: three levels spanning 1.5 (at), 1.45 (just outside), two levels spanning 3.
+        let loads = |w: &[f64]| {
+            let p: Vec<(f64, f64, f64)> = w.iter().map(|&w| (w, 0.2, 0.01)).collect();
+            design(&[smooth], &points(&p))
+        };
+        let speeds = |v: &[f64]| {
+            let p: Vec<(f64, f64, f64)> = v.iter().map(|&v| (50.0, 0.2, v)).collect();
+            design(&[smooth], &points(&p))
+        };
+        let one = points(&[(50.0, 0.2, 0.01)]);
+        use EffectId::*;
+        let cases: Vec<(&str, Design, EffectId, bool, &str)> = vec![
+            (
+                "3 slips over 0.15",
+                slips(&[0.1, 0.175, 0.25]),
+                SlipSinkage,
+                true,
+                "",
+            ),
+            (
+                "3 slips over 0.3",
+                slips(&[0.1, 0.25, 0.4]),
+                SlipSinkage,
+                true,
+                "",
+            ),
+            (
+                "3 slips over 0.14",
+                slips(&[0.1, 0.17, 0.24]),
+                SlipSinkage,
+                false,
+                "spanning 0.14",
+            ),
+            (
+                "2 slips",
+                slips(&[0.1, 0.5]),
+                SlipSinkage,
+                false,
+                "takes 2 levels",
+            ),
+            (
+                "one slip",
+                d,
+                SlipSinkage,
+                false,
+                "takes 1 level spanning 0.01",
+            ),
+            (
+                "3 loads x1.5",
+                loads(&[40.0, 50.0, 60.0]),
+                LoadSinkage,
+                true,
+                "",
+            ),
+            (
+                "3 loads x2",
+                loads(&[30.0, 45.0, 60.0]),
+                LoadSinkage,
+                true,
+                "",
+            ),
+            (
+                "3 loads x1.45",
+                loads(&[40.0, 48.0, 58.0]),
+                LoadSinkage,
+                false,
+                "factor of 1.45",
+            ),
+            (
+                "2 loads x3",
+                loads(&[30.0, 90.0]),
+                LoadSinkage,
+                false,
+                "takes 2 levels",
+            ),
+            ("dead weight", dead, LoadSinkage, false, "dead weight"),
+            ("dead weight, slips vary", dead, Bulldozing, true, ""),
+            ("speeds x2", speeds(&[0.01, 0.02]), Speed, true, ""),
+            (
+                "speeds x1.9",
+                speeds(&[0.01, 0.019]),
+                Speed,
+                false,
+                "factor of 1.90",
+            ),
+            (
+                "lugged and smooth",
+                design(&[smooth, lugged], &one),
+                Lug,
+                true,
+                "",
+            ),
+            (
+                "two lug heights",
+                design(&[lugged, taller], &one),
+                Lug,
+                true,
+                "",
+            ),
+            (
+                "lugged only",
+                design(&[lugged], &one),
+                Lug,
+                false,
+                "add a smooth wheel",
+            ),
+            (
+                "smooth only",
+                design(&[smooth], &one),
+                Lug,
+                false,
+                "no lugged wheel",
+            ),
+            (
+                "drum and cylinder",
+                design(&[smooth, drum], &one),
+                WheelShape,
+                true,
+                "",
+            ),
+            (
+                "drums only",
+                design(&[drum, lugged_drum], &one),
+                WheelShape,
+                false,
+                "add a cylinder",
+            ),
+            (
+                "cylinders only",
+                design(&[smooth], &one),
+                WheelShape,
+                false,
+                "no drum",
+            ),
+            (
+                "one point",
+                design(&[smooth], &one),
+                Bulldozing,
+                false,
+                "slip takes 1 level",
+            ),
+        ];
+        for (case, d, id, ok, says) in &cases {
+            check(case, d, *id, *ok, says);
+        }
     }
 }

@@ -52,6 +52,37 @@ pub struct FitRecord {
     /// Things the user should know (a parameter at a bound, points left out, ...).
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// Quantities no run measures: left out of residuals, scales, correction factors and error
+    /// tables (rolling resistance needs torque and drawbar pull).
+    #[serde(default)]
+    pub not_measured: Vec<Quantity>,
+    /// Correction factors not fitted, with why (their factor is 1).
+    #[serde(default)]
+    pub corrections_not_fitted: Vec<NotFitted>,
+    /// Pairs of fitted effects whose sensitivities these runs cannot separate: their values
+    /// trade off against each other.
+    #[serde(default)]
+    pub confounded: Vec<ConfoundedRecord>,
+}
+
+/// A correction factor that was not fitted.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct NotFitted {
+    pub quantity: Quantity,
+    /// Why (e.g. "torque is not measured").
+    pub reason: String,
+}
+
+/// Two fitted effects the design cannot tell apart.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ConfoundedRecord {
+    pub a: String,
+    pub b: String,
+    /// Cosine of the smallest principal angle between their scaled sensitivity columns, after
+    /// removing a0 and a1's.
+    pub cos: f64,
 }
 
 /// The classical model of a fit: calibrated a0, a1 (shared by the soil states).
@@ -188,6 +219,9 @@ pub struct ProblemRecord {
     /// Points left out of the problem (e.g. not positive in a log-space fit).
     #[serde(default)]
     pub left_out: usize,
+    /// Linear constraints active at the solution (flagged like a parameter at a bound).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub active_constraints: Vec<String>,
     pub estimates: Vec<EstimateRecord>,
     /// Correlation matrix in `estimates` order (`null` where a parameter has no standard error).
     pub correlation: Vec<Vec<Option<f64>>>,

@@ -396,6 +396,25 @@ impl Model {
     }
 
     fn strip(&self, wheel: &Wheel, point: &OperatingPoint, r: f64) -> Strip {
+        self.strip_of_width(wheel, point, r, wheel.width_m())
+    }
+
+    /// The width Bekker's kc/b uses on a drum integrated across its crown: the width actually in
+    /// contact, 2·reach (the part of the crown below the soil surface), not the full width b; at
+    /// least [`Model::MIN_CONTACT_WIDTH_FRACTION`] of b (Bekker's law is a plate law fitted to
+    /// plates of a few centimetres: a contact narrower than that is taken at that width).
+    fn contact_width(wheel: &Wheel, reach: f64) -> f64 {
+        (2.0 * reach).clamp(
+            Self::MIN_CONTACT_WIDTH_FRACTION * wheel.width_m(),
+            wheel.width_m(),
+        )
+    }
+
+    /// Smallest contact width of a drum's pressure-sinkage term, as a fraction of its width.
+    pub const MIN_CONTACT_WIDTH_FRACTION: f64 = 0.1;
+
+    /// [`Model::strip`] with the pressure-sinkage term kc/b taken at width `b_m`.
+    fn strip_of_width(&self, wheel: &Wheel, point: &OperatingPoint, r: f64, b_m: f64) -> Strip {
         let soil = &self.soil;
         let s_wheel = point.slip();
         // Strips of smaller radius turn at the wheel's ω: their own slip is lower.
@@ -425,7 +444,7 @@ impl Model {
             r_s,
             s,
             n: self.sinkage_exponent_at(point),
-            k_eq: soil.kc() / wheel.width_m() + soil.kphi(),
+            k_eq: soil.kc() / b_m + soil.kphi(),
             c_eff,
             tan_eff,
             inv_k: 1.0 / soil.shear_modulus_m(),
@@ -487,6 +506,7 @@ impl Model {
                 let drop = big_r - wheel.edge_radius_m();
                 // Strips touch the soil out to where the crown has risen by the sinkage.
                 let reach = (half * (z / drop).powf(1.0 / p)).min(half);
+                let b_c = Self::contact_width(wheel, reach);
                 let rule = width_rule();
                 let (mut fz, mut fx, mut tq) = (0.0, 0.0, 0.0);
                 for (&g, &w) in rule.frac.iter().zip(&rule.weight) {
@@ -496,7 +516,7 @@ impl Model {
                     if zy <= 0.0 {
                         continue;
                     }
-                    let f = self.strip(wheel, point, r).forces(zy, arc);
+                    let f = self.strip_of_width(wheel, point, r, b_c).forces(zy, arc);
                     let dy = 2.0 * reach * w; // both halves
                     fz += f.fz * dy;
                     fx += f.fx * dy;
@@ -716,6 +736,7 @@ impl Model {
                 let half = 0.5 * wheel.width_m();
                 let drop = big_r - wheel.edge_radius_m();
                 let reach = (half * (z / drop).powf(1.0 / p)).min(half);
+                let b_c = Self::contact_width(wheel, reach);
                 let rule = width_rule();
                 let mut fz = 0.0;
                 for (&g, &w) in rule.frac.iter().zip(&rule.weight) {
@@ -723,7 +744,7 @@ impl Model {
                     let r = big_r - drop * (y / half).powf(p);
                     let zy = z - (big_r - r);
                     if zy > 0.0 {
-                        let strip = self.strip(wheel, &still, r);
+                        let strip = self.strip_of_width(wheel, &still, r, b_c);
                         fz += strip.static_load(zy, arc_rule()) * 2.0 * reach * w;
                     }
                 }

@@ -1336,3 +1336,53 @@ mod exit_angle {
         .unwrap()
     }
 }
+
+#[test]
+fn a_drum_s_pressure_sinkage_term_uses_the_width_in_contact() {
+    // A drum integrated across its crown: at sinkage z the crown is below the surface out to
+    // reach = (b/2)·(z/(R − r_e))^(1/p), and Bekker's kc/b takes the contact width 2·reach.
+    // Independent check: a soil with kc moved into kphi as kc/(2·reach) gives the same forces.
+    let (r, b, r_e, p) = (0.15, 0.11, 0.135, 2.0);
+    let drum = Wheel::new(r, b, ShapeKind::Drum, Some(r_e), None).unwrap();
+    let shape = Effects::new([Effect::WheelShape(WheelShape::new(p).unwrap())]).unwrap();
+    let soil = |kc: f64, kphi: f64| {
+        Soil::new(SoilParams {
+            kc,
+            kphi,
+            n: 1.0,
+            c: 170.0,
+            phi_deg: 35.0,
+            k: 0.018,
+        })
+        .unwrap()
+    };
+    let pt = point(60.0, 0.2);
+    for (z, kc) in [(0.004, 40_000.0), (0.008, 25_000.0), (0.012, 5_000.0)] {
+        let reach = 0.5 * b * (z / (r - r_e)).powf(1.0 / p);
+        assert!(
+            2.0 * reach < b,
+            "the crown is partly out of the soil at z = {z}"
+        );
+        let with_kc = Model::new(soil(kc, 820_000.0), stress(0.4, 0.15), shape).unwrap();
+        let folded = Model::new(
+            soil(0.0, 820_000.0 + kc / (2.0 * reach)),
+            stress(0.4, 0.15),
+            shape,
+        )
+        .unwrap();
+        let (a, f) = (with_kc.forces(&drum, &pt, z), folded.forces(&drum, &pt, z));
+        for (x, y, what) in [
+            (a.load_n, f.load_n, "load"),
+            (a.drawbar_n, f.drawbar_n, "drawbar"),
+            (a.torque_nm, f.torque_nm, "torque"),
+        ] {
+            assert!(
+                (x - y).abs() <= 1e-9 * y.abs().max(1e-9),
+                "z = {z}, kc = {kc}: {what} {x} vs {y}"
+            );
+        }
+        // With the full width the forces differ (the old rule): the test can fail.
+        let full = Model::new(soil(0.0, 820_000.0 + kc / b), stress(0.4, 0.15), shape).unwrap();
+        assert!((full.forces(&drum, &pt, z).load_n - a.load_n).abs() > 1e-6 * a.load_n);
+    }
+}

@@ -231,6 +231,10 @@ pub struct Variability {
     pub slip_sd: f64,
     /// Actual speed = commanded × (1 + N(0, sd²)) (default 0: the carriage drive is exact).
     pub speed_rel_sd: f64,
+    /// Actual load = design load × (1 + N(0, sd²)), kept at or above 5 % of it (default 0: the
+    /// load is set). A dead weight (the wheel's carriage) scatters by about 0.1 from run to run;
+    /// the log and the truth carry the actual load.
+    pub load_rel_sd: f64,
 }
 
 impl Default for Variability {
@@ -244,6 +248,7 @@ impl Default for Variability {
             k_log_sd: 0.0,
             slip_sd: 0.01,
             speed_rel_sd: 0.0,
+            load_rel_sd: 0.0,
         }
     }
 }

@@ -351,6 +351,7 @@ impl Campaign {
             ("variability.K_log_sd", v.k_log_sd),
             ("variability.slip_sd", v.slip_sd),
             ("variability.speed_rel_sd", v.speed_rel_sd),
+            ("variability.load_rel_sd", v.load_rel_sd),
         ] {
             finite_in(k, x, |x| (0.0..=1.0).contains(&x), "0 <= sd <= 1")?;
         }

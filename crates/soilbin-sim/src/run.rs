@@ -57,6 +57,20 @@ pub(crate) fn simulate_run(
     let slip = (run.slip_set + v.slip_sd * setup.normal_unpaired()).clamp(0.0, 0.98);
     let speed_mm_s =
         (run.speed_set_mm_s * (1.0 + v.speed_rel_sd * setup.normal_unpaired())).max(0.1);
+    // Drawn only when the load scatters, so a campaign with a set load keeps its streams.
+    let load_set_n = run.load_n;
+    let actual;
+    let run = if v.load_rel_sd > 0.0 {
+        let load =
+            (load_set_n * (1.0 + v.load_rel_sd * setup.normal_unpaired())).max(0.05 * load_set_n);
+        actual = PlannedRun {
+            load_n: load,
+            ..run.clone()
+        };
+        &actual
+    } else {
+        run
+    };
 
     // Steady state: one physics, the model crate's, for this run's model after the truth forms.
     let formed = crate::forms::apply(
@@ -215,6 +229,7 @@ pub(crate) fn simulate_run(
         wheel: pw.spec.id.clone(),
         soil_state: run.state.as_str().to_string(),
         load_n: run.load_n,
+        load_set_n,
         slip_set: run.slip_set,
         speed_set_mm_s: run.speed_set_mm_s,
         slip,

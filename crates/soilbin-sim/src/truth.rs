@@ -45,9 +45,13 @@ pub struct RunTruth {
     pub wheel: String,
     /// `natural` or `loose`.
     pub soil_state: String,
-    /// Vertical load, N.
+    /// Vertical load of the run, N (the design load, or with `variability.load_rel_sd` the
+    /// load the dead weight actually put on the wheel).
     #[serde(rename = "load_N")]
     pub load_n: f64,
+    /// The design load, N.
+    #[serde(rename = "load_set_N")]
+    pub load_set_n: f64,
     /// Commanded slip.
     pub slip_set: f64,
     /// Commanded carriage speed, mm/s.

@@ -63,7 +63,11 @@ pub fn run(s: &DiscoverSettings, progress: &(dyn Fn(Tick) + Sync)) -> Result<Dis
     check(s)?;
     let runs = from_catalog(&data);
     let mut warnings = Vec::new();
-    let soils = soils_of(&runs.input, &mut warnings)?;
+    let soils = soils_of(
+        &runs.input,
+        &soilbin_fit::LmOptions::default(),
+        &mut warnings,
+    )?;
     let mut models = BTreeMap::new();
     for so in &soils {
         let soil = Soil::new(so.params).map_err(|source| WorkflowError::Model {
@@ -95,8 +99,8 @@ pub fn run(s: &DiscoverSettings, progress: &(dyn Fn(Tick) + Sync)) -> Result<Dis
 /// The soil nuisance's prior of a state: the plate tests' n and kphi with their standard errors
 /// (floored by soilbin-discover), or the given values.
 pub fn soil_prior(s: &StateSoil) -> SoilPrior {
-    let est = |name: &str| {
-        s.plate_fit.as_ref().and_then(|f| {
+    let est = |fit: &Option<soilbin_fit::ProblemFit>, name: &str| {
+        fit.as_ref().and_then(|f| {
             f.analysis
                 .estimates
                 .iter()
@@ -104,11 +108,18 @@ pub fn soil_prior(s: &StateSoil) -> SoilPrior {
                 .map(|e| (e.value, e.std_err.unwrap_or(0.0)))
         })
     };
-    match (est("n"), est("kphi")) {
-        (Some((n, n_se)), Some((kphi, kphi_se))) => {
-            SoilPrior::tests(s.state, n, n_se, kphi, kphi_se)
-        }
-        _ => SoilPrior::given(s.state, s.params.n, s.params.kphi),
+    match (
+        est(&s.plate_fit, "n"),
+        est(&s.plate_fit, "kphi"),
+        est(&s.shear_fit, "phi_deg"),
+    ) {
+        (Some(n), Some(kphi), phi) => SoilPrior::tests(
+            s.state,
+            n,
+            kphi,
+            phi.unwrap_or((s.params.phi_deg, SoilPrior::GIVEN_PHI_SD_DEG)),
+        ),
+        _ => SoilPrior::given(s.state, s.params.n, s.params.kphi, s.params.phi_deg),
     }
 }
 

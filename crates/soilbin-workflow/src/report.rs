@@ -237,7 +237,11 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
         notes.push(format!("Run {k}."));
     }
     let mut warnings = Vec::new();
-    let classical: Classical = classical(&s.runs.input, &mut warnings)?;
+    let classical: Classical = classical(
+        &s.runs.input,
+        &soilbin_fit::LmOptions::default(),
+        &mut warnings,
+    )?;
     notes.extend(warnings.iter().map(|w| format!("Classical model: {w}.")));
     let classical_solves = predict_runs(runs, classical.models());
     let fitted = s.fit.as_ref().map(|f| state_models(&f.models));

@@ -106,8 +106,6 @@ impl EffectLaw for Bulldozing {
     const ACTS_ON: &'static [Quantity] = &[Quantity::Drawbar];
     /// The resistance grows with the sinkage, which varies with the load and with the slip.
     const COVARIATES: &'static [DesignCovariate] = &[DesignCovariate::Slip, DesignCovariate::Load];
-    const NOT_IDENTIFIABLE: &'static str =
-        "every run is at one load and one slip, so the sinkage takes one value";
     const PARAMETERS: &'static [&'static str] = &["bulldozing.coefficient"];
 
     type Spec = BulldozingSpec;

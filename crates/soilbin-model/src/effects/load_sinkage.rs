@@ -2,7 +2,7 @@
 
 use super::{Coefficient, EffectLaw, RIM_STRESS_QUANTITIES, value_at};
 use crate::corrections::Quantity;
-use crate::design::DesignCovariate;
+use crate::design::{Design, DesignCovariate};
 use crate::error::{ModelError, check};
 use crate::soil::Soil;
 use schemars::JsonSchema;
@@ -82,7 +82,6 @@ impl EffectLaw for LoadSinkage {
     const SUMMARY: &'static str = "Sinkage exponent n + β·ln(W/W_ref).";
     const ACTS_ON: &'static [Quantity] = RIM_STRESS_QUANTITIES;
     const COVARIATES: &'static [DesignCovariate] = &[DesignCovariate::Load];
-    const NOT_IDENTIFIABLE: &'static str = "every run is at one load";
     const PARAMETERS: &'static [&'static str] = &["load_sinkage.beta"];
 
     type Spec = LoadSinkageSpec;
@@ -96,16 +95,23 @@ impl EffectLaw for LoadSinkage {
         LoadSinkage::new(value_at(values, 0), self.w_ref_n)
     }
 
-    /// β = 0.05 at W_ref = [`LoadSinkage::W_REF_N`].
-    ///
-    /// The start on data keeps this W_ref, the middle of the rig's 0–100 N range, which the
-    /// rig's designs bracket: at a median reference, on runs whose load grows with slip as
-    /// ln W = ln W_ref + c·s, its exponent shift would differ from `slip_sinkage`'s by a
-    /// constant in n alone, and a pair the design cannot tell apart would be told apart by the
-    /// soil's own exponent instead of being reported as confounded.
+    /// β = 0.05 at W_ref = [`LoadSinkage::W_REF_N`], the middle of the rig's 0–100 N range
+    /// (on data, [`EffectLaw::start_effect`] puts W_ref at the runs' median load).
     fn default_effect() -> Self {
         LoadSinkage::new(0.05, LoadSinkage::W_REF_N)
             .unwrap_or_else(|_| unreachable!("inside bounds"))
+    }
+
+    /// W_ref at the median load of the runs (clamped into the constructor's range), never
+    /// outside the data: a reference outside would make the effect shift every run's exponent
+    /// by about the same amount, a correction of the soil's n that the soil parameters (or the
+    /// discovery's soil nuisance) own; at the median, β is the exponent's log-slope in load at
+    /// the data's centre. Without runs the default's 50 N is kept.
+    fn start_effect(d: &Design) -> Self {
+        let e = Self::default_effect();
+        d.median_load_n
+            .and_then(|w| LoadSinkage::new(e.beta, w.clamp(Self::W_REF.0, Self::W_REF.1)).ok())
+            .unwrap_or(e)
     }
 
     fn from_spec(spec: &LoadSinkageSpec) -> Result<Self, ModelError> {

@@ -70,7 +70,6 @@ impl EffectLaw for LugEffect {
     const SUMMARY: &'static str = "Lugs: shearing radius r + λ·h and lug thrust.";
     const ACTS_ON: &'static [Quantity] = RIM_STRESS_QUANTITIES;
     const COVARIATES: &'static [DesignCovariate] = &[DesignCovariate::Lugs];
-    const NOT_IDENTIFIABLE: &'static str = "no lugged wheel in the data";
     const PARAMETERS: &'static [&'static str] = &["lug.lambda", "lug.thrust"];
 
     type Spec = LugSpec;

@@ -86,8 +86,6 @@ pub trait EffectLaw: Copy + std::fmt::Debug + PartialEq + Sized + 'static {
     /// The covariates of a design along which the effect shows: runs identify its coefficients
     /// when their design informs at least one of them ([`EffectLaw::identifiable`]).
     const COVARIATES: &'static [DesignCovariate];
-    /// Why runs whose design informs none of [`EffectLaw::COVARIATES`] cannot identify it.
-    const NOT_IDENTIFIABLE: &'static str;
     /// The parameter names of the coefficients, `<id>.<coefficient>`, in the order of
     /// [`EffectLaw::coefficients`] (as [`crate::Model::parameters`] lists them).
     const PARAMETERS: &'static [&'static str];
@@ -114,13 +112,18 @@ pub trait EffectLaw: Copy + std::fmt::Debug + PartialEq + Sized + 'static {
         Self::default_effect()
     }
 
-    /// Whether runs of design `d` can identify the coefficients; `Err` says why not. By default
-    /// when `d` informs one of [`EffectLaw::COVARIATES`].
-    fn identifiable(d: &Design) -> Result<(), &'static str> {
+    /// Whether runs of design `d` can identify the coefficients; `Err` says why not, with the
+    /// design's numbers and what would decide. By default when `d` informs one of
+    /// [`EffectLaw::COVARIATES`] ([`DesignCovariate::informs`]).
+    fn identifiable(d: &Design) -> Result<(), String> {
         if Self::COVARIATES.iter().any(|c| c.informs(d)) {
             Ok(())
         } else {
-            Err(Self::NOT_IDENTIFIABLE)
+            Err(Self::COVARIATES
+                .iter()
+                .map(|c| c.why_not(d))
+                .collect::<Vec<_>>()
+                .join("; and "))
         }
     }
 
@@ -264,7 +267,7 @@ macro_rules! effects {
 
             /// Whether runs of this design can identify the effect's coefficients; `Err` says
             /// why not ([`EffectLaw::identifiable`]).
-            pub fn identifiable(self, d: &Design) -> Result<(), &'static str> {
+            pub fn identifiable(self, d: &Design) -> Result<(), String> {
                 match self {
                     $(EffectId::$variant => <$law as EffectLaw>::identifiable(d),)+
                 }

@@ -48,7 +48,6 @@ impl EffectLaw for SlipSinkage {
     const SUMMARY: &'static str = "n = n0 + n1·s.";
     const ACTS_ON: &'static [Quantity] = RIM_STRESS_QUANTITIES;
     const COVARIATES: &'static [DesignCovariate] = &[DesignCovariate::Slip];
-    const NOT_IDENTIFIABLE: &'static str = "every run is at one slip";
     const PARAMETERS: &'static [&'static str] = &["slip_sinkage.n1"];
 
     type Spec = SlipSinkageSpec;

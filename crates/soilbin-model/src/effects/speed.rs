@@ -108,7 +108,6 @@ impl EffectLaw for SpeedEffect {
     const SUMMARY: &'static str = "Shear strength × (1 + α·ln(v/v_ref)).";
     const ACTS_ON: &'static [Quantity] = RIM_STRESS_QUANTITIES;
     const COVARIATES: &'static [DesignCovariate] = &[DesignCovariate::Speed];
-    const NOT_IDENTIFIABLE: &'static str = "every run is at one carriage speed";
     const PARAMETERS: &'static [&'static str] = &["speed.alpha"];
 
     type Spec = SpeedSpec;
@@ -194,11 +193,11 @@ mod tests {
             panic!("not speed")
         };
         assert_eq!(sp.alpha(), dflt.alpha());
-        // load_sinkage keeps the rig's 50 N reference.
-        assert_eq!(
-            EffectId::LoadSinkage.start_effect(&d),
-            EffectId::LoadSinkage.default_effect()
-        );
+        // load_sinkage takes its reference at the median load, 25 N (of 20, 20, 30, 90 N).
+        let Effect::LoadSinkage(ls) = EffectId::LoadSinkage.start_effect(&d) else {
+            panic!("not load_sinkage")
+        };
+        assert_eq!(ls.w_ref_n(), 25.0);
         // The speed at the floor: a standing run counts at 0.5 mm/s; an odd count's median is
         // the middle run.
         let slow: Vec<OperatingPoint> = [0.0, 0.0, 0.02]

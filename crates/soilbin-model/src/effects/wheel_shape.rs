@@ -66,7 +66,6 @@ impl EffectLaw for WheelShape {
     const SUMMARY: &'static str = "Drum wheels integrated across the width.";
     const ACTS_ON: &'static [Quantity] = RIM_STRESS_QUANTITIES;
     const COVARIATES: &'static [DesignCovariate] = &[DesignCovariate::Shape];
-    const NOT_IDENTIFIABLE: &'static str = "no drum wheel in the data";
     const PARAMETERS: &'static [&'static str] = &["wheel_shape.crown_exponent"];
 
     type Spec = WheelShapeSpec;
