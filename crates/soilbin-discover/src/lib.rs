@@ -269,6 +269,10 @@ pub struct Options {
     pub candidates: Vec<EffectId>,
     /// Whether the soil nuisance is a candidate.
     pub nuisance: bool,
+    /// Whether the nuisance also refits the friction angle φ (off by default: with φ free, a
+    /// three-parameter soil mimics a slip-dependent sinkage exponent on designs without torque,
+    /// cos > 0.95 on a published-like set, and would take the physical effect's place).
+    pub nuisance_phi: bool,
     /// Priors of the soil nuisance per state (a state without one gets
     /// [`SoilPrior::given`] of its start model's values).
     pub soil: Vec<SoilPrior>,
@@ -289,6 +293,7 @@ impl Default for Options {
             thresholds: Thresholds::default(),
             candidates: EffectId::ALL.to_vec(),
             nuisance: true,
+            nuisance_phi: false,
             soil: Vec::new(),
             outer_folds: 5,
             leave_one_wheel_out: true,

@@ -134,11 +134,10 @@ pub struct SoilStateAdjustment {
     /// kphi the wheel runs imply.
     pub kphi: f64,
     pub kphi_ci95: Option<[f64; 2]>,
-    /// φ of the shear tests (or given), degrees, and the prior's sd.
-    pub phi_prior_deg: f64,
-    pub phi_prior_sd_deg: f64,
-    /// φ the wheel runs imply, degrees.
-    pub phi_deg: f64,
+    /// φ the wheel runs imply, degrees (with [`crate::Options::nuisance_phi`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi_deg: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phi_ci95_deg: Option<[f64; 2]>,
     /// In words.
     pub text: String,

@@ -143,6 +143,31 @@ fn residuals_of(
     (out, Gap::of(&raw, failed))
 }
 
+/// [`with_candidate`] with the effect's start a tenth as strong (each coefficient scaled
+/// toward 0 inside its bounds): the retry when the usual start cannot carry some run's load
+/// (given soil parameters that make the soil too soft at high slip).
+fn with_candidate_softly(
+    models: &StateModels,
+    c: Candidate,
+    design: &Design,
+) -> Result<StateModels, FitError> {
+    let Candidate::Effect(id) = c else {
+        return Ok(models.clone());
+    };
+    let e = id.start_effect(design);
+    let soft: Vec<f64> = e
+        .coefficients()
+        .iter()
+        .map(|k| (0.1 * k.value).clamp(k.min, k.max))
+        .collect();
+    let e = e.with_coefficients(&soft)?;
+    let mut out = BTreeMap::new();
+    for (&s, m) in &models.0 {
+        out.insert(s, m.with_effects(m.effects().with(e))?);
+    }
+    Ok(StateModels(out))
+}
+
 /// The held-out residuals of `test` runs predicted by `models`.
 pub(crate) fn held_out(
     test: &[RunData],
@@ -200,18 +225,20 @@ impl Ctx<'_> {
                     log: true,
                 });
                 free.push(k);
-                let mut phi = FreeParam::of_state(state, "phi_deg");
-                phi.bounds = Some((
-                    (p.phi_deg - SoilPrior::PHI_RANGE_DEG).max(1.0),
-                    p.phi_deg + SoilPrior::PHI_RANGE_DEG,
-                ));
-                priors.push(Prior {
-                    index: free.len(),
-                    mean: p.phi_deg,
-                    sd: p.phi_sd_deg,
-                    log: false,
-                });
-                free.push(phi);
+                if self.opts.nuisance_phi {
+                    let mut phi = FreeParam::of_state(state, "phi_deg");
+                    phi.bounds = Some((
+                        (p.phi_deg - SoilPrior::PHI_RANGE_DEG).max(1.0),
+                        p.phi_deg + SoilPrior::PHI_RANGE_DEG,
+                    ));
+                    priors.push(Prior {
+                        index: free.len(),
+                        mean: p.phi_deg,
+                        sd: p.phi_sd_deg,
+                        log: false,
+                    });
+                    free.push(phi);
+                }
             }
         }
         WheelProblem {
@@ -493,7 +520,7 @@ struct Score {
     tests_pass: bool,
 }
 
-const SOIL_EXPLANATION: &str = "the wheel runs disagree with the soil tests' (or the given) soil parameters: parameter error, corrected inside the model by refitting n, kphi and the friction angle per soil state from the wheel runs, held to the soil tests by a prior; not a physical effect";
+const SOIL_EXPLANATION: &str = "the wheel runs disagree with the soil tests' (or the given) pressure-sinkage parameters: parameter error, corrected inside the model by refitting n and kphi per soil state from the wheel runs, held to the soil tests by a prior; not a physical effect";
 
 /// The conditions needed for a drop of `in_se` standard errors to reach `needed`, with `g`
 /// conditions now: the standard error of a mean over conditions shrinks as 1/√G.
@@ -769,12 +796,6 @@ pub(crate) fn select(
                                 max: p.kphi * SoilPrior::KPHI_FACTOR,
                                 start: p.kphi,
                             },
-                            CoefficientBounds {
-                                name: format!("phi_deg[{}]", p.state),
-                                min: (p.phi_deg - SoilPrior::PHI_RANGE_DEG).max(1.0),
-                                max: p.phi_deg + SoilPrior::PHI_RANGE_DEG,
-                                start: p.phi_deg,
-                            },
                         ]
                     })
                     .collect();
@@ -871,6 +892,13 @@ pub(crate) fn select(
                 let s = current.structure.with(c);
                 let ev = with_candidate(&current.full.models, c, &ctx.design)
                     .and_then(|start| ctx.evaluate(&s, &start));
+                let ev = match ev {
+                    Err(FitError::StartNotConverged { .. }) => {
+                        with_candidate_softly(&current.full.models, c, &ctx.design)
+                            .and_then(|start| ctx.evaluate(&s, &start))
+                    }
+                    other => other,
+                };
                 (c, ev)
             })
             .collect();
@@ -1082,6 +1110,131 @@ pub(crate) fn select(
                 }
             }
         }
+        // No single candidate passes: a physical effect may still pass together with the soil
+        // nuisance when neither does alone (given soil parameters off in the direction the
+        // effect cannot correct). The pair must pass the tests against the current model and
+        // the effect against the nuisance alone.
+        let mut joint: Option<(Candidate, Evaluated, Evaluated)> = None;
+        if added.is_none()
+            && pool.contains(&Candidate::Soil)
+            && let Some(soil_ev) = scored
+                .iter()
+                .find(|(c, _)| *c == Candidate::Soil)
+                .and_then(|(_, e)| e.as_ref().ok())
+        {
+            let physical: Vec<Candidate> = pool
+                .iter()
+                .copied()
+                .filter(|c| *c != Candidate::Soil && !excluded.contains(c))
+                .filter(|c| {
+                    // Not when the design cannot tell it from the nuisance.
+                    !round_pairs.iter().any(|p| {
+                        (p.a == c.as_str() && p.b == "soil") || (p.b == c.as_str() && p.a == "soil")
+                    })
+                })
+                .collect();
+            progress(Tick::Round {
+                what: format!(
+                    "round {round_index}: {} candidates with the soil nuisance",
+                    physical.len()
+                ),
+                fits: physical.len() * (k + 1),
+            });
+            let pairs: Vec<(Candidate, Result<Evaluated, FitError>)> = physical
+                .par_iter()
+                .map(|&c| {
+                    let s = current.structure.with(c).with(Candidate::Soil);
+                    let ev = with_candidate(&current.full.models, c, &ctx.design)
+                        .and_then(|start| ctx.evaluate(&s, &start));
+                    let ev = match ev {
+                        Err(FitError::StartNotConverged { .. }) => {
+                            with_candidate_softly(&current.full.models, c, &ctx.design)
+                                .and_then(|start| ctx.evaluate(&s, &start))
+                        }
+                        other => other,
+                    };
+                    (c, ev)
+                })
+                .collect();
+            let judge = |from: &Evaluated, to: &Evaluated| {
+                let rel = if from.gap.combined > 0.0 {
+                    1.0 - to.gap.combined / from.gap.combined
+                } else {
+                    0.0
+                };
+                let (drop, se) = cv::paired_drop(runs, &from.cv_residuals, &to.cv_residuals);
+                let in_se = if se > 0.0 {
+                    drop / se
+                } else if drop > 0.0 {
+                    f64::INFINITY
+                } else {
+                    0.0
+                };
+                let d_aicc = to.full.stats.aicc - from.full.stats.aicc;
+                (rel, in_se, d_aicc)
+            };
+            let passes = |(rel, in_se, d_aicc): (f64, f64, f64)| {
+                rel >= th.min_relative_drop
+                    && in_se >= th.min_drop_in_se
+                    && d_aicc <= th.max_delta_aicc
+            };
+            let mut best: Option<(Candidate, Evaluated)> = None;
+            for (c, ev) in pairs {
+                let Ok(ev) = ev else { continue };
+                let Candidate::Effect(id) = c else { continue };
+                let vs_current = judge(&current, &ev);
+                let vs_soil = judge(soil_ev, &ev);
+                let share = stable_share(&ev, id.as_str());
+                let pinned = {
+                    let mine: Vec<bool> = ev
+                        .full
+                        .estimates
+                        .iter()
+                        .filter(|e| {
+                            e.name
+                                .strip_prefix(id.as_str())
+                                .is_some_and(|r| r.starts_with('.'))
+                        })
+                        .map(|e| e.at_bound)
+                        .collect();
+                    !mine.is_empty() && mine.iter().all(|&a| a)
+                };
+                let ok = passes(vs_current)
+                    && passes(vs_soil)
+                    && !pinned
+                    && share.is_none_or(|s| s >= th.min_stable_share);
+                scores.push(CandidateScore {
+                    effect: format!("{} + soil", c.as_str()),
+                    gap: Some(ev.gap),
+                    relative_drop: Some(vs_current.0),
+                    drop_in_se: Some(vs_current.1.min(1e9)),
+                    delta_aicc: Some(vs_current.2),
+                    stable_share: share,
+                    at_bound: pinned,
+                    passes: ok,
+                    verdict: format!(
+                        "{}: against the current model held-out gap {:+.1} %, {:.1} standard errors, ΔAICc {:.1}; against the soil nuisance alone {:+.1} %, {:.1} standard errors, ΔAICc {:.1}",
+                        if ok { "passes" } else { "fails" },
+                        -100.0 * vs_current.0,
+                        vs_current.1,
+                        vs_current.2,
+                        -100.0 * vs_soil.0,
+                        vs_soil.1,
+                        vs_soil.2
+                    ),
+                });
+                if ok
+                    && best
+                        .as_ref()
+                        .is_none_or(|b| ev.gap.combined < b.1.gap.combined)
+                {
+                    best = Some((c, ev));
+                }
+            }
+            if let Some((c, ev)) = best {
+                joint = Some((c, soil_ev.clone(), ev));
+            }
+        }
         rounds.push(Round {
             index: round_index,
             model: current.structure.names(),
@@ -1089,75 +1242,99 @@ pub(crate) fn select(
             candidates: scores.clone(),
             not_tried,
             confounded: round_pairs,
-            added: added.map(|a| a.as_str().to_string()),
-        });
-        let Some(c) = added else {
-            break;
-        };
-        let Some(ev) = scored
-            .into_iter()
-            .find(|(e, _)| *e == c)
-            .and_then(|(_, ev)| ev.ok())
-        else {
-            break;
-        };
-        let after_statements = ctx.structure(&ev.residuals);
-        let (where_statement, exposed_by) = match exposure(&current_statements, &after_statements) {
-            Some((s, e)) => (Some(s), Some(e)),
-            None => (None, None),
-        };
-        let (drop, se) = cv::paired_drop(runs, &current.cv_residuals, &ev.cv_residuals);
-        let (explanation, acts_on) = match c {
-            Candidate::Effect(id) => (id.explanation().to_string(), id.acts_on().to_vec()),
-            Candidate::Soil => (SOIL_EXPLANATION.to_string(), measured.clone()),
-        };
-        steps.push(Step {
-            effect: c.as_str().into(),
-            explanation,
-            acts_on,
-            where_statement,
-            exposed_by,
-            evidence: Evidence {
-                gap_before: current.gap,
-                gap_after: ev.gap,
-                relative_drop: 1.0 - ev.gap.combined / current.gap.combined,
-                drop_in_se: if se > 0.0 { drop / se } else { 1e9 },
-                criterion: "AICc".into(),
-                aicc_before: current.full.stats.aicc,
-                aicc_after: ev.full.stats.aicc,
-                delta_aicc: ev.full.stats.aicc - current.full.stats.aicc,
+            added: match (&added, &joint) {
+                (Some(a), _) => Some(a.as_str().to_string()),
+                (None, Some((c, _, _))) => Some(format!("soil + {}", c.as_str())),
+                _ => None,
             },
-            coefficients: coefficients(&ev.full),
-            candidates: scores,
-            residuals: ev.residuals.clone(),
         });
-        verdicts.insert(
-            c,
-            match c {
-                Candidate::Effect(_) => Verdict {
-                    outcome: Outcome::Named,
-                    reason: format!(
-                        "held-out gap −{:.1} %, {:.1} standard errors, ΔAICc {:.1}; stable in the folds",
-                        100.0 * (1.0 - ev.gap.combined / current.gap.combined),
-                        if se > 0.0 { drop / se } else { f64::INFINITY },
-                        ev.full.stats.aicc - current.full.stats.aicc
-                    ),
-                    with: None,
-                    decide: None,
-                },
-                Candidate::Soil => Verdict {
-                    outcome: Outcome::Adopted,
-                    reason: format!(
-                        "parameter error: the wheel runs' own n and kphi lower the held-out gap by {:.1} %",
-                        100.0 * (1.0 - ev.gap.combined / current.gap.combined)
-                    ),
-                    with: None,
-                    decide: None,
-                },
+        // The evaluations to add, in order: one candidate, or the nuisance then the effect.
+        let adds: Vec<(Candidate, Evaluated)> = match (added, joint) {
+            (Some(c), _) => match scored
+                .into_iter()
+                .find(|(e, _)| *e == c)
+                .and_then(|(_, ev)| ev.ok())
+            {
+                Some(ev) => vec![(c, ev)],
+                None => break,
             },
-        );
-        current = ev;
-        current_statements = after_statements;
+            (None, Some((c, soil_ev, ev))) => vec![(Candidate::Soil, soil_ev), (c, ev)],
+            (None, None) => break,
+        };
+        let together = adds.len() == 2;
+        for (c, ev) in adds {
+            let after_statements = ctx.structure(&ev.residuals);
+            let (where_statement, exposed_by) =
+                match exposure(&current_statements, &after_statements) {
+                    Some((s, e)) => (Some(s), Some(e)),
+                    None => (None, None),
+                };
+            let (drop, se) = cv::paired_drop(runs, &current.cv_residuals, &ev.cv_residuals);
+            let (explanation, acts_on) = match c {
+                Candidate::Effect(id) => (id.explanation().to_string(), id.acts_on().to_vec()),
+                Candidate::Soil => (SOIL_EXPLANATION.to_string(), measured.clone()),
+            };
+            let rel = 1.0 - ev.gap.combined / current.gap.combined;
+            steps.push(Step {
+                effect: c.as_str().into(),
+                explanation,
+                acts_on,
+                where_statement,
+                exposed_by,
+                evidence: Evidence {
+                    gap_before: current.gap,
+                    gap_after: ev.gap,
+                    relative_drop: rel,
+                    drop_in_se: if se > 0.0 { drop / se } else { 1e9 },
+                    criterion: "AICc".into(),
+                    aicc_before: current.full.stats.aicc,
+                    aicc_after: ev.full.stats.aicc,
+                    delta_aicc: ev.full.stats.aicc - current.full.stats.aicc,
+                },
+                coefficients: coefficients(&ev.full),
+                candidates: scores.clone(),
+                residuals: ev.residuals.clone(),
+            });
+            verdicts.insert(
+                c,
+                match c {
+                    Candidate::Effect(_) => Verdict {
+                        outcome: Outcome::Named,
+                        reason: format!(
+                            "held-out gap −{:.1} %, {:.1} standard errors, ΔAICc {:.1}{}; stable in the folds",
+                            100.0 * rel,
+                            if se > 0.0 { drop / se } else { f64::INFINITY },
+                            ev.full.stats.aicc - current.full.stats.aicc,
+                            if together {
+                                " beyond the soil nuisance, adopted with it"
+                            } else {
+                                ""
+                            }
+                        ),
+                        with: None,
+                        decide: None,
+                    },
+                    Candidate::Soil => Verdict {
+                        outcome: Outcome::Adopted,
+                        reason: if together {
+                            format!(
+                                "parameter error, adopted together with a physical effect that neither the effect nor the wheel runs' own n and kphi explain alone (alone it lowers the held-out gap by {:.1} %)",
+                                100.0 * rel
+                            )
+                        } else {
+                            format!(
+                                "parameter error: the wheel runs' own n and kphi lower the held-out gap by {:.1} %",
+                                100.0 * rel
+                            )
+                        },
+                        with: None,
+                        decide: None,
+                    },
+                },
+            );
+            current = ev;
+            current_statements = after_statements;
+        }
     }
     // Every candidate scored but not added gets its verdict from its last score.
     for &c in &applicable {
@@ -1260,7 +1437,7 @@ fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
         .filter_map(|p| {
             let n = est(format!("n[{}]", p.state))?;
             let kphi = est(format!("kphi[{}]", p.state))?;
-            let phi = est(format!("phi_deg[{}]", p.state))?;
+            let phi = est(format!("phi_deg[{}]", p.state));
             let src = if p.from_tests {
                 "soil tests"
             } else {
@@ -1271,7 +1448,7 @@ fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
                     .map_or(String::new(), |(a, b)| format!(" [{a:.4}, {b:.4}]"))
             };
             let text = format!(
-                "{} soil: the wheel runs imply n = {:.3}{} instead of the {src}' {:.3} (± {:.3}), kphi = {:.4e}{} instead of {:.4e}, and φ = {:.1}° instead of {:.1}°",
+                "{} soil: the wheel runs imply n = {:.3}{} instead of the {src}' {:.3} (± {:.3}), and kphi = {:.4e}{} instead of {:.4e}{}",
                 p.state,
                 n.value,
                 ci(n),
@@ -1281,8 +1458,10 @@ fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
                 kphi.ci95
                     .map_or(String::new(), |(a, b)| format!(" [{a:.4e}, {b:.4e}]")),
                 p.kphi,
-                phi.value,
-                p.phi_deg
+                phi.map_or(String::new(), |phi| format!(
+                    ", and φ = {:.1}° instead of {:.1}°",
+                    phi.value, p.phi_deg
+                ))
             );
             Some(SoilStateAdjustment {
                 soil_state: p.state.as_str().into(),
@@ -1295,10 +1474,8 @@ fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
                 kphi_prior_log_sd: p.kphi_log_sd,
                 kphi: kphi.value,
                 kphi_ci95: kphi.ci95.map(|(a, b)| [a, b]),
-                phi_prior_deg: p.phi_deg,
-                phi_prior_sd_deg: p.phi_sd_deg,
-                phi_deg: phi.value,
-                phi_ci95_deg: phi.ci95.map(|(a, b)| [a, b]),
+                phi_deg: phi.map(|e| e.value),
+                phi_ci95_deg: phi.and_then(|e| e.ci95.map(|(a, b)| [a, b])),
                 text,
             })
         })

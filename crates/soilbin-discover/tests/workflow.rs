@@ -82,7 +82,10 @@ fn alone_cases() -> Vec<Case> {
     {
         let mut c = small(&wheels, &[25.0]);
         c.design.loads_n = loads;
-        c.effects.wheel_shape = Some(WheelShapeSpec { crown_exponent: p });
+        c.effects.wheel_shape = Some(WheelShapeSpec {
+            crown_exponent: p,
+            crown_depth: 1.0,
+        });
         out.push((
             "wheel_shape",
             c,
@@ -201,6 +204,7 @@ fn three_effects_hidden_together_are_named_and_nothing_else() {
     });
     b.effects.wheel_shape = Some(WheelShapeSpec {
         crown_exponent: 2.0,
+        crown_depth: 1.0,
     });
     let cases = [
         (a, 7, ["lug", "slip_sinkage", "speed"]),

@@ -40,9 +40,10 @@ pub struct Design {
     pub median_speed_m_s: Option<f64>,
     /// Median load of the runs, N (`None` without runs): `load_sinkage`'s reference.
     pub median_load_n: Option<f64>,
-    /// Largest over smallest load (1 without runs).
+    /// The median load of the highest third of the runs over that of the lowest third (1
+    /// without runs).
     pub load_ratio: f64,
-    /// Largest over smallest carriage speed, each at or above the floor (1 without runs).
+    /// The same ratio of the carriage speeds, each at or above the floor (1 without runs).
     pub speed_ratio: f64,
     /// Largest minus smallest slip (0 without runs).
     pub slip_range: f64,
@@ -54,8 +55,8 @@ pub struct Design {
 
 /// The rules of [`DesignCovariate::informs`], stated once: slip at least
 /// [`MIN_SLIP_LEVELS`] levels spanning [`MIN_SLIP_RANGE`]; load at least [`MIN_LOAD_LEVELS`]
-/// levels with largest/smallest at least [`MIN_LOAD_RATIO`]; speed at least two levels with
-/// largest/smallest at least [`MIN_SPEED_RATIO`]; lugs a lugged and a smooth wheel, or two lug
+/// levels with the ratio of the highest third's median to the lowest third's at least
+/// [`MIN_LOAD_RATIO`]; speed at least two levels with that ratio at least [`MIN_SPEED_RATIO`]; lugs a lugged and a smooth wheel, or two lug
 /// heights or counts; shape a drum and a cylinder.
 ///
 /// Why: an effect's coefficient is told from the soil's and the stress distribution's (which
@@ -84,6 +85,20 @@ fn median(mut values: Vec<f64>) -> Option<f64> {
         _ if n % 2 == 1 => Some(values[n / 2]),
         _ => Some(0.5 * (values[n / 2 - 1] + values[n / 2])),
     }
+}
+
+/// The medians of the lowest and of the highest third of the finite `values` (each third at
+/// least one value).
+fn tercile_medians(values: &[f64]) -> Option<(f64, f64)> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let k = (v.len() / 3).max(1);
+    let lo = median(v[..k].to_vec())?;
+    let hi = median(v[v.len() - k..].to_vec())?;
+    Some((lo, hi))
 }
 
 /// Number of clusters of `values` when neighbours closer than `close(a, b)` are merged.
@@ -133,18 +148,12 @@ impl Design {
         }
         d.median_speed_m_s = median(speeds.clone());
         d.median_load_n = median(loads.clone());
-        let ratio = |v: &[f64]| {
-            let (lo, hi) = v
-                .iter()
-                .filter(|x| x.is_finite())
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-                    (a.min(x), b.max(x))
-                });
-            if lo > 0.0 && hi.is_finite() {
-                hi / lo
-            } else {
-                1.0
-            }
+        // The median of the highest third of the runs over that of the lowest third: a designed
+        // set of levels keeps its extreme levels' ratio, while a few runs of a scattering dead
+        // weight cannot make the load "varied" by accident.
+        let ratio = |v: &[f64]| match tercile_medians(v) {
+            Some((lo, hi)) if lo > 0.0 => hi / lo,
+            _ => 1.0,
         };
         d.load_ratio = ratio(&loads);
         d.speed_ratio = ratio(&speeds);
@@ -175,9 +184,10 @@ impl Design {
 pub enum DesignCovariate {
     /// The slip ([`MIN_SLIP_LEVELS`] levels spanning [`MIN_SLIP_RANGE`]).
     Slip,
-    /// The load ([`MIN_LOAD_LEVELS`] levels, largest/smallest [`MIN_LOAD_RATIO`]).
+    /// The load ([`MIN_LOAD_LEVELS`] levels, a ratio of [`MIN_LOAD_RATIO`] between the highest
+    /// and the lowest third).
     Load,
-    /// The carriage speed (two levels, largest/smallest [`MIN_SPEED_RATIO`]).
+    /// The carriage speed (two levels, a ratio of [`MIN_SPEED_RATIO`]).
     Speed,
     /// Lugs (a lugged and a smooth wheel, or two lug heights or counts).
     Lugs,

@@ -323,7 +323,7 @@ mod tests {
         let mut checked = 0;
         for base in &bases {
             let params = base.parameters();
-            assert_eq!(params.len(), 17, "10 soil/stress + 7 effect coefficients");
+            assert_eq!(params.len(), 18, "10 soil/stress + 8 effect coefficients");
             let constraints = base.constraints();
             for p in &params {
                 assert!(p.bounds().contains(p.value), "{p:?} starts inside");
@@ -374,7 +374,7 @@ mod tests {
     #[test]
     fn effect_constructors_enforce_their_constants() {
         type Ctor = fn(f64) -> Result<Effect, ModelError>;
-        let table: [(Ctor, (f64, f64)); 9] = [
+        let table: [(Ctor, (f64, f64)); 10] = [
             (
                 |v| SlipSinkage::new(v).map(Effect::SlipSinkage),
                 SlipSinkage::N1,
@@ -390,6 +390,10 @@ mod tests {
             (
                 |v| WheelShape::new(v).map(Effect::WheelShape),
                 WheelShape::EXPONENT,
+            ),
+            (
+                |v| WheelShape::with_depth(2.0, v).map(Effect::WheelShape),
+                WheelShape::DEPTH,
             ),
             (
                 |v| SpeedEffect::new(v, 0.015).map(Effect::Speed),

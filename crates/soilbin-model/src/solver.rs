@@ -458,7 +458,7 @@ impl Model {
     /// Whether the rim is integrated across the width (a drum wheel with `wheel_shape`): the
     /// crown exponent of the first effect with a
     /// [`EffectLaw::crown_profile`](crate::effects::EffectLaw::crown_profile).
-    fn crown_exponent(&self, wheel: &Wheel) -> Option<f64> {
+    fn crown_exponent(&self, wheel: &Wheel) -> Option<crate::effects::CrownProfile> {
         self.effects.iter().find_map(|e| e.crown_profile(wheel))
     }
 
@@ -501,9 +501,10 @@ impl Model {
                     exit_angle_rad: f.theta2,
                 }
             }
-            Some(p) => {
+            Some(crown) => {
+                let p = crown.exponent;
                 let half = 0.5 * wheel.width_m();
-                let drop = big_r - wheel.edge_radius_m();
+                let drop = crown.depth * (big_r - wheel.edge_radius_m());
                 // Strips touch the soil out to where the crown has risen by the sinkage.
                 let reach = (half * (z / drop).powf(1.0 / p)).min(half);
                 let b_c = Self::contact_width(wheel, reach);
@@ -732,9 +733,10 @@ impl Model {
         let big_r = wheel.radius_m();
         match self.crown_exponent(wheel) {
             None => self.strip(wheel, &still, big_r).static_load(z, arc_rule()) * wheel.width_m(),
-            Some(p) => {
+            Some(crown) => {
+                let p = crown.exponent;
                 let half = 0.5 * wheel.width_m();
-                let drop = big_r - wheel.edge_radius_m();
+                let drop = crown.depth * (big_r - wheel.edge_radius_m());
                 let reach = (half * (z / drop).powf(1.0 / p)).min(half);
                 let b_c = Self::contact_width(wheel, reach);
                 let rule = width_rule();

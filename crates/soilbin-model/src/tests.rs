@@ -783,7 +783,7 @@ mod sensitivities {
         let effects = Effects::new([
             Effect::SlipSinkage(SlipSinkage::new(0.4).unwrap()),
             Effect::Lug(LugEffect::new(0.5, 0.3).unwrap()),
-            Effect::WheelShape(WheelShape::new(2.5).unwrap()),
+            Effect::WheelShape(WheelShape::with_depth(2.5, 1.4).unwrap()),
             Effect::Speed(SpeedEffect::new(0.1, 0.01).unwrap()),
             Effect::Bulldozing(Bulldozing::new(0.6, Bulldozing::JLU2A_UNIT_WEIGHT_N_M3).unwrap()),
             Effect::LoadSinkage(LoadSinkage::new(0.1, LoadSinkage::W_REF_N).unwrap()),
@@ -865,7 +865,7 @@ mod sensitivities {
                 }
             }
         }
-        assert_eq!(compared, 2 * 4 * 3 * 17 * 3);
+        assert_eq!(compared, 2 * 4 * 3 * 18 * 3);
     }
 
     /// At a bound (b0 = 0, kc = 0, lug thrust 0) the derivative is one-sided and still agrees

@@ -97,6 +97,7 @@ fn a_drum_sinks_deeper_than_a_cylinder_with_wheel_shape() {
     let mut on = base();
     on.effects.wheel_shape = Some(WheelShapeSpec {
         crown_exponent: 2.0,
+        crown_depth: 1.0,
     });
     let (a, b) = (simulate(&off, SEED).unwrap(), simulate(&on, SEED).unwrap());
     for slip in ["00", "60"] {

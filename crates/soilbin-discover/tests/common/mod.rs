@@ -88,9 +88,10 @@ pub fn runs_of(c: &Campaign, b: &SimulatedBatch, seed: u64) -> Vec<RunData> {
             let state: SoilState = r.soil_state.parse().unwrap();
             RunData {
                 trial_id: r.trial_id.clone(),
+                // Replicates share the design load (a dead weight scatters around it).
                 condition: format!(
                     "{}/{}/{}/{}/{}",
-                    r.soil_state, r.wheel, r.load_n, r.slip_set, r.speed_set_mm_s
+                    r.soil_state, r.wheel, r.load_set_n, r.slip_set, r.speed_set_mm_s
                 ),
                 wheel_id: r.wheel.clone(),
                 wheel: spec.wheel().unwrap(),

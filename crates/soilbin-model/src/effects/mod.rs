@@ -27,6 +27,8 @@ mod slip_sinkage;
 mod speed;
 mod wheel_shape;
 
+pub use wheel_shape::CrownProfile;
+
 /// One coefficient of an effect, with its physical bounds (inclusive).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Coefficient {
@@ -208,7 +210,7 @@ pub trait EffectLaw: Copy + std::fmt::Debug + PartialEq + Sized + 'static {
     /// Solver hook: the crown exponent p when `wheel` is integrated strip by strip across its
     /// width over the crown profile r(y) = R − (R − r_e)·|2y/b|^p (see [`WheelShape`]); the
     /// first effect with one sets it. Default: none (one strip of radius R).
-    fn crown_profile(&self, wheel: &Wheel) -> Option<f64> {
+    fn crown_profile(&self, wheel: &Wheel) -> Option<CrownProfile> {
         let _ = wheel;
         None
     }
@@ -420,7 +422,7 @@ macro_rules! effects {
 
             /// [`EffectLaw::crown_profile`].
             #[inline]
-            pub(crate) fn crown_profile(&self, wheel: &Wheel) -> Option<f64> {
+            pub(crate) fn crown_profile(&self, wheel: &Wheel) -> Option<CrownProfile> {
                 match self {
                     $(Effect::$variant(e) => e.crown_profile(wheel),)+
                 }
