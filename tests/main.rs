@@ -4,6 +4,7 @@
 //!
 //! Run one command's tests with a filter, e.g. `cargo test --test cli ingest::`.
 
+mod architecture;
 mod catalog_commands;
 mod common;
 mod discover;
@@ -12,6 +13,7 @@ mod ingest;
 mod ingest_accuracy;
 mod lockfile;
 mod predict;
+mod readme;
 mod report;
 mod schemas;
 mod simulate;

@@ -809,9 +809,21 @@ pub(crate) fn select(
                     c,
                     Verdict {
                         outcome: Outcome::NotIdentifiable,
-                        reason: format!("the design cannot identify it: {w}"),
+                        reason: format!(
+                            "the design cannot identify it: {}",
+                            w.split("; and ")
+                                .map(|p| p.rsplit_once(": ").map_or(p, |(why, _)| why))
+                                .collect::<Vec<_>>()
+                                .join("; and ")
+                        ),
                         with: None,
-                        decide: Some(w.clone()),
+                        // What would decide: each covariate's advice (after its numbers).
+                        decide: Some(
+                            w.split("; and ")
+                                .map(|p| p.rsplit_once(": ").map_or(p, |(_, what)| what))
+                                .collect::<Vec<_>>()
+                                .join("; or "),
+                        ),
                     },
                 );
             }

@@ -414,7 +414,9 @@ fn warn_worse_cells(rows: &[ErrorRow], warnings: &mut Vec<String>) {
         .filter_map(|r| {
             let before = r.model_mean.unwrap_or(r.classical_mean);
             let after = r.corrected_mean?;
-            (after > before).then(|| {
+            // Worse by at least 0.1 percentage point or 1 % of the error: factors of 1 (not
+            // fitted) leave the model's own value, to rounding.
+            (after > before + (0.001f64).max(0.01 * before)).then(|| {
                 format!(
                     "{} {} {} {:.1} % -> {:.1} %",
                     r.wheel,

@@ -233,14 +233,14 @@ impl DesignCovariate {
                 if d.lugged {
                     "every wheel is lugged, at one lug height and count: add a smooth wheel, or a second lug height".into()
                 } else {
-                    "no lugged wheel in the data".into()
+                    "no lugged wheel in the data: add a lugged wheel beside a smooth one".into()
                 }
             }
             DesignCovariate::Shape => {
                 if d.drums {
                     "every wheel is a drum: add a cylinder of the same radius".into()
                 } else {
-                    "no drum wheel in the data".into()
+                    "no drum wheel in the data: add a drum beside a cylinder".into()
                 }
             }
         }

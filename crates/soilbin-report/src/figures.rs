@@ -261,6 +261,16 @@ pub fn wheel_states(input: &ReportInput) -> Vec<(String, String)> {
     out
 }
 
+/// What an empty panel says: "not measured" when no run measures the quantity, else that the
+/// model gave no predictions.
+fn empty_text(input: &ReportInput, q: Q, kind: ModelKind) -> String {
+    if input.runs.iter().all(|r| q.shown(&r.measured).is_none()) {
+        format!("{} not measured", q.name())
+    } else {
+        format!("no {} predictions", kind_name(kind))
+    }
+}
+
 fn parity(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {
     let title = format!("Measured and predicted {}", q.name());
     let mut panels = Vec::new();
@@ -288,7 +298,7 @@ fn parity(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {
             format!("measured {}", q.label()),
             format!("predicted {}", q.label()),
         );
-        p.empty_text = format!("no {} predictions", kind_name(kind));
+        p.empty_text = empty_text(input, q, kind);
         p.layers.push(Layer::Diagonal);
         let mut groups: BTreeMap<(usize, String), Vec<(f64, f64)>> = BTreeMap::new();
         for r in &input.runs {
@@ -560,7 +570,7 @@ fn residuals(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {
                 name,
                 format!("predicted − measured ({})", q.unit()),
             );
-            p.empty_text = format!("no {} predictions", kind_name(kind));
+            p.empty_text = empty_text(input, q, kind);
             p.layers.push(Layer::HLine { y: 0.0 });
             let mut groups: BTreeMap<(usize, String), Vec<(f64, f64)>> = BTreeMap::new();
             for r in &input.runs {

@@ -305,3 +305,30 @@ fn many_discovery_steps_are_numbered_with_a_key() {
         assert!(texts.iter().any(|x| x == t), "{t:?} not in {texts:?}");
     }
 }
+
+#[test]
+fn a_quantity_no_run_measures_is_said_not_measured() {
+    let mut input = sample_input();
+    for r in &mut input.runs {
+        r.measured.torque_nm = None;
+        r.measured.rolling_resistance_n = None;
+        r.measured.efficiency = None;
+    }
+    let figures = crate::figures::figures(&input).expect("figures");
+    let torque = figures
+        .iter()
+        .find(|f| f.id == "parity-torque")
+        .expect("figure");
+    assert!(
+        torque.svg.contains("driving torque not measured"),
+        "{}",
+        torque.id
+    );
+    assert!(!torque.svg.contains("no classical predictions"));
+    // A measured quantity keeps its points.
+    let sinkage = figures
+        .iter()
+        .find(|f| f.id == "parity-sinkage")
+        .expect("figure");
+    assert!(!sinkage.svg.contains("not measured"));
+}
