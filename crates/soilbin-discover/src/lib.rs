@@ -108,6 +108,13 @@ impl Default for Thresholds {
 }
 
 impl Thresholds {
+    /// Whether a candidate's numbers pass the three acceptance tests.
+    pub fn pass(&self, relative_drop: f64, drop_in_se: f64, delta_aicc: f64) -> bool {
+        relative_drop >= self.min_relative_drop
+            && drop_in_se >= self.min_drop_in_se
+            && delta_aicc <= self.max_delta_aicc
+    }
+
     pub(crate) fn out(&self) -> ThresholdsOut {
         ThresholdsOut {
             min_relative_drop: self.min_relative_drop,

@@ -312,6 +312,25 @@ impl Ctx<'_> {
         })
     }
 
+    /// `current` with candidate `c` (structure `s`) evaluated, from where the fit starts `c`;
+    /// when that start cannot carry some run's load, again from a start a tenth as strong.
+    fn evaluate_candidate(
+        &self,
+        current: &Evaluated,
+        s: &Structure,
+        c: Candidate,
+    ) -> Result<Evaluated, FitError> {
+        let ev = with_candidate(&current.full.models, c, &self.design)
+            .and_then(|start| self.evaluate(s, &start));
+        match ev {
+            Err(FitError::StartNotConverged { .. }) => {
+                with_candidate_softly(&current.full.models, c, &self.design)
+                    .and_then(|start| self.evaluate(s, &start))
+            }
+            other => other,
+        }
+    }
+
     pub(crate) fn structure(&self, res: &[RunResidual]) -> Vec<Statement> {
         let th = StructureThresholds {
             t: self.opts.thresholds.structure_t,
@@ -506,6 +525,43 @@ fn exposure(before: &[Statement], after: &[Statement]) -> Option<(Statement, Exp
                 },
             )
         })
+}
+
+/// The acceptance numbers of `to` against `from` on the same held-out conditions: the relative
+/// drop of the combined gap, the drop of the squared gap in paired standard errors, ΔAICc. A
+/// perfect `from` (gap 0) leaves nothing to drop; NaN fails every test.
+fn compare(runs: &[RunData], from: &Evaluated, to: &Evaluated) -> (f64, f64, f64) {
+    let rel = if from.gap.combined > 0.0 {
+        1.0 - to.gap.combined / from.gap.combined
+    } else {
+        0.0
+    };
+    let (drop, se) = cv::paired_drop(runs, &from.cv_residuals, &to.cv_residuals);
+    let in_se = if se > 0.0 {
+        drop / se
+    } else if drop > 0.0 {
+        f64::INFINITY
+    } else {
+        0.0
+    };
+    (rel, in_se, to.full.stats.aicc - from.full.stats.aicc)
+}
+
+/// Whether every coefficient of effect `id` ends at a bound in `ev`'s fit on all runs (an effect
+/// of two coefficients with one at a bound still has a value).
+fn pinned(ev: &Evaluated, id: EffectId) -> bool {
+    let mine: Vec<bool> = ev
+        .full
+        .estimates
+        .iter()
+        .filter(|e| {
+            e.name
+                .strip_prefix(id.as_str())
+                .is_some_and(|r| r.starts_with('.'))
+        })
+        .map(|e| e.at_bound)
+        .collect();
+    !mine.is_empty() && mine.iter().all(|&a| a)
 }
 
 /// One candidate's numbers in a round.
@@ -901,17 +957,10 @@ pub(crate) fn select(
         let scored: Vec<(Candidate, Result<Evaluated, FitError>)> = pool
             .par_iter()
             .map(|&c| {
-                let s = current.structure.with(c);
-                let ev = with_candidate(&current.full.models, c, &ctx.design)
-                    .and_then(|start| ctx.evaluate(&s, &start));
-                let ev = match ev {
-                    Err(FitError::StartNotConverged { .. }) => {
-                        with_candidate_softly(&current.full.models, c, &ctx.design)
-                            .and_then(|start| ctx.evaluate(&s, &start))
-                    }
-                    other => other,
-                };
-                (c, ev)
+                (
+                    c,
+                    ctx.evaluate_candidate(&current, &current.structure.with(c), c),
+                )
             })
             .collect();
         let mut scores: Vec<CandidateScore> = Vec::new();
@@ -933,42 +982,10 @@ pub(crate) fn select(
                     });
                 }
                 Ok(ev) => {
-                    // A perfect current model (gap 0) leaves nothing to drop; NaN fails every test.
-                    let rel = if current.gap.combined > 0.0 {
-                        1.0 - ev.gap.combined / current.gap.combined
-                    } else {
-                        0.0
-                    };
-                    let (drop, se) = cv::paired_drop(runs, &current.cv_residuals, &ev.cv_residuals);
-                    let in_se = if se > 0.0 {
-                        drop / se
-                    } else if drop > 0.0 {
-                        f64::INFINITY
-                    } else {
-                        0.0
-                    };
-                    let d_aicc = ev.full.stats.aicc - current.full.stats.aicc;
-                    let tests_pass = rel >= th.min_relative_drop
-                        && in_se >= th.min_drop_in_se
-                        && d_aicc <= th.max_delta_aicc;
+                    let (rel, in_se, d_aicc) = compare(runs, &current, ev);
+                    let tests_pass = th.pass(rel, in_se, d_aicc);
                     let (stable_share, at_bound) = match c {
-                        Candidate::Effect(id) => {
-                            // Pinned when every coefficient of the effect ends at a bound (an
-                            // effect of two coefficients with one at a bound still has a value).
-                            let mine: Vec<bool> = ev
-                                .full
-                                .estimates
-                                .iter()
-                                .filter(|e| {
-                                    e.name
-                                        .strip_prefix(id.as_str())
-                                        .is_some_and(|r| r.starts_with('.'))
-                                })
-                                .map(|e| e.at_bound)
-                                .collect();
-                            let at = !mine.is_empty() && mine.iter().all(|&a| a);
-                            (stable_share(ev, id.as_str()), at)
-                        }
+                        Candidate::Effect(id) => (stable_share(ev, id.as_str()), pinned(ev, *id)),
                         Candidate::Soil => (None, false),
                     };
                     let sc = Score {
@@ -1156,61 +1173,18 @@ pub(crate) fn select(
                 .par_iter()
                 .map(|&c| {
                     let s = current.structure.with(c).with(Candidate::Soil);
-                    let ev = with_candidate(&current.full.models, c, &ctx.design)
-                        .and_then(|start| ctx.evaluate(&s, &start));
-                    let ev = match ev {
-                        Err(FitError::StartNotConverged { .. }) => {
-                            with_candidate_softly(&current.full.models, c, &ctx.design)
-                                .and_then(|start| ctx.evaluate(&s, &start))
-                        }
-                        other => other,
-                    };
-                    (c, ev)
+                    (c, ctx.evaluate_candidate(&current, &s, c))
                 })
                 .collect();
-            let judge = |from: &Evaluated, to: &Evaluated| {
-                let rel = if from.gap.combined > 0.0 {
-                    1.0 - to.gap.combined / from.gap.combined
-                } else {
-                    0.0
-                };
-                let (drop, se) = cv::paired_drop(runs, &from.cv_residuals, &to.cv_residuals);
-                let in_se = if se > 0.0 {
-                    drop / se
-                } else if drop > 0.0 {
-                    f64::INFINITY
-                } else {
-                    0.0
-                };
-                let d_aicc = to.full.stats.aicc - from.full.stats.aicc;
-                (rel, in_se, d_aicc)
-            };
-            let passes = |(rel, in_se, d_aicc): (f64, f64, f64)| {
-                rel >= th.min_relative_drop
-                    && in_se >= th.min_drop_in_se
-                    && d_aicc <= th.max_delta_aicc
-            };
+            let passes = |(rel, in_se, d_aicc): (f64, f64, f64)| th.pass(rel, in_se, d_aicc);
             let mut best: Option<(Candidate, Evaluated)> = None;
             for (c, ev) in pairs {
                 let Ok(ev) = ev else { continue };
                 let Candidate::Effect(id) = c else { continue };
-                let vs_current = judge(&current, &ev);
-                let vs_soil = judge(soil_ev, &ev);
+                let vs_current = compare(runs, &current, &ev);
+                let vs_soil = compare(runs, soil_ev, &ev);
                 let share = stable_share(&ev, id.as_str());
-                let pinned = {
-                    let mine: Vec<bool> = ev
-                        .full
-                        .estimates
-                        .iter()
-                        .filter(|e| {
-                            e.name
-                                .strip_prefix(id.as_str())
-                                .is_some_and(|r| r.starts_with('.'))
-                        })
-                        .map(|e| e.at_bound)
-                        .collect();
-                    !mine.is_empty() && mine.iter().all(|&a| a)
-                };
+                let pinned = pinned(&ev, id);
                 let ok = passes(vs_current)
                     && passes(vs_soil)
                     && !pinned
