@@ -78,6 +78,35 @@ fn names_a_hidden_power_law_slip_sinkage_and_writes_report_model_and_figures() {
         d.final_stage.gap.combined
     );
     assert_eq!((d.runs, d.seed), (32, 3));
+    // Every candidate ends with an outcome and a reason; the nested loop, the leave-one-wheel-out
+    // gap and every coefficient's fold values are there.
+    for c in &d.candidates {
+        assert!(!c.reason.is_empty(), "{}: no reason", c.effect);
+        let expected = if c.effect == "slip_sinkage" {
+            soilbin_discover::Outcome::Named
+        } else {
+            assert_ne!(c.outcome, soilbin_discover::Outcome::Named, "{}", c.effect);
+            c.outcome
+        };
+        assert_eq!(c.outcome, expected);
+    }
+    assert!(d.candidates.iter().any(|c| c.effect == "soil"));
+    let nested = d.nested.as_ref().expect("the nested gap");
+    assert!(nested.outer_folds >= 2 && nested.selections.len() == nested.outer_folds);
+    assert!(
+        nested.final_gap.combined < nested.baseline_gap.combined,
+        "{nested:?}"
+    );
+    assert!(d.leave_one_wheel_out.is_some());
+    assert_eq!(
+        d.final_stage.fold_coefficients.len(),
+        d.final_stage.coefficients.len()
+    );
+    for f in &d.final_stage.fold_coefficients {
+        assert_eq!(f.values.len(), d.folds, "{}", f.name);
+    }
+    assert!(stdout.contains("nested cross-validation"), "{stdout}");
+    assert!(stdout.contains("final model's coefficients"), "{stdout}");
     let exposed = d.steps[0].exposed_by.as_ref().unwrap();
     assert_eq!(exposed.covariate, soilbin_discover::Covariate::Slip);
 

@@ -3,7 +3,7 @@
 
 #![allow(clippy::unwrap_used)] // test helpers outside #[test] fns
 
-use soilbin_model::{ModelFile, OperatingPoint, SoilState};
+use soilbin_model::{ModelFile, OperatingPoint, Quantity, SoilState};
 use std::path::Path;
 use std::process::Command;
 
@@ -395,4 +395,93 @@ fn refuses_one_plate_width_and_unknown_effects_by_name() {
         "{}",
         r.stderr
     );
+}
+
+/// A summary-v1 batch from `datasets/published-like` with the drawbar-pull column emptied too:
+/// sinkage only.
+fn sinkage_only(dir: &Path) -> std::path::PathBuf {
+    let src = root().join("datasets/published-like");
+    let out = dir.join("sinkage-only");
+    std::fs::create_dir_all(&out).unwrap();
+    let toml = std::fs::read_to_string(src.join("batch.toml"))
+        .unwrap()
+        .replace("batch = \"published-like\"", "batch = \"sinkage-only\"");
+    std::fs::write(out.join("batch.toml"), toml).unwrap();
+    let table: Vec<String> = std::fs::read_to_string(src.join("steady-values.csv"))
+        .unwrap()
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                l.to_string()
+            } else {
+                let mut cells: Vec<&str> = l.split(',').collect();
+                let last = cells.len() - 1;
+                cells[last] = "";
+                cells.join(",")
+            }
+        })
+        .collect();
+    std::fs::write(out.join("steady-values.csv"), table.join("\n") + "\n").unwrap();
+    out
+}
+
+#[test]
+fn fits_with_its_defaults_a_batch_without_torque_and_one_without_drawbar_pull() {
+    let dir = tempfile::tempdir().unwrap();
+    for (batch, measured) in [
+        (
+            root().join("datasets/published-like"),
+            vec![Quantity::Sinkage, Quantity::Drawbar],
+        ),
+        (sinkage_only(dir.path()), vec![Quantity::Sinkage]),
+    ] {
+        let cat = dir.path().join(format!(
+            "cat-{}",
+            batch.file_name().unwrap().to_string_lossy()
+        ));
+        let r = soilbin(&[
+            "ingest",
+            batch.to_str().unwrap(),
+            "--catalog",
+            cat.to_str().unwrap(),
+        ]);
+        assert!(r.ok, "{}", r.stderr);
+        let fit = cat.with_extension("fit.json");
+        let r = soilbin(&[
+            "fit",
+            "--catalog",
+            cat.to_str().unwrap(),
+            "--out",
+            fit.to_str().unwrap(),
+        ]);
+        assert!(r.ok, "{}: {}", batch.display(), r.stderr);
+        let file: ModelFile =
+            serde_json::from_str(&std::fs::read_to_string(&fit).unwrap()).unwrap();
+        let rec = file.fit.unwrap();
+        // What is not measured is said, left out of the error table, and not corrected.
+        for q in [Quantity::Torque, Quantity::RollingResistance] {
+            assert!(rec.not_measured.contains(&q), "{q}: {:?}", rec.not_measured);
+            assert!(
+                rec.corrections_not_fitted.iter().any(|n| n.quantity == q),
+                "{q}"
+            );
+            assert!(rec.error_tables.iter().all(|e| e.quantity != q));
+        }
+        for q in &measured {
+            assert!(rec.error_tables.iter().any(|e| e.quantity == *q), "{q}");
+        }
+        assert!(
+            r.stdout
+                .contains("corrections.torque: not fitted (torque is not measured)"),
+            "{}",
+            r.stdout
+        );
+        // The corrections file still builds and predicts.
+        assert!(file.corrections.is_some());
+    }
+}
+
+fn root() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }

@@ -1600,8 +1600,14 @@ fn confounded_pairs(
     for i in 0..spaces.len() {
         for j in i + 1..spaces.len() {
             let (a, b) = (&spaces[i], &spaces[j]);
-            let cos = match (&a.2, &b.2) {
-                (Some(x), Some(y)) => stats::max_principal_cos(x, y),
+            let cos = match (a.0, b.0, &a.2, &b.2) {
+                // The same wheels only: the design cannot tell them apart.
+                (Candidate::Effect(x), Candidate::Effect(y), _, _)
+                    if soilbin_fit::pipeline::same_wheels(ctx.runs, x, y) =>
+                {
+                    1.0
+                }
+                (_, _, Some(x), Some(y)) => stats::max_principal_cos(x, y),
                 _ => stats::max_principal_cos(&a.1, &b.1),
             };
             if cos > threshold {

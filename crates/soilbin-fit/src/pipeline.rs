@@ -475,17 +475,43 @@ fn confounded_effects(
     let mut out = Vec::new();
     for i in 0..spaces.len() {
         for j in i + 1..spaces.len() {
-            let cos = max_principal_cos(&spaces[i].1, &spaces[j].1);
+            let (a, b) = (spaces[i].0, spaces[j].0);
+            let cos = if same_wheels(runs, a, b) {
+                1.0
+            } else {
+                max_principal_cos(&spaces[i].1, &spaces[j].1)
+            };
             if cos > 0.95 {
                 out.push(ConfoundedRecord {
-                    a: spaces[i].0.as_str().into(),
-                    b: spaces[j].0.as_str().into(),
+                    a: a.as_str().into(),
+                    b: b.as_str().into(),
                     cos,
                 });
             }
         }
     }
     out
+}
+
+/// Whether two effects act on exactly the same wheels of these runs, and not on every wheel
+/// (every lugged wheel is a drum and every drum lugged): the design cannot tell them apart
+/// whatever their sensitivities (reported as |cos| = 1).
+pub fn same_wheels(runs: &[RunData], a: EffectId, b: EffectId) -> bool {
+    let set = |id: EffectId| {
+        let mut v: Vec<&str> = runs
+            .iter()
+            .filter(|r| id.applies_to(&r.wheel))
+            .map(|r| r.wheel_id.as_str())
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    };
+    let mut all: Vec<&str> = runs.iter().map(|r| r.wheel_id.as_str()).collect();
+    all.sort_unstable();
+    all.dedup();
+    let (sa, sb) = (set(a), set(b));
+    !sa.is_empty() && sa == sb && sa.len() < all.len()
 }
 
 /// Percentile interval.
@@ -627,7 +653,7 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
         confounded = confounded_effects(&input.runs, &fit.models, &effects, &scales);
         for c in &confounded {
             warnings.push(format!(
-                "effects: {} and {} cannot be told apart on these runs (|cos| = {:.3} between their sensitivities): their values trade off and neither is determined alone; runs that vary one without the other would separate them",
+                "effects: {} and {} cannot be told apart on these runs (|cos| = {:.3} between their sensitivities; 1 when they act on the same wheels only): their values trade off and neither is determined alone; runs that vary one without the other would separate them",
                 c.a, c.b, c.cos
             ));
         }

@@ -738,3 +738,86 @@ fn an_iteration_limit_is_a_stated_warning() {
         rec.warnings
     );
 }
+
+#[test]
+fn lugs_only_on_the_drum_are_confounded_with_its_shape_and_the_fit_says_so() {
+    // A smooth cylinder and a lugged drum: each of lug and wheel_shape has a reference wheel, so
+    // both are fitted, but every lugged wheel is the drum.
+    let c = campaign(
+        ALL_EFFECTS,
+        &design(
+            "[\"SC\", \"LD\"]",
+            "[40.0, 80.0]",
+            "[0.1, 0.3, 0.5]",
+            "[25.0]",
+        ),
+    );
+    let batch = simulate(&c, 12).unwrap();
+    let inp = input(&c, &batch, 0.01, 12);
+    let opts = FitOptions {
+        effects: "lug,wheel_shape".parse().unwrap(),
+        corrections: false,
+        sensitivity_samples: 10,
+        ..FitOptions::default()
+    };
+    let out = fit_all(&inp, &opts).unwrap();
+    let rec = out.record().unwrap();
+    let pair = rec
+        .confounded
+        .iter()
+        .find(|p| {
+            let mut ab = [p.a.as_str(), p.b.as_str()];
+            ab.sort();
+            ab == ["lug", "wheel_shape"]
+        })
+        .unwrap_or_else(|| panic!("{:?}", rec.confounded));
+    assert!(pair.cos > 0.95, "{pair:?}");
+    assert!(
+        rec.warnings
+            .iter()
+            .any(|w| w.contains("lug and wheel_shape cannot be told apart")),
+        "{:?}",
+        rec.warnings
+    );
+    // With a lugged cylinder beside them the two are told apart.
+    let c = campaign(
+        ALL_EFFECTS,
+        &design(
+            "[\"SC\", \"LC\", \"LD\"]",
+            "[40.0, 80.0]",
+            "[0.1, 0.3, 0.5]",
+            "[25.0]",
+        ),
+    );
+    let batch = simulate(&c, 12).unwrap();
+    let out = fit_all(&input(&c, &batch, 0.01, 12), &opts).unwrap();
+    assert!(out.record().unwrap().confounded.is_empty());
+}
+
+#[test]
+fn more_parameters_than_conditions_and_active_constraints_are_warned() {
+    // Three runs (three conditions) and every effect the design allows plus a0, a1.
+    let c = campaign(
+        ALL_EFFECTS,
+        &design("[\"SC\", \"LC\"]", "[40.0]", "[0.1, 0.3, 0.5]", "[25.0]"),
+    );
+    let batch = simulate(&c, 4).unwrap();
+    let mut inp = input(&c, &batch, 0.01, 4);
+    inp.runs
+        .retain(|r| r.wheel_id == "LC" && r.state == SoilState::Natural);
+    assert_eq!(inp.runs.len(), 3);
+    let opts = FitOptions {
+        effects: "slip_sinkage".parse().unwrap(),
+        corrections: false,
+        sensitivity_samples: 10,
+        ..FitOptions::default()
+    };
+    let rec = fit_all(&inp, &opts).unwrap().model_file.fit.unwrap();
+    assert!(
+        rec.warnings.iter().any(|w| w.starts_with(
+            "effects: 3 free parameters from 3 test conditions: the fit can pass through every one"
+        )),
+        "{:?}",
+        rec.warnings
+    );
+}

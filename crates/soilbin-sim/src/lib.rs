@@ -99,9 +99,8 @@ impl SimulatedBatch {
     }
 
     /// The truth as pretty JSON (TRUTH.json), with a final newline.
-    pub fn truth_json(&self) -> String {
-        // Serializing plain data with finite numbers cannot fail; fall back to an empty object.
-        serde_json::to_string_pretty(&self.truth).unwrap_or_else(|_| "{}".into()) + "\n"
+    pub fn truth_json(&self) -> Result<String, serde_json::Error> {
+        serde_json::to_string_pretty(&self.truth).map(|s| s + "\n")
     }
 
     /// Total size of the batch's files, bytes.

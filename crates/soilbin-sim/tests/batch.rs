@@ -385,7 +385,7 @@ fn same_seed_same_bytes_whatever_the_threads() {
         .unwrap()
         .install(|| simulate(&c, 42).unwrap());
     assert_eq!(a.files(), b.files());
-    assert_eq!(a.truth_json(), b.truth_json());
+    assert_eq!(a.truth_json().unwrap(), b.truth_json().unwrap());
     let other = simulate(&c, 43).unwrap();
     assert_ne!(a.files()[1], other.files()[1]);
 }
@@ -403,7 +403,7 @@ fn write_refuses_a_non_empty_folder_and_writes_the_tree() {
     let err = batch.write(&out).unwrap_err();
     assert!(matches!(err, SimError::OutputNotEmpty(_)), "{err}");
     // The truth is rendered here and written by the CLI's one atomic write.
-    let back: soilbin_sim::Truth = serde_json::from_str(&batch.truth_json()).unwrap();
+    let back: soilbin_sim::Truth = serde_json::from_str(&batch.truth_json().unwrap()).unwrap();
     assert_eq!(&back, batch.truth());
 }
 

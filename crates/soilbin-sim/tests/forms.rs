@@ -139,11 +139,11 @@ fn slip_sinkage_power_law_deepens_sinkage_as_s_squared() {
     // Recorded in the truth, and round-trips through TRUTH.json.
     assert_eq!(b.truth().truth_forms, on.truth_forms);
     assert!(b.truth().model.effects.slip_sinkage.is_none());
-    let back: soilbin_sim::Truth = serde_json::from_str(&b.truth_json()).unwrap();
+    let back: soilbin_sim::Truth = serde_json::from_str(&b.truth_json().unwrap()).unwrap();
     assert_eq!(&back, b.truth());
-    assert!(b.truth_json().contains("\"law\": \"power\""));
+    assert!(b.truth_json().unwrap().contains("\"law\": \"power\""));
     assert!(a.truth().runs.iter().all(|r| r.truth_form.is_none()));
-    assert!(!a.truth_json().contains("truth_form"));
+    assert!(!a.truth_json().unwrap().contains("truth_form"));
 }
 
 #[test]

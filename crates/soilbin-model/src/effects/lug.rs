@@ -74,6 +74,11 @@ impl EffectLaw for LugEffect {
 
     type Spec = LugSpec;
 
+    /// Lugged wheels only.
+    fn applies_to(wheel: &Wheel) -> bool {
+        wheel.lugs().is_some()
+    }
+
     fn coefficients(&self) -> Vec<Coefficient> {
         vec![
             Coefficient::bounded("lambda", self.lambda, Self::LAMBDA),

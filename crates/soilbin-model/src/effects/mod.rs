@@ -207,6 +207,14 @@ pub trait EffectLaw: Copy + std::fmt::Debug + PartialEq + Sized + 'static {
         (0.0, 0.0)
     }
 
+    /// Whether the effect acts on `wheel` at all (lugs on lugged wheels, a crown on drums).
+    /// Two effects that act on the same wheels only, and not on every wheel of a design, cannot
+    /// be told apart by that design. Default: every wheel.
+    fn applies_to(wheel: &Wheel) -> bool {
+        let _ = wheel;
+        true
+    }
+
     /// Solver hook: the crown exponent p when `wheel` is integrated strip by strip across its
     /// width over the crown profile r(y) = R − (R − r_e)·|2y/b|^p (see [`WheelShape`]); the
     /// first effect with one sets it. Default: none (one strip of radius R).
@@ -256,6 +264,13 @@ macro_rules! effects {
             pub fn acts_on(self) -> &'static [Quantity] {
                 match self {
                     $(EffectId::$variant => <$law as EffectLaw>::ACTS_ON,)+
+                }
+            }
+
+            /// Whether the effect acts on `wheel` at all ([`EffectLaw::applies_to`]).
+            pub fn applies_to(self, wheel: &Wheel) -> bool {
+                match self {
+                    $(EffectId::$variant => <$law as EffectLaw>::applies_to(wheel),)+
                 }
             }
 

@@ -112,6 +112,11 @@ impl EffectLaw for WheelShape {
 
     type Spec = WheelShapeSpec;
 
+    /// Drums only.
+    fn applies_to(wheel: &Wheel) -> bool {
+        wheel.shape() == ShapeKind::Drum
+    }
+
     fn coefficients(&self) -> Vec<Coefficient> {
         vec![
             Coefficient::bounded("crown_exponent", self.crown_exponent, Self::EXPONENT),
