@@ -57,6 +57,21 @@ pub struct Discovery {
     /// Whether the final model transfers to a wheel it has not seen (`null` with one wheel).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub leave_one_wheel_out: Option<WheelOut>,
+    /// What the coefficients' standard errors and 95 % intervals rest on, in words: they are
+    /// conditional on the soil parameters held fixed (those the soil nuisance frees carry
+    /// their prior's uncertainty); `soilbin fit` propagates the soil tests' covariance.
+    #[serde(default)]
+    pub intervals: String,
+}
+
+/// The words of [`Discovery::intervals`]: with the soil nuisance adopted, n and kphi are free
+/// (held by their prior) and the rest of the soil is fixed; without, all of it is fixed.
+pub fn intervals_basis(soil_adopted: bool) -> String {
+    if soil_adopted {
+        "conditional on kc, c, phi and K held at their soil-test (or given) values; n and kphi are free, held by their prior, so their uncertainty is in the intervals. soilbin fit propagates the soil tests' covariance".into()
+    } else {
+        "conditional on the soil parameters held at their soil-test (or given) values: the soil tests' own uncertainty is not in them; soilbin fit propagates it".into()
+    }
 }
 
 /// How a candidate ended.

@@ -1404,6 +1404,7 @@ pub(crate) fn select(
         unexplained,
         measured,
         cv: cv_out,
+        intervals: crate::result::intervals_basis(soil.is_some()),
         soil,
         nested: None,
         leave_one_wheel_out: None,

@@ -222,6 +222,7 @@ pub fn fit_correction(
             bounds,
             left_out,
             active_constraints: crate::qp::active_rows(&rows, &x),
+            interval_method: soilbin_model::fit_record::IntervalMethod::CurveFit,
         },
     })
 }

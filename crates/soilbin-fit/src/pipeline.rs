@@ -13,8 +13,8 @@ use crate::stats::{Analysis, Estimate, FitStats};
 use crate::tables;
 use crate::wheel::{RunData, Scales, StateModels, WheelFit, fit_wheel_runs, predict_runs};
 use soilbin_model::fit_record::{
-    ConfoundedRecord, ErrorRow, EstimateRecord, FitRecord, NotFitted, ProblemRecord, SoilSource,
-    SolverStatus, StatsRecord,
+    ConfoundedRecord, ErrorRow, EstimateRecord, FitRecord, IntervalMethod, NotFitted,
+    ProblemRecord, SoilSource, SolverStatus, StatsRecord,
 };
 use soilbin_model::rng::Rng;
 use soilbin_model::{
@@ -173,6 +173,7 @@ pub fn problem_record(
         stats: stats_record(stats),
         left_out,
         active_constraints: Vec::new(),
+        interval_method: IntervalMethod::CurveFit,
         estimates: estimates
             .iter()
             .enumerate()
@@ -235,6 +236,9 @@ fn wheel_record(problem: &str, w: &WheelFit, soil_propagated: bool) -> ProblemRe
         0,
     );
     rec.active_constraints = w.active_constraints.clone();
+    if soil_propagated {
+        rec.interval_method = IntervalMethod::CurveFitWithSoil;
+    }
     rec
 }
 
@@ -569,6 +573,18 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
             if let Some(f) = fit {
                 let mut rec =
                     analysis_record(&f.problem, residual, &f.analysis, &f.bounds, f.left_out);
+                rec.interval_method = f.interval_method;
+                if f.interval_method == IntervalMethod::CurveFit {
+                    warnings.push(format!(
+                        "{}: the intervals are the curve fit's alone; the error from one test to the next, which the soil parameters carry, needs replicate tests (two or more at one {}, four or more in all)",
+                        f.problem,
+                        if f.problem.starts_with("plate") {
+                            "plate width"
+                        } else {
+                            "normal stress"
+                        }
+                    ));
+                }
                 if let Some(g) = s.given {
                     for e in &mut rec.estimates {
                         e.given = match e.name.as_str() {
@@ -731,6 +747,15 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
         corr.as_deref(),
     );
     warn_worse_cells(&error_tables, &mut warnings);
+    let free_parameters = effects_fit
+        .as_ref()
+        .map_or(calibration.estimates.len(), |f| f.estimates.len())
+        + corrections.as_ref().map_or(0, |(_, fits)| {
+            fits.iter()
+                .map(|f| f.fit.analysis.estimates.len())
+                .sum::<usize>()
+        });
+    let scatter = tables::scatter(&input.runs, &model_solves, corr.as_deref(), free_parameters);
     let failed = model_solves
         .iter()
         .filter(|s| s.converged().is_none())
@@ -813,6 +838,7 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
         not_measured,
         corrections_not_fitted: not_fitted,
         confounded,
+        scatter,
     });
     Ok(FitOutcome {
         model_file,

@@ -11,13 +11,23 @@
 //!   its largest quarter of readings), because the rig's error scales with the stress range of
 //!   the test, not with each reading (τ starts at 0).
 //!
+//! Intervals: the soil test is the unit of error. Each reading of one continuous loading curve
+//! is not an independent sample of the soil: a test sees its own slightly different soil, so
+//! the curve fit's covariance s²(JᵀJ)⁻¹ is the curve's precision, not the error the state's
+//! parameters carry. With replicate tests (two or more at one plate width or normal stress,
+//! four or more in the state) the covariance comes from the spread between tests instead
+//! (Bekker's two-stage procedure, see [`between_tests`]); without, the interval is the curve
+//! fit's and [`ProblemFit::interval_method`] says so.
+//!
 //! Bounds: kc ≥ 0, kphi > 0, 0.3 ≤ n ≤ 2.5, c ≥ 0, 0° ≤ φ ≤ 60°, 0 < K ≤ 1 m (the model's
 //! bounds narrowed as in [`crate::wheel::bounds_of`]).
 
 use crate::error::FitError;
+use crate::linalg::Mat;
 use crate::lm::{self, LmOptions, VarBound};
 use crate::stats::{self, Analysis};
 use crate::wheel::bounds_of;
+use soilbin_model::fit_record::IntervalMethod;
 use soilbin_model::{Soil, SoilState};
 
 /// One plate test: a plate of one width pushed into one soil state.
@@ -51,6 +61,8 @@ pub struct ProblemFit {
     pub left_out: usize,
     /// Linear constraints active at the solution (by name).
     pub active_constraints: Vec<String>,
+    /// How the standard errors and intervals were obtained.
+    pub interval_method: IntervalMethod,
 }
 
 impl ProblemFit {
@@ -185,14 +197,369 @@ pub fn fit_plate(
         &pts.iter().map(|p| p.2).collect::<Vec<_>>(),
         &vec![0; pts.len()],
     );
-    finish(
+    let mut fit = finish(
         format!("plate.{state}"),
         &names,
         &out,
         bounds,
         sst,
         left_out,
-    )
+    )?;
+    // Stage one: each test alone, ln p = ln k + n ln z (k = kc/b + kphi at this test's b).
+    let per_test: Option<Vec<TestValues>> = tests
+        .iter()
+        .map(|t| {
+            let (lz, lp): (Vec<f64>, Vec<f64>) = t
+                .sinkage_m
+                .iter()
+                .zip(&t.pressure_pa)
+                .filter(|(z, p)| **z > 0.0 && **p > 0.0 && z.is_finite() && p.is_finite())
+                .map(|(z, p)| (z.ln(), p.ln()))
+                .unzip();
+            (lz.len() >= 3).then(|| {
+                let (a, n) = line(&lz, &lp);
+                TestValues {
+                    x: 1.0 / t.plate_width_m,
+                    y: a.exp(),
+                    mean: n,
+                }
+            })
+        })
+        .collect();
+    if let Some(per_test) = per_test {
+        // kc the line's slope in 1/b, kphi its intercept, n the mean.
+        let identity: fn(f64) -> f64 = |s| s;
+        let layout = Layout {
+            intercept: 1,
+            slope: 0,
+            mean: 2,
+        };
+        between_tests(&mut fit, &per_test, layout, (identity, identity));
+    }
+    Ok(fit)
+}
+
+/// One test's own values (stage one of [`between_tests`]): the covariate `x` of the line
+/// (1/b of a plate, σ of a shear test), the value `y` on it (k = kc/b + kphi; the strength
+/// c + σ·tan φ) and the value `mean` whose average is a parameter (n; K).
+#[derive(Debug, Clone, Copy)]
+struct TestValues {
+    x: f64,
+    y: f64,
+    mean: f64,
+}
+
+/// A monotone map of the slope to its parameter, or back.
+type Map = fn(f64) -> f64;
+
+/// Where the line's intercept and slope and the mean sit among a problem's parameters.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    intercept: usize,
+    slope: usize,
+    mean: usize,
+}
+
+/// Stage two of Bekker's procedure: when there are replicate tests (two or more at one `x`,
+/// four or more in all) the tests' own values give the state's parameters and their
+/// covariance, replacing the pooled curve fit's in `fit`; otherwise `fit` keeps the curve
+/// fit's and its method says so.
+///
+/// The line y = intercept + slope·x is fitted to the tests by weighted least squares with the
+/// weights 1/ŷ² (the tests' spread is relative: a soil 10 % stiffer is 10 % stiffer at every
+/// width), the mean parameter is the tests' average. With the spreads s² of the line's
+/// weighted residuals (tests − 2 degrees of freedom) and of the means (tests − 1), and their
+/// correlation ρ, the covariance is Σₜ Cₜ Σₜ Cₜᵀ, Σₜ = [[s²/wₜ, ρ s s_m/√wₜ], [·, s_m²]] and Cₜ
+/// the estimators' coefficients of test t: s²(XᵀWX)⁻¹ for the line, s_m²/T for the mean, which
+/// is positive semi-definite by construction. A line coefficient whose pooled value sits on a
+/// bound, or whose stage-two value would leave its bounds (kc < 0, c < 0), is held on the
+/// bound (the line loses that column and gains a degree of freedom) and gets no interval.
+/// `forward` maps the slope to its parameter and `inverse` back (tan φ to φ in degrees,
+/// monotone increasing): the value and the interval's ends are mapped, the standard error by
+/// the derivative.
+fn between_tests(
+    fit: &mut ProblemFit,
+    tests: &[TestValues],
+    at: Layout,
+    (forward, inverse): (Map, Map),
+) {
+    let t_count = tests.len();
+    let replicated = tests.iter().enumerate().any(|(i, a)| {
+        tests[..i]
+            .iter()
+            .any(|b| (a.x - b.x).abs() <= 1e-9 * a.x.abs().max(1e-12))
+    });
+    if !replicated || t_count < 4 || fit.analysis.estimates[at.mean].at_bound {
+        return;
+    }
+    // Held line coefficients, in line units (the slope as tan φ): [intercept, slope].
+    let mut held: [Option<f64>; 2] = [at.intercept, at.slope].map(|j| {
+        let e = &fit.analysis.estimates[j];
+        e.at_bound.then(|| {
+            if j == at.slope {
+                inverse(e.value)
+            } else {
+                e.value
+            }
+        })
+    });
+    let line = loop {
+        let Some(line) = stage_two_line(tests, held) else {
+            return;
+        };
+        // A free coefficient outside its bounds: hold it on the bound and fit again.
+        let mut moved = false;
+        for (k, j) in [at.intercept, at.slope].into_iter().enumerate() {
+            if held[k].is_some() {
+                continue;
+            }
+            let v = if j == at.slope {
+                forward(line.beta[k])
+            } else {
+                line.beta[k]
+            };
+            let b = &fit.bounds[j];
+            if v < b.lower || v > b.upper {
+                let on = if v < b.lower { b.lower } else { b.upper };
+                held[k] = Some(if j == at.slope { inverse(on) } else { on });
+                moved = true;
+            }
+        }
+        if !moved {
+            break line;
+        }
+    };
+    let line_dof = line.dof;
+    if line_dof < 2 {
+        return;
+    }
+    let mean = tests.iter().map(|v| v.mean).sum::<f64>() / t_count as f64;
+    let d: Vec<f64> = tests.iter().map(|v| v.mean - mean).collect();
+    let swe2: f64 = line.e.iter().zip(&line.w).map(|(e, w)| w * e * e).sum();
+    let sd2: f64 = d.iter().map(|d| d * d).sum();
+    let s2 = swe2 / line_dof as f64;
+    let sm2 = sd2 / (t_count - 1) as f64;
+    let rho = if swe2 > 0.0 && sd2 > 0.0 {
+        line.e
+            .iter()
+            .zip(&line.w)
+            .zip(&d)
+            .map(|((e, w), d)| w.sqrt() * e * d)
+            .sum::<f64>()
+            / (swe2 * sd2).sqrt()
+    } else {
+        0.0
+    };
+    // Covariance in (intercept, slope as tan φ, mean) coordinates, then mapped.
+    let k = fit.analysis.estimates.len();
+    let index = [at.intercept, at.slope];
+    let mut cov = vec![vec![0.0; k]; k];
+    for (ti, a) in line.coef.iter().enumerate() {
+        let w = line.w[ti];
+        let s_yy = s2 / w;
+        let s_ym = rho * (s2 * sm2).sqrt() / w.sqrt();
+        let mut terms: Vec<(usize, f64, f64)> = a
+            .iter()
+            .enumerate()
+            .filter(|(c, _)| held[*c].is_none())
+            .map(|(c, &ac)| (index[c], ac, 0.0))
+            .collect();
+        terms.push((at.mean, 0.0, 1.0 / t_count as f64));
+        for &(i, ai, mi) in &terms {
+            for &(j, aj, mj) in &terms {
+                cov[i][j] += ai * aj * s_yy + (ai * mj + mi * aj) * s_ym + mi * mj * sm2;
+            }
+        }
+    }
+    let slope = line.beta[1];
+    let hh = 1e-6 * slope.abs().max(1e-9);
+    let dparam = (forward(slope + hh) - forward(slope - hh)) / (2.0 * hh);
+    let slope_var = cov[at.slope][at.slope];
+    for i in 0..k {
+        for j in 0..k {
+            let fi = if i == at.slope { dparam } else { 1.0 };
+            let fj = if j == at.slope { dparam } else { 1.0 };
+            cov[i][j] *= fi * fj;
+        }
+    }
+    let values = [
+        (at.intercept, line.beta[0], held[0].is_some()),
+        (at.slope, forward(slope), held[1].is_some()),
+        (at.mean, mean, false),
+    ];
+    for (j, value, on_bound) in values {
+        let b = fit.bounds[j];
+        let e = &mut fit.analysis.estimates[j];
+        e.value = value;
+        e.at_bound = on_bound;
+        e.identifiable = true;
+        if on_bound {
+            e.std_err = None;
+            e.ci95 = None;
+            continue;
+        }
+        let dof = if j == at.mean { t_count - 1 } else { line_dof };
+        let t = stats::t975(dof);
+        let se = cov[j][j].max(0.0).sqrt();
+        e.std_err = Some(se);
+        e.ci95 = Some(if j == at.slope {
+            let half = t * slope_var.max(0.0).sqrt();
+            let (lo, hi) = (forward(slope - half), forward(slope + half));
+            (lo.max(b.lower), hi.min(b.upper))
+        } else {
+            stats::interval(value, se, t, &b)
+        });
+    }
+    // A free line coefficient beside a held one: its interval with the held one at its bound
+    // is conditional on the bound; the line fitted without the bound (the bound's side is
+    // open to the data) gives the interval it must at least cover.
+    if held.iter().any(Option::is_some)
+        && let Some(open) = stage_two_line(tests, [None, None])
+        && open.dof >= 2
+    {
+        let s2o = open
+            .e
+            .iter()
+            .zip(&open.w)
+            .map(|(e, w)| w * e * e)
+            .sum::<f64>()
+            / open.dof as f64;
+        let t = stats::t975(open.dof);
+        for (c, j) in [at.intercept, at.slope].into_iter().enumerate() {
+            if held[c].is_some() {
+                continue;
+            }
+            let var: f64 = open
+                .coef
+                .iter()
+                .zip(&open.w)
+                .map(|(a, w)| a[c] * a[c] * s2o / w)
+                .sum();
+            let half = t * var.max(0.0).sqrt();
+            let (lo, hi) = if j == at.slope {
+                (forward(open.beta[c] - half), forward(open.beta[c] + half))
+            } else {
+                (open.beta[c] - half, open.beta[c] + half)
+            };
+            let b = fit.bounds[j];
+            if let Some((l, h)) = fit.analysis.estimates[j].ci95.as_mut() {
+                *l = l.min(lo).max(b.lower);
+                *h = h.max(hi).min(b.upper);
+            }
+        }
+    }
+    for i in 0..k {
+        for j in 0..k {
+            let (a, b) = (cov[i][i], cov[j][j]);
+            fit.analysis.covariance[i][j] = cov[i][j];
+            fit.analysis.correlation[i][j] = if i == j && a > 0.0 {
+                1.0
+            } else if a > 0.0 && b > 0.0 {
+                cov[i][j] / (a * b).sqrt()
+            } else {
+                0.0
+            };
+        }
+    }
+    fit.interval_method = IntervalMethod::BetweenTests {
+        tests: t_count,
+        dof: line_dof,
+    };
+}
+
+/// The weighted line of stage two: [intercept, slope] (held ones at their value), the weights,
+/// the residuals, each test's coefficients in the free estimators (rows of (XᵀWX)⁻¹XᵀW by
+/// test, in [intercept, slope] order, 0 for a held one) and the residual degrees of freedom.
+struct StageTwoLine {
+    beta: [f64; 2],
+    w: Vec<f64>,
+    e: Vec<f64>,
+    coef: Vec<[f64; 2]>,
+    dof: usize,
+}
+
+fn stage_two_line(tests: &[TestValues], held: [Option<f64>; 2]) -> Option<StageTwoLine> {
+    let free: Vec<usize> = (0..2).filter(|&c| held[c].is_none()).collect();
+    let row = |v: &TestValues| [1.0, v.x];
+    let held_part =
+        |v: &TestValues| -> f64 { (0..2).filter_map(|c| held[c].map(|h| h * row(v)[c])).sum() };
+    let solve = |w: &[f64]| -> Option<([f64; 2], Mat)> {
+        let p = free.len();
+        let mut xtwx = vec![vec![0.0; p]; p];
+        let mut xtwy = vec![0.0; p];
+        for (v, &wt) in tests.iter().zip(w) {
+            let r = row(v);
+            let y = v.y - held_part(v);
+            for a in 0..p {
+                xtwy[a] += wt * r[free[a]] * y;
+                for b in 0..p {
+                    xtwx[a][b] += wt * r[free[a]] * r[free[b]];
+                }
+            }
+        }
+        let inv = if p == 0 {
+            Vec::new()
+        } else {
+            invert_small(&xtwx)?
+        };
+        let mut beta = [held[0].unwrap_or(0.0), held[1].unwrap_or(0.0)];
+        for a in 0..p {
+            beta[free[a]] = (0..p).map(|b| inv[a][b] * xtwy[b]).sum();
+        }
+        Some((beta, inv))
+    };
+    let predict = |beta: &[f64; 2], v: &TestValues| beta[0] + beta[1] * v.x;
+    // The weights 1/ŷ² from the unweighted line.
+    let (beta0, _) = solve(&vec![1.0; tests.len()])?;
+    let w: Vec<f64> = tests
+        .iter()
+        .map(|v| {
+            let yhat = predict(&beta0, v);
+            if yhat > 0.0 { 1.0 / (yhat * yhat) } else { 0.0 }
+        })
+        .collect();
+    if w.iter().any(|&x| !(x > 0.0 && x.is_finite())) {
+        return None;
+    }
+    let (beta, inv) = solve(&w)?;
+    let e = tests.iter().map(|v| v.y - predict(&beta, v)).collect();
+    let p = free.len();
+    let coef = tests
+        .iter()
+        .zip(&w)
+        .map(|(v, &wt)| {
+            let r = row(v);
+            let mut c = [0.0; 2];
+            for a in 0..p {
+                c[free[a]] = (0..p).map(|b| inv[a][b] * r[free[b]]).sum::<f64>() * wt;
+            }
+            c
+        })
+        .collect();
+    Some(StageTwoLine {
+        beta,
+        w,
+        e,
+        coef,
+        dof: tests.len().saturating_sub(p),
+    })
+}
+
+/// The inverse of a 1×1 or 2×2 symmetric matrix (None when singular).
+fn invert_small(m: &Mat) -> Option<Mat> {
+    match m.len() {
+        1 => (m[0][0] != 0.0).then(|| vec![vec![1.0 / m[0][0]]]),
+        2 => {
+            let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+            (det.abs() > 1e-300 * (m[0][0] * m[1][1]).abs().max(1e-300)).then(|| {
+                vec![
+                    vec![m[1][1] / det, -m[0][1] / det],
+                    vec![-m[1][0] / det, m[0][0] / det],
+                ]
+            })
+        }
+        _ => None,
+    }
 }
 
 /// The statistics of a solved soil-test problem, after its status is checked: the one ending of
@@ -223,6 +590,7 @@ fn finish(
         bounds,
         left_out,
         active_constraints: Vec::new(),
+        interval_method: IntervalMethod::CurveFit,
     })
 }
 
@@ -339,14 +707,97 @@ pub fn fit_shear(
     let out = lm::minimize(&mut f, &[c0, phi0, k0], &bounds, &[], opts)?;
     let wy: Vec<f64> = pts.iter().map(|p| p.2 * p.3).collect();
     let sst = stats::grouped_sst(&wy, &vec![0; wy.len()]);
-    finish(
+    let k_bounds = bounds[2];
+    let mut fit = finish(
         format!("shear.{state}"),
         &names,
         &out,
         bounds,
         sst,
         left_out,
-    )
+    )?;
+    // Stage one: each test alone, τ = s·(1 − e^(−j/K)) with its own strength s and K.
+    let per_test: Option<Vec<TestValues>> = tests
+        .iter()
+        .map(|t| {
+            let pts: Vec<(f64, f64)> = t
+                .shear_disp_m
+                .iter()
+                .zip(&t.shear_stress_pa)
+                .filter(|(j, tau)| j.is_finite() && tau.is_finite() && **j >= 0.0)
+                .map(|(j, tau)| (*j, *tau))
+                .collect();
+            let (s, k) = strength_and_k(&pts, k_bounds.lower.max(1e-6), k_bounds.upper)?;
+            Some(TestValues {
+                x: t.normal_stress_pa,
+                y: s,
+                mean: k,
+            })
+        })
+        .collect();
+    if let Some(per_test) = per_test {
+        // c the line's intercept in σ, tan φ its slope, K the mean.
+        let forward: fn(f64) -> f64 = |tan| tan.atan().to_degrees();
+        let inverse: fn(f64) -> f64 = |deg| deg.to_radians().tan();
+        let layout = Layout {
+            intercept: 0,
+            slope: 1,
+            mean: 2,
+        };
+        between_tests(&mut fit, &per_test, layout, (forward, inverse));
+    }
+    Ok(fit)
+}
+
+/// One shear test's strength s and K of τ = s·(1 − e^(−j/K)) by least squares: for a given K
+/// the strength is linear (s = Σ τg / Σ g², g = 1 − e^(−j/K)); K minimizes the profiled sum
+/// of squares by golden section in ln K within `[k_min, k_max]`. None with fewer than three
+/// points or no positive strength.
+fn strength_and_k(pts: &[(f64, f64)], k_min: f64, k_max: f64) -> Option<(f64, f64)> {
+    if pts.len() < 3 || !(k_min > 0.0 && k_max > k_min) {
+        return None;
+    }
+    let profile = |ln_k: f64| -> (f64, f64) {
+        let k = ln_k.exp();
+        let (mut sg, mut sgg) = (0.0, 0.0);
+        for &(j, tau) in pts {
+            let g = 1.0 - (-j / k).exp();
+            sg += tau * g;
+            sgg += g * g;
+        }
+        let s = if sgg > 0.0 { sg / sgg } else { 0.0 };
+        let ssr = pts
+            .iter()
+            .map(|&(j, tau)| {
+                let r = s * (1.0 - (-j / k).exp()) - tau;
+                r * r
+            })
+            .sum();
+        (ssr, s)
+    };
+    let (mut a, mut b) = (k_min.ln(), k_max.ln());
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let mut x1 = b - g * (b - a);
+    let mut x2 = a + g * (b - a);
+    let (mut f1, mut f2) = (profile(x1).0, profile(x2).0);
+    for _ in 0..120 {
+        if f1 <= f2 {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - g * (b - a);
+            f1 = profile(x1).0;
+        } else {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + g * (b - a);
+            f2 = profile(x2).0;
+        }
+    }
+    let ln_k = 0.5 * (a + b);
+    let (_, s) = profile(ln_k);
+    (s > 0.0 && s.is_finite()).then(|| (s, ln_k.exp()))
 }
 
 #[cfg(test)]
@@ -417,6 +868,51 @@ mod tests {
         }
         // Binomial(40, 0.95): fewer than 33 has probability < 0.1 %.
         assert!(covered >= 33, "coverage {covered}/{seeds}");
+    }
+
+    #[test]
+    fn replicate_plates_give_the_between_test_standard_error_of_n() {
+        // Two widths × two tests, exact curves, each test with its own n: stage one recovers
+        // each n exactly, so the standard error of n is the tests' sd / √4 (an independent
+        // closed form: sd of [1.00, 1.02, 0.98, 1.00] = √(0.0008/3)).
+        let ns = [1.00, 1.02, 0.98, 1.00];
+        let widths = [0.03, 0.03, 0.05, 0.05];
+        let tests: Vec<PlateData> = widths
+            .iter()
+            .zip(ns)
+            .enumerate()
+            .map(|(i, (&b, n))| {
+                let z: Vec<f64> = (0..40).map(|i| 0.0005 + 0.0295 * i as f64 / 39.0).collect();
+                let p = z
+                    .iter()
+                    .map(|z| (1400.0 / b + 820_000.0) * z.powf(n))
+                    .collect();
+                PlateData {
+                    file: format!("plate/natural-{i}.csv"),
+                    state: SoilState::Natural,
+                    plate_width_m: b,
+                    sinkage_m: z,
+                    pressure_pa: p,
+                }
+            })
+            .collect();
+        let fit = fit_plate(SoilState::Natural, &tests, &LmOptions::default()).unwrap();
+        assert_eq!(
+            fit.interval_method,
+            IntervalMethod::BetweenTests { tests: 4, dof: 2 }
+        );
+        let n = &fit.analysis.estimates[2];
+        let se = (0.0008f64 / 3.0).sqrt() / 2.0;
+        assert!(
+            (n.std_err.unwrap() / se - 1.0).abs() < 1e-6,
+            "{:?} vs {se}",
+            n.std_err
+        );
+        let (lo, hi) = n.ci95.unwrap();
+        assert!(((hi - lo) / 2.0 / (stats::t975(3) * se) - 1.0).abs() < 1e-6);
+        // One test per width: the curve fit's interval, stated.
+        let single = fit_plate(SoilState::Natural, &tests[1..3], &LmOptions::default()).unwrap();
+        assert_eq!(single.interval_method, IntervalMethod::CurveFit);
     }
 
     #[test]

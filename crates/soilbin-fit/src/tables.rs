@@ -150,6 +150,57 @@ pub fn quads(solves: &[Solve]) -> Vec<Option<Quad>> {
     solves.iter().map(predicted).collect()
 }
 
+/// Run-to-run scatter of each measured quantity around `model` (and around `corrected`, when
+/// given): √(Σ r² / dof) over the runs with a measured value and a converged prediction, dof =
+/// those runs less their share of the `parameters` free in the fit of all quantities together
+/// (at least 1). None for a quantity no run measures.
+pub fn scatter(
+    runs: &[RunData],
+    model: &[Solve],
+    corrected: Option<&[Option<Quad>]>,
+    parameters: usize,
+) -> Vec<soilbin_model::fit_record::ScatterRecord> {
+    let model: Vec<Option<Quad>> = model.iter().map(predicted).collect();
+    let residuals = |pred: &[Option<Quad>], q: Quantity| -> Vec<f64> {
+        runs.iter()
+            .zip(pred)
+            .filter_map(|(r, p)| Some(p.as_ref()?[q.index()] - r.measured(q)?))
+            .collect()
+    };
+    let points: usize = Quantity::MEASURED
+        .iter()
+        .map(|&q| residuals(&model, q).len())
+        .sum();
+    let mut out = Vec::new();
+    for q in Quantity::ALL {
+        let r = residuals(&model, q);
+        if r.is_empty() {
+            continue;
+        }
+        let share = if points > 0 {
+            parameters as f64 * r.len() as f64 / points as f64
+        } else {
+            0.0
+        };
+        let dof = (r.len() as f64 - share).max(1.0);
+        let sd = |r: &[f64]| (r.iter().map(|x| x * x).sum::<f64>() / dof).sqrt();
+        out.push(soilbin_model::fit_record::ScatterRecord {
+            quantity: q,
+            unit: match q {
+                Quantity::Sinkage => "m",
+                Quantity::Torque => "N·m",
+                Quantity::Drawbar | Quantity::RollingResistance => "N",
+            }
+            .to_string(),
+            runs: r.len(),
+            dof,
+            model_sd: sd(&r),
+            corrected_sd: corrected.map(|c| sd(&residuals(c, q))),
+        });
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
@@ -185,6 +236,30 @@ mod tests {
             theta_v_in_contact: true,
             evaluations: 4,
         })
+    }
+
+    #[test]
+    fn scatter_is_the_residual_sd_with_the_parameters_share_of_the_dof() {
+        // Four runs, sinkage residuals ±1 mm, drawbar ±2 N, torque exact and not measured in
+        // one run: 4 + 4 + 3 = 11 residuals share the 3 parameters, so a quantity with 4
+        // residuals has dof 4 − 3·4/11 and sd = √(Σ r² / dof).
+        let mut runs: Vec<RunData> = (0..4)
+            .map(|i| {
+                let s = if i % 2 == 0 { 1.0 } else { -1.0 };
+                run(i, 0.1 * i as f64, 0.010 + 0.001 * s, 10.0 + 2.0 * s, 3.0)
+            })
+            .collect();
+        runs[3].torque_nm = None;
+        let pred: Vec<Solve> = (0..4).map(|_| solve(0.010, 10.0, 3.0)).collect();
+        let sc = scatter(&runs, &pred, None, 3);
+        let get = |q: Quantity| sc.iter().find(|s| s.quantity == q).unwrap();
+        let dof = 4.0 - 3.0 * 4.0 / 11.0;
+        assert!((get(Quantity::Sinkage).model_sd - (4e-6f64 / dof).sqrt()).abs() < 1e-12);
+        assert!((get(Quantity::Drawbar).model_sd - (16.0f64 / dof).sqrt()).abs() < 1e-12);
+        assert_eq!(get(Quantity::Torque).runs, 3);
+        assert!(get(Quantity::Torque).model_sd.abs() < 1e-12);
+        assert_eq!(get(Quantity::Sinkage).unit, "m");
+        assert_eq!(get(Quantity::Sinkage).corrected_sd, None);
     }
 
     #[test]

@@ -63,6 +63,31 @@ pub struct FitRecord {
     /// trade off against each other.
     #[serde(default)]
     pub confounded: Vec<ConfoundedRecord>,
+    /// Run-to-run scatter of the measured values around this file's predictions, per measured
+    /// quantity: the model-discrepancy term of `soilbin predict`'s intervals.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub scatter: Vec<ScatterRecord>,
+}
+
+/// The scatter of one quantity's measured values around the predictions of the runs the file
+/// was fitted on: √(Σ (measured − predicted)² / dof), dof = runs less the quantity's share of
+/// the free parameters. In the quantity's SI unit (`unit`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ScatterRecord {
+    pub quantity: Quantity,
+    /// `m`, `N` or `N·m`.
+    pub unit: String,
+    /// Runs with a measured value and a converged prediction.
+    pub runs: usize,
+    /// Degrees of freedom of the standard deviations.
+    pub dof: f64,
+    /// Around the model's predictions (classical with the fitted effects).
+    pub model_sd: f64,
+    /// Around the corrected predictions (the model times the correction factors), when the
+    /// file has corrections.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrected_sd: Option<f64>,
 }
 
 /// A correction factor that was not fitted.
@@ -222,12 +247,60 @@ pub struct ProblemRecord {
     /// Linear constraints active at the solution (flagged like a parameter at a bound).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub active_constraints: Vec<String>,
+    /// How the standard errors and intervals of `estimates` were obtained.
+    #[serde(default)]
+    pub interval_method: IntervalMethod,
     pub estimates: Vec<EstimateRecord>,
     /// Correlation matrix in `estimates` order (`null` where a parameter has no standard error).
     pub correlation: Vec<Vec<Option<f64>>>,
     /// Covariance matrix in `estimates` order, in the parameters' units (0 where a parameter
     /// has no standard error).
     pub covariance: Vec<Vec<f64>>,
+}
+
+/// How a problem's standard errors and 95 % intervals were obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case", tag = "method", deny_unknown_fields)]
+pub enum IntervalMethod {
+    /// s²(JᵀJ)⁻¹ of this problem's own residuals, Student t. For a soil test every reading
+    /// counts as an independent point, so the interval is the curve fit's precision alone:
+    /// the error from one test to the next (each test sees a slightly different soil) is not
+    /// in it.
+    #[default]
+    CurveFit,
+    /// The curve fit's covariance plus the soil tests' covariance propagated through the fit
+    /// (the wheel-run problems, with the soil held at its soil-test values).
+    CurveFitWithSoil,
+    /// The soil test is the unit of error (Bekker's two-stage procedure): each test is fitted
+    /// alone (a plate test gives n and k = kc/b + kphi, a shear test its strength c + σ·tan φ
+    /// and K), and the covariance of the state's values comes from the spread of the tests'
+    /// values around the line k(1/b), resp. strength(σ), and around their mean (n, K). The
+    /// values are the pooled fit's. Student t with `dof` degrees of freedom for the line's
+    /// two coefficients (kc, kphi; c, φ) and `dof + 1` for the mean (n; K).
+    BetweenTests {
+        /// Tests of the state.
+        tests: usize,
+        /// Degrees of freedom of the line's coefficients: tests − 2 (tests − 1 when one of
+        /// them sits on its bound).
+        dof: usize,
+    },
+}
+
+impl IntervalMethod {
+    /// The method in words, for printed output.
+    pub fn describe(&self) -> String {
+        match self {
+            IntervalMethod::CurveFit => {
+                "curve fit alone (every reading counted as independent)".to_string()
+            }
+            IntervalMethod::CurveFitWithSoil => {
+                "curve fit plus the soil tests' covariance propagated".to_string()
+            }
+            IntervalMethod::BetweenTests { tests, dof } => {
+                format!("between {tests} tests (two-stage, t with {dof} degrees of freedom)")
+            }
+        }
+    }
 }
 
 /// Fit statistics of one problem (lmfit's report).

@@ -9,6 +9,7 @@ use crate::forms::TruthForms;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use soilbin_formats::{MetaField, SourceFormat, number_text};
+use soilbin_model::rng::Rng;
 use soilbin_model::spec::EffectsSpec;
 use soilbin_model::{
     ModelFile, Soil, SoilParams, SoilState, Stress, StressParams, Wheel, WheelSpec,
@@ -55,6 +56,11 @@ pub struct Campaign {
     /// Run-to-run variability of the soil and of the rig.
     #[serde(default)]
     pub variability: Variability,
+    /// Test-to-test variability of the soil: each plate and shear test draws its own soil, as
+    /// each preparation of a real soil bin differs a little (default none: every test sees
+    /// the state's nominal soil).
+    #[serde(default, skip_serializing_if = "SoilSpread::is_none")]
+    pub test_variability: SoilSpread,
     /// What a log looks like beyond the steady values.
     #[serde(default)]
     pub signal: SignalSpec,
@@ -96,6 +102,17 @@ pub struct PlateTests {
     /// Standard deviation of the pressure noise, relative to the pressure (default 0.02).
     #[serde(default = "d_plate_noise")]
     pub noise_rel: f64,
+    /// Tests per width (default 1); the second and later are `plate/<state>-b<mm>-r<k>.csv`.
+    /// Each test draws its own soil with `test_variability`.
+    #[serde(default = "d_replicates", skip_serializing_if = "is_one")]
+    pub replicates: u32,
+}
+
+fn d_replicates() -> u32 {
+    1
+}
+fn is_one(x: &u32) -> bool {
+    *x == 1
 }
 
 fn d_plate_min() -> f64 {
@@ -128,6 +145,10 @@ pub struct ShearTests {
     /// (default 0.013).
     #[serde(default = "d_shear_noise")]
     pub noise_rel: f64,
+    /// Tests per normal stress (default 1); the second and later are
+    /// `shear/<state>-s<Pa>-r<k>.csv`. Each test draws its own soil with `test_variability`.
+    #[serde(default = "d_replicates", skip_serializing_if = "is_one")]
+    pub replicates: u32,
 }
 
 fn d_shear_max() -> f64 {
@@ -249,6 +270,60 @@ impl Default for Variability {
             slip_sd: 0.01,
             speed_rel_sd: 0.0,
             load_rel_sd: 0.0,
+        }
+    }
+}
+
+/// A spread of the soil parameters around their nominal values (one draw per test).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct SoilSpread {
+    /// Log-normal spread of kphi: ln kphi ~ N(ln kphi0, sd²).
+    pub kphi_log_sd: f64,
+    /// Log-normal spread of kc.
+    pub kc_log_sd: f64,
+    /// Normal spread of n, kept inside (0, 2.5].
+    pub n_sd: f64,
+    /// Log-normal spread of the cohesion c.
+    pub c_log_sd: f64,
+    /// Normal spread of φ, degrees, kept inside [0, 70).
+    pub phi_sd_deg: f64,
+    /// Log-normal spread of K.
+    #[serde(rename = "K_log_sd")]
+    pub k_log_sd: f64,
+}
+
+impl SoilSpread {
+    /// No spread at all.
+    pub fn is_none(&self) -> bool {
+        *self == SoilSpread::default()
+    }
+
+    /// `nominal` with one draw of this spread. Always draws six normals, so the stream's
+    /// position does not depend on which spreads are switched on.
+    pub fn draw(&self, nominal: SoilParams, rng: &mut Rng) -> SoilParams {
+        let g: [f64; 6] = std::array::from_fn(|_| rng.normal_unpaired());
+        SoilParams {
+            kc: nominal.kc * (self.kc_log_sd * g[0]).exp(),
+            kphi: nominal.kphi * (self.kphi_log_sd * g[1]).exp(),
+            n: (nominal.n + self.n_sd * g[2]).clamp(0.05, Soil::N_MAX),
+            c: nominal.c * (self.c_log_sd * g[3]).exp(),
+            phi_deg: (nominal.phi_deg + self.phi_sd_deg * g[4]).clamp(0.0, 69.9),
+            k: (nominal.k * (self.k_log_sd * g[5]).exp()).min(1.0),
+        }
+    }
+}
+
+impl Variability {
+    /// The run-to-run spread of the soil.
+    pub fn soil(&self) -> SoilSpread {
+        SoilSpread {
+            kphi_log_sd: self.kphi_log_sd,
+            kc_log_sd: self.kc_log_sd,
+            n_sd: self.n_sd,
+            c_log_sd: self.c_log_sd,
+            phi_sd_deg: self.phi_sd_deg,
+            k_log_sd: self.k_log_sd,
         }
     }
 }
@@ -563,4 +638,16 @@ pub(crate) fn plate_file(state: SoilState, width_m: f64) -> String {
 /// File of a shear test: shear/<state>-s<normal stress in Pa>.csv.
 pub(crate) fn shear_file(state: SoilState, sigma_pa: f64) -> String {
     format!("shear/{}-s{}.csv", state.as_str(), number_text(sigma_pa))
+}
+
+/// File of replicate `k` (1-based) of a soil test: the first keeps `file`, the k-th is
+/// `<stem>-r<k>.csv`.
+pub(crate) fn replicate_file(file: &str, k: u32) -> String {
+    if k <= 1 {
+        return file.to_string();
+    }
+    match file.strip_suffix(".csv") {
+        Some(stem) => format!("{stem}-r{k}.csv"),
+        None => format!("{file}-r{k}"),
+    }
 }

@@ -37,8 +37,9 @@ pub use error::{FormError, RunFailure, SimError, TruthModelError};
 pub use forms::{LugForm, SlipSinkageForm, SpeedForm, TruthForms, WheelShapeForm};
 pub use truth::{PlateTruth, RunTruth, RunTruthForm, ShearTruth, Truth};
 
-use campaign::{plate_file, shear_file};
+use campaign::{plate_file, replicate_file, shear_file};
 use rayon::prelude::*;
+use soilbin_model::Soil;
 use soilbin_model::rng::Rng;
 use std::path::Path;
 
@@ -56,6 +57,8 @@ pub(crate) enum Domain {
     Plate = 4,
     /// One shear test.
     Shear = 5,
+    /// The soil one plate or shear test sees (`test_variability`).
+    TestSoil = 6,
 }
 
 impl Domain {
@@ -141,59 +144,76 @@ pub fn simulate(campaign: &Campaign, seed: u64) -> Result<SimulatedBatch, SimErr
         let Some(spec) = campaign.soil_states.get(state.as_str()) else {
             continue;
         };
+        // Each test's soil: its own draw of the test-to-test spread (a stream of its own, so
+        // the readings' noise streams do not move when the spread is switched on).
+        let test_soil = |index: u64| -> Result<Soil, SimError> {
+            let params = campaign
+                .test_variability
+                .draw(soil.params(), &mut Domain::TestSoil.stream(seed, index));
+            Soil::new(params).map_err(|source| SimError::Model {
+                key: format!("soil_states.{state}.parameters with test_variability"),
+                source,
+            })
+        };
         if let Some(pt) = &spec.plate_tests {
             for &b in &pt.widths_m {
-                test_index += 1;
-                let mut rng = Domain::Plate.stream(seed, test_index);
-                let n = pt.points as usize;
-                let points: Vec<(f64, f64)> = (0..n)
-                    .map(|i| {
-                        let z = pt.sinkage_min_m
-                            + (pt.sinkage_max_m - pt.sinkage_min_m) * i as f64 / (n - 1) as f64;
-                        let p = soil.bekker_pressure_pa(b, z)
-                            * (1.0 + pt.noise_rel * rng.normal_unpaired());
-                        (z, p)
-                    })
-                    .collect();
-                let file = plate_file(state, b);
-                plate_files.push(BatchFile {
-                    path: file.clone(),
-                    contents: write::plate_csv(&points).into_bytes(),
-                });
-                plate_truth.push(PlateTruth {
-                    file,
-                    soil_state: state.as_str().into(),
-                    plate_width_m: b,
-                    soil: soil.params(),
-                });
+                for k in 1..=pt.replicates.max(1) {
+                    test_index += 1;
+                    let soil = test_soil(test_index)?;
+                    let mut rng = Domain::Plate.stream(seed, test_index);
+                    let n = pt.points as usize;
+                    let points: Vec<(f64, f64)> = (0..n)
+                        .map(|i| {
+                            let z = pt.sinkage_min_m
+                                + (pt.sinkage_max_m - pt.sinkage_min_m) * i as f64 / (n - 1) as f64;
+                            let p = soil.bekker_pressure_pa(b, z)
+                                * (1.0 + pt.noise_rel * rng.normal_unpaired());
+                            (z, p)
+                        })
+                        .collect();
+                    let file = replicate_file(&plate_file(state, b), k);
+                    plate_files.push(BatchFile {
+                        path: file.clone(),
+                        contents: write::plate_csv(&points).into_bytes(),
+                    });
+                    plate_truth.push(PlateTruth {
+                        file,
+                        soil_state: state.as_str().into(),
+                        plate_width_m: b,
+                        soil: soil.params(),
+                    });
+                }
             }
         }
         if let Some(st) = &spec.shear_tests {
             for &sigma in &st.normal_stresses_pa {
-                test_index += 1;
-                let mut rng = Domain::Shear.stream(seed, test_index);
-                let n = st.points as usize;
-                // Mohr-Coulomb strength: the Janosi-Hanamoto curve at full displacement.
-                let strength = soil.shear_stress_pa(sigma, f64::INFINITY);
-                let points: Vec<(f64, f64)> = (0..n)
-                    .map(|i| {
-                        let j = st.disp_max_m * i as f64 / (n - 1) as f64;
-                        let tau = soil.shear_stress_pa(sigma, j)
-                            + st.noise_rel * strength * rng.normal_unpaired();
-                        (j, tau)
-                    })
-                    .collect();
-                let file = shear_file(state, sigma);
-                shear_files.push(BatchFile {
-                    path: file.clone(),
-                    contents: write::shear_csv(&points).into_bytes(),
-                });
-                shear_truth.push(ShearTruth {
-                    file,
-                    soil_state: state.as_str().into(),
-                    normal_stress_pa: sigma,
-                    soil: soil.params(),
-                });
+                for k in 1..=st.replicates.max(1) {
+                    test_index += 1;
+                    let soil = test_soil(test_index)?;
+                    let mut rng = Domain::Shear.stream(seed, test_index);
+                    let n = st.points as usize;
+                    // Mohr-Coulomb strength: the Janosi-Hanamoto curve at full displacement.
+                    let strength = soil.shear_stress_pa(sigma, f64::INFINITY);
+                    let points: Vec<(f64, f64)> = (0..n)
+                        .map(|i| {
+                            let j = st.disp_max_m * i as f64 / (n - 1) as f64;
+                            let tau = soil.shear_stress_pa(sigma, j)
+                                + st.noise_rel * strength * rng.normal_unpaired();
+                            (j, tau)
+                        })
+                        .collect();
+                    let file = replicate_file(&shear_file(state, sigma), k);
+                    shear_files.push(BatchFile {
+                        path: file.clone(),
+                        contents: write::shear_csv(&points).into_bytes(),
+                    });
+                    shear_truth.push(ShearTruth {
+                        file,
+                        soil_state: state.as_str().into(),
+                        normal_stress_pa: sigma,
+                        soil: soil.params(),
+                    });
+                }
             }
         }
     }

@@ -2,7 +2,8 @@
 //! function, in the order the first refusal is looked for.
 
 use crate::campaign::{
-    Campaign, Plan, PlannedRun, PlannedWheel, SpeedPlan, log_file, plate_file, shear_file,
+    Campaign, Plan, PlannedRun, PlannedWheel, SpeedPlan, log_file, plate_file, replicate_file,
+    shear_file,
 };
 use crate::error::SimError;
 use soilbin_formats::{SourceFormat, is_calendar_date};
@@ -157,7 +158,19 @@ impl Campaign {
                     |x| (0.0..=0.5).contains(&x),
                     "0 <= noise_rel <= 0.5",
                 )?;
-                unique_names(&k, p.widths_m.iter().map(|b| plate_file(state, *b)))?;
+                if p.replicates < 1 {
+                    return Err(SimError::range(
+                        format!("{k}.replicates"),
+                        p.replicates,
+                        ">= 1",
+                    ));
+                }
+                unique_names(
+                    &k,
+                    p.widths_m.iter().flat_map(|b| {
+                        (1..=p.replicates).map(move |r| replicate_file(&plate_file(state, *b), r))
+                    }),
+                )?;
             }
             if let Some(s) = &spec.shear_tests {
                 let k = format!("{key}.shear_tests");
@@ -184,9 +197,18 @@ impl Campaign {
                     |x| (0.0..=0.5).contains(&x),
                     "0 <= noise_rel <= 0.5",
                 )?;
+                if s.replicates < 1 {
+                    return Err(SimError::range(
+                        format!("{k}.replicates"),
+                        s.replicates,
+                        ">= 1",
+                    ));
+                }
                 unique_names(
                     &k,
-                    s.normal_stresses_pa.iter().map(|x| shear_file(state, *x)),
+                    s.normal_stresses_pa.iter().flat_map(|x| {
+                        (1..=s.replicates).map(move |r| replicate_file(&shear_file(state, *x), r))
+                    }),
                 )?;
             }
             soils.insert(state, soil);
@@ -352,6 +374,17 @@ impl Campaign {
             ("variability.slip_sd", v.slip_sd),
             ("variability.speed_rel_sd", v.speed_rel_sd),
             ("variability.load_rel_sd", v.load_rel_sd),
+        ] {
+            finite_in(k, x, |x| (0.0..=1.0).contains(&x), "0 <= sd <= 1")?;
+        }
+        let t = &self.test_variability;
+        for (k, x) in [
+            ("test_variability.kphi_log_sd", t.kphi_log_sd),
+            ("test_variability.kc_log_sd", t.kc_log_sd),
+            ("test_variability.n_sd", t.n_sd),
+            ("test_variability.c_log_sd", t.c_log_sd),
+            ("test_variability.phi_sd_deg", t.phi_sd_deg),
+            ("test_variability.K_log_sd", t.k_log_sd),
         ] {
             finite_in(k, x, |x| (0.0..=1.0).contains(&x), "0 <= sd <= 1")?;
         }

@@ -17,18 +17,7 @@ pub(crate) struct SimulatedRun {
 
 /// The run's soil: the nominal parameters with run-to-run variability.
 fn vary_soil(c: &Campaign, nominal: SoilParams, rng: &mut Rng) -> SoilParams {
-    let v = &c.variability;
-    // Always draw the same number of normals, so the stream position does not depend on which
-    // spreads are switched on.
-    let g: [f64; 6] = std::array::from_fn(|_| rng.normal_unpaired());
-    SoilParams {
-        kc: nominal.kc * (v.kc_log_sd * g[0]).exp(),
-        kphi: nominal.kphi * (v.kphi_log_sd * g[1]).exp(),
-        n: (nominal.n + v.n_sd * g[2]).clamp(0.05, Soil::N_MAX),
-        c: nominal.c * (v.c_log_sd * g[3]).exp(),
-        phi_deg: (nominal.phi_deg + v.phi_sd_deg * g[4]).clamp(0.0, 69.9),
-        k: (nominal.k * (v.k_log_sd * g[5]).exp()).min(1.0),
-    }
+    c.variability.soil().draw(nominal, rng)
 }
 
 /// Simulate one run.

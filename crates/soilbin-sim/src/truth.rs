@@ -122,7 +122,8 @@ pub struct PlateTruth {
     pub soil_state: String,
     /// Plate width, m.
     pub plate_width_m: f64,
-    /// Soil parameters used (the state's nominal values).
+    /// Soil parameters this test saw (the state's nominal values, or with
+    /// `test_variability` the test's own draw).
     pub soil: SoilParams,
 }
 
@@ -137,7 +138,8 @@ pub struct ShearTruth {
     /// Normal stress, Pa.
     #[serde(rename = "normal_stress_Pa")]
     pub normal_stress_pa: f64,
-    /// Soil parameters used (the state's nominal values).
+    /// Soil parameters this test saw (the state's nominal values, or with
+    /// `test_variability` the test's own draw).
     pub soil: SoilParams,
 }
 

@@ -327,6 +327,9 @@ pub fn summary(run: &DiscoverRun) -> String {
     }
     out.push_str("final model's coefficients (fit on all runs, the values in model.json):\n");
     out.push_str(&t.render());
+    if !d.intervals.is_empty() {
+        out.push_str(&format!("intervals: {}\n", d.intervals));
+    }
     if d.unexplained.is_empty() {
         out.push_str("unexplained: no structure left above the thresholds\n");
     }

@@ -162,13 +162,14 @@ pub fn summary(run: &FitRun) -> String {
     out.push_str(&stats.render());
     for p in &rec.problems {
         out.push_str(&format!(
-            "\n[{}]{}\n",
+            "\n[{}]{} intervals: {}\n",
             p.problem,
             if p.left_out > 0 {
                 format!(" ({} points left out)", p.left_out)
             } else {
                 String::new()
-            }
+            },
+            p.interval_method.describe()
         ));
         let mut t = Table::new(&[
             ("parameter", Align::Left),
