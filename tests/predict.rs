@@ -682,3 +682,165 @@ fn out_inside_the_catalog_is_refused_and_the_catalog_kept() {
     let run = predict_catalog(&model, &cat, &[], &dir.path().join("cat-pred.csv"));
     assert!(run.ok, "{}", run.stderr);
 }
+
+fn soilbin_ok(args: &[&std::ffi::OsStr]) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_soilbin"))
+        .args(args)
+        .output()
+        .expect("run soilbin");
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "soilbin {args:?}: {stderr}");
+    stderr
+}
+
+#[test]
+fn prediction_intervals_of_a_fit_cover_90_to_98_percent_of_a_held_out_batch() {
+    // Fit on one simulated 168-run batch, predict another batch of the same campaign (other
+    // seed: other soil draws, noise, slips): the measured runs of the held-out batch must lie
+    // inside their 95 % intervals in 90-98 % of the cases, per corrected quantity.
+    let dir = tempfile::tempdir().unwrap();
+    let campaign = root().join("datasets/campaigns/full-168.toml");
+    let os = |p: &Path| p.as_os_str().to_owned();
+    let mut cats = Vec::new();
+    for seed in ["21", "22"] {
+        let batch = dir.path().join(format!("batch-{seed}"));
+        let cat = dir.path().join(format!("cat-{seed}"));
+        soilbin_ok(&[
+            "simulate".as_ref(),
+            "--config".as_ref(),
+            &os(&campaign),
+            "--out".as_ref(),
+            &os(&batch),
+            "--seed".as_ref(),
+            seed.as_ref(),
+        ]);
+        soilbin_ok(&[
+            "ingest".as_ref(),
+            &os(&batch),
+            "--catalog".as_ref(),
+            &os(&cat),
+        ]);
+        cats.push(cat);
+    }
+    let fit = dir.path().join("fit.json");
+    soilbin_ok(&[
+        "fit".as_ref(),
+        "--catalog".as_ref(),
+        &os(&cats[0]),
+        "--out".as_ref(),
+        &os(&fit),
+    ]);
+    let pred = dir.path().join("pred.csv");
+    let stderr = soilbin_ok(&[
+        "predict".as_ref(),
+        "--model".as_ref(),
+        &os(&fit),
+        "--catalog".as_ref(),
+        &os(&cats[1]),
+        "--out".as_ref(),
+        &os(&pred),
+    ]);
+    assert!(
+        stderr.contains("intervals: 95 % prediction intervals: the `effects` problem's covariance"),
+        "{stderr}"
+    );
+    let (h, rows) = read_csv(&pred);
+    let col = |name: &str| {
+        h.iter()
+            .position(|c| c == name)
+            .unwrap_or_else(|| panic!("no column {name} in {h:?}"))
+    };
+    let num = |row: &[String], name: &str| row[col(name)].parse::<f64>().ok();
+    let coverage = |measured: &str, lo: &str, hi: &str| {
+        let (mut inside, mut n) = (0, 0);
+        for row in &rows {
+            if let (Some(m), Some(l), Some(u)) = (num(row, measured), num(row, lo), num(row, hi)) {
+                assert!(l <= u, "{lo} {l} > {hi} {u}");
+                n += 1;
+                if l <= m && m <= u {
+                    inside += 1;
+                }
+            }
+        }
+        assert!(n >= 150, "{measured}: {n} rows with an interval");
+        inside as f64 / n as f64
+    };
+    let mut rates = Vec::new();
+    for (q, unit) in [("sinkage", "m"), ("drawbar", "N"), ("torque", "Nm")] {
+        let measured = format!("measured_{q}_{unit}");
+        let model = coverage(
+            &measured,
+            &format!("{q}_lo_{unit}"),
+            &format!("{q}_hi_{unit}"),
+        );
+        let corrected = coverage(
+            &measured,
+            &format!("{q}_corrected_lo_{unit}"),
+            &format!("{q}_corrected_hi_{unit}"),
+        );
+        rates.push(format!("{q}: model {model:.3}, corrected {corrected:.3}"));
+        assert!(
+            (0.90..=0.98).contains(&corrected),
+            "{q}: corrected coverage {corrected:.3} ({rates:?})"
+        );
+        assert!(
+            (0.85..=0.99).contains(&model),
+            "{q}: model coverage {model:.3} ({rates:?})"
+        );
+    }
+    eprintln!("held-out coverage: {rates:?}");
+    // Another level is another width: at 50 % the intervals hold about half the runs.
+    let pred50 = dir.path().join("pred50.csv");
+    soilbin_ok(&[
+        "predict".as_ref(),
+        "--model".as_ref(),
+        &os(&fit),
+        "--catalog".as_ref(),
+        &os(&cats[1]),
+        "--out".as_ref(),
+        &os(&pred50),
+        "--level".as_ref(),
+        "0.5".as_ref(),
+    ]);
+    let (h50, rows50) = read_csv(&pred50);
+    let c50 = |name: &str| h50.iter().position(|c| c == name).unwrap();
+    let (mut inside, mut n) = (0, 0);
+    for row in &rows50 {
+        let get = |name: &str| row[c50(name)].parse::<f64>().ok();
+        if let (Some(m), Some(l), Some(u)) = (
+            get("measured_sinkage_m"),
+            get("sinkage_corrected_lo_m"),
+            get("sinkage_corrected_hi_m"),
+        ) {
+            n += 1;
+            if l <= m && m <= u {
+                inside += 1;
+            }
+        }
+    }
+    let rate = inside as f64 / n as f64;
+    assert!((0.35..=0.65).contains(&rate), "50 % level: {rate:.3}");
+}
+
+#[test]
+fn a_level_outside_0_1_is_refused_and_nothing_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("pred.csv");
+    let o = Command::new(env!("CARGO_BIN_EXE_soilbin"))
+        .args(["predict", "--model"])
+        .arg(root().join("datasets/predict/lunar-model.json"))
+        .arg("--points")
+        .arg(root().join("datasets/predict/points.csv"))
+        .arg("--out")
+        .arg(&out)
+        .args(["--level", "1.5"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        stderr.contains("--level 1.5: expected a level between 0 and 1"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
+}

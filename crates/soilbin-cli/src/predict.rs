@@ -32,6 +32,10 @@ pub struct Args {
     /// values) plus the predicted quantities. Must not be an input file.
     #[arg(long)]
     pub out: PathBuf,
+    /// Level of the prediction intervals written with a fit file (`<quantity>_lo`/`_hi`
+    /// columns): between 0 and 1.
+    #[arg(long, default_value_t = 0.95)]
+    pub level: f64,
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
@@ -47,6 +51,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         model: args.model,
         points,
         out: args.out,
+        level: args.level,
     };
     let run = run_predict(&settings)?;
     eprintln!(
@@ -56,6 +61,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
         if run.catalog { "runs" } else { "points" },
         settings.out.display()
     );
+    match &run.intervals {
+        Some(basis) => eprintln!("intervals: {basis}"),
+        None => eprintln!(
+            "intervals: none (the model file has no fit record; a fit file from soilbin fit has them)"
+        ),
+    }
     if !run.failed.is_empty() {
         eprintln!(
             "warning: {} could not be predicted (their status column says why; their predicted cells are empty):",

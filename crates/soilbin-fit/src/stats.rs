@@ -72,6 +72,64 @@ pub fn t975(dof: usize) -> f64 {
         + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * v * v * v)
 }
 
+/// Quantile of the standard normal distribution at probability `p` in (0, 1) (Acklam's
+/// rational approximation: relative error below 1.2e-9); ±∞ at 0 and 1, NaN outside.
+pub fn normal_quantile(p: f64) -> f64 {
+    if !(0.0..=1.0).contains(&p) {
+        return f64::NAN;
+    }
+    if p == 0.0 {
+        return f64::NEG_INFINITY;
+    }
+    if p == 1.0 {
+        return f64::INFINITY;
+    }
+    const A: [f64; 6] = [
+        -3.969_683_028_665_376e1,
+        2.209_460_984_245_205e2,
+        -2.759_285_104_469_687e2,
+        1.383_577_518_672_69e2,
+        -3.066_479_806_614_716e1,
+        2.506_628_277_459_239,
+    ];
+    const B: [f64; 5] = [
+        -5.447_609_879_822_406e1,
+        1.615_858_368_580_409e2,
+        -1.556_989_798_598_866e2,
+        6.680_131_188_771_972e1,
+        -1.328_068_155_288_572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784_894_002_430_293e-3,
+        -3.223_964_580_411_365e-1,
+        -2.400_758_277_161_838,
+        -2.549_732_539_343_734,
+        4.374_664_141_464_968,
+        2.938_163_982_698_783,
+    ];
+    const D: [f64; 4] = [
+        7.784_695_709_041_462e-3,
+        3.224_671_290_700_398e-1,
+        2.445_134_137_142_996,
+        3.754_408_661_907_416,
+    ];
+    let low = 0.02425;
+    if p < low {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    } else if p <= 1.0 - low {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    } else {
+        let q = (-2.0 * (1.0 - p).ln()).sqrt();
+        -(((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    }
+}
+
 /// The interval value ± t·se, cut to the parameter's bounds (a value outside them is not a
 /// model the constructors accept).
 pub fn interval(value: f64, se: f64, t: f64, b: &VarBound) -> (f64, f64) {
@@ -271,6 +329,28 @@ pub fn grouped_sst(y: &[f64], group: &[usize]) -> f64 {
             (v - mean) * (v - mean)
         })
         .sum()
+}
+
+#[cfg(test)]
+mod normal_quantile_tests {
+    use super::normal_quantile;
+
+    #[test]
+    fn normal_quantiles_match_the_tables() {
+        // Abramowitz & Stegun table 26.1 / any statistics table.
+        for (p, z) in [
+            (0.975, 1.959_963_984_540_054),
+            (0.95, 1.644_853_626_951_472),
+            (0.995, 2.575_829_303_548_901),
+            (0.5, 0.0),
+            (0.025, -1.959_963_984_540_054),
+            (0.001, -3.090_232_306_167_813),
+        ] {
+            let q = normal_quantile(p);
+            assert!((q - z).abs() < 1e-6, "p = {p}: {q} vs {z}");
+        }
+        assert!(normal_quantile(1.5).is_nan());
+    }
 }
 
 #[cfg(test)]

@@ -6,8 +6,8 @@
 
 use crate::{Result, WorkflowError, load_catalog, output};
 use soilbin_model::{
-    Job, ModelSet, OperatingPoint, PointSpec, ShapeKind, SoilState, Solve, Wheel, WheelSpec,
-    solve_batch,
+    Job, Model, ModelFile, ModelSet, OperatingPoint, PointSpec, Prediction, Quantity, ShapeKind,
+    SoilState, Solve, Wheel, WheelSpec, solve_batch,
 };
 use std::path::{Path, PathBuf};
 
@@ -48,6 +48,31 @@ pub const CORRECTED_COLUMNS: [&str; 4] = [
     "drawbar_corrected_N",
 ];
 
+/// The interval columns, present when the model file is a fit file (it has the fit's
+/// covariance and scatter): the `level` prediction interval of each predicted quantity.
+pub const INTERVAL_COLUMNS: [&str; 8] = [
+    "sinkage_lo_m",
+    "sinkage_hi_m",
+    "drawbar_lo_N",
+    "drawbar_hi_N",
+    "torque_lo_Nm",
+    "torque_hi_Nm",
+    "rolling_resistance_lo_N",
+    "rolling_resistance_hi_N",
+];
+
+/// The corrected interval columns, present with intervals and corrections.
+pub const CORRECTED_INTERVAL_COLUMNS: [&str; 8] = [
+    "sinkage_corrected_lo_m",
+    "sinkage_corrected_hi_m",
+    "torque_corrected_lo_Nm",
+    "torque_corrected_hi_Nm",
+    "rolling_resistance_corrected_lo_N",
+    "rolling_resistance_corrected_hi_N",
+    "drawbar_corrected_lo_N",
+    "drawbar_corrected_hi_N",
+];
+
 /// The leading columns of PRED.csv in catalog mode: the run, its covariates, what was measured.
 pub const CATALOG_COLUMNS: [&str; 19] = [
     "trial_id",
@@ -86,6 +111,8 @@ pub struct PredictSettings {
     pub model: PathBuf,
     pub points: PointsSource,
     pub out: PathBuf,
+    /// Level of the prediction intervals (with a fit file), in (0, 1); 0.95 by default.
+    pub level: f64,
 }
 
 /// One row to predict.
@@ -107,6 +134,122 @@ pub struct PredictRun {
     pub failed: Vec<String>,
     /// Whether the rows were a catalog's runs.
     pub catalog: bool,
+    /// What the intervals rest on, in words (None: the model file has no fit record, so no
+    /// intervals were written).
+    pub intervals: Option<String>,
+}
+
+/// The prediction intervals of a fit file: the parameter uncertainty of its final wheel-run
+/// problem (`effects`, else `calibration`: a0, a1 and the effect coefficients, whose
+/// covariance includes the soil tests' propagated through the fit) through the model's
+/// sensitivities (delta method), plus the run-to-run scatter the fit measured per quantity
+/// (`fit.scatter`, the model-discrepancy term): q ± z·√(gᵀΣg + sd²), z the normal quantile of
+/// the level. A corrected quantity scales the parameter part by corrected/predicted and uses
+/// the scatter around the corrected predictions; the correction factors' own uncertainty is
+/// not in it.
+#[derive(Debug, Clone)]
+pub struct Intervals {
+    names: Vec<String>,
+    covariance: Vec<Vec<f64>>,
+    z: f64,
+    /// By [`Quantity::index`].
+    model_sd: [Option<f64>; 4],
+    corrected_sd: [Option<f64>; 4],
+    /// In words, for the printed output.
+    pub basis: String,
+}
+
+impl Intervals {
+    /// The intervals a fit file supports at `level` (None without a fit record, a scatter
+    /// record or a wheel-run problem).
+    pub fn of(file: &ModelFile, level: f64) -> Option<Intervals> {
+        let fit = file.fit.as_ref()?;
+        if fit.scatter.is_empty() {
+            return None;
+        }
+        let problem = fit
+            .problems
+            .iter()
+            .find(|p| p.problem == "effects")
+            .or_else(|| fit.problems.iter().find(|p| p.problem == "calibration"))?;
+        let keep: Vec<usize> = (0..problem.estimates.len())
+            .filter(|&i| problem.estimates[i].std_err.is_some())
+            .collect();
+        let mut model_sd = [None; 4];
+        let mut corrected_sd = [None; 4];
+        for s in &fit.scatter {
+            model_sd[s.quantity.index()] = Some(s.model_sd);
+            corrected_sd[s.quantity.index()] = s.corrected_sd;
+        }
+        Some(Intervals {
+            names: keep
+                .iter()
+                .map(|&i| problem.estimates[i].name.clone())
+                .collect(),
+            covariance: keep
+                .iter()
+                .map(|&i| keep.iter().map(|&j| problem.covariance[i][j]).collect())
+                .collect(),
+            z: soilbin_fit::stats::normal_quantile(0.5 + level / 2.0),
+            model_sd,
+            corrected_sd,
+            basis: format!(
+                "{:.0} % prediction intervals: the `{}` problem's covariance ({}) through the model's sensitivities, plus the run-to-run scatter the fit measured",
+                100.0 * level,
+                problem.problem,
+                problem.interval_method.describe()
+            ),
+        })
+    }
+
+    /// Variances of [sinkage, drawbar, torque, rolling resistance] from the parameters at a
+    /// converged prediction `p` (None when the sensitivities fail).
+    fn parameter_variance(
+        &self,
+        model: &Model,
+        wheel: &Wheel,
+        point: &OperatingPoint,
+        p: &Prediction,
+    ) -> Option<[f64; 4]> {
+        let present: Vec<String> = model
+            .parameters()
+            .iter()
+            .map(|q| q.name.to_string())
+            .collect();
+        let idx: Vec<usize> = (0..self.names.len())
+            .filter(|&i| present.iter().any(|n| *n == self.names[i]))
+            .collect();
+        let names: Vec<&str> = idx.iter().map(|&i| self.names[i].as_str()).collect();
+        let s = model.sensitivities_at(wheel, point, p, &names).ok()?;
+        let r = wheel.radius_m();
+        let rr: Vec<f64> = s
+            .d_torque_nm
+            .iter()
+            .zip(&s.d_drawbar_n)
+            .map(|(t, d)| t / r - d)
+            .collect();
+        let quad = |g: &[f64]| -> f64 {
+            let mut v = 0.0;
+            for (a, &i) in idx.iter().enumerate() {
+                for (b, &j) in idx.iter().enumerate() {
+                    v += g[a] * self.covariance[i][j] * g[b];
+                }
+            }
+            v.max(0.0)
+        };
+        Some([
+            quad(&s.d_sinkage_m),
+            quad(&s.d_drawbar_n),
+            quad(&s.d_torque_nm),
+            quad(&rr),
+        ])
+    }
+
+    /// (lo, hi) of a value with its parameter variance and scatter (None without a scatter).
+    fn band(&self, value: f64, param_var: f64, sd: Option<f64>) -> Option<(f64, f64)> {
+        let half = self.z * (param_var + sd? * sd?).sqrt();
+        half.is_finite().then_some((value - half, value + half))
+    }
 }
 
 /// Checks every path before reading anything: an output that is an input would overwrite it.
@@ -125,7 +268,17 @@ pub fn check(s: &PredictSettings) -> Result<()> {
 /// `soilbin predict`.
 pub fn run(s: &PredictSettings) -> Result<PredictRun> {
     check(s)?;
-    let (_, models) = crate::model_file::read_model(&s.model)?;
+    if !(s.level > 0.0 && s.level < 1.0) {
+        return Err(WorkflowError::Invalid {
+            path: s.model.clone(),
+            what: format!(
+                "--level {}: expected a level between 0 and 1 (e.g. 0.95)",
+                s.level
+            ),
+        });
+    }
+    let (file, models) = crate::model_file::read_model(&s.model)?;
+    let intervals = Intervals::of(&file, s.level);
     let (headers, rows, source) = match &s.points {
         PointsSource::File(p) => {
             let (h, r) = read_points(p, &models)?;
@@ -158,7 +311,14 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
                 .and_then(|_| solved.next())
         })
         .collect();
-    write_predictions(&s.out, &models, &headers, &rows, &solves)?;
+    write_predictions(
+        &s.out,
+        &models,
+        intervals.as_ref(),
+        &headers,
+        &rows,
+        &solves,
+    )?;
     let mut failed = Vec::new();
     for (r, solve) in rows.iter().zip(&solves) {
         match (solve, &r.point) {
@@ -172,6 +332,7 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
         rows: rows.len(),
         failed,
         catalog: matches!(s.points, PointsSource::Catalog { .. }),
+        intervals: intervals.map(|i| i.basis),
     })
 }
 
@@ -291,6 +452,8 @@ pub fn read_points(path: &Path, models: &ModelSet) -> Result<(Vec<String>, Vec<R
     if let Some(p) = PREDICTION_COLUMNS
         .iter()
         .chain(&CORRECTED_COLUMNS)
+        .chain(&INTERVAL_COLUMNS)
+        .chain(&CORRECTED_INTERVAL_COLUMNS)
         .find(|p| headers.iter().any(|h| h == **p))
     {
         return Err(line_err(
@@ -501,18 +664,31 @@ pub fn read_catalog(
 fn write_predictions(
     out: &Path,
     models: &ModelSet,
+    intervals: Option<&Intervals>,
     headers: &[String],
     rows: &[Row],
     solves: &[Option<Solve>],
 ) -> Result<()> {
     let corrections = models.corrections();
     let values = PREDICTION_COLUMNS.len() - 1;
+    let empty = |n: usize| std::iter::repeat_n(String::new(), n);
+    let cell = |b: Option<(f64, f64)>| -> [String; 2] {
+        b.map_or([String::new(), String::new()], |(lo, hi)| {
+            [lo.to_string(), hi.to_string()]
+        })
+    };
     output::write_atomic(out, |w| {
         let mut w = csv::Writer::from_writer(w);
         let mut header: Vec<&str> = headers.iter().map(String::as_str).collect();
         header.extend(&PREDICTION_COLUMNS[..values]);
         if corrections.is_some() {
             header.extend(CORRECTED_COLUMNS);
+        }
+        if intervals.is_some() {
+            header.extend(INTERVAL_COLUMNS);
+            if corrections.is_some() {
+                header.extend(CORRECTED_INTERVAL_COLUMNS);
+            }
         }
         header.push("status");
         w.write_record(&header)?;
@@ -531,8 +707,8 @@ fn write_predictions(
                     for v in [p.rolling_resistance_n, p.entry_angle_rad, p.theta_v_rad] {
                         rec.push(v.to_string());
                     }
-                    if let Some(c) = corrections {
-                        let k = c.apply(*state, wheel, point, p);
+                    let corrected = corrections.map(|c| c.apply(*state, wheel, point, p));
+                    if let Some(k) = &corrected {
                         for v in [
                             k.sinkage_m,
                             k.torque_nm,
@@ -542,10 +718,58 @@ fn write_predictions(
                             rec.push(v.to_string());
                         }
                     }
+                    if let Some(iv) = intervals {
+                        let var = models
+                            .get(*state)
+                            .and_then(|m| iv.parameter_variance(m, wheel, point, p));
+                        let value = [
+                            p.sinkage_m,
+                            p.drawbar_n,
+                            p.torque_nm,
+                            p.rolling_resistance_n,
+                        ];
+                        for q in [
+                            Quantity::Sinkage,
+                            Quantity::Drawbar,
+                            Quantity::Torque,
+                            Quantity::RollingResistance,
+                        ] {
+                            let i = q.index();
+                            let b = var.and_then(|v| iv.band(value[i], v[i], iv.model_sd[i]));
+                            rec.extend(cell(b));
+                        }
+                        if let Some(k) = &corrected {
+                            // Corrected: the parameter part scaled by corrected/predicted
+                            // (drawbar pull, a difference, keeps the model's).
+                            let ratio = |c: f64, m: f64| if m != 0.0 { c / m } else { 1.0 };
+                            for (q, c, m) in [
+                                (Quantity::Sinkage, k.sinkage_m, p.sinkage_m),
+                                (Quantity::Torque, k.torque_nm, p.torque_nm),
+                                (
+                                    Quantity::RollingResistance,
+                                    k.rolling_resistance_n,
+                                    p.rolling_resistance_n,
+                                ),
+                                (Quantity::Drawbar, k.drawbar_n, k.drawbar_n),
+                            ] {
+                                let i = q.index();
+                                let f = ratio(c, m);
+                                let b =
+                                    var.and_then(|v| iv.band(c, f * f * v[i], iv.corrected_sd[i]));
+                                rec.extend(cell(b));
+                            }
+                        }
+                    }
                 }
                 _ => {
-                    let n = values + corrections.map_or(0, |_| CORRECTED_COLUMNS.len());
-                    rec.extend(std::iter::repeat_n(String::new(), n));
+                    let mut n = values + corrections.map_or(0, |_| CORRECTED_COLUMNS.len());
+                    if intervals.is_some() {
+                        n += INTERVAL_COLUMNS.len();
+                        if corrections.is_some() {
+                            n += CORRECTED_INTERVAL_COLUMNS.len();
+                        }
+                    }
+                    rec.extend(empty(n));
                 }
             }
             rec.push(status);
