@@ -693,6 +693,31 @@ fn soilbin_ok(args: &[&std::ffi::OsStr]) -> String {
     stderr
 }
 
+/// Share of the rows of PRED.csv whose `measured` value lies in [`lo`, `hi`] (rows with all
+/// three present; at least 150 of them).
+fn coverage(pred: &Path, measured: &str, lo: &str, hi: &str) -> f64 {
+    let (h, rows) = read_csv(pred);
+    let col = |name: &str| {
+        h.iter()
+            .position(|c| c == name)
+            .unwrap_or_else(|| panic!("no column {name} in {h:?}"))
+    };
+    let (m, l, u) = (col(measured), col(lo), col(hi));
+    let (mut inside, mut n) = (0, 0);
+    for row in &rows {
+        let get = |i: usize| row[i].parse::<f64>().ok();
+        if let (Some(m), Some(l), Some(u)) = (get(m), get(l), get(u)) {
+            assert!(l <= u, "{lo} {l} > {hi} {u}");
+            n += 1;
+            if l <= m && m <= u {
+                inside += 1;
+            }
+        }
+    }
+    assert!(n >= 150, "{measured}: {n} rows with an interval");
+    inside as f64 / n as f64
+}
+
 #[test]
 fn prediction_intervals_of_a_fit_cover_90_to_98_percent_of_a_held_out_batch() {
     // Fit on one simulated 168-run batch, predict another batch of the same campaign (other
@@ -744,36 +769,17 @@ fn prediction_intervals_of_a_fit_cover_90_to_98_percent_of_a_held_out_batch() {
         stderr.contains("intervals: 95 % prediction intervals: the `effects` problem's covariance"),
         "{stderr}"
     );
-    let (h, rows) = read_csv(&pred);
-    let col = |name: &str| {
-        h.iter()
-            .position(|c| c == name)
-            .unwrap_or_else(|| panic!("no column {name} in {h:?}"))
-    };
-    let num = |row: &[String], name: &str| row[col(name)].parse::<f64>().ok();
-    let coverage = |measured: &str, lo: &str, hi: &str| {
-        let (mut inside, mut n) = (0, 0);
-        for row in &rows {
-            if let (Some(m), Some(l), Some(u)) = (num(row, measured), num(row, lo), num(row, hi)) {
-                assert!(l <= u, "{lo} {l} > {hi} {u}");
-                n += 1;
-                if l <= m && m <= u {
-                    inside += 1;
-                }
-            }
-        }
-        assert!(n >= 150, "{measured}: {n} rows with an interval");
-        inside as f64 / n as f64
-    };
     let mut rates = Vec::new();
     for (q, unit) in [("sinkage", "m"), ("drawbar", "N"), ("torque", "Nm")] {
         let measured = format!("measured_{q}_{unit}");
         let model = coverage(
+            &pred,
             &measured,
             &format!("{q}_lo_{unit}"),
             &format!("{q}_hi_{unit}"),
         );
         let corrected = coverage(
+            &pred,
             &measured,
             &format!("{q}_corrected_lo_{unit}"),
             &format!("{q}_corrected_hi_{unit}"),
@@ -802,23 +808,12 @@ fn prediction_intervals_of_a_fit_cover_90_to_98_percent_of_a_held_out_batch() {
         "--level".as_ref(),
         "0.5".as_ref(),
     ]);
-    let (h50, rows50) = read_csv(&pred50);
-    let c50 = |name: &str| h50.iter().position(|c| c == name).unwrap();
-    let (mut inside, mut n) = (0, 0);
-    for row in &rows50 {
-        let get = |name: &str| row[c50(name)].parse::<f64>().ok();
-        if let (Some(m), Some(l), Some(u)) = (
-            get("measured_sinkage_m"),
-            get("sinkage_corrected_lo_m"),
-            get("sinkage_corrected_hi_m"),
-        ) {
-            n += 1;
-            if l <= m && m <= u {
-                inside += 1;
-            }
-        }
-    }
-    let rate = inside as f64 / n as f64;
+    let rate = coverage(
+        &pred50,
+        "measured_sinkage_m",
+        "sinkage_corrected_lo_m",
+        "sinkage_corrected_hi_m",
+    );
     assert!((0.35..=0.65).contains(&rate), "50 % level: {rate:.3}");
 }
 

@@ -4,7 +4,7 @@
 
 use soilbin_fit::pipeline::{EffectsChoice, FitInput, FitOptions, fit_all};
 use soilbin_fit::rng::Rng;
-use soilbin_fit::soiltests::{PlateData, ShearData, fit_plate, fit_shear};
+use soilbin_fit::soiltests::{fit_plate, fit_shear};
 use soilbin_fit::tables::{self, mean_error};
 use soilbin_fit::{
     FitError, LmOptions, RunData, Scales, StateModels, fit_wheel_runs, predict_runs,
@@ -12,6 +12,9 @@ use soilbin_fit::{
 use soilbin_model::fit_record::{SoilOrigin, SolverStatus};
 use soilbin_model::{Model, OperatingPoint, Quantity, SoilState};
 use soilbin_sim::{Campaign, SimulatedBatch, simulate};
+
+mod common;
+use common::soil_tests;
 use std::collections::BTreeMap;
 
 const WHEELS: &str = r#"
@@ -125,20 +128,6 @@ fn design(wheels: &str, loads: &str, slips: &str, speeds: &str) -> String {
     )
 }
 
-fn csv(batch: &SimulatedBatch, path: &str) -> (Vec<f64>, Vec<f64>) {
-    let text = String::from_utf8(batch.file(path).unwrap().contents.clone()).unwrap();
-    text.lines()
-        .skip(1)
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            let mut it = l.split(',');
-            let a: f64 = it.next().unwrap().parse().unwrap();
-            let b: f64 = it.next().unwrap().parse().unwrap();
-            (a, b)
-        })
-        .unzip()
-}
-
 /// The batch as the fit's input: the runs' true steady values plus Gaussian channel noise (seeded)
 /// of `noise` × the RMS of the channel over the runs (a rig channel's noise is a fixed fraction
 /// of its range, and the steady-window mean of a log keeps it absolute), the plate and shear
@@ -181,34 +170,7 @@ fn input(c: &Campaign, batch: &SimulatedBatch, noise: f64, seed: u64) -> FitInpu
             }
         })
         .collect();
-    let plate_tests = t
-        .plate_tests
-        .iter()
-        .map(|p| {
-            let (z, pr) = csv(batch, &p.file);
-            PlateData {
-                file: p.file.clone(),
-                state: p.soil_state.parse().unwrap(),
-                plate_width_m: p.plate_width_m,
-                sinkage_m: z,
-                pressure_pa: pr,
-            }
-        })
-        .collect();
-    let shear_tests = t
-        .shear_tests
-        .iter()
-        .map(|s| {
-            let (j, tau) = csv(batch, &s.file);
-            ShearData {
-                file: s.file.clone(),
-                state: s.soil_state.parse().unwrap(),
-                normal_stress_pa: s.normal_stress_pa,
-                shear_disp_m: j,
-                shear_stress_pa: tau,
-            }
-        })
-        .collect();
+    let (plate_tests, shear_tests) = soil_tests(batch);
     FitInput {
         runs,
         plate_tests,

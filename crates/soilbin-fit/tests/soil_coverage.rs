@@ -6,10 +6,13 @@
 #![allow(clippy::unwrap_used)]
 
 use soilbin_fit::LmOptions;
-use soilbin_fit::soiltests::{PlateData, ProblemFit, ShearData, fit_plate, fit_shear};
+use soilbin_fit::soiltests::{ProblemFit, fit_plate, fit_shear};
 use soilbin_model::SoilState;
 use soilbin_model::fit_record::IntervalMethod;
-use soilbin_sim::{Campaign, SimulatedBatch, simulate};
+use soilbin_sim::{Campaign, simulate};
+
+mod common;
+use common::soil_tests;
 
 /// Test-to-test spreads of the order the laboratory's repeated plate and shear tests show
 /// (kphi about 8 %, n 0.03, cohesion 15 %, φ one degree, K 10 %).
@@ -39,51 +42,6 @@ fn campaign(plate_replicates: u32, shear_replicates: u32) -> Campaign {
         state("loose", 520_000.0, 1.1, 110.0, 32.0, 0.022),
     );
     Campaign::from_toml_str(&text).unwrap()
-}
-
-fn csv(batch: &SimulatedBatch, path: &str) -> (Vec<f64>, Vec<f64>) {
-    let text = String::from_utf8(batch.file(path).unwrap().contents.clone()).unwrap();
-    text.lines()
-        .skip(1)
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            let (a, b) = l.split_once(',').unwrap();
-            (a.parse::<f64>().unwrap(), b.parse::<f64>().unwrap())
-        })
-        .unzip()
-}
-
-fn soil_tests(batch: &SimulatedBatch) -> (Vec<PlateData>, Vec<ShearData>) {
-    let t = batch.truth();
-    let plates = t
-        .plate_tests
-        .iter()
-        .map(|p| {
-            let (z, pr) = csv(batch, &p.file);
-            PlateData {
-                file: p.file.clone(),
-                state: p.soil_state.parse().unwrap(),
-                plate_width_m: p.plate_width_m,
-                sinkage_m: z,
-                pressure_pa: pr,
-            }
-        })
-        .collect();
-    let shears = t
-        .shear_tests
-        .iter()
-        .map(|s| {
-            let (j, tau) = csv(batch, &s.file);
-            ShearData {
-                file: s.file.clone(),
-                state: s.soil_state.parse().unwrap(),
-                normal_stress_pa: s.normal_stress_pa,
-                shear_disp_m: j,
-                shear_stress_pa: tau,
-            }
-        })
-        .collect();
-    (plates, shears)
 }
 
 /// (covered, intervals, parameters at a bound) of kphi, n (plate) and c, φ, K (shear) against
