@@ -162,7 +162,7 @@ pub(crate) fn leave_one_wheel_out(
             let b = fit_structure(&ctx, &train, &Structure::default(), &base).ok()?;
             let mut s = base.clone();
             for &id in &structure.effects {
-                s = with_candidate(&s, Candidate::Effect(id), &design).ok()?;
+                s = with_candidate(&s, Candidate::Effect(id), &design, 1.0).ok()?;
             }
             let a = fit_structure(&ctx, &train, &structure, &s).ok()?;
             let (rb, fb) = held_out(&test, &b, &scales);

@@ -93,23 +93,35 @@ fn effect_params(model: &Model, id: EffectId) -> Vec<&'static str> {
 }
 
 /// Every state's model with one more candidate, started where the fit starts it
-/// ([`EffectId::start_effect`] on the design of all runs); the soil nuisance starts at the
-/// current soil.
+/// ([`EffectId::start_effect`] on the design of all runs), each coefficient scaled by
+/// `strength` toward 0 inside its bounds (1: the fit's start; [`SOFT_START`]: the retry); the
+/// soil nuisance starts at the current soil.
 pub(crate) fn with_candidate(
     models: &StateModels,
     c: Candidate,
     design: &Design,
+    strength: f64,
 ) -> Result<StateModels, FitError> {
     let Candidate::Effect(id) = c else {
         return Ok(models.clone());
     };
+    let e = id.start_effect(design);
+    let scaled: Vec<f64> = e
+        .coefficients()
+        .iter()
+        .map(|k| (strength * k.value).clamp(k.min, k.max))
+        .collect();
+    let e = e.with_coefficients(&scaled)?;
     let mut out = BTreeMap::new();
     for (&s, m) in &models.0 {
-        let effects = m.effects().with(id.start_effect(design));
-        out.insert(s, m.with_effects(effects)?);
+        out.insert(s, m.with_effects(m.effects().with(e))?);
     }
     Ok(StateModels(out))
 }
+
+/// The start of the retry when the usual start cannot carry some run's load (given soil
+/// parameters that make the soil too soft at high slip): a tenth as strong.
+pub(crate) const SOFT_START: f64 = 0.1;
 
 fn residuals_of(
     runs: &[RunData],
@@ -141,31 +153,6 @@ fn residuals_of(
         })
         .collect();
     (out, Gap::of(&raw, failed))
-}
-
-/// [`with_candidate`] with the effect's start a tenth as strong (each coefficient scaled
-/// toward 0 inside its bounds): the retry when the usual start cannot carry some run's load
-/// (given soil parameters that make the soil too soft at high slip).
-fn with_candidate_softly(
-    models: &StateModels,
-    c: Candidate,
-    design: &Design,
-) -> Result<StateModels, FitError> {
-    let Candidate::Effect(id) = c else {
-        return Ok(models.clone());
-    };
-    let e = id.start_effect(design);
-    let soft: Vec<f64> = e
-        .coefficients()
-        .iter()
-        .map(|k| (0.1 * k.value).clamp(k.min, k.max))
-        .collect();
-    let e = e.with_coefficients(&soft)?;
-    let mut out = BTreeMap::new();
-    for (&s, m) in &models.0 {
-        out.insert(s, m.with_effects(m.effects().with(e))?);
-    }
-    Ok(StateModels(out))
 }
 
 /// The held-out residuals of `test` runs predicted by `models`.
@@ -320,11 +307,11 @@ impl Ctx<'_> {
         s: &Structure,
         c: Candidate,
     ) -> Result<Evaluated, FitError> {
-        let ev = with_candidate(&current.full.models, c, &self.design)
+        let ev = with_candidate(&current.full.models, c, &self.design, 1.0)
             .and_then(|start| self.evaluate(s, &start));
         match ev {
             Err(FitError::StartNotConverged { .. }) => {
-                with_candidate_softly(&current.full.models, c, &self.design)
+                with_candidate(&current.full.models, c, &self.design, SOFT_START)
                     .and_then(|start| self.evaluate(s, &start))
             }
             other => other,
@@ -810,7 +797,7 @@ pub(crate) fn select(
                 } else {
                     id.identifiable(&ctx.design).err().map(|w| w.to_string())
                 };
-                let with = with_candidate(&baseline.full.models, c, &ctx.design).ok();
+                let with = with_candidate(&baseline.full.models, c, &ctx.design, 1.0).ok();
                 let coefs: Vec<CoefficientBounds> = with
                     .as_ref()
                     .and_then(|m| m.0.values().next().map(|m| m.parameters()))
@@ -1582,7 +1569,7 @@ fn confounded_pairs(
     let spaces: Vec<Spaces> = pool
         .par_iter()
         .filter_map(|&c| {
-            let models = with_candidate(&current.full.models, c, &ctx.design).ok()?;
+            let models = with_candidate(&current.full.models, c, &ctx.design, 1.0).ok()?;
             let all = ctx.problem(&models, &current.structure.with(c)).free;
             let mine: Vec<FreeParam> = all.into_iter().filter(|f| !free.contains(f)).collect();
             let (cols, _) = ctx.columns(&models, &mine);

@@ -290,9 +290,7 @@ impl IntervalMethod {
     /// The method in words, for printed output.
     pub fn describe(&self) -> String {
         match self {
-            IntervalMethod::CurveFit => {
-                "curve fit alone (every reading counted as independent)".to_string()
-            }
+            IntervalMethod::CurveFit => "this problem's residuals alone".to_string(),
             IntervalMethod::CurveFitWithSoil => {
                 "curve fit plus the soil tests' covariance propagated".to_string()
             }

@@ -5,6 +5,7 @@
 //! one ingest and the simulator use.
 
 use crate::{Result, WorkflowError, load_catalog, output};
+use soilbin_model::fit_record::IntervalMethod;
 use soilbin_model::{
     Job, Model, ModelFile, ModelSet, OperatingPoint, PointSpec, Prediction, Quantity, ShapeKind,
     SoilState, Solve, Wheel, WheelSpec, solve_batch,
@@ -194,10 +195,15 @@ impl Intervals {
             model_sd,
             corrected_sd,
             basis: format!(
-                "{:.0} % prediction intervals: the `{}` problem's covariance ({}) through the model's sensitivities, plus the run-to-run scatter the fit measured",
+                "{:.0} % prediction intervals: the `{}` problem's covariance ({}) through the model's sensitivities, plus the run-to-run scatter the fit measured{}",
                 100.0 * level,
                 problem.problem,
-                problem.interval_method.describe()
+                problem.interval_method.describe(),
+                if problem.interval_method == IntervalMethod::CurveFitWithSoil {
+                    ""
+                } else {
+                    "; the soil parameters are held at their values, their own error is not in the intervals"
+                }
             ),
         })
     }
