@@ -184,13 +184,21 @@ pub struct Design {
     /// Wheel ids to run, in order (default: every `[[wheel]]`, in file order).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wheels: Option<Vec<String>>,
-    /// Vertical loads, N (whole newtons are used in trial ids).
-    #[serde(rename = "loads_N")]
+    /// Vertical loads, N (whole newtons are used in trial ids). The grid loads × slips ×
+    /// speeds is run on every wheel and soil state; all three lists empty: no grid, only
+    /// `trial`.
+    #[serde(rename = "loads_N", default)]
     pub loads_n: Vec<f64>,
     /// Commanded slips, 0 ≤ s < 1.
+    #[serde(default)]
     pub slips: Vec<f64>,
     /// Commanded carriage speeds, mm/s.
+    #[serde(default)]
     pub speeds_mm_s: Vec<f64>,
+    /// Trials listed one by one (`[[design.trial]]`), run after the grid: for example the rows
+    /// of a `soilbin plan`.
+    #[serde(rename = "trial", default, skip_serializing_if = "Vec::is_empty")]
+    pub trials: Vec<DesignTrial>,
     /// How speeds combine with the other factors (default `crossed`).
     #[serde(default)]
     pub speed_plan: SpeedPlan,
@@ -213,6 +221,23 @@ pub struct Design {
     /// Probability that a jlu-daq-v1 file starts with a UTF-8 byte-order mark (default 0.5).
     #[serde(default = "d_half")]
     pub bom_fraction: f64,
+}
+
+/// One listed trial of a design.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DesignTrial {
+    /// A `[[wheel]]` id.
+    pub wheel: String,
+    /// A soil state of `soil_states`.
+    pub soil_state: String,
+    /// Vertical load, N.
+    #[serde(rename = "load_N")]
+    pub load_n: f64,
+    /// Commanded slip.
+    pub slip: f64,
+    /// Commanded carriage speed, mm/s.
+    pub speed_mm_s: f64,
 }
 
 fn d_one() -> u32 {

@@ -30,8 +30,8 @@ mod truth;
 mod write;
 
 pub use campaign::{
-    Campaign, ChannelNoise, Design, Dropouts, LugOscillation, PlateTests, ShearTests, SignalSpec,
-    SoilStateSpec, SpeedPlan, SpikeChannel, SpikeFloor, Spikes, Variability,
+    Campaign, ChannelNoise, Design, DesignTrial, Dropouts, LugOscillation, PlateTests, ShearTests,
+    SignalSpec, SoilStateSpec, SpeedPlan, SpikeChannel, SpikeFloor, Spikes, Variability,
 };
 pub use error::{FormError, RunFailure, SimError, TruthModelError};
 pub use forms::{LugForm, SlipSinkageForm, SpeedForm, TruthForms, WheelShapeForm};

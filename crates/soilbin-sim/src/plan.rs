@@ -287,14 +287,45 @@ impl Campaign {
     /// Loads, slips, speeds, replicates, travel, pre-roll, sample rate, fractions, log length.
     fn check_design(&self) -> Result<(), SimError> {
         let d = &self.design;
-        for (key, list) in [
+        let grid = [
             ("design.loads_N", &d.loads_n),
             ("design.slips", &d.slips),
             ("design.speeds_mm_s", &d.speeds_mm_s),
-        ] {
-            if list.is_empty() {
-                return Err(SimError::invalid(key, "needs at least one value"));
+        ];
+        let no_grid = grid.iter().all(|(_, l)| l.is_empty());
+        if no_grid && d.trials.is_empty() {
+            return Err(SimError::invalid(
+                "design",
+                "no runs: give loads_N, slips and speeds_mm_s, or [[design.trial]] entries",
+            ));
+        }
+        if !no_grid {
+            for (key, list) in grid {
+                if list.is_empty() {
+                    return Err(SimError::invalid(key, "needs at least one value"));
+                }
             }
+        }
+        for (i, t) in d.trials.iter().enumerate() {
+            let key = |k: &str| format!("design.trial[{i}].{k}");
+            finite_in(
+                &key("load_N"),
+                t.load_n,
+                |x| (0.5..=999.5).contains(&x),
+                "0.5 <= load_N < 999.5 (three digits in trial ids)",
+            )?;
+            finite_in(
+                &key("slip"),
+                t.slip,
+                |x| (0.0..0.995).contains(&x),
+                "0 <= slip < 0.995",
+            )?;
+            finite_in(
+                &key("speed_mm_s"),
+                t.speed_mm_s,
+                |x| (0.5..=1000.0).contains(&x),
+                "0.5 <= speed <= 1000 mm/s",
+            )?;
         }
         for (i, w) in d.loads_n.iter().enumerate() {
             finite_in(
@@ -349,7 +380,7 @@ impl Campaign {
         probability("design.generic_fraction", d.generic_fraction)?;
         probability("design.bom_fraction", d.bom_fraction)?;
         let longest_s = d.pre_roll_s
-            + d.travel_m / (d.speeds_mm_s.iter().fold(f64::INFINITY, |a, b| a.min(*b)) / 1000.0);
+            + d.travel_m / (self.all_speeds_mm_s().fold(f64::INFINITY, f64::min) / 1000.0);
         if longest_s * f64::from(d.sample_rate_hz) > 5e6 {
             return Err(SimError::invalid(
                 "design",
@@ -461,11 +492,9 @@ impl Campaign {
         wheels: &[PlannedWheel],
     ) -> Result<Vec<PlannedRun>, SimError> {
         let d = &self.design;
-        let mut runs = Vec::new();
         let n_speeds = d.speeds_mm_s.len();
-        let mut index = 0u64;
-        let mut generic_so_far = 0u64;
-        let mut ids = std::collections::HashSet::new();
+        // (state, wheel, load, slip, speed): the grid, then the listed trials.
+        let mut conditions: Vec<(SoilState, usize, f64, f64, f64)> = Vec::new();
         for &state in states {
             for &w in wheel_order {
                 for (li, &load) in d.loads_n.iter().enumerate() {
@@ -475,63 +504,99 @@ impl Campaign {
                             SpeedPlan::Cycled => vec![d.speeds_mm_s[(li + si) % n_speeds]],
                         };
                         for speed in speeds {
-                            for rep in 1..=d.replicates {
-                                index += 1;
-                                let letter = match state {
-                                    SoilState::Natural => 'N',
-                                    SoilState::Loose => 'L',
-                                };
-                                let trial_id = format!(
-                                    "{letter}-{}-{:03}-{:02}-{:02}-r{rep}",
-                                    wheels[w].spec.id,
-                                    load.round() as u32,
-                                    (slip * 100.0).round() as u32,
-                                    speed.round() as u32,
-                                );
-                                if !ids.insert(trial_id.clone()) {
-                                    return Err(SimError::invalid(
-                                        "design",
-                                        format!(
-                                            "two runs get the trial id {trial_id}: loads, slips (in %) and speeds must differ after rounding to whole N, % and mm/s"
-                                        ),
-                                    ));
-                                }
-                                // Spread generic runs evenly: run k is generic when
-                                // floor(k·f) grows at k.
-                                let target =
-                                    ((index as f64) * d.generic_fraction + 1e-9).floor() as u64;
-                                let format = if target > generic_so_far {
-                                    generic_so_far = target;
-                                    SourceFormat::GenericV1
-                                } else {
-                                    SourceFormat::JluDaqV1
-                                };
-                                let file = log_file(format, &trial_id, index);
-                                runs.push(PlannedRun {
-                                    index,
-                                    trial_id,
-                                    file,
-                                    format,
-                                    wheel: w,
-                                    state,
-                                    load_n: load,
-                                    slip_set: slip,
-                                    speed_set_mm_s: speed,
-                                });
-                            }
+                            conditions.push((state, w, load, slip, speed));
                         }
                     }
                 }
             }
         }
+        for (i, t) in d.trials.iter().enumerate() {
+            let key = |k: &str| format!("design.trial[{i}].{k}");
+            let state: SoilState = t.soil_state.parse().map_err(|source| SimError::Model {
+                key: key("soil_state"),
+                source,
+            })?;
+            if !states.contains(&state) {
+                return Err(SimError::invalid(
+                    key("soil_state"),
+                    format!(
+                        "soil state {:?} is not among the design's soil states",
+                        t.soil_state
+                    ),
+                ));
+            }
+            let w = wheels
+                .iter()
+                .position(|w| w.spec.id == t.wheel)
+                .ok_or_else(|| {
+                    SimError::invalid(key("wheel"), format!("no [[wheel]] has id {:?}", t.wheel))
+                })?;
+            conditions.push((state, w, t.load_n, t.slip, t.speed_mm_s));
+        }
+        let mut runs = Vec::new();
+        let mut index = 0u64;
+        let mut generic_so_far = 0u64;
+        let mut ids = std::collections::HashSet::new();
+        for (state, w, load, slip, speed) in conditions {
+            for rep in 1..=d.replicates {
+                index += 1;
+                let letter = match state {
+                    SoilState::Natural => 'N',
+                    SoilState::Loose => 'L',
+                };
+                let trial_id = format!(
+                    "{letter}-{}-{:03}-{:02}-{:02}-r{rep}",
+                    wheels[w].spec.id,
+                    load.round() as u32,
+                    (slip * 100.0).round() as u32,
+                    speed.round() as u32,
+                );
+                if !ids.insert(trial_id.clone()) {
+                    return Err(SimError::invalid(
+                        "design",
+                        format!(
+                            "two runs get the trial id {trial_id}: loads, slips (in %) and speeds must differ after rounding to whole N, % and mm/s"
+                        ),
+                    ));
+                }
+                // Spread generic runs evenly: run k is generic when floor(k·f) grows at k.
+                let target = ((index as f64) * d.generic_fraction + 1e-9).floor() as u64;
+                let format = if target > generic_so_far {
+                    generic_so_far = target;
+                    SourceFormat::GenericV1
+                } else {
+                    SourceFormat::JluDaqV1
+                };
+                let file = log_file(format, &trial_id, index);
+                runs.push(PlannedRun {
+                    index,
+                    trial_id,
+                    file,
+                    format,
+                    wheel: w,
+                    state,
+                    load_n: load,
+                    slip_set: slip,
+                    speed_set_mm_s: speed,
+                });
+            }
+        }
         Ok(runs)
+    }
+
+    /// Every commanded speed of the design: the grid's and the listed trials'.
+    fn all_speeds_mm_s(&self) -> impl Iterator<Item = f64> + '_ {
+        let d = &self.design;
+        d.speeds_mm_s
+            .iter()
+            .copied()
+            .chain(d.trials.iter().map(|t| t.speed_mm_s))
     }
 
     /// The truth forms against the campaign's effects, soils and speeds.
     fn check_truth_forms(&self, soils: &BTreeMap<SoilState, Soil>) -> Result<(), SimError> {
-        let d = &self.design;
         let n0: Vec<f64> = soils.values().map(Soil::n).collect();
-        let speeds_m_s: Vec<f64> = d.speeds_mm_s.iter().map(|v| v / 1000.0).collect();
+        let speeds_m_s: Vec<f64> = self.all_speeds_mm_s().map(|v| v / 1000.0).collect();
         self.truth_forms
             .check(&self.effects, &n0, &speeds_m_s)
             .map_err(|(key, value, expected)| SimError::OutOfRange {

@@ -171,6 +171,50 @@ fn trial_ids_and_file_names_follow_the_laboratory() {
 }
 
 #[test]
+fn listed_trials_run_after_the_grid_or_alone() {
+    let good = std::fs::read_to_string(campaign_path("smoke.toml")).unwrap();
+    let trials = "\n[[design.trial]]\nwheel = \"LD\"\nsoil_state = \"loose\"\nload_N = 70.0\nslip = 0.6\nspeed_mm_s = 10.0\n";
+    // Beside the grid: the grid's 8 runs, then the listed one.
+    let c = Campaign::from_toml_str(&format!("{good}{trials}")).unwrap();
+    let batch = simulate(&c, 3).unwrap();
+    let runs = &batch.truth().runs;
+    assert_eq!(runs.len(), 9);
+    assert_eq!(runs[8].trial_id, "L-LD-070-60-10-r1");
+    // Alone: no grid lists at all.
+    let alone = good
+        .replace("loads_N = [40.0]\n", "")
+        .replace("slips = [0.1, 0.5]\n", "")
+        .replace("speeds_mm_s = [40.0]\n", "");
+    let c = Campaign::from_toml_str(&format!("{alone}{trials}")).unwrap();
+    let ids: Vec<String> = simulate(&c, 3)
+        .unwrap()
+        .truth()
+        .runs
+        .iter()
+        .map(|r| r.trial_id.clone())
+        .collect();
+    assert_eq!(ids, ["L-LD-070-60-10-r1"]);
+    // Refusals name the entry.
+    let e = refusal(&alone);
+    assert!(e.contains("no runs"), "{e}");
+    let e = refusal(&format!("{alone}{}", trials.replace("\"LD\"", "\"XX\"")));
+    assert!(
+        e.contains("design.trial[0].wheel") && e.contains("XX"),
+        "{e}"
+    );
+    let e = refusal(&format!(
+        "{alone}{}",
+        trials.replace("slip = 0.6", "slip = 1.2")
+    ));
+    assert!(e.contains("design.trial[0].slip = 1.2"), "{e}");
+    let e = refusal(&format!("{good}{trials}").replace("slips = [0.1, 0.5]\n", ""));
+    assert!(
+        e.contains("design.slips") && e.contains("at least one"),
+        "{e}"
+    );
+}
+
+#[test]
 fn logs_are_in_the_formats_and_agree_with_the_truth() {
     let c = campaign("smoke.toml");
     let batch = simulate(&c, 11).unwrap();
