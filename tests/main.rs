@@ -12,6 +12,7 @@ mod fit;
 mod ingest;
 mod ingest_accuracy;
 mod lockfile;
+mod plan;
 mod predict;
 mod readme;
 mod report;

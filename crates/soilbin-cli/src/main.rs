@@ -11,6 +11,7 @@ mod demo;
 mod discover;
 mod fit;
 mod ingest;
+mod plan;
 mod predict;
 mod report;
 mod simulate;
@@ -50,6 +51,9 @@ enum Command {
     Report(report::Args),
     /// Simulate a campaign, ingest it and report on it, printing each stage.
     Demo(demo::Args),
+    /// Propose the next trials: those that best pin the fitted coefficients and separate what
+    /// the runs cannot decide.
+    Plan(plan::Args),
 }
 
 fn main() -> ExitCode {
@@ -65,6 +69,7 @@ fn main() -> ExitCode {
         Command::Discover(a) => discover::run(a),
         Command::Report(a) => report::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Plan(a) => plan::run(a),
     };
     match result {
         Ok(code) => code,

@@ -9,6 +9,7 @@ mod error;
 pub mod linalg;
 pub mod lm;
 pub mod pipeline;
+pub mod plan;
 pub mod qp;
 /// The seeded generator of the bootstrap and the Monte Carlo sensitivity: the model crate's one
 /// ([`soilbin_model::rng`]), shared with the simulator.

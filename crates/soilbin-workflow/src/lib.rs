@@ -19,6 +19,7 @@ pub mod figures;
 pub mod fit;
 pub mod model_file;
 pub mod output;
+pub mod plan;
 pub mod predict;
 pub mod report;
 pub mod runs;
