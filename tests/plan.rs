@@ -244,7 +244,7 @@ fn planned_trials_pin_slip_sinkage_twice_as_tightly_as_replicates() {
     assert!(2.0 * se(&with_plan) <= se(&with_reps), "{report}");
     // ... and that is real: the estimates themselves scatter less over the seeds, around the
     // truth (n1 = 0.4; the soil is the first batch's fit, a little off, as a real one is).
-    assert!(spread(&with_plan) < spread(&with_reps), "{report}");
+    assert!(1.5 * spread(&with_plan) < spread(&with_reps), "{report}");
     assert!((mean(&with_plan) - 0.4).abs() < 0.02, "{report}");
 
     // The fit repeated: with the planned trials the design identifies slip_sinkage and the fit

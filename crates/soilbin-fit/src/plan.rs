@@ -57,10 +57,12 @@ pub struct PlanInput<'a> {
     /// the runs made; `None`: not measured (no information from it).
     pub noise: [Option<f64>; 3],
     /// Whether the noise grows with the run's size: sinkage's with the sinkage, torque's with
-    /// the torque, drawbar pull's with the load (each relative to its RMS over the runs made,
-    /// at least a twentieth of it). A soil bin's run-to-run variation is multiplicative (each
-    /// preparation a few per cent stiffer or softer), so a heavy, deep run is not measured as
-    /// precisely as a light one; with constant noise the plan runs to the envelope's corners.
+    /// the torque, drawbar pull's with the load, x relative to its RMS over the runs made:
+    /// σ(x) = σ·√(½ + ½x²), half the variance constant (the rig's sensors), half proportional
+    /// (a soil bin's run-to-run variation is multiplicative: each preparation a few per cent
+    /// stiffer or softer). With constant noise the plan runs to the envelope's heavy corners,
+    /// where a deep run is measured least precisely; with proportional noise alone, to the
+    /// lightest load.
     pub proportional: bool,
     pub wheels: &'a [Wheel],
     pub candidates: &'a [Candidate],
@@ -411,7 +413,8 @@ impl Noise {
         if let Some(r) = self.reference {
             for q in 0..3 {
                 if r[q] > 0.0 && r[q].is_finite() {
-                    out[q] = out[q].map(|s| s * (size[q] / r[q]).max(0.05));
+                    let rel = size[q] / r[q];
+                    out[q] = out[q].map(|s| s * (0.5 + 0.5 * rel * rel).sqrt());
                 }
             }
         }
