@@ -33,10 +33,11 @@ fn simulate_into(dir: &Path, name: &str, campaign: &str, seed: u64, cat: &Path) 
     ok(&soilbin(&[&"ingest", &batch, &"--catalog", &cat]));
 }
 
-/// The campaign with its grid replaced by these listed trials (wheel, state, load, slip, speed)
+/// The campaign with its grid and listed trials replaced by these listed trials (wheel, state, load, slip, speed)
 /// under another batch name.
 fn with_trials(base: &str, name: &str, trials: &[Trial]) -> String {
-    let mut out: String = base
+    let grid = base.split("\n[[design.trial]]").next().unwrap();
+    let mut out: String = grid
         .lines()
         .filter(|l| {
             ![
@@ -323,4 +324,89 @@ fn refuses_a_model_file_without_a_fit_record_and_a_bad_range() {
     let e = text(&o.stderr);
     assert!(e.contains("--slips") && e.contains("0.5..0.2"), "{e}");
     assert!(!plan.exists());
+}
+
+/// discover's outcome for a candidate, and the final value of a coefficient (if named).
+fn outcome(disc: &Path, effect: &str, coefficient: &str) -> (String, Option<f64>) {
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(disc.join("discovery.json")).unwrap()).unwrap();
+    let c = v["candidates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["effect"] == effect)
+        .unwrap();
+    let value = v["final"]["coefficients"]
+        .as_array()
+        .and_then(|cs| cs.iter().find(|c| c["name"] == coefficient))
+        .and_then(|c| c["value"].as_f64());
+    (c["outcome"].as_str().unwrap().to_string(), value)
+}
+
+fn discover(cat: &Path, out: &Path) {
+    ok(&soilbin(&[&"discover", &"--catalog", &cat, &"--out", &out]));
+}
+
+#[test]
+fn planned_trials_let_discover_separate_a_confounded_pair() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = campaign_text("plan-confounded.toml");
+    let cat = d.join("cat");
+    simulate_into(d, "base", &base, 1, &cat);
+    let fit = d.join("fit.json");
+    ok(&soilbin(&[&"fit", &"--catalog", &cat, &"--out", &fit]));
+    let disc = d.join("disc");
+    discover(&cat, &disc);
+    // Loads and slips rise together: slip-sinkage cannot be told from a soil whose n is off.
+    let (o, _) = outcome(&disc, "slip_sinkage", "slip_sinkage.n1");
+    assert_eq!(o, "confounded");
+    let plan = d.join("plan.csv");
+    let out = ok(&soilbin(&[
+        &"plan",
+        &"--catalog",
+        &cat,
+        &"--fit",
+        &fit,
+        &"--discovery",
+        &disc,
+        &"--budget",
+        &"4",
+        &"--out",
+        &plan,
+    ]));
+    let (trials, purposes) = read_plan(&plan);
+    assert!(
+        purposes
+            .iter()
+            .filter(|p| *p == "separate slip_sinkage from soil")
+            .count()
+            >= 2,
+        "{out}"
+    );
+    // The same number of replicates of conditions already run, for comparison.
+    let replicates: Vec<Trial> = [(30.0, 0.1), (60.0, 0.3), (75.0, 0.4), (90.0, 0.5)]
+        .iter()
+        .map(|&(l, s)| ("SC".to_string(), "natural".to_string(), l, s, 20.0))
+        .collect();
+    let planned_toml = with_trials(&base, "sim-planned", &trials);
+    let replicates_toml = with_trials(&base, "sim-replicates", &replicates);
+    for seed in 0..8u64 {
+        let (p, r) = (d.join(format!("p{seed}")), d.join(format!("r{seed}")));
+        simulate_into(d, &format!("bp{seed}"), &base, 10 + seed, &p);
+        simulate_into(d, &format!("br{seed}"), &base, 10 + seed, &r);
+        simulate_into(d, &format!("pt{seed}"), &planned_toml, 20 + seed, &p);
+        simulate_into(d, &format!("rt{seed}"), &replicates_toml, 20 + seed, &r);
+        let (dp, dr) = (d.join(format!("dp{seed}")), d.join(format!("dr{seed}")));
+        discover(&p, &dp);
+        discover(&r, &dr);
+        // With the planned trials, discover names slip-sinkage, at its true coefficient ...
+        let (o, n1) = outcome(&dp, "slip_sinkage", "slip_sinkage.n1");
+        assert_eq!(o, "named", "seed {seed}");
+        let n1 = n1.unwrap();
+        assert!((n1 - 0.4).abs() < 0.05, "seed {seed}: n1 = {n1}");
+        // ... with as many replicates, it still cannot.
+        let (o, _) = outcome(&dr, "slip_sinkage", "slip_sinkage.n1");
+        assert_ne!(o, "named", "seed {seed}");
+    }
 }

@@ -25,7 +25,7 @@
 use crate::error::FitError;
 use crate::linalg::{Mat, sym_eigen};
 use crate::lm::LmOptions;
-use crate::wheel::{RunData, Scales, StateModels, fit_wheel_runs};
+use crate::wheel::{FreeParam, RunData, Scales, StateModels, WheelProblem, fit_wheel};
 use rayon::prelude::*;
 use soilbin_model::{Design, EffectId, Model, OperatingPoint, SoilState, Wheel};
 use std::collections::BTreeMap;
@@ -51,8 +51,8 @@ pub struct PlanInput<'a> {
     /// Effects not in the model whose coefficients the plan should pin (the design cannot
     /// identify them yet); added at [`EffectId::start_effect`] of the runs' design.
     pub targets: Vec<EffectId>,
-    /// Pairs of effects to separate.
-    pub pairs: Vec<(EffectId, EffectId)>,
+    /// Pairs of alternatives to separate.
+    pub pairs: Vec<(Alternative, Alternative)>,
     /// Noise of one run's sinkage (m), drawbar pull (N), torque (N·m) at the typical size of
     /// the runs made; `None`: not measured (no information from it).
     pub noise: [Option<f64>; 3],
@@ -73,6 +73,25 @@ pub struct PlanInput<'a> {
     pub lm: LmOptions,
 }
 
+/// One explanation of a discrepancy that a pair's trials should tell from the other.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Alternative {
+    /// A physical effect, added to the model (its coefficients fitted).
+    Effect(EffectId),
+    /// Parameter error in the soil: each state's n and kphi refitted from the wheel runs
+    /// (within n ± 0.4 and kphi × [1/4, 4], as discover's soil nuisance), no effect added.
+    Soil,
+}
+
+impl Alternative {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Alternative::Effect(id) => id.as_str(),
+            Alternative::Soil => "soil",
+        }
+    }
+}
+
 /// Why a trial was chosen.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Purpose {
@@ -86,8 +105,8 @@ pub enum Purpose {
     /// T-optimal: the two effects' predictions differ here by `separation_se` standard errors
     /// (of one run's noise); `cumulative_se` over this pair's planned trials so far.
     Separate {
-        a: EffectId,
-        b: EffectId,
+        a: Alternative,
+        b: Alternative,
         separation_se: f64,
         cumulative_se: f64,
     },
@@ -116,8 +135,8 @@ pub struct ParameterGain {
 /// A pair's expected separation after the plan, in standard errors.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PairGain {
-    pub a: EffectId,
-    pub b: EffectId,
+    pub a: Alternative,
+    pub b: Alternative,
     /// √Σ over the planned trials of the squared separation (0 when no trial went to it or the
     /// alternatives could not be fitted: `note` says why).
     pub separation_se: f64,
@@ -139,7 +158,7 @@ pub struct Plan {
 
 /// A pair, its separation per candidate (or why the alternatives could not be fitted), and
 /// its separation over the runs made.
-type PairSeparation = (EffectId, EffectId, Result<Vec<f64>, String>, f64);
+type PairSeparation = (Alternative, Alternative, Result<Vec<f64>, String>, f64);
 
 /// Plan at most `budget` trials among the candidates (see the module documentation).
 pub fn plan(input: &PlanInput<'_>) -> Result<Plan, FitError> {
@@ -206,8 +225,22 @@ pub fn plan(input: &PlanInput<'_>) -> Result<Plan, FitError> {
         let (a, b, Ok(per), _) = &separations[which] else {
             continue;
         };
+        // Distinct conditions: a second trial at the same wheel, state, load and slip (another
+        // speed) separates little more than a replicate would.
+        let same = |i: usize, j: usize| {
+            let (x, y) = (&input.candidates[i], &input.candidates[j]);
+            x.wheel == y.wheel
+                && x.state == y.state
+                && x.point.load_n() == y.point.load_n()
+                && x.point.slip() == y.point.slip()
+        };
         let best = (0..per.len())
             .filter(|&i| !taken[i] && cand_rows[i].is_some() && per[i].is_finite())
+            .filter(|&i| {
+                !planned.iter().any(|p: &Planned| {
+                    matches!(p.purpose, Purpose::Separate { .. }) && same(i, p.candidate)
+                })
+            })
             .max_by(|&i, &j| per[i].total_cmp(&per[j]));
         let Some(i) = best else { continue };
         taken[i] = true;
@@ -608,17 +641,25 @@ fn separation(
     input: &PlanInput<'_>,
     design: &Design,
     noise: &Noise,
-    a: EffectId,
-    b: EffectId,
+    a: Alternative,
+    b: Alternative,
 ) -> Result<(Vec<f64>, f64), String> {
-    let alt = |keep: EffectId, drop: EffectId| -> Result<StateModels, String> {
+    let alt = |keep: Alternative, drop: Alternative| -> Result<StateModels, String> {
+        let why = |e: &dyn std::fmt::Display| {
+            format!("the alternative {} could not be fitted: {e}", keep.as_str())
+        };
         let mut out = BTreeMap::new();
         for (&s, m) in &input.models.0 {
-            let mut e = m.effects().without(drop);
-            if !e.contains(keep) {
-                e = e.with(keep.start_effect(design));
+            let mut e = *m.effects();
+            if let Alternative::Effect(d) = drop {
+                e = e.without(d);
             }
-            out.insert(s, m.with_effects(e).map_err(|e| e.to_string())?);
+            if let Alternative::Effect(k) = keep
+                && !e.contains(k)
+            {
+                e = e.with(k.start_effect(design));
+            }
+            out.insert(s, m.with_effects(e).map_err(|e| why(&e))?);
         }
         let start = StateModels(out);
         let present: Vec<&'static str> = start
@@ -626,31 +667,49 @@ fn separation(
             .values()
             .flat_map(|m| m.parameters().into_iter().map(|p| p.name))
             .collect();
-        let mut free: Vec<&str> = input
+        let dropped = |n: &str| matches!(drop, Alternative::Effect(d) if n.split('.').next() == Some(d.as_str()));
+        let mut free: Vec<FreeParam> = input
             .fitted
             .iter()
-            .map(String::as_str)
-            .filter(|n| present.contains(n) && n.split('.').next() != Some(drop.as_str()))
+            .filter(|n| present.contains(&n.as_str()) && !dropped(n))
+            .map(|n| FreeParam::shared(n))
             .collect();
-        for &n in keep.parameter_names() {
-            if present.contains(&n) && !free.contains(&n) {
-                free.push(n);
+        match keep {
+            Alternative::Effect(k) => {
+                for &n in k.parameter_names() {
+                    if present.contains(&n) && !free.iter().any(|f| f.name == n) {
+                        free.push(FreeParam::shared(n));
+                    }
+                }
+            }
+            Alternative::Soil => {
+                for (&s, m) in &start.0 {
+                    let (n, kphi) = (m.soil().n(), m.soil().kphi());
+                    free.push(FreeParam {
+                        bounds: Some((n - 0.4, n + 0.4)),
+                        ..FreeParam::of_state(s, "n")
+                    });
+                    free.push(FreeParam {
+                        bounds: Some((kphi / 4.0, kphi * 4.0)),
+                        ..FreeParam::of_state(s, "kphi")
+                    });
+                }
             }
         }
-        fit_wheel_runs(
+        let problem = WheelProblem {
+            free,
+            priors: Vec::new(),
+            noise: 1.0,
+        };
+        fit_wheel(
             input.runs,
             &start,
-            &free,
+            &problem,
             &Scales::of(input.runs),
             &input.lm,
         )
         .map(|f| f.models)
-        .map_err(|e| {
-            format!(
-                "the alternative with {} could not be fitted: {e}",
-                keep.as_str()
-            )
-        })
+        .map_err(|e| why(&e))
     };
     let ma = alt(a, b)?;
     let mb = alt(b, a)?;

@@ -15,7 +15,7 @@
 
 use crate::output;
 use crate::{Result, WorkflowError, load_catalog};
-use soilbin_fit::plan::{Candidate, Plan, PlanInput, Purpose};
+use soilbin_fit::plan::{Alternative, Candidate, Plan, PlanInput, Purpose};
 use soilbin_fit::{LmOptions, RunData, StateModels};
 use soilbin_model::{Design, EffectId, OperatingPoint, SoilState, Wheel};
 use std::io::Write;
@@ -25,6 +25,9 @@ use std::path::{Path, PathBuf};
 pub const RIG_LOADS_N: (f64, f64) = (0.0, 100.0);
 pub const RIG_SLIPS: (f64, f64) = (0.0, 0.6);
 pub const RIG_SPEEDS_MM_S: (f64, f64) = (0.0, 50.0);
+
+/// The lowest slip planned (see `run`).
+pub const MIN_SLIP: f64 = 0.05;
 
 /// Levels of the candidate grid between each range's ends.
 pub const LOAD_LEVELS: usize = 5;
@@ -296,7 +299,9 @@ pub fn run(s: &PlanSettings) -> Result<PlanRun> {
         s.loads_n.1 / 10.0,
         1.0,
     );
-    let slips = levels(s.slips.0, s.slips.1, SLIP_LEVELS, 0.0, 0.01);
+    // Not below MIN_SLIP: a commanded slip of 0 is measured on either side of 0, and a run
+    // measured below 0 is a pushed wheel, left out of every fit.
+    let slips = levels(s.slips.0, s.slips.1, SLIP_LEVELS, MIN_SLIP, 0.01);
     let speeds = levels(
         s.speeds_mm_s.0,
         s.speeds_mm_s.1,
@@ -334,7 +339,12 @@ pub fn run(s: &PlanSettings) -> Result<PlanRun> {
     );
     let mut notes = Vec::new();
     let mut wanted: Vec<(EffectId, String)> = Vec::new();
-    let mut pairs: Vec<(EffectId, EffectId)> = Vec::new();
+    let mut pairs: Vec<(Alternative, Alternative)> = Vec::new();
+    let mut add_pair = |a: Alternative, b: Alternative| {
+        if !pairs.iter().any(|&p| p == (a, b) || p == (b, a)) {
+            pairs.push((a, b));
+        }
+    };
     match &discovery {
         Some(d) => {
             use soilbin_discover::Outcome;
@@ -348,25 +358,25 @@ pub fn run(s: &PlanSettings) -> Result<PlanRun> {
                     }
                     Outcome::Confounded => {
                         wanted.push((id, c.outcome.as_str().into()));
-                        match c.confounded_with.as_deref().map(str::parse::<EffectId>) {
-                            Some(Ok(other)) => {
-                                if soilbin_fit::pipeline::same_wheels(&runs, id, other) {
+                        match c.confounded_with.as_deref() {
+                            Some("soil") => add_pair(Alternative::Effect(id), Alternative::Soil),
+                            Some(other) => match other.parse::<EffectId>() {
+                                Ok(other)
+                                    if soilbin_fit::pipeline::same_wheels(&runs, id, other) =>
+                                {
                                     notes.push(format!(
                                         "{} and {other}: they act on the same wheels only; no operating point separates them, another wheel would",
                                         id.as_str()
                                     ));
-                                } else if !pairs
-                                    .iter()
-                                    .any(|&(a, b)| (a, b) == (id, other) || (a, b) == (other, id))
-                                {
-                                    pairs.push((id, other));
                                 }
-                            }
-                            Some(Err(_)) => notes.push(format!(
-                                "{} is confounded with the soil nuisance ({}): plate tests of that soil state separate them better than wheel runs",
-                                id.as_str(),
-                                c.confounded_with.as_deref().unwrap_or("")
-                            )),
+                                Ok(other) => {
+                                    add_pair(Alternative::Effect(id), Alternative::Effect(other))
+                                }
+                                Err(_) => notes.push(format!(
+                                    "{} is confounded with {other:?}, which is not an alternative the plan knows",
+                                    id.as_str()
+                                )),
+                            },
                             None => {}
                         }
                     }
@@ -437,8 +447,12 @@ pub fn run(s: &PlanSettings) -> Result<PlanRun> {
         }
     }
     for &(a, b) in &pairs {
-        for id in [a, b] {
-            if !in_model(id) && !targets.contains(&id) && id.identifiable(&design_all).is_ok() {
+        for alt in [a, b] {
+            if let Alternative::Effect(id) = alt
+                && !in_model(id)
+                && !targets.contains(&id)
+                && id.identifiable(&design_all).is_ok()
+            {
                 targets.push(id);
             }
         }
@@ -655,7 +669,10 @@ mod tests {
             levels(0.0, 100.0, 5, 10.0, 1.0),
             vec![10.0, 33.0, 55.0, 78.0, 100.0]
         );
-        assert_eq!(levels(0.0, 0.6, 7, 0.0, 0.01).len(), 7);
+        assert_eq!(
+            levels(0.0, 0.6, 7, MIN_SLIP, 0.01),
+            vec![0.05, 0.14, 0.23, 0.32, 0.42, 0.51, 0.6]
+        );
         assert_eq!(levels(40.0, 40.0, 5, 4.0, 1.0), vec![40.0]);
         assert_eq!(parse_range("20..100"), Ok((20.0, 100.0)));
         assert_eq!(parse_range("0.3"), Ok((0.3, 0.3)));
