@@ -358,6 +358,9 @@ pub struct CoefficientOut {
     pub at_bound: bool,
     /// Whether the data identify it.
     pub identifiable: bool,
+    /// Set when `ci95` is one-sided (the value on a bound or an active constraint).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub one_sided: Option<soilbin_model::fit_record::OneSided>,
 }
 
 /// Statistics of a full-data fit.

@@ -397,6 +397,7 @@ fn coefficients(fit: &WheelFit) -> Vec<CoefficientOut> {
             ci95: e.ci95.map(|(a, b)| [a, b]),
             at_bound: e.at_bound,
             identifiable: e.identifiable,
+            one_sided: e.one_sided.clone(),
         })
         .collect()
 }
@@ -426,13 +427,25 @@ fn stable(value: f64, full: f64, ci: Option<(f64, f64)>) -> bool {
     same_sign && ci.is_none_or(|(lo, hi)| (lo..=hi).contains(&value))
 }
 
-/// Every coefficient's fold values and stable share.
+/// Every coefficient's fold values and stable share. Stability is judged against the
+/// two-sided interval value ± t·se (none at a bound: only the sign counts there), whatever
+/// one-sided interval the estimate reports, so that a constraint or a bound does not make a
+/// fold "unstable" for landing on the open side.
 fn fold_coefficients(ev: &Evaluated) -> Vec<FoldCoefficients> {
+    let st = &ev.full.stats;
+    let t = soilbin_fit::stats::t975(st.points.saturating_sub(st.parameters));
     ev.full
         .estimates
         .iter()
         .enumerate()
         .map(|(j, e)| {
+            let ci = if e.at_bound {
+                None
+            } else {
+                e.std_err
+                    .zip(ev.full.bounds.get(j))
+                    .map(|(se, b)| soilbin_fit::stats::interval(e.value, se, t, b))
+            };
             let values: Vec<Option<f64>> = ev
                 .folds
                 .iter()
@@ -442,7 +455,7 @@ fn fold_coefficients(ev: &Evaluated) -> Vec<FoldCoefficients> {
                 .iter()
                 .flatten()
                 .fold((0usize, 0usize), |(n, ok), &v| {
-                    (n + 1, ok + usize::from(stable(v, e.value, e.ci95)))
+                    (n + 1, ok + usize::from(stable(v, e.value, ci)))
                 });
             FoldCoefficients {
                 name: e.name.clone(),

@@ -193,7 +193,7 @@ pub fn fit_correction(
         .collect();
     let bounds = vec![VarBound::closed(f64::NEG_INFINITY, f64::INFINITY); ncol];
     let sst = stats::grouped_sst(&y, &vec![0; y.len()]);
-    let analysis = stats::analyze(
+    let mut analysis = stats::analyze(
         &names,
         &x,
         &bounds,
@@ -202,6 +202,12 @@ pub fn fit_correction(
         sst,
         sol.status.record(),
         sol.iterations,
+    );
+    stats::constrain_intervals(
+        &mut analysis.estimates,
+        &rows,
+        &x,
+        r.len().saturating_sub(x.len()),
     );
     let mut factor = CorrectionFactor::default();
     for (i, s) in states.iter().enumerate() {

@@ -12,6 +12,7 @@ use crate::soiltests::{PlateData, ProblemFit, ShearData};
 use crate::stats::{Analysis, Estimate, FitStats};
 use crate::tables;
 use crate::wheel::{RunData, Scales, StateModels, WheelFit, fit_wheel_runs, predict_runs};
+use soilbin_model::fit_record::OneSided;
 use soilbin_model::fit_record::{
     ConfoundedRecord, ErrorRow, EstimateRecord, FitRecord, IntervalMethod, NotFitted,
     ProblemRecord, SoilSource, SolverStatus, StatsRecord,
@@ -151,6 +152,7 @@ fn estimate_record(e: &Estimate, b: Option<&VarBound>) -> EstimateRecord {
         lower: b.and_then(|b| opt(b.lower)),
         upper: b.and_then(|b| opt(b.upper)),
         given: None,
+        one_sided: e.one_sided.clone(),
     }
 }
 
@@ -326,12 +328,19 @@ fn propagate_soil(
             fit.covariance[x][z] += add;
         }
     }
-    let t = crate::stats::t975(fit.stats.points.saturating_sub(fit.stats.parameters));
+    let dof = fit.stats.points.saturating_sub(fit.stats.parameters);
+    let (t, t1) = (crate::stats::t975(dof), crate::stats::t95(dof));
     for (x, e) in fit.estimates.iter_mut().enumerate() {
         if e.std_err.is_some() {
             let se = fit.covariance[x][x].max(0.0).sqrt();
+            let b = &fit.bounds[x];
             e.std_err = Some(se);
-            e.ci95 = Some(crate::stats::interval(e.value, se, t, &fit.bounds[x]));
+            // An interval made one-sided by an active constraint stays one-sided.
+            e.ci95 = Some(match &e.one_sided {
+                Some(OneSided::BlockedAbove(_)) => ((e.value - t1 * se).max(b.lower), e.value),
+                Some(OneSided::BlockedBelow(_)) => (e.value, (e.value + t1 * se).min(b.upper)),
+                _ => crate::stats::interval(e.value, se, t, b),
+            });
         }
     }
     for x in 0..k {

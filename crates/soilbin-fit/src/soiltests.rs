@@ -393,6 +393,7 @@ fn between_tests(
         e.value = value;
         e.at_bound = on_bound;
         e.identifiable = true;
+        e.one_sided = None;
         if on_bound {
             e.std_err = None;
             e.ci95 = None;

@@ -17,6 +17,8 @@ pub struct Estimate {
     pub ci95: Option<(f64, f64)>,
     pub at_bound: bool,
     pub identifiable: bool,
+    /// Set when `ci95` is one-sided (at a bound, or on an active linear constraint).
+    pub one_sided: Option<soilbin_model::fit_record::OneSided>,
 }
 
 /// Statistics of one least-squares problem.
@@ -70,6 +72,82 @@ pub fn t975(dof: usize) -> f64 {
     z + (z3 + z) / (4.0 * v)
         + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * v * v)
         + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * v * v * v)
+}
+
+/// One-sided 95 % quantile of Student's t with `dof` degrees of freedom (tabulated to 5,
+/// Cornish-Fisher above, as [`t975`]).
+pub fn t95(dof: usize) -> f64 {
+    let z = 1.644_853_626_951_472_f64;
+    if dof == 0 {
+        return f64::INFINITY;
+    }
+    match dof {
+        1 => return 6.313_751_515,
+        2 => return 2.919_985_580,
+        3 => return 2.353_363_435,
+        4 => return 2.131_846_786,
+        5 => return 2.015_048_373,
+        _ => {}
+    }
+    let v = dof as f64;
+    let z3 = z.powi(3);
+    let z5 = z.powi(5);
+    let z7 = z.powi(7);
+    z + (z3 + z) / (4.0 * v)
+        + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * v * v)
+        + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * v * v * v)
+}
+
+/// Make the intervals of the estimates on an active linear constraint one-sided: for a row
+/// active at its upper side, a parameter with a positive coefficient cannot increase with the
+/// others held (its interval ends at its value above), one with a negative coefficient cannot
+/// decrease; the reverse at the lower side. The open side becomes value ∓ t₀.₉₅·se. An estimate
+/// already one-sided (at a bound) or without a standard error is left as it is.
+pub fn constrain_intervals(
+    estimates: &mut [Estimate],
+    rows: &[crate::qp::Row],
+    x: &[f64],
+    dof: usize,
+) {
+    use soilbin_model::fit_record::OneSided;
+    let t = t95(dof);
+    for r in rows {
+        let v: f64 = r.coefs.iter().zip(x).map(|(a, b)| a * b).sum();
+        let scale: f64 = r
+            .coefs
+            .iter()
+            .zip(x)
+            .map(|(a, b)| (a * b).abs())
+            .sum::<f64>()
+            .max(r.coefs.iter().map(|a| a.abs()).sum::<f64>())
+            .max(1e-12);
+        let tol = 1e-7 * scale.max(v.abs());
+        let at_upper = r.upper.is_finite() && (v - r.upper).abs() <= tol;
+        let at_lower = r.lower.is_finite() && (v - r.lower).abs() <= tol;
+        if !at_upper && !at_lower {
+            continue;
+        }
+        let name = r.name.split(" at ").next().unwrap_or(&r.name).to_string();
+        for (j, e) in estimates.iter_mut().enumerate() {
+            let c = r.coefs.get(j).copied().unwrap_or(0.0);
+            let (Some(se), None) = (e.std_err, &e.one_sided) else {
+                continue;
+            };
+            if c == 0.0 {
+                continue;
+            }
+            // Blocked above: c > 0 at the upper side, c < 0 at the lower side.
+            let above = (c > 0.0) == at_upper;
+            let (lo, hi) = e.ci95.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+            if above {
+                e.ci95 = Some(((e.value - t * se).max(lo), e.value));
+                e.one_sided = Some(OneSided::BlockedAbove(name.clone()));
+            } else {
+                e.ci95 = Some((e.value, (e.value + t * se).min(hi)));
+                e.one_sided = Some(OneSided::BlockedBelow(name.clone()));
+            }
+        }
+    }
 }
 
 /// Quantile of the standard normal distribution at probability `p` in (0, 1) (Acklam's
@@ -256,7 +334,7 @@ pub fn analyze_with_priors(
         }
     }
     let t = t975(dof);
-    let estimates: Vec<Estimate> = (0..k)
+    let mut estimates: Vec<Estimate> = (0..k)
         .map(|j| {
             let has = keep.contains(&j) && cov[j][j] > 0.0 && cov[j][j].is_finite();
             let se = has.then(|| cov[j][j].sqrt());
@@ -267,9 +345,53 @@ pub fn analyze_with_priors(
                 ci95: se.map(|se| interval(x[j], se, t, &bounds[j])),
                 at_bound: at[j],
                 identifiable: !at[j] && identifiable[j] || at[j] && norms[j] > 0.0,
+                one_sided: None,
             }
         })
         .collect();
+    // A value at a bound: a one-sided interval from the bound, its se from the Jacobian with
+    // that bound released (the free parameters and it), when the design informs it.
+    if s2.is_finite() {
+        let t1 = t95(dof);
+        for j in 0..k {
+            if !(at[j] && norms[j] > 0.0 && norms[j].is_finite()) {
+                continue;
+            }
+            let mut set = keep.clone();
+            set.push(j);
+            let sub: Mat = set
+                .iter()
+                .map(|&a| {
+                    set.iter()
+                        .map(|&b| full[a][b] / (norms[a] * norms[b]))
+                        .collect()
+                })
+                .collect();
+            let (w, v) = sym_eigen(&sub);
+            let wmax = w[0].max(f64::MIN_POSITIVE);
+            if w[w.len() - 1] <= RCOND * wmax {
+                continue; // released, it is not identifiable: no interval
+            }
+            let last = set.len() - 1;
+            let var: f64 = (0..w.len())
+                .map(|kk| v[last][kk] * v[last][kk] / w[kk])
+                .sum();
+            let se = (s2 * var).sqrt() / norms[j];
+            if !(se.is_finite() && se > 0.0) {
+                continue;
+            }
+            let b = &bounds[j];
+            let at_lower = b.lower.is_finite() && (x[j] - b.lower).abs() <= (b.upper - x[j]).abs();
+            let e = &mut estimates[j];
+            if at_lower {
+                e.ci95 = Some((x[j], (x[j] + t1 * se).min(b.upper)));
+                e.one_sided = Some(soilbin_model::fit_record::OneSided::AtLowerBound);
+            } else {
+                e.ci95 = Some(((x[j] - t1 * se).max(b.lower), x[j]));
+                e.one_sided = Some(soilbin_model::fit_record::OneSided::AtUpperBound);
+            }
+        }
+    }
     let mut corr = vec![vec![0.0; k]; k];
     for a in 0..k {
         for b in 0..k {
@@ -441,7 +563,82 @@ mod tests {
     }
 
     #[test]
-    fn parameter_at_its_bound_is_flagged_and_gets_no_interval() {
+    fn a_value_at_a_bound_gets_a_one_sided_interval_from_it() {
+        use soilbin_model::fit_record::OneSided;
+        // y = a + b·x with b held at its upper bound 1 and a free; the released se of b is the
+        // ordinary least-squares se of the slope at these residuals: s/√Σ(x − x̄)².
+        let xs: Vec<f64> = (0..10).map(f64::from).collect();
+        let j: Mat = xs.iter().map(|&x| vec![1.0, x]).collect();
+        let r: Vec<f64> = (0..10)
+            .map(|i| if i % 2 == 0 { 0.1 } else { -0.1 })
+            .collect();
+        let names: Vec<String> = ["a", "b"].iter().map(|s| s.to_string()).collect();
+        let b = [
+            VarBound::closed(f64::NEG_INFINITY, f64::INFINITY),
+            VarBound::closed(-1.0, 1.0),
+        ];
+        let an = analyze(
+            &names,
+            &[0.5, 1.0],
+            &b,
+            &j,
+            &r,
+            1.0,
+            SolverStatus::Solved,
+            1,
+        );
+        let e = &an.estimates[1];
+        assert!(e.at_bound && e.std_err.is_none());
+        assert_eq!(e.one_sided, Some(OneSided::AtUpperBound));
+        let s2 = 0.1f64 * 0.1 * 10.0 / 9.0; // one free parameter: 9 degrees of freedom
+        let sxx: f64 = xs.iter().map(|x| (x - 4.5) * (x - 4.5)).sum();
+        let se = (s2 / sxx).sqrt();
+        let (lo, hi) = e.ci95.unwrap();
+        assert_eq!(hi, 1.0);
+        assert!((lo - (1.0 - t95(9) * se)).abs() < 1e-12, "{lo}");
+        // t95 against the tabulated one-sided quantile (9 dof: 1.833113).
+        assert!((t95(9) - 1.833_113).abs() < 2e-3);
+        assert!((t95(1000) - 1.646_379).abs() < 1e-4);
+    }
+
+    #[test]
+    fn an_active_constraint_makes_its_parameters_intervals_one_sided() {
+        use soilbin_model::fit_record::OneSided;
+        let mk = |name: &str, v: f64| Estimate {
+            name: name.into(),
+            value: v,
+            std_err: Some(0.1),
+            ci95: Some((v - 0.2, v + 0.2)),
+            at_bound: false,
+            identifiable: true,
+            one_sided: None,
+        };
+        let mut est = vec![mk("a0", 0.3), mk("a1", 0.7), mk("c", 2.0)];
+        let rows = vec![crate::qp::Row {
+            name: "a0 + a1 <= 1".into(),
+            coefs: vec![1.0, 1.0, 0.0],
+            lower: 0.0,
+            upper: 1.0,
+        }];
+        constrain_intervals(&mut est, &rows, &[0.3, 0.7, 2.0], 20);
+        let t = t95(20);
+        assert_eq!(est[0].ci95, Some((0.3 - t * 0.1, 0.3)));
+        assert_eq!(
+            est[0].one_sided,
+            Some(OneSided::BlockedAbove("a0 + a1 <= 1".into()))
+        );
+        assert_eq!(est[1].ci95.unwrap().1, 0.7);
+        // Not in the constraint: untouched.
+        assert_eq!(est[2].ci95, Some((1.8, 2.2)));
+        assert_eq!(est[2].one_sided, None);
+        // Inactive: untouched.
+        let mut est = vec![mk("a0", 0.2), mk("a1", 0.3)];
+        constrain_intervals(&mut est, &rows[..], &[0.2, 0.3, 0.0], 20);
+        assert!(est.iter().all(|e| e.one_sided.is_none()));
+    }
+
+    #[test]
+    fn parameter_at_its_bound_is_flagged_and_gets_no_symmetric_interval() {
         let j: Mat = (0..10).map(|i| vec![1.0, i as f64]).collect();
         let r = vec![0.01; 10];
         let names: Vec<String> = ["a", "b"].iter().map(|s| s.to_string()).collect();
@@ -460,6 +657,12 @@ mod tests {
             1,
         );
         assert!(an.estimates[0].at_bound && an.estimates[0].std_err.is_none());
+        // a = 1 sits on its upper bound: a one-sided interval up to it.
+        assert_eq!(an.estimates[0].ci95.map(|c| c.1), Some(1.0));
+        assert_eq!(
+            an.estimates[0].one_sided,
+            Some(soilbin_model::fit_record::OneSided::AtUpperBound)
+        );
         assert!(!an.estimates[1].at_bound && an.estimates[1].ci95.is_some());
         assert_eq!(an.stats.parameters, 1);
         // An interval never leaves the bounds.

@@ -608,7 +608,7 @@ pub fn fit_wheel(
     let groups: Vec<usize> = layout.iter().map(|&(_, q)| q).collect();
     let sst = stats::grouped_sst(&obs, &groups);
     let names: Vec<String> = free.iter().map(FreeParam::label).collect();
-    let an = stats::analyze_with_priors(
+    let mut an = stats::analyze_with_priors(
         &names,
         &out.x,
         &bounds,
@@ -618,6 +618,12 @@ pub fn fit_wheel(
         sst,
         out.status.record(),
         out.iterations,
+    );
+    stats::constrain_intervals(
+        &mut an.estimates,
+        &rows,
+        &out.x,
+        layout.len().saturating_sub(free.len()),
     );
     Ok(WheelFit {
         models,

@@ -351,6 +351,40 @@ pub struct EstimateRecord {
     /// The given value (`[soil_parameters]`) beside a fitted soil parameter.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub given: Option<f64>,
+    /// A one-sided `ci95`: the value sits on a bound or on an active linear constraint, and the
+    /// interval runs from it to one side only (absent: two-sided, value ± t·se).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub one_sided: Option<OneSided>,
+}
+
+/// Why and how a 95 % interval is one-sided. A value pinned by a bound or a constraint has no
+/// symmetric interval: the estimate cannot move past the bound, so its sampling distribution
+/// is piled on it. The open side is value ± t₀.₉₅·se (the one-sided 95 % quantile of Student's
+/// t), se from the Jacobian at the solution (for a value at a bound, with the bound released).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum OneSided {
+    /// At its lower bound: [bound, value + t₀.₉₅·se].
+    AtLowerBound,
+    /// At its upper bound: [value − t₀.₉₅·se, bound].
+    AtUpperBound,
+    /// On an active linear constraint (named) that blocks an increase with the other
+    /// parameters held: [value − t₀.₉₅·se, value].
+    BlockedAbove(String),
+    /// On an active linear constraint that blocks a decrease: [value, value + t₀.₉₅·se].
+    BlockedBelow(String),
+}
+
+impl OneSided {
+    /// In words, for printed tables.
+    pub fn describe(&self) -> String {
+        match self {
+            OneSided::AtLowerBound => "one-sided: at its lower bound".into(),
+            OneSided::AtUpperBound => "one-sided: at its upper bound".into(),
+            OneSided::BlockedAbove(c) => format!("one-sided: {c} blocks an increase"),
+            OneSided::BlockedBelow(c) => format!("one-sided: {c} blocks a decrease"),
+        }
+    }
 }
 
 /// One row of the error table: a wheel in a soil state, one quantity. `classical` is the

@@ -316,7 +316,9 @@ pub fn summary(run: &DiscoverRun) -> String {
                 || "-".into(),
                 |[lo, hi]| format!("[{}, {}]", sig(lo, 4), sig(hi, 4)),
             ),
-            if c.at_bound {
+            if let Some(o) = &c.one_sided {
+                o.describe()
+            } else if c.at_bound {
                 "AT BOUND".into()
             } else if !c.identifiable {
                 "NOT IDENTIFIABLE".into()

@@ -186,7 +186,9 @@ pub fn summary(run: &FitRun) -> String {
             if let Some(g) = e.given {
                 note.push(format!("given {}", sig(g, 4)));
             }
-            if e.at_bound {
+            if let Some(o) = &e.one_sided {
+                note.push(o.describe());
+            } else if e.at_bound {
                 note.push("AT BOUND".into());
             } else if !e.identifiable {
                 note.push("NOT IDENTIFIABLE".into());
