@@ -485,3 +485,84 @@ fn fits_with_its_defaults_a_batch_without_torque_and_one_without_drawbar_pull() 
 fn root() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
+
+#[test]
+fn a_stated_soil_test_error_drives_the_sensitivity_and_bad_statements_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let cat = catalog(dir.path(), CAMPAIGN);
+    let fitted = dir.path().join("fit.json");
+    let stated = dir.path().join("stated.json");
+    let fit = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "fit",
+            "--catalog",
+            cat.to_str().unwrap(),
+            "--no-corrections",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        soilbin(&args)
+    };
+    let r = fit(&fitted, &[]);
+    assert!(r.ok, "{}", r.stderr);
+    assert!(
+        r.stdout.contains("the plate tests' covariance"),
+        "{}",
+        r.stdout
+    );
+    let example = root().join("datasets/soil-test-error.json");
+    let r = fit(&stated, &["--soil-test-error", example.to_str().unwrap()]);
+    assert!(r.ok, "{}", r.stderr);
+    assert!(
+        r.stdout
+            .contains("stated at 90 % confidence: kc ± 30 %, kphi ± 16 %, n ± 0.05"),
+        "{}",
+        r.stdout
+    );
+    let sens = |p: &Path| {
+        let f: ModelFile = serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
+        f.fit.unwrap().sensitivity
+    };
+    let (a, b) = (sens(&fitted), sens(&stated));
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert!(x.error_source.starts_with("the plate tests' covariance"));
+        assert!(y.error_source.starts_with("stated at 90 %"));
+        // A stated ±16 % in kphi is far more than these simulated tests' own scatter.
+        assert!(
+            y.rel_error_90 > x.rel_error_90,
+            "{} vs {}",
+            y.rel_error_90,
+            x.rel_error_90
+        );
+    }
+    // Refusals name the file and the place.
+    let bad = dir.path().join("bad.json");
+    let out = dir.path().join("never.json");
+    std::fs::write(
+        &bad,
+        "{\"level\": 0.9, \"errors\": [{\"parameter\": \"n\"}]}",
+    )
+    .unwrap();
+    let r = fit(&out, &["--soil-test-error", bad.to_str().unwrap()]);
+    assert!(!r.ok);
+    assert!(
+        r.stderr.contains("bad.json") && r.stderr.contains("errors[0] (n): expected exactly one"),
+        "{}",
+        r.stderr
+    );
+    std::fs::write(
+        &bad,
+        "{\"level\": 0.9,\n \"errors\": [{\"parameter\": \"n\", \"absolute\": 0.05, \"sd\": 1}]}",
+    )
+    .unwrap();
+    let r = fit(&out, &["--soil-test-error", bad.to_str().unwrap()]);
+    assert!(!r.ok);
+    assert!(
+        r.stderr.contains("bad.json:2:") && r.stderr.contains("unknown field `sd`"),
+        "{}",
+        r.stderr
+    );
+    assert!(!out.exists(), "nothing written on a refusal");
+}

@@ -1,5 +1,5 @@
 //! `soilbin fit --catalog DIR [--batch NAME...] [--effects none|all|ID,...] [--no-corrections]
-//! [--bootstrap N] [--seed N] --out FIT.json`: flags → `soilbin_workflow::fit::FitSettings` →
+//! [--bootstrap N] [--seed N] [--soil-test-error FILE] --out FIT.json`: flags → `soilbin_workflow::fit::FitSettings` →
 //! `soilbin_workflow::fit::run` → print its summary.
 
 use anyhow::{Context, Result};
@@ -44,6 +44,12 @@ pub struct Args {
     /// Seed of the bootstrap and of the Monte Carlo sensitivity.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The laboratory's own soil-test error (JSON, schemas/soil-test-error.schema.json), e.g.
+    /// {"level": 0.9, "errors": [{"parameter": "kphi", "relative": 0.16}, {"parameter": "n",
+    /// "absolute": 0.05}]}: the sensitivity to soil-test error draws those parameters from it
+    /// instead of from the plate fit's covariance.
+    #[arg(long)]
+    pub soil_test_error: Option<PathBuf>,
     /// Fit file to write (JSON, a model file: schemas/model.schema.json).
     #[arg(long)]
     pub out: PathBuf,
@@ -68,6 +74,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             seed: args.seed,
             ..default_options()
         },
+        soil_test_error: args.soil_test_error.clone(),
         out: args.out.clone(),
     };
     soilbin_workflow::fit::check(&settings)?;

@@ -77,6 +77,9 @@ pub struct FitOptions {
     pub lm: LmOptions,
     pub correction: CorrectionOptions,
     pub sensitivity_samples: usize,
+    /// The laboratory's stated soil-test error, for the sensitivity (None: the plate fit's
+    /// covariance).
+    pub soil_test_error: Option<soilbin_model::fit_record::SoilTestError>,
     /// soilbin version for the record.
     pub version: Option<String>,
 }
@@ -91,6 +94,7 @@ impl Default for FitOptions {
             lm: LmOptions::default(),
             correction: CorrectionOptions::default(),
             sensitivity_samples: 200,
+            soil_test_error: None,
             version: None,
         }
     }
@@ -789,7 +793,14 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
             seed: opts.seed,
             ..SensitivityOptions::default()
         };
-        match soil_sensitivity(state, model, plate, &input.runs, &so) {
+        match soil_sensitivity(
+            state,
+            model,
+            plate,
+            &input.runs,
+            &so,
+            opts.soil_test_error.as_ref(),
+        ) {
             Some(v) => sensitivity.extend(v),
             None => warnings.push(format!(
                 "soil state '{state}': no sensitivity to soil-test error (kc, kphi or n has no standard error)"

@@ -1,14 +1,16 @@
 //! Sensitivity of predicted sinkage and rolling resistance to soil-test error: a seeded Monte
 //! Carlo over the fitted covariance of (kc, kphi, n), the relative change at 90 % confidence at
 //! the data's operating points, and one-at-a-time shares (each parameter moved by ± its
-//! standard error alone; share = its squared change over the sum).
+//! standard error alone; share = its squared change over the sum). A parameter whose error the
+//! laboratory stated ([`SoilTestError`]) is drawn from that instead: normal, independent of the
+//! others, sd = half-width / z of the stated level.
 
 use crate::linalg::cholesky;
 use crate::soiltests::ProblemFit;
 use crate::wheel::RunData;
 use rayon::prelude::*;
 use soilbin_model::Quantity;
-use soilbin_model::fit_record::SensitivityRecord;
+use soilbin_model::fit_record::{SensitivityRecord, SoilTestError};
 use soilbin_model::rng::Rng;
 use soilbin_model::{Model, SoilState};
 use std::collections::BTreeMap;
@@ -65,6 +67,7 @@ pub fn soil_sensitivity(
     plate: &ProblemFit,
     runs: &[RunData],
     opts: &SensitivityOptions,
+    stated: Option<&SoilTestError>,
 ) -> Option<Vec<SensitivityRecord>> {
     let est = &plate.analysis.estimates;
     let idx: Vec<usize> = NAMES
@@ -72,8 +75,7 @@ pub fn soil_sensitivity(
         .map(|n| est.iter().position(|e| e.name == *n))
         .collect::<Option<_>>()?;
     let mean: Vec<f64> = idx.iter().map(|&i| est[i].value).collect();
-    let se: Vec<f64> = idx.iter().map(|&i| est[i].std_err).collect::<Option<_>>()?;
-    let cov: Vec<Vec<f64>> = idx
+    let mut cov: Vec<Vec<f64>> = idx
         .iter()
         .map(|&a| {
             idx.iter()
@@ -81,6 +83,54 @@ pub fn soil_sensitivity(
                 .collect()
         })
         .collect();
+    // The stated errors replace their parameters' rows and columns.
+    let mut said = Vec::new();
+    let mut fitted = Vec::new();
+    let mut se: Vec<Option<f64>> = idx.iter().map(|&i| est[i].std_err).collect();
+    for j in 0..3 {
+        let stated_sd = stated.and_then(|st| {
+            let z = crate::stats::normal_quantile(0.5 + st.level / 2.0);
+            st.half_width(state, NAMES[j], mean[j]).map(|h| {
+                (
+                    h / z,
+                    format!("{} ± {}", NAMES[j], describe_half(st, state, NAMES[j], h)),
+                )
+            })
+        });
+        match stated_sd {
+            Some((sd, text)) => {
+                for k in 0..3 {
+                    cov[j][k] = 0.0;
+                    cov[k][j] = 0.0;
+                }
+                cov[j][j] = sd * sd;
+                se[j] = Some(sd);
+                said.push(text);
+            }
+            None => fitted.push(NAMES[j]),
+        }
+    }
+    let se: Vec<f64> = se.into_iter().collect::<Option<_>>()?;
+    let error_source = match (said.is_empty(), stated) {
+        (false, Some(st)) => format!(
+            "stated at {:.0} % confidence: {}{}",
+            100.0 * st.level,
+            said.join(", "),
+            if fitted.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; {} from the plate tests' covariance ({})",
+                    fitted.join(", "),
+                    plate.interval_method.describe()
+                )
+            }
+        ),
+        _ => format!(
+            "the plate tests' covariance ({}); no error stated (soilbin fit --soil-test-error FILE)",
+            plate.interval_method.describe()
+        ),
+    };
     let l = cholesky(&cov);
     let all: Vec<&RunData> = runs.iter().filter(|r| r.state == state).collect();
     if all.is_empty() {
@@ -177,9 +227,22 @@ pub fn soil_sensitivity(
             worst_rel_error_90: per_point.iter().copied().fold(0.0, f64::max),
             shares,
             dominant,
+            error_source: error_source.clone(),
         });
     }
     Some(out)
+}
+
+/// A stated half-width in the statement's own terms: `16 %` or an absolute value.
+fn describe_half(st: &SoilTestError, state: SoilState, name: &str, h: f64) -> String {
+    let e = st
+        .errors
+        .iter()
+        .find(|e| e.parameter == name && e.soil_state.is_none_or(|s| s == state));
+    match e.and_then(|e| e.relative) {
+        Some(r) => format!("{} %", 100.0 * r),
+        None => format!("{h}"),
+    }
 }
 
 #[cfg(test)]
@@ -243,7 +306,7 @@ mod tests {
             max_points: 10,
             seed: 4,
         };
-        let rec = soil_sensitivity(SoilState::Natural, &model, &plate, &runs, &opts).unwrap();
+        let rec = soil_sensitivity(SoilState::Natural, &model, &plate, &runs, &opts, None).unwrap();
         let sink = &rec[0];
         assert_eq!(sink.quantity, Quantity::Sinkage);
         let total: f64 = sink.shares.values().sum();
@@ -256,43 +319,140 @@ mod tests {
             .iter()
             .map(|n| est.iter().position(|e| e.name == *n).unwrap())
             .collect();
-        let mut expect = 0.0;
-        for r in &runs {
-            let z0 = model
-                .solve(&r.wheel, &r.point)
-                .converged()
-                .unwrap()
-                .sinkage_m;
-            let g: Vec<f64> = idx
-                .iter()
-                .enumerate()
-                .map(|(j, &i)| {
-                    let h = 1e-4 * est[i].value.abs();
-                    let at = |d: f64| {
-                        model
-                            .with_parameters(&[(names[j], est[i].value + d)])
-                            .unwrap()
-                            .solve(&r.wheel, &r.point)
-                            .converged()
-                            .unwrap()
-                            .sinkage_m
-                    };
-                    (at(h) - at(-h)) / (2.0 * h)
-                })
-                .collect();
-            let mut var = 0.0;
-            for a in 0..3 {
-                for b in 0..3 {
-                    var += g[a] * plate.analysis.covariance[idx[a]][idx[b]] * g[b];
+        let fitted: Vec<Vec<f64>> = idx
+            .iter()
+            .map(|&a| {
+                idx.iter()
+                    .map(|&b| plate.analysis.covariance[a][b])
+                    .collect()
+            })
+            .collect();
+        let delta = |cov: &[Vec<f64>]| -> f64 {
+            let mut expect = 0.0;
+            for r in &runs {
+                let z0 = model
+                    .solve(&r.wheel, &r.point)
+                    .converged()
+                    .unwrap()
+                    .sinkage_m;
+                let g: Vec<f64> = idx
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &i)| {
+                        let h = 1e-4 * est[i].value.abs();
+                        let at = |d: f64| {
+                            model
+                                .with_parameters(&[(names[j], est[i].value + d)])
+                                .unwrap()
+                                .solve(&r.wheel, &r.point)
+                                .converged()
+                                .unwrap()
+                                .sinkage_m
+                        };
+                        (at(h) - at(-h)) / (2.0 * h)
+                    })
+                    .collect();
+                let mut var = 0.0;
+                for a in 0..3 {
+                    for b in 0..3 {
+                        var += g[a] * cov[a][b] * g[b];
+                    }
                 }
+                expect += 1.645 * var.sqrt() / z0;
             }
-            expect += 1.645 * var.sqrt() / z0;
-        }
-        expect /= runs.len() as f64;
+            expect / runs.len() as f64
+        };
+        let expect = delta(&fitted);
+        assert!(
+            sink.error_source.starts_with("the plate tests' covariance"),
+            "{}",
+            sink.error_source
+        );
         assert!(
             (sink.rel_error_90 / expect - 1.0).abs() < 0.1,
             "Monte Carlo {} vs delta method {expect}",
             sink.rel_error_90
         );
+
+        // The laboratory's own error, as the thesis states it (±16 % at 90 %): kphi ± 16 %,
+        // n ± 0.05; kc keeps the plate fit's variance (its covariances with the stated two
+        // dropped).
+        let stated = SoilTestError {
+            level: 0.9,
+            errors: vec![
+                soilbin_model::fit_record::StatedError {
+                    parameter: "kphi".into(),
+                    soil_state: None,
+                    relative: Some(0.16),
+                    absolute: None,
+                },
+                soilbin_model::fit_record::StatedError {
+                    parameter: "n".into(),
+                    soil_state: Some(SoilState::Natural),
+                    relative: None,
+                    absolute: Some(0.05),
+                },
+            ],
+        };
+        assert_eq!(stated.check(), Ok(()));
+        let rec = soil_sensitivity(
+            SoilState::Natural,
+            &model,
+            &plate,
+            &runs,
+            &opts,
+            Some(&stated),
+        )
+        .unwrap();
+        let z = crate::stats::normal_quantile(0.95);
+        let kphi_sd = 0.16 * est[idx[1]].value / z;
+        let n_sd = 0.05 / z;
+        let mut cov = vec![vec![0.0; 3]; 3];
+        cov[0][0] = fitted[0][0];
+        cov[1][1] = kphi_sd * kphi_sd;
+        cov[2][2] = n_sd * n_sd;
+        let expect_stated = delta(&cov);
+        assert!(
+            (rec[0].rel_error_90 / expect_stated - 1.0).abs() < 0.1,
+            "Monte Carlo {} vs delta method {expect_stated}",
+            rec[0].rel_error_90
+        );
+        // Far larger than the fitted covariance gives, and it says where it came from.
+        assert!(rec[0].rel_error_90 > 2.0 * sink.rel_error_90);
+        assert!(
+            rec[0]
+                .error_source
+                .starts_with("stated at 90 % confidence: kphi ± 16 %, n ± 0.05; kc from"),
+            "{}",
+            rec[0].error_source
+        );
+    }
+
+    #[test]
+    fn a_stated_error_is_checked_naming_the_entry() {
+        let e = |p: &str, r: Option<f64>, a: Option<f64>| soilbin_model::fit_record::StatedError {
+            parameter: p.into(),
+            soil_state: None,
+            relative: r,
+            absolute: a,
+        };
+        let st = |level: f64, errors| SoilTestError { level, errors };
+        assert!(st(1.2, vec![]).check().unwrap_err().contains("level = 1.2"));
+        let m = st(0.9, vec![e("phi", Some(0.1), None)])
+            .check()
+            .unwrap_err();
+        assert!(m.contains("errors[0].parameter = \"phi\""), "{m}");
+        let m = st(0.9, vec![e("n", Some(0.1), Some(0.05))])
+            .check()
+            .unwrap_err();
+        assert!(m.contains("exactly one"), "{m}");
+        let m = st(0.9, vec![e("n", None, Some(-0.05))])
+            .check()
+            .unwrap_err();
+        assert!(m.contains("errors[0].absolute = -0.05"), "{m}");
+        let m = st(0.9, vec![e("n", None, Some(0.05)), e("n", Some(0.1), None)])
+            .check()
+            .unwrap_err();
+        assert!(m.contains("errors[1]") && m.contains("twice"), "{m}");
     }
 }

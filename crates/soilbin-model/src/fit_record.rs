@@ -446,4 +446,109 @@ pub struct SensitivityRecord {
     pub shares: BTreeMap<String, f64>,
     /// The parameter with the largest share.
     pub dominant: String,
+    /// What the draws' covariance is: the plate fit's (and by which method), or the error the
+    /// laboratory stated (`soilbin fit --soil-test-error FILE`), parameter by parameter.
+    #[serde(default)]
+    pub error_source: String,
+}
+
+/// The laboratory's own statement of its soil-test measurement error, read by `soilbin fit
+/// --soil-test-error FILE` (schemas/soil-test-error.schema.json): e.g. n within ± 0.05 and
+/// kphi within ± 16 % at 90 % confidence. The sensitivity to soil-test error draws the stated
+/// parameters from it (independently, normal, sd = half-width / z of the level) instead of
+/// from the plate fit's covariance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SoilTestError {
+    /// Confidence level of the stated half-widths, in (0, 1), e.g. 0.9.
+    pub level: f64,
+    /// One entry per parameter (and soil state).
+    pub errors: Vec<StatedError>,
+}
+
+/// One stated error: a half-width, relative to the value or in the parameter's unit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct StatedError {
+    /// `kc` (N/m^(n+1)), `kphi` (N/m^(n+2)) or `n`.
+    pub parameter: String,
+    /// The soil state it applies to (absent: every state).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub soil_state: Option<SoilState>,
+    /// Half-width relative to the value (0.16 for ± 16 %); exactly one of `relative` and
+    /// `absolute`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relative: Option<f64>,
+    /// Half-width in the parameter's unit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub absolute: Option<f64>,
+}
+
+/// The stated parameters of the sensitivity's soil-test error.
+pub const STATED_PARAMETERS: [&str; 3] = ["kc", "kphi", "n"];
+
+impl SoilTestError {
+    /// Check the statement: a level in (0, 1), known parameters, exactly one positive finite
+    /// half-width each, no parameter stated twice for a state. `Err` names the entry
+    /// (`errors[2].relative`) and what was expected.
+    pub fn check(&self) -> Result<(), String> {
+        if !(self.level > 0.0 && self.level < 1.0) {
+            return Err(format!(
+                "level = {}: expected a confidence level between 0 and 1 (e.g. 0.9)",
+                self.level
+            ));
+        }
+        for (i, e) in self.errors.iter().enumerate() {
+            if !STATED_PARAMETERS.contains(&e.parameter.as_str()) {
+                return Err(format!(
+                    "errors[{i}].parameter = {:?}: expected one of kc, kphi, n",
+                    e.parameter
+                ));
+            }
+            match (e.relative, e.absolute) {
+                (Some(v), None) | (None, Some(v)) if v.is_finite() && v > 0.0 => {}
+                (Some(_), Some(_)) | (None, None) => {
+                    return Err(format!(
+                        "errors[{i}] ({}): expected exactly one of `relative` and `absolute`",
+                        e.parameter
+                    ));
+                }
+                (r, a) => {
+                    let (key, v) = if let Some(v) = r {
+                        ("relative", v)
+                    } else {
+                        ("absolute", a.unwrap_or(f64::NAN))
+                    };
+                    return Err(format!(
+                        "errors[{i}].{key} = {v}: expected a half-width above 0"
+                    ));
+                }
+            }
+            if self.errors[..i].iter().any(|o| {
+                o.parameter == e.parameter
+                    && (o.soil_state.is_none()
+                        || e.soil_state.is_none()
+                        || o.soil_state == e.soil_state)
+            }) {
+                return Err(format!(
+                    "errors[{i}]: {} is stated twice for the same soil state",
+                    e.parameter
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The stated half-width of `parameter` at `value` in `state` (at [`SoilTestError::level`]),
+    /// if stated.
+    pub fn half_width(&self, state: SoilState, parameter: &str, value: f64) -> Option<f64> {
+        self.errors
+            .iter()
+            .find(|e| e.parameter == parameter && e.soil_state.is_none_or(|s| s == state))
+            .and_then(|e| match (e.relative, e.absolute) {
+                (Some(r), _) => Some(r * value.abs()),
+                (None, Some(a)) => Some(a),
+                _ => None,
+            })
+    }
 }

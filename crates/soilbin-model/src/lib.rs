@@ -72,5 +72,11 @@ mod tests;
 
 /// JSON Schemas of the files this crate defines: (file name in schemas/, schema).
 pub fn json_schemas() -> Vec<(&'static str, schemars::Schema)> {
-    vec![("model.schema.json", schemars::schema_for!(spec::ModelFile))]
+    vec![
+        ("model.schema.json", schemars::schema_for!(spec::ModelFile)),
+        (
+            "soil-test-error.schema.json",
+            schemars::schema_for!(fit_record::SoilTestError),
+        ),
+    ]
 }

@@ -7,7 +7,7 @@ use crate::{Result, WorkflowError, load_catalog, output, to_json};
 use soilbin_fit::pipeline::{FitOptions, FitOutcome, fit_all};
 use soilbin_ingest::catalog::CatalogData;
 use soilbin_model::ModelFile;
-use soilbin_model::fit_record::FitRecord;
+use soilbin_model::fit_record::{FitRecord, SoilTestError};
 use std::path::{Path, PathBuf};
 
 /// What `soilbin fit` runs on.
@@ -19,6 +19,9 @@ pub struct FitSettings {
     pub batches: Vec<String>,
     /// The fit's options.
     pub options: FitOptions,
+    /// The laboratory's stated soil-test error (schemas/soil-test-error.schema.json), read into
+    /// `options.soil_test_error` by [`run`].
+    pub soil_test_error: Option<PathBuf>,
     /// Fit file to write.
     pub out: PathBuf,
 }
@@ -82,10 +85,27 @@ pub fn fit_data(
 /// `soilbin fit`: check, load, fit, write the fit file.
 pub fn run(s: &FitSettings) -> Result<FitRun> {
     check(s)?;
+    let mut options = s.options.clone();
+    if let Some(path) = &s.soil_test_error {
+        options.soil_test_error = Some(read_soil_test_error(path)?);
+    }
     let (_reader, data) = load_catalog(&s.catalog, &s.batches)?;
-    let run = fit_data(&s.catalog, &s.batches, &data, &s.options)?;
+    let run = fit_data(&s.catalog, &s.batches, &data, &options)?;
     write_fit(&s.out, run.model_file())?;
     Ok(run)
+}
+
+/// Read and check a soil-test error statement.
+pub fn read_soil_test_error(path: &Path) -> Result<SoilTestError> {
+    let st: SoilTestError = crate::model_file::read_json(
+        path,
+        "a soil-test error statement (schemas/soil-test-error.schema.json): {\"level\": 0.9, \"errors\": [{\"parameter\": \"n\", \"absolute\": 0.05}]}",
+    )?;
+    st.check().map_err(|what| WorkflowError::Invalid {
+        path: path.to_path_buf(),
+        what,
+    })?;
+    Ok(st)
 }
 
 /// Write a fit file atomically.
@@ -229,6 +249,20 @@ pub fn summary(run: &FitRun) -> String {
             ]);
         }
         out.push_str(&t.render());
+        let mut sources: Vec<String> = Vec::new();
+        for x in &rec.sensitivity {
+            let line = format!("  {}: {}", x.soil_state, x.error_source);
+            if !x.error_source.is_empty() && !sources.contains(&line) {
+                sources.push(line);
+            }
+        }
+        if !sources.is_empty() {
+            out.push_str("drawn from:\n");
+            for l in sources {
+                out.push_str(&l);
+                out.push('\n');
+            }
+        }
     }
     for s in &run.runs.skipped {
         out.push_str(&format!("warning: {s}\n"));
