@@ -7,8 +7,8 @@
 use crate::{Result, WorkflowError, load_catalog, output};
 use soilbin_model::fit_record::IntervalMethod;
 use soilbin_model::{
-    Job, Model, ModelFile, ModelSet, OperatingPoint, PointSpec, Prediction, Quantity, ShapeKind,
-    SoilState, Solve, Wheel, WheelSpec, solve_batch,
+    Corrected, Job, Model, ModelFile, ModelSet, OperatingPoint, PointSpec, Prediction, Quantity,
+    ShapeKind, SoilState, Solve, Wheel, WheelSpec, solve_batch,
 };
 use std::path::{Path, PathBuf};
 
@@ -152,12 +152,27 @@ pub struct PredictRun {
 pub struct Intervals {
     names: Vec<String>,
     covariance: Vec<Vec<f64>>,
+    level: f64,
     z: f64,
     /// By [`Quantity::index`].
     model_sd: [Option<f64>; 4],
     corrected_sd: [Option<f64>; 4],
     /// In words, for the printed output.
     pub basis: String,
+    /// The covariance the parameter part comes from, in words: "the `effects` problem's
+    /// covariance (...)", and that the soil's own error is not in it when it is not.
+    pub covariance_source: String,
+}
+
+/// The intervals at one point, each (lo, hi) by [`Quantity::index`] (sinkage, drawbar pull,
+/// torque, rolling resistance); None where a quantity has none (no scatter measured for it, or
+/// the sensitivities failed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointIntervals {
+    /// Around the model's prediction.
+    pub model: [Option<(f64, f64)>; 4],
+    /// Around the corrected values, when they were given.
+    pub corrected: Option<[Option<(f64, f64)>; 4]>,
 }
 
 impl Intervals {
@@ -182,6 +197,16 @@ impl Intervals {
             model_sd[s.quantity.index()] = Some(s.model_sd);
             corrected_sd[s.quantity.index()] = s.corrected_sd;
         }
+        let covariance = format!(
+            "the `{}` problem's covariance ({})",
+            problem.problem,
+            problem.interval_method.describe()
+        );
+        let soil = if problem.interval_method == IntervalMethod::CurveFitWithSoil {
+            ""
+        } else {
+            "; the soil parameters are held at their values, their own error is not in the intervals"
+        };
         Some(Intervals {
             names: keep
                 .iter()
@@ -191,21 +216,83 @@ impl Intervals {
                 .iter()
                 .map(|&i| keep.iter().map(|&j| problem.covariance[i][j]).collect())
                 .collect(),
+            level,
             z: soilbin_fit::stats::normal_quantile(0.5 + level / 2.0),
             model_sd,
             corrected_sd,
             basis: format!(
-                "{:.0} % prediction intervals: the `{}` problem's covariance ({}) through the model's sensitivities, plus the run-to-run scatter the fit measured{}",
+                "{:.0} % prediction intervals: {covariance} through the model's sensitivities, plus the run-to-run scatter the fit measured{soil}",
                 100.0 * level,
-                problem.problem,
-                problem.interval_method.describe(),
-                if problem.interval_method == IntervalMethod::CurveFitWithSoil {
-                    ""
-                } else {
-                    "; the soil parameters are held at their values, their own error is not in the intervals"
-                }
             ),
+            covariance_source: format!("{covariance}{soil}"),
         })
+    }
+
+    /// Why a model file has no intervals (for a model file [`Intervals::of`] gives None for).
+    pub fn missing(file: &ModelFile) -> &'static str {
+        match &file.fit {
+            None => "the model file has no fit record (a fit file from soilbin fit has one)",
+            Some(fit) if fit.scatter.is_empty() => {
+                "the fit record has no run-to-run scatter (a fit file from this soilbin has it)"
+            }
+            Some(_) => "the fit record has no wheel-run problem (`effects` or `calibration`)",
+        }
+    }
+
+    /// The level the intervals were made for, in (0, 1).
+    pub fn level(&self) -> f64 {
+        self.level
+    }
+
+    /// The intervals at a converged prediction `p` of `model` (the fit file's model of the
+    /// point's soil state) at `wheel`, `point`: around the predicted values and, given
+    /// `corrected` (the fit file's corrections applied to `p`), around the corrected ones.
+    /// The corrected parameter part is the model's scaled by corrected/predicted (drawbar
+    /// pull, a difference, keeps the model's), with the scatter around the corrected
+    /// predictions. `soilbin predict` writes these; the report draws them.
+    pub fn at(
+        &self,
+        model: &Model,
+        wheel: &Wheel,
+        point: &OperatingPoint,
+        p: &Prediction,
+        corrected: Option<&Corrected>,
+    ) -> PointIntervals {
+        let var = self.parameter_variance(model, wheel, point, p);
+        let value = [
+            p.sinkage_m,
+            p.drawbar_n,
+            p.torque_nm,
+            p.rolling_resistance_n,
+        ];
+        let mut out = PointIntervals {
+            model: [None; 4],
+            corrected: None,
+        };
+        for q in Quantity::ALL {
+            let i = q.index();
+            out.model[i] = var.and_then(|v| self.band(value[i], v[i], self.model_sd[i]));
+        }
+        if let Some(k) = corrected {
+            let ratio = |c: f64, m: f64| if m != 0.0 { c / m } else { 1.0 };
+            let mut c = [None; 4];
+            for (q, kc, m) in [
+                (Quantity::Sinkage, k.sinkage_m, p.sinkage_m),
+                (Quantity::Torque, k.torque_nm, p.torque_nm),
+                (
+                    Quantity::RollingResistance,
+                    k.rolling_resistance_n,
+                    p.rolling_resistance_n,
+                ),
+                (Quantity::Drawbar, k.drawbar_n, k.drawbar_n),
+            ] {
+                let i = q.index();
+                let f = ratio(kc, m);
+                c[i] = var.and_then(|v| self.band(kc, f * f * v[i], self.corrected_sd[i]));
+            }
+            out.corrected = Some(c);
+        }
+        out
     }
 
     /// Variances of [sinkage, drawbar, torque, rolling resistance] from the parameters at a
@@ -725,44 +812,23 @@ fn write_predictions(
                         }
                     }
                     if let Some(iv) = intervals {
-                        let var = models
+                        let b = models
                             .get(*state)
-                            .and_then(|m| iv.parameter_variance(m, wheel, point, p));
-                        let value = [
-                            p.sinkage_m,
-                            p.drawbar_n,
-                            p.torque_nm,
-                            p.rolling_resistance_n,
-                        ];
-                        for q in [
-                            Quantity::Sinkage,
-                            Quantity::Drawbar,
-                            Quantity::Torque,
-                            Quantity::RollingResistance,
-                        ] {
-                            let i = q.index();
-                            let b = var.and_then(|v| iv.band(value[i], v[i], iv.model_sd[i]));
-                            rec.extend(cell(b));
+                            .map(|m| iv.at(m, wheel, point, p, corrected.as_ref()));
+                        // Columns: the model's in index order, the corrected ones in the
+                        // order of CORRECTED_COLUMNS.
+                        for q in Quantity::ALL {
+                            rec.extend(cell(b.and_then(|b| b.model[q.index()])));
                         }
-                        if let Some(k) = &corrected {
-                            // Corrected: the parameter part scaled by corrected/predicted
-                            // (drawbar pull, a difference, keeps the model's).
-                            let ratio = |c: f64, m: f64| if m != 0.0 { c / m } else { 1.0 };
-                            for (q, c, m) in [
-                                (Quantity::Sinkage, k.sinkage_m, p.sinkage_m),
-                                (Quantity::Torque, k.torque_nm, p.torque_nm),
-                                (
-                                    Quantity::RollingResistance,
-                                    k.rolling_resistance_n,
-                                    p.rolling_resistance_n,
-                                ),
-                                (Quantity::Drawbar, k.drawbar_n, k.drawbar_n),
+                        if corrected.is_some() {
+                            for q in [
+                                Quantity::Sinkage,
+                                Quantity::Torque,
+                                Quantity::RollingResistance,
+                                Quantity::Drawbar,
                             ] {
-                                let i = q.index();
-                                let f = ratio(c, m);
-                                let b =
-                                    var.and_then(|v| iv.band(c, f * f * v[i], iv.corrected_sd[i]));
-                                rec.extend(cell(b));
+                                let c = b.and_then(|b| b.corrected).and_then(|c| c[q.index()]);
+                                rec.extend(cell(c));
                             }
                         }
                     }
