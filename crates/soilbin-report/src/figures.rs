@@ -450,6 +450,14 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
             .filter(|c| c.wheel == wheel && c.soil_state == state)
         {
             let i = load_index(&loads, c.load_n);
+            if let Some(b) = &c.band {
+                for points in band_segments(&c.slip, &b.lo, &b.hi, q) {
+                    p.layers.push(Layer::Area {
+                        points,
+                        colour: shade(i),
+                    });
+                }
+            }
             let pts: Vec<(f64, f64)> = c
                 .slip
                 .iter()
@@ -512,6 +520,29 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
             dashed: false,
         },
     ));
+    let banded = input
+        .curves
+        .iter()
+        .any(|c| c.wheel == wheel && c.soil_state == state && c.band.is_some());
+    let band = match input.slip_band.level {
+        Some(level) if banded => {
+            legend.push(LegendEntry::new(
+                band_name(level),
+                Glyph::Patch {
+                    colour: lighten(GREY, 1.0 - plot::AREA_OPACITY),
+                },
+            ));
+            format!(
+                " Shaded around the corrected curves, the {}: parameter uncertainty (delta \
+                 method) plus the run-to-run scatter the fit measured; the parameter part \
+                 comes from {}. Efficiency has no band.",
+                band_name(level),
+                input.slip_band.basis
+            )
+        }
+        Some(_) => " No prediction band: the corrected predictions gave no interval here.".into(),
+        None => format!(" No prediction band: {}.", input.slip_band.basis),
+    };
     let svg = plot::render(&FigureSpec {
         title: title.clone(),
         legend,
@@ -524,13 +555,45 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
         caption: format!(
             "Wheel {wheel}, {state} soil: mean of the replicates with their run-to-run standard \
              deviation (the steady-window deviation where a condition has one run); {} \
-             (dashed) and corrected (solid) predictions per load, darker for heavier loads.",
+             (dashed) and corrected (solid) predictions per load, darker for heavier loads.{band}",
             input.classical.short()
         ),
         title,
         section: Section::Slip,
         svg,
     })
+}
+
+/// "95 % prediction band".
+fn band_name(level: f64) -> String {
+    format!("{:.0} % prediction band", 100.0 * level)
+}
+
+/// A band's (slip, lo, hi) in display units, split where a bound is missing, so that an area
+/// never bridges a gap of the curve.
+pub(crate) fn band_segments(
+    slip: &[f64],
+    lo: &[Quantities],
+    hi: &[Quantities],
+    q: Q,
+) -> Vec<Vec<(f64, f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new()];
+    for ((&s, l), h) in slip.iter().zip(lo).zip(hi) {
+        match (q.shown(l), q.shown(h)) {
+            (Some(a), Some(b)) if s.is_finite() => {
+                if let Some(seg) = out.last_mut() {
+                    seg.push((s, a, b));
+                }
+            }
+            _ => {
+                if out.last().is_some_and(|seg| !seg.is_empty()) {
+                    out.push(Vec::new());
+                }
+            }
+        }
+    }
+    out.retain(|seg| seg.len() >= 2);
+    out
 }
 
 fn residuals(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {

@@ -29,6 +29,9 @@ pub struct ReportInput {
     pub error_table: Vec<ErrorRow>,
     /// Predicted quantities against slip, per wheel × soil state × load.
     pub curves: Vec<SlipCurve>,
+    /// What the prediction bands around the corrected curves against slip are, or why the
+    /// curves have none.
+    pub slip_band: BandInfo,
     /// The stress-distribution study under a smooth cylindrical wheel.
     pub stress: Option<StressStudy>,
     /// Sensitivities of sinkage and rolling resistance to soil parameters.
@@ -217,6 +220,28 @@ pub struct SlipCurve {
     pub slip: Vec<f64>,
     /// Same length as `slip`; None where the solve did not converge.
     pub values: Vec<Quantities>,
+    /// The prediction band around `values` (see [`ReportInput::slip_band`]); None for the
+    /// classical curves and without the fit's intervals.
+    pub band: Option<SlipBand>,
+}
+
+/// The lower and upper bounds of a curve's prediction band, computed by the caller.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct SlipBand {
+    /// Same length as the curve's `slip`; a quantity None where it has no interval there
+    /// (the solve did not converge, no scatter was measured for it); efficiency always None.
+    pub lo: Vec<Quantities>,
+    pub hi: Vec<Quantities>,
+}
+
+/// What the slip curves' prediction bands are.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct BandInfo {
+    /// The bands' level (0.95 for 95 %); None: no curve has a band.
+    pub level: Option<f64>,
+    /// With bands, the covariance their parameter part comes from, in words (e.g. "the
+    /// `effects` problem's covariance (...)"); without, why there are none.
+    pub basis: String,
 }
 
 /// σ(θ) and τ(θ) along the contact of one solve.

@@ -37,6 +37,8 @@ pub const SERIES_COLOURS: [RGBColor; 4] = [
     RGBColor(0, 140, 100),
     RGBColor(120, 60, 150),
 ];
+/// Opacity of a [`Layer::Area`], so that overlapping bands stay readable.
+pub const AREA_OPACITY: f64 = 0.16;
 pub const GREY: RGBColor = RGBColor(110, 110, 110);
 pub const LIGHT: RGBColor = RGBColor(235, 235, 235);
 
@@ -102,6 +104,12 @@ pub enum Layer {
     },
     /// A shaded vertical band from x0 to x1 over the whole height.
     Band { x0: f64, x1: f64, colour: RGBColor },
+    /// A shaded area between two curves, (x, lower y, upper y) in increasing x: a prediction
+    /// band around a line.
+    Area {
+        points: Vec<(f64, f64, f64)>,
+        colour: RGBColor,
+    },
     /// A vertical line over the whole height, labelled at the top.
     VLine {
         x: f64,
@@ -153,7 +161,7 @@ impl Panel {
     fn has_data(&self) -> bool {
         self.layers.iter().any(|l| match l {
             Layer::Line { points, .. } | Layer::Points { points, .. } => !points.is_empty(),
-            Layer::ErrorPoints { points, .. } => !points.is_empty(),
+            Layer::ErrorPoints { points, .. } | Layer::Area { points, .. } => !points.is_empty(),
             _ => false,
         })
     }
@@ -175,6 +183,13 @@ impl Panel {
                         xs.add(x);
                         ys.add(y - e);
                         ys.add(y + e);
+                    }
+                }
+                Layer::Area { points, .. } => {
+                    for &(x, lo, hi) in points {
+                        xs.add(x);
+                        ys.add(lo);
+                        ys.add(hi);
                     }
                 }
                 Layer::Band { x0, x1, .. } => {
@@ -512,13 +527,38 @@ fn draw_xy<DB: DrawingBackend>(
     let label_style = TextStyle::from((FONT, 13.0).into_font())
         .color(&BLACK)
         .pos(Pos::new(HPos::Left, VPos::Top));
-    // Backgrounds first, then reference lines, then data.
+    // Backgrounds first, then shaded areas, then reference lines, then data.
     for l in &p.layers {
         if let Layer::Band { x0, x1, colour } = l {
             chart
                 .draw_series(std::iter::once(Rectangle::new(
                     [(*x0, y.0), (*x1, y.1)],
                     colour.mix(0.18).filled(),
+                )))
+                .map_err(err)?;
+        }
+    }
+    for l in &p.layers {
+        if let Layer::Area { points, colour } = l {
+            // The upper edge forward, the lower edge back; points with a non-finite value
+            // are left out (the caller splits an area at its gaps).
+            let pts: Vec<(f64, f64, f64)> = points
+                .iter()
+                .copied()
+                .filter(|(a, lo, hi)| a.is_finite() && lo.is_finite() && hi.is_finite())
+                .collect();
+            if pts.len() < 2 {
+                continue;
+            }
+            let outline: Vec<(f64, f64)> = pts
+                .iter()
+                .map(|&(a, _, hi)| (a, hi))
+                .chain(pts.iter().rev().map(|&(a, lo, _)| (a, lo)))
+                .collect();
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    outline,
+                    colour.mix(AREA_OPACITY).filled(),
                 )))
                 .map_err(err)?;
         }

@@ -79,7 +79,24 @@ pub fn sample_input() -> ReportInput {
                                 (s - 0.15) * 0.5 * 0.15 * (1.0 - s) / (0.05 * (0.5 + s)),
                             ),
                         })
-                        .collect();
+                        .collect::<Vec<_>>();
+                    // The corrected curves carry a band of ±8 % (none on efficiency).
+                    let bound = |f: f64| -> Vec<Quantities> {
+                        values
+                            .iter()
+                            .map(|v: &Quantities| Quantities {
+                                sinkage_m: v.sinkage_m.map(|x| x * f),
+                                drawbar_n: v.drawbar_n.map(|x| x + (f - 1.0) * x.abs()),
+                                torque_nm: v.torque_nm.map(|x| x * f),
+                                rolling_resistance_n: None,
+                                efficiency: None,
+                            })
+                            .collect()
+                    };
+                    let band = (model == ModelKind::Corrected).then(|| SlipBand {
+                        lo: bound(0.92),
+                        hi: bound(1.08),
+                    });
                     curves.push(SlipCurve {
                         wheel: w.into(),
                         soil_state: state.into(),
@@ -88,6 +105,7 @@ pub fn sample_input() -> ReportInput {
                         model,
                         slip,
                         values,
+                        band,
                     });
                 }
             }
@@ -173,6 +191,10 @@ pub fn sample_input() -> ReportInput {
         }],
         runs,
         curves,
+        slip_band: BandInfo {
+            level: Some(0.95),
+            basis: "the `effects` problem's covariance".into(),
+        },
         stress: Some(StressStudy {
             description: "SC, natural, 60 N, slip 0.2".into(),
             base: profile("base", 1.0),

@@ -149,6 +149,88 @@ fn a_missing_model_leaves_an_explained_empty_panel() {
 }
 
 #[test]
+fn slip_figures_shade_the_prediction_band_and_say_what_it_is() {
+    let input = sample_input();
+    let figs = figures(&input).expect("figures");
+    let slip = figs
+        .iter()
+        .find(|f| f.id == "slip-sc-natural")
+        .expect("slip figure");
+    assert!(
+        slip.caption.contains(
+            "95 % prediction band: parameter uncertainty (delta method) plus the run-to-run \
+             scatter the fit measured; the parameter part comes from the `effects` problem's \
+             covariance."
+        ),
+        "{}",
+        slip.caption
+    );
+    assert!(
+        svg_texts(&slip.svg)
+            .iter()
+            .any(|t| t == "95 % prediction band")
+    );
+    // One translucent area per load and banded quantity (sinkage, torque, drawbar pull; not
+    // efficiency), drawn as polygons: 2 loads × 3 panels.
+    let areas = slip
+        .svg
+        .matches(&format!("opacity=\"{}\"", crate::plot::AREA_OPACITY))
+        .count();
+    assert_eq!(areas, 2 * 3, "{}", slip.svg);
+
+    // Without the fit's intervals: no area, and the caption says why.
+    let mut input = sample_input();
+    for c in &mut input.curves {
+        c.band = None;
+    }
+    input.slip_band = BandInfo {
+        level: None,
+        basis: "the model file has no fit record".into(),
+    };
+    let figs = figures(&input).expect("figures");
+    let slip = figs
+        .iter()
+        .find(|f| f.id == "slip-sc-natural")
+        .expect("slip figure");
+    assert!(
+        slip.caption
+            .contains("No prediction band: the model file has no fit record."),
+        "{}",
+        slip.caption
+    );
+    assert!(
+        !svg_texts(&slip.svg)
+            .iter()
+            .any(|t| t.contains("prediction band"))
+    );
+    assert!(
+        !slip
+            .svg
+            .contains(&format!("opacity=\"{}\"", crate::plot::AREA_OPACITY))
+    );
+}
+
+#[test]
+fn a_band_is_split_at_its_gaps() {
+    let q = |v: Option<f64>| Quantities {
+        sinkage_m: v,
+        ..Default::default()
+    };
+    let slip = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6];
+    let lo: Vec<Quantities> = [Some(1.0), Some(1.0), None, Some(1.0), None, Some(1.0)]
+        .into_iter()
+        .map(q)
+        .collect();
+    let hi: Vec<Quantities> = lo.iter().map(|l| q(l.sinkage_m.map(|v| v + 1.0))).collect();
+    // Sinkage is shown in mm: 1 m -> 1000 mm. The lone points at 0.4 and 0.6 make no area.
+    let segs = crate::figures::band_segments(&slip, &lo, &hi, crate::figures::Q::Sinkage);
+    assert_eq!(
+        segs,
+        vec![vec![(0.1, 1000.0, 2000.0), (0.2, 1000.0, 2000.0)]]
+    );
+}
+
+#[test]
 fn tick_labels_carry_no_float_noise() {
     assert_eq!(crate::plot::tick_label(0.30000000000000004, 1.0), "0.3");
     assert_eq!(crate::plot::tick_label(-0.0001, 1.0), "0.0");

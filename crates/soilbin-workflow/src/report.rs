@@ -6,6 +6,7 @@
 
 use crate::figures::discovery_figures;
 use crate::model_file::{read_discovery, read_model};
+use crate::predict::Intervals;
 use crate::runs::{CatalogRuns, from_catalog};
 use crate::{Result, WorkflowError, load_catalog, output};
 use soilbin_discover::Discovery;
@@ -15,13 +16,13 @@ use soilbin_ingest::TrialSummary;
 use soilbin_ingest::catalog::{CatalogData, CatalogReader};
 use soilbin_model::fit_record::{FitRecord, SolverStatus};
 use soilbin_model::{
-    Corrections, Job, Model, ModelFile, ModelSet, OperatingPoint, Prediction, ShapeKind, SoilState,
-    Solve, Wheel, solve_batch, tractive_efficiency,
+    Corrections, Job, Model, ModelFile, ModelSet, OperatingPoint, Prediction, Quantity, ShapeKind,
+    SoilState, Solve, Wheel, solve_batch, tractive_efficiency,
 };
 use soilbin_report::{
-    BatchProvenance, ClassicalInfo, CoefficientRow, ErrorRow, FileRow, FitStatus, FitSummary,
-    ModelKind, Quantities, Report, ReportInput, RunRow, SensitivityRow, SlipCurve, StressProfile,
-    StressStudy, StressVariation, TimeSeries, WheelRow,
+    BandInfo, BatchProvenance, ClassicalInfo, CoefficientRow, ErrorRow, FileRow, FitStatus,
+    FitSummary, ModelKind, Quantities, Report, ReportInput, RunRow, SensitivityRow, SlipBand,
+    SlipCurve, StressProfile, StressStudy, StressVariation, TimeSeries, WheelRow,
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -318,11 +319,44 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
         });
     }
 
+    // The prediction bands: the fit file's intervals, as `soilbin predict` writes them.
+    let intervals = s
+        .fit
+        .as_ref()
+        .and_then(|f| Intervals::of(&f.file, BAND_LEVEL));
+    let slip_band = match (&s.fit, &intervals) {
+        (_, Some(iv)) => BandInfo {
+            level: Some(iv.level()),
+            basis: if corrections.is_some() {
+                format!(
+                    "{}; with the correction factors, scaled by corrected/predicted and with the scatter around the corrected predictions (the factors' own uncertainty is not in the band)",
+                    iv.covariance_source
+                )
+            } else {
+                iv.covariance_source.clone()
+            },
+        },
+        (Some(f), None) => BandInfo {
+            level: None,
+            basis: Intervals::missing(&f.file).to_string(),
+        },
+        (None, None) => BandInfo {
+            level: None,
+            basis: "no fitted model".to_string(),
+        },
+    };
+    if slip_band.level.is_none() {
+        notes.push(format!(
+            "No prediction bands on the curves against slip: {}.",
+            slip_band.basis
+        ));
+    }
     let curves = slip_curves(
         runs,
         &classical.models().0,
         fitted.as_ref().map(|m| &m.0),
         corrections.as_ref(),
+        intervals.as_ref(),
     );
     let info = ClassicalInfo {
         a0: classical.a0(),
@@ -407,6 +441,7 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
         runs: rows,
         error_table,
         curves,
+        slip_band,
         stress,
         sensitivity,
         sensitivity_point,
@@ -460,11 +495,19 @@ fn display_dir(dir: &str) -> String {
 
 const CURVE_SLIPS: usize = 28;
 
+/// The level of the prediction bands around the corrected curves against slip.
+pub const BAND_LEVEL: f64 = 0.95;
+
+/// The curves against slip: per wheel × soil state × load at the median measured speed, the
+/// classical model and the fitted one (corrected when the fit file has corrections); the
+/// fitted curves with the fit's prediction band when `intervals` are given ([`Intervals::at`],
+/// the intervals `soilbin predict` writes for the same point).
 fn slip_curves(
     runs: &[RunData],
     classical: &BTreeMap<SoilState, Model>,
     fitted: Option<&BTreeMap<SoilState, Model>>,
     corrections: Option<&Corrections>,
+    intervals: Option<&Intervals>,
 ) -> Vec<SlipCurve> {
     // One curve per wheel × state × load, at the median measured speed of those runs.
     let mut groups: BTreeMap<(String, SoilState, i64), Vec<&RunData>> = BTreeMap::new();
@@ -516,32 +559,66 @@ fn slip_curves(
     specs
         .iter()
         .enumerate()
-        .map(|(k, (wheel, r0, speed, kind, _))| SlipCurve {
-            wheel: wheel.clone(),
-            soil_state: r0.state.as_str().to_string(),
-            load_n: r0.point.load_n(),
-            speed_m_s: *speed,
-            model: *kind,
-            slip: slips.clone(),
-            values: (0..slips.len())
-                .map(|i| {
-                    let at = k * slips.len() + i;
-                    let p = solved
-                        .get(at)
-                        .and_then(|s| s.as_ref()?.converged().copied());
-                    match (p, points.get(at).copied().flatten()) {
-                        (Some(p), Some(point)) => match (kind, corrections) {
-                            (ModelKind::Corrected, Some(c)) => {
-                                corrected_quantities(c, r0.state, &r0.wheel, &point, &p)
-                            }
-                            _ => quantities(&p),
-                        },
-                        _ => Quantities::default(),
-                    }
+        .map(|(k, (wheel, r0, speed, kind, model))| {
+            let at = |i: usize| {
+                let at = k * slips.len() + i;
+                let p = solved
+                    .get(at)
+                    .and_then(|s| s.as_ref()?.converged().copied());
+                p.zip(points.get(at).copied().flatten())
+            };
+            let values = (0..slips.len())
+                .map(|i| match at(i) {
+                    Some((p, point)) => match (kind, corrections) {
+                        (ModelKind::Corrected, Some(c)) => {
+                            corrected_quantities(c, r0.state, &r0.wheel, &point, &p)
+                        }
+                        _ => quantities(&p),
+                    },
+                    None => Quantities::default(),
                 })
-                .collect(),
+                .collect();
+            let band = intervals
+                .filter(|_| *kind == ModelKind::Corrected)
+                .map(|iv| {
+                    let (lo, hi) = (0..slips.len())
+                        .map(|i| match at(i) {
+                            Some((p, point)) => {
+                                let corrected =
+                                    corrections.map(|c| c.apply(r0.state, &r0.wheel, &point, &p));
+                                let b = iv.at(model, &r0.wheel, &point, &p, corrected.as_ref());
+                                band_quantities(b.corrected.unwrap_or(b.model))
+                            }
+                            None => (Quantities::default(), Quantities::default()),
+                        })
+                        .unzip();
+                    SlipBand { lo, hi }
+                });
+            SlipCurve {
+                wheel: wheel.clone(),
+                soil_state: r0.state.as_str().to_string(),
+                load_n: r0.point.load_n(),
+                speed_m_s: *speed,
+                model: *kind,
+                slip: slips.clone(),
+                values,
+                band,
+            }
         })
         .collect()
+}
+
+/// The lower and the upper bounds of a point's intervals as the report's quantities (no
+/// efficiency: it has no interval).
+fn band_quantities(b: [Option<(f64, f64)>; 4]) -> (Quantities, Quantities) {
+    let side = |f: fn((f64, f64)) -> f64| Quantities {
+        sinkage_m: b[Quantity::Sinkage.index()].map(f),
+        drawbar_n: b[Quantity::Drawbar.index()].map(f),
+        torque_nm: b[Quantity::Torque.index()].map(f),
+        rolling_resistance_n: b[Quantity::RollingResistance.index()].map(f),
+        efficiency: None,
+    };
+    (side(|(lo, _)| lo), side(|(_, hi)| hi))
 }
 
 fn profile_of(
@@ -797,4 +874,206 @@ pub fn write_report(out: &Path, report: &Report) -> Result<()> {
     let summary = crate::to_json("summary.json", &report.summary)?;
     output::write_bytes(&out.join("summary.json"), summary.as_bytes())?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::predict::{PointsSource, PredictSettings};
+    use soilbin_ingest::catalog::{CatalogWriter, IngestSettings};
+
+    /// The two example batches in a fresh catalog, and `soilbin fit`'s fit file of them.
+    fn example_fit(dir: &Path) -> (PathBuf, PathBuf) {
+        let catalog = dir.join("catalog");
+        let mut w = CatalogWriter::open(&catalog).unwrap();
+        for b in ["2011-05-natural", "2011-06-loose"] {
+            let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../datasets")
+                .join(b);
+            let batch = soilbin_ingest::read_batch(&path).unwrap();
+            w.ingest(&batch, &IngestSettings { replace: false })
+                .unwrap();
+        }
+        drop(w);
+        let fit = dir.join("fit.json");
+        crate::fit::run(&crate::fit::FitSettings {
+            catalog: catalog.clone(),
+            batches: Vec::new(),
+            options: crate::fit::default_options(),
+            out: fit.clone(),
+        })
+        .unwrap();
+        (catalog, fit)
+    }
+
+    fn input_with(catalog: &Path, fit: &Path) -> ReportInput {
+        let sources = resolve(&ReportSettings {
+            catalog: catalog.to_path_buf(),
+            batches: Vec::new(),
+            fit: Some(fit.to_path_buf()),
+            discovery: None,
+            out: catalog.with_file_name("report"),
+        })
+        .unwrap();
+        build_input(&sources, "t").unwrap()
+    }
+
+    /// The band of every corrected curve lies around it and is what `soilbin predict` writes
+    /// for the same wheel, state, load, slip and speed; without a fit record there is none.
+    #[test]
+    fn slip_curves_carry_predicts_intervals_and_none_without_a_fit_record() {
+        let tmp = tempfile::tempdir().unwrap();
+        let (catalog, fit) = example_fit(tmp.path());
+        let input = input_with(&catalog, &fit);
+        assert_eq!(input.slip_band.level, Some(BAND_LEVEL));
+        assert!(
+            input.slip_band.basis.contains("problem's covariance"),
+            "{}",
+            input.slip_band.basis
+        );
+        let (file, _) = read_model(&fit).unwrap();
+        assert!(
+            file.corrections.is_some(),
+            "the default fit has corrections"
+        );
+        type Column = (&'static str, fn(&Quantities) -> Option<f64>);
+        let quantities: [Column; 4] = [
+            ("sinkage_corrected_{}_m", |q| q.sinkage_m),
+            ("drawbar_corrected_{}_N", |q| q.drawbar_n),
+            ("torque_corrected_{}_Nm", |q| q.torque_nm),
+            ("rolling_resistance_corrected_{}_N", |q| {
+                q.rolling_resistance_n
+            }),
+        ];
+
+        // Every corrected curve has a band holding the curve strictly inside, at every slip
+        // with a prediction, for the four quantities; the classical curves have none.
+        let mut points = String::from(
+            "radius_m,width_m,shape,edge_radius_m,lug_count,lug_height_m,lug_thickness_m,soil_state,load_N,slip,speed_mm_s\n",
+        );
+        let mut expected: Vec<(Quantities, Quantities, Quantities)> = Vec::new();
+        let mut banded = 0;
+        let (_, data) = load_catalog(&catalog, &[]).unwrap();
+        for c in &input.curves {
+            let Some(b) = &c.band else {
+                assert_eq!(
+                    c.model,
+                    ModelKind::Classical,
+                    "{} {}",
+                    c.wheel,
+                    c.soil_state
+                );
+                continue;
+            };
+            assert_eq!(c.model, ModelKind::Corrected);
+            banded += 1;
+            assert_eq!((b.lo.len(), b.hi.len()), (c.slip.len(), c.slip.len()));
+            // The wheel's geometry, for the points file.
+            let t = data.trials.iter().find(|t| t.wheel == c.wheel).unwrap();
+            for (i, v) in c.values.iter().enumerate() {
+                for (name, get) in quantities {
+                    match (get(v), get(&b.lo[i]), get(&b.hi[i])) {
+                        (Some(v), Some(lo), Some(hi)) => assert!(
+                            lo < v && v < hi,
+                            "{name} {} {} slip {}: {lo} < {v} < {hi}",
+                            c.wheel,
+                            c.soil_state,
+                            c.slip[i]
+                        ),
+                        (None, None, None) => {}
+                        other => panic!("{name} at slip {}: {other:?}", c.slip[i]),
+                    }
+                }
+                assert_eq!(b.lo[i].efficiency, None);
+                if v.sinkage_m.is_none() {
+                    continue;
+                }
+                points.push_str(&format!(
+                    "{},{},{},{},{},{},{},{},{},{},{}\n",
+                    t.radius_m,
+                    t.width_m,
+                    t.shape.as_str(),
+                    t.edge_radius_m,
+                    t.lug_count,
+                    t.lug_height_m,
+                    t.lug_thickness_m,
+                    c.soil_state,
+                    c.load_n,
+                    c.slip[i],
+                    c.speed_m_s * 1000.0
+                ));
+                expected.push((*v, b.lo[i], b.hi[i]));
+            }
+        }
+        let corrected_curves = input
+            .curves
+            .iter()
+            .filter(|c| c.model == ModelKind::Corrected)
+            .count();
+        assert!(
+            banded > 0 && banded == corrected_curves,
+            "{banded} of {corrected_curves}"
+        );
+
+        // `soilbin predict` of the same points with the same fit file: the band is its
+        // corrected intervals, to 1e-6 of the band's half-width (the speed goes through mm/s
+        // and back, which may move the solve in its last digits).
+        let csv_in = tmp.path().join("points.csv");
+        std::fs::write(&csv_in, points).unwrap();
+        let pred = tmp.path().join("pred.csv");
+        crate::predict::run(&PredictSettings {
+            model: fit.clone(),
+            points: PointsSource::File(csv_in),
+            out: pred.clone(),
+            level: BAND_LEVEL,
+        })
+        .unwrap();
+        let mut r = csv::Reader::from_path(&pred).unwrap();
+        let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+        let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+        let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+        assert_eq!(rows.len(), expected.len());
+        for (row, (v, lo, hi)) in rows.iter().zip(&expected) {
+            for (name, get) in quantities {
+                let cell =
+                    |side: &str| -> f64 { row[col(&name.replace("{}", side))].parse().unwrap() };
+                let (lo, hi) = (get(lo).unwrap(), get(hi).unwrap());
+                let tol = 1e-6 * (hi - lo) / 2.0 + 1e-12;
+                assert!(
+                    (cell("lo") - lo).abs() <= tol && (cell("hi") - hi).abs() <= tol,
+                    "{name}: report [{lo}, {hi}] around {:?}, predict [{}, {}]",
+                    get(v),
+                    cell("lo"),
+                    cell("hi")
+                );
+            }
+        }
+
+        // The same fit file without its fit record: no band, and the input says why.
+        let mut bare = file.clone();
+        bare.fit = None;
+        let bare_path = tmp.path().join("model.json");
+        std::fs::write(&bare_path, crate::to_json("model", &bare).unwrap()).unwrap();
+        let input = input_with(&catalog, &bare_path);
+        assert_eq!(input.slip_band.level, None);
+        assert!(
+            input.slip_band.basis.contains("no fit record"),
+            "{}",
+            input.slip_band.basis
+        );
+        assert!(input.curves.iter().all(|c| c.band.is_none()));
+        assert!(
+            input.curves.iter().any(|c| c.model == ModelKind::Corrected),
+            "the corrected curves are still drawn"
+        );
+        assert!(
+            input
+                .notes
+                .iter()
+                .any(|n| n.starts_with("No prediction bands")),
+            "{:?}",
+            input.notes
+        );
+    }
 }
