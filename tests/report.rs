@@ -677,3 +677,77 @@ fn report_with_a_fit_file_and_a_discovery_shows_both() {
         }
     }
 }
+
+/// PDF text with its line breaks and runs of spaces as single spaces (captions wrap).
+fn flat_text(pdf: &Path) -> String {
+    poppler("pdftotext", &[pdf.to_str().unwrap(), "-"])
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+#[test]
+fn report_draws_prediction_bands_with_a_fit_record_and_says_when_there_are_none() {
+    let tmp = tempfile::tempdir().unwrap();
+    let catalog = tmp.path().join("catalog");
+    ingest(&catalog);
+    let cat = catalog.to_str().unwrap();
+    let fit = tmp.path().join("fit.json");
+    let run = soilbin(&["fit", "--catalog", cat, "--out", fit.to_str().unwrap()]);
+    assert!(run.ok, "{}", run.stderr);
+    let band = "95 % prediction band: parameter uncertainty (delta method) plus the run-to-run \
+                scatter the fit measured";
+    // The numbers of the band are checked against `soilbin predict` in soilbin-workflow
+    // (report::tests); here, what the documents say, with and without a fit record.
+    let report = |model: &Path, out: &Path| {
+        let run = soilbin(&[
+            "report",
+            "--catalog",
+            cat,
+            "--fit",
+            model.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(run.ok, "{}", run.stderr);
+        let summary = check_report(out);
+        let slip_figures = summary["figures"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|f| f["id"].as_str().unwrap().starts_with("slip-"))
+            .count();
+        assert!(slip_figures > 0);
+        (run.stdout, slip_figures)
+    };
+    let with = tmp.path().join("with");
+    let (stdout, slip_figures) = report(&fit, &with);
+    assert!(!stdout.contains("No prediction bands"), "{stdout}");
+    let text = flat_text(&with.join("report.pdf"));
+    assert_eq!(text.matches(band).count(), slip_figures, "{text}");
+    assert!(text.contains("Efficiency has no band."));
+    let html = std::fs::read_to_string(with.join("report.html")).unwrap();
+    assert!(html.contains(band));
+
+    // The same fit file without its fit record: the curves are drawn, without bands, and the
+    // captions and the notes say why.
+    let mut file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&fit).unwrap()).unwrap();
+    file.as_object_mut().unwrap().remove("fit");
+    let bare = tmp.path().join("model.json");
+    std::fs::write(&bare, serde_json::to_string_pretty(&file).unwrap()).unwrap();
+    let without = tmp.path().join("without");
+    let (stdout, _) = report(&bare, &without);
+    assert!(
+        stdout.contains(
+            "note: No prediction bands on the curves against slip: the model file has no fit record"
+        ),
+        "{stdout}"
+    );
+    let text = flat_text(&without.join("report.pdf"));
+    assert!(!text.contains(band), "{text}");
+    assert!(
+        text.contains("No prediction band: the model file has no fit record"),
+        "{text}"
+    );
+}
