@@ -724,8 +724,12 @@ fn report_draws_prediction_bands_with_a_fit_record_and_says_when_there_are_none(
     let (stdout, slip_figures) = report(&fit, &with);
     assert!(!stdout.contains("No prediction bands"), "{stdout}");
     let text = flat_text(&with.join("report.pdf"));
-    assert_eq!(text.matches(band).count(), slip_figures, "{text}");
-    assert!(text.contains("Efficiency has no band."));
+    // Each slip figure's caption, and the section's opening paragraph with what Σ is.
+    assert_eq!(text.matches(band).count(), slip_figures + 1, "{text}");
+    assert!(
+        text.contains("Σ: the `effects` problem's covariance"),
+        "{text}"
+    );
     let html = std::fs::read_to_string(with.join("report.html")).unwrap();
     assert!(html.contains(band));
 

@@ -347,6 +347,11 @@ pub fn blocks(input: &ReportInput, figures: &[Figure]) -> Vec<Block> {
             section = Some(f.section);
             b.push(Block::SoftBreak);
             b.push(Block::Heading(f.section.heading().into()));
+            if f.section == Section::Slip
+                && let Some(text) = crate::figures::slip_band_text(input)
+            {
+                b.push(Block::Para(text));
+            }
         }
         b.push(Block::Figure(i));
     }

@@ -513,41 +513,49 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
             dashed: true,
         },
     ));
-    legend.push(LegendEntry::new(
-        "corrected",
-        Glyph::Line {
-            colour: GREY,
-            dashed: false,
-        },
-    ));
     let banded = input
         .curves
         .iter()
         .any(|c| c.wheel == wheel && c.soil_state == state && c.band.is_some());
-    let band = match input.slip_band.level {
-        Some(level) if banded => {
-            legend.push(LegendEntry::new(
-                band_name(level),
-                Glyph::Patch {
-                    colour: lighten(GREY, 1.0 - plot::AREA_OPACITY),
+    // With a band, one legend entry for the corrected curve and its band, so that the legend
+    // keeps one row.
+    let (entry, band) = match input.slip_band.level {
+        Some(level) if banded => (
+            LegendEntry::new(
+                format!("corrected, {:.0} % band", 100.0 * level),
+                Glyph::LineOnPatch {
+                    colour: GREY,
+                    patch: lighten(GREY, 1.0 - plot::AREA_OPACITY),
                 },
-            ));
+            ),
             format!(
-                " Shaded around the corrected curves, the {}: parameter uncertainty (delta \
-                 method) plus the run-to-run scatter the fit measured; the parameter part \
-                 comes from {}. Efficiency has no band.",
-                band_name(level),
-                input.slip_band.basis
-            )
-        }
-        Some(_) => " No prediction band: the corrected predictions gave no interval here.".into(),
-        None => format!(" No prediction band: {}.", input.slip_band.basis),
+                " Shaded: the {}: parameter uncertainty (delta method) plus the run-to-run \
+                 scatter the fit measured.",
+                band_name(level)
+            ),
+        ),
+        level => (
+            LegendEntry::new(
+                "corrected",
+                Glyph::Line {
+                    colour: GREY,
+                    dashed: false,
+                },
+            ),
+            match level {
+                Some(_) => {
+                    " No prediction band: the corrected predictions gave no interval here.".into()
+                }
+                None => format!(" No prediction band: {}.", input.slip_band.basis),
+            },
+        ),
     };
+    legend.push(entry);
     let svg = plot::render(&FigureSpec {
         title: title.clone(),
         legend,
         cols: 2,
-        panel_h: 222,
+        panel_h: 212,
         panels,
     })?;
     Ok(Figure {
@@ -562,6 +570,20 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
         section: Section::Slip,
         svg,
     })
+}
+
+/// The paragraph that opens the section of the curves against slip when they have bands:
+/// what the bands are and what they rest on (without bands, each caption says why).
+pub fn slip_band_text(input: &ReportInput) -> Option<String> {
+    let level = input.slip_band.level?;
+    Some(format!(
+        "The shaded areas around the corrected curves (sinkage, torque, drawbar pull) are \
+         the {}: parameter uncertainty (delta method) plus the run-to-run scatter the fit \
+         measured, q ± z·√(gᵀΣg + sd²) as soilbin predict writes it, with g the model's \
+         sensitivities to the fitted parameters and sd the scatter per quantity. Σ: {}.",
+        band_name(level),
+        input.slip_band.basis
+    ))
 }
 
 /// "95 % prediction band".

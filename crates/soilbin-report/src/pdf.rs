@@ -315,11 +315,18 @@ pub fn write(
                 l.paragraph(t, 18.0, true, false, 6.0);
             }
             Block::Heading(h) => {
-                // Keep a heading with the figure that follows it.
-                let next = match blocks.get(k + 1) {
+                // Keep a heading with the figure that follows it, and with the paragraphs
+                // between them that open its section.
+                let mut paras = 0.0;
+                let mut j = k + 1;
+                while let Some(Block::Para(p)) = blocks.get(j) {
+                    paras += l.wrap(p, 9.5, false, CONTENT_W).len() as f32 * 9.5 * 1.35 + 5.0;
+                    j += 1;
+                }
+                let next = match blocks.get(j) {
                     Some(Block::Figure(j)) => match (trees.get(*j), figures.get(*j)) {
                         (Some(t), Some(f)) => {
-                            figure_box(&mut l, t, f).1 + figure_box(&mut l, t, f).3
+                            paras + figure_box(&mut l, t, f).1 + figure_box(&mut l, t, f).3
                         }
                         _ => 0.0,
                     },

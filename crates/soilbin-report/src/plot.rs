@@ -63,9 +63,22 @@ impl Marker {
 /// How a legend entry is drawn.
 #[derive(Debug, Clone, Copy)]
 pub enum Glyph {
-    Line { colour: RGBColor, dashed: bool },
-    Marker { colour: RGBColor, marker: Marker },
-    Patch { colour: RGBColor },
+    Line {
+        colour: RGBColor,
+        dashed: bool,
+    },
+    Marker {
+        colour: RGBColor,
+        marker: Marker,
+    },
+    Patch {
+        colour: RGBColor,
+    },
+    /// A solid line over a shaded patch: a curve with its band.
+    LineOnPatch {
+        colour: RGBColor,
+        patch: RGBColor,
+    },
 }
 
 #[derive(Debug, Clone)]
@@ -351,6 +364,18 @@ fn draw_legend<DB: DrawingBackend>(
                     area.draw(&Rectangle::new(
                         [(x + 4, y - 6), (x + 24, y + 6)],
                         colour.filled(),
+                    ))
+                    .map_err(err)?;
+                }
+                Glyph::LineOnPatch { colour, patch } => {
+                    area.draw(&Rectangle::new(
+                        [(x + 1, y - 6), (x + 27, y + 6)],
+                        patch.filled(),
+                    ))
+                    .map_err(err)?;
+                    area.draw(&PathElement::new(
+                        vec![(x, y), (x + 28, y)],
+                        colour.stroke_width(2),
                     ))
                     .map_err(err)?;
                 }

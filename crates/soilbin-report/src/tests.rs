@@ -158,9 +158,8 @@ fn slip_figures_shade_the_prediction_band_and_say_what_it_is() {
         .expect("slip figure");
     assert!(
         slip.caption.contains(
-            "95 % prediction band: parameter uncertainty (delta method) plus the run-to-run \
-             scatter the fit measured; the parameter part comes from the `effects` problem's \
-             covariance."
+            "Shaded: the 95 % prediction band: parameter uncertainty (delta method) plus the \
+             run-to-run scatter the fit measured."
         ),
         "{}",
         slip.caption
@@ -168,7 +167,19 @@ fn slip_figures_shade_the_prediction_band_and_say_what_it_is() {
     assert!(
         svg_texts(&slip.svg)
             .iter()
-            .any(|t| t == "95 % prediction band")
+            .any(|t| t == "corrected, 95 % band")
+    );
+    // The section says once what the band rests on.
+    let blocks = crate::document::blocks(&input, &figs);
+    assert!(
+        blocks.contains(&crate::document::Block::Para(
+            "The shaded areas around the corrected curves (sinkage, torque, drawbar pull) are \
+             the 95 % prediction band: parameter uncertainty (delta method) plus the run-to-run \
+             scatter the fit measured, q ± z·√(gᵀΣg + sd²) as soilbin predict writes it, with \
+             g the model's sensitivities to the fitted parameters and sd the scatter per \
+             quantity. Σ: the `effects` problem's covariance."
+                .into()
+        ))
     );
     // One translucent area per load and banded quantity (sinkage, torque, drawbar pull; not
     // efficiency), drawn as polygons: 2 loads × 3 panels.
@@ -198,15 +209,17 @@ fn slip_figures_shade_the_prediction_band_and_say_what_it_is() {
         "{}",
         slip.caption
     );
-    assert!(
-        !svg_texts(&slip.svg)
-            .iter()
-            .any(|t| t.contains("prediction band"))
-    );
+    assert!(!svg_texts(&slip.svg).iter().any(|t| t.contains("band")));
     assert!(
         !slip
             .svg
             .contains(&format!("opacity=\"{}\"", crate::plot::AREA_OPACITY))
+    );
+    let blocks = crate::document::blocks(&input, &figs);
+    assert!(
+        !blocks
+            .iter()
+            .any(|b| matches!(b, crate::document::Block::Para(p) if p.contains("prediction band")))
     );
 }
 

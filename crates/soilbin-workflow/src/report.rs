@@ -329,7 +329,9 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
             level: Some(iv.level()),
             basis: if corrections.is_some() {
                 format!(
-                    "{}; with the correction factors, scaled by corrected/predicted and with the scatter around the corrected predictions (the factors' own uncertainty is not in the band)",
+                    "{}; around the corrected curves the parameter part is scaled by \
+                     corrected/predicted and sd is the scatter around the corrected predictions \
+                     (the correction factors' own uncertainty is not in the band)",
                     iv.covariance_source
                 )
             } else {
