@@ -450,6 +450,14 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
             .filter(|c| c.wheel == wheel && c.soil_state == state)
         {
             let i = load_index(&loads, c.load_n);
+            if let Some(b) = &c.band {
+                for points in band_segments(&c.slip, &b.lo, &b.hi, q) {
+                    p.layers.push(Layer::Area {
+                        points,
+                        colour: shade(i),
+                    });
+                }
+            }
             let pts: Vec<(f64, f64)> = c
                 .slip
                 .iter()
@@ -505,18 +513,49 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
             dashed: true,
         },
     ));
-    legend.push(LegendEntry::new(
-        "corrected",
-        Glyph::Line {
-            colour: GREY,
-            dashed: false,
-        },
-    ));
+    let banded = input
+        .curves
+        .iter()
+        .any(|c| c.wheel == wheel && c.soil_state == state && c.band.is_some());
+    // With a band, one legend entry for the corrected curve and its band, so that the legend
+    // keeps one row.
+    let (entry, band) = match input.slip_band.level {
+        Some(level) if banded => (
+            LegendEntry::new(
+                format!("corrected, {:.0} % band", 100.0 * level),
+                Glyph::LineOnPatch {
+                    colour: GREY,
+                    patch: lighten(GREY, 1.0 - plot::AREA_OPACITY),
+                },
+            ),
+            format!(
+                " Shaded: the {}: parameter uncertainty (delta method) plus the run-to-run \
+                 scatter the fit measured.",
+                band_name(level)
+            ),
+        ),
+        level => (
+            LegendEntry::new(
+                "corrected",
+                Glyph::Line {
+                    colour: GREY,
+                    dashed: false,
+                },
+            ),
+            match level {
+                Some(_) => {
+                    " No prediction band: the corrected predictions gave no interval here.".into()
+                }
+                None => format!(" No prediction band: {}.", input.slip_band.basis),
+            },
+        ),
+    };
+    legend.push(entry);
     let svg = plot::render(&FigureSpec {
         title: title.clone(),
         legend,
         cols: 2,
-        panel_h: 222,
+        panel_h: 212,
         panels,
     })?;
     Ok(Figure {
@@ -524,13 +563,59 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
         caption: format!(
             "Wheel {wheel}, {state} soil: mean of the replicates with their run-to-run standard \
              deviation (the steady-window deviation where a condition has one run); {} \
-             (dashed) and corrected (solid) predictions per load, darker for heavier loads.",
+             (dashed) and corrected (solid) predictions per load, darker for heavier loads.{band}",
             input.classical.short()
         ),
         title,
         section: Section::Slip,
         svg,
     })
+}
+
+/// The paragraph that opens the section of the curves against slip when they have bands:
+/// what the bands are and what they rest on (without bands, each caption says why).
+pub fn slip_band_text(input: &ReportInput) -> Option<String> {
+    let level = input.slip_band.level?;
+    Some(format!(
+        "The shaded areas around the corrected curves (sinkage, torque, drawbar pull) are \
+         the {}: parameter uncertainty (delta method) plus the run-to-run scatter the fit \
+         measured, q ± z·√(gᵀΣg + sd²) as soilbin predict writes it, with g the model's \
+         sensitivities to the fitted parameters and sd the scatter per quantity. Σ: {}.",
+        band_name(level),
+        input.slip_band.basis
+    ))
+}
+
+/// "95 % prediction band".
+fn band_name(level: f64) -> String {
+    format!("{:.0} % prediction band", 100.0 * level)
+}
+
+/// A band's (slip, lo, hi) in display units, split where a bound is missing, so that an area
+/// never bridges a gap of the curve.
+pub(crate) fn band_segments(
+    slip: &[f64],
+    lo: &[Quantities],
+    hi: &[Quantities],
+    q: Q,
+) -> Vec<Vec<(f64, f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new()];
+    for ((&s, l), h) in slip.iter().zip(lo).zip(hi) {
+        match (q.shown(l), q.shown(h)) {
+            (Some(a), Some(b)) if s.is_finite() => {
+                if let Some(seg) = out.last_mut() {
+                    seg.push((s, a, b));
+                }
+            }
+            _ => {
+                if out.last().is_some_and(|seg| !seg.is_empty()) {
+                    out.push(Vec::new());
+                }
+            }
+        }
+    }
+    out.retain(|seg| seg.len() >= 2);
+    out
 }
 
 fn residuals(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {
