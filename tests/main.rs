@@ -18,4 +18,5 @@ mod readme;
 mod report;
 mod schemas;
 mod simulate;
+mod soil_tests;
 mod trials;

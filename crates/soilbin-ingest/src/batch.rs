@@ -903,6 +903,7 @@ fn read_plate_tests(
     files: &mut Vec<RawFile>,
 ) -> Result<Vec<PlateTest>, IngestError> {
     let mut plate_tests = Vec::new();
+    let mut levels = Vec::new();
     for (i, p) in manifest.plate_test.iter().enumerate() {
         let p = p.get_ref();
         let file = p.file.get_ref();
@@ -916,7 +917,17 @@ fn read_plate_tests(
             "0 < plate_width_m < 2",
         )?;
         let (bytes, raw) = read_listed(dir, src, &p.file)?;
-        let (sinkage_m, pressure_pa) = xy(formats::parse_table(file, &bytes, &PLATE_V1)?);
+        let parsed = formats::parse_table(file, &bytes, &PLATE_V1)?;
+        crate::plausible::check_plate(file, &PLATE_V1, &parsed)?;
+        levels.push(crate::plausible::PlateLevel {
+            file: file.clone(),
+            soil_state: state,
+            sinkage_m: parsed.slots.first().cloned().unwrap_or_default(),
+            pressure_pa: parsed.slots.get(1).cloned().unwrap_or_default(),
+            lines: parsed.row_lines.clone(),
+            column: parsed.columns.get(1).copied().unwrap_or(0),
+        });
+        let (sinkage_m, pressure_pa) = xy(parsed);
         files.push(raw);
         plate_tests.push(PlateTest {
             file: file.clone(),
@@ -926,6 +937,7 @@ fn read_plate_tests(
             pressure_pa,
         });
     }
+    crate::plausible::check_plate_siblings(&levels)?;
     Ok(plate_tests)
 }
 
@@ -950,7 +962,9 @@ fn read_shear_tests(
             "normal_stress_Pa > 0",
         )?;
         let (bytes, raw) = read_listed(dir, src, &s.file)?;
-        let (shear_disp_m, shear_stress_pa) = xy(formats::parse_table(file, &bytes, &SHEAR_V1)?);
+        let parsed = formats::parse_table(file, &bytes, &SHEAR_V1)?;
+        crate::plausible::check_shear(file, &SHEAR_V1, &parsed, *s.normal_stress_pa.get_ref())?;
+        let (shear_disp_m, shear_stress_pa) = xy(parsed);
         files.push(raw);
         shear_tests.push(ShearTest {
             file: file.clone(),

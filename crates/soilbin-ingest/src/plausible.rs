@@ -334,3 +334,264 @@ pub fn check_summary_forces(
     }
     Ok(())
 }
+
+// ---------------------------------------------------------------------------------------------
+// Soil tests: plate (pressure–sinkage) and shear (stress–displacement) files.
+//
+// A plate or shear file in the wrong unit parses cleanly and fits to nonsense far away (c =
+// 0.12 Pa and φ = 0.04° from a shear stress in kPa; a fit that cannot carry the first run from a
+// pressure in kPa). The rules, each refused at the cell that breaks it, with the unit a factor of
+// 10ⁿ explains:
+// - plate sinkage: every sample within −[`PLATE_HEAVE_M`] and [`PLATE_MAX_SINKAGE_M`] (a plate
+//   sinks a few centimetres in a soil bin; in mm the values are a thousand times that);
+// - plate pressure: the largest between [`PLATE_MIN_PEAK_PA`] and [`PLATE_MAX_PEAK_PA`] (a plate
+//   pressed a few centimetres into lunar simulant carries kPa to MPa; in kPa the values are a
+//   thousand times too small);
+// - one plate test whose pressure at a common sinkage is more than [`SIBLING_FACTOR`] times off
+//   the median of its state's other tests (all in one unit but it);
+// - shear displacement: every sample within −[`PLATE_HEAVE_M`] and [`SHEAR_MAX_DISP_M`];
+// - shear stress: the peak over the normal stress between [`SHEAR_MIN_RATIO`] and
+//   [`SHEAR_MAX_RATIO`] (tan φ of a granular soil is about 0.3–1; cohesion adds a little at low
+//   normal stress; a stress in kPa gives a ratio a thousand times too small).
+// ---------------------------------------------------------------------------------------------
+
+/// Deepest plate sinkage, m.
+pub const PLATE_MAX_SINKAGE_M: f64 = 0.3;
+/// Most negative sinkage or displacement tolerated (an offset of the zero), m.
+pub const PLATE_HEAVE_M: f64 = 0.005;
+/// Smallest plausible peak plate pressure, Pa.
+pub const PLATE_MIN_PEAK_PA: f64 = 100.0;
+/// Largest plausible peak plate pressure, Pa.
+pub const PLATE_MAX_PEAK_PA: f64 = 2.0e7;
+/// A plate test this many times off its siblings is in another unit.
+pub const SIBLING_FACTOR: f64 = 30.0;
+/// Largest shear displacement, m.
+pub const SHEAR_MAX_DISP_M: f64 = 0.5;
+/// Peak shear stress over normal stress: at least this ...
+pub const SHEAR_MIN_RATIO: f64 = 0.05;
+/// ... and at most this.
+pub const SHEAR_MAX_RATIO: f64 = 3.0;
+
+/// Units a stress in Pa may have been logged in by mistake, with the factor from that unit to
+/// Pa (a stress logged in kPa reads 1000 times too small).
+const STRESS_MISTAKES: &[(f64, &str)] = &[(1e3, "kPa"), (1e6, "MPa")];
+
+/// "; was it logged in kPa?" when multiplying `v` by a stress unit's factor makes `ok` hold.
+fn stress_hint(column: &str, v: f64, ok: impl Fn(f64) -> bool) -> String {
+    STRESS_MISTAKES
+        .iter()
+        .find(|(f, _)| ok(v * f) && !ok(v * 2.0))
+        .map(|(_, u)| format!("; was {column} logged in {u}?"))
+        .unwrap_or_default()
+}
+
+/// The index and value of the largest sample of a slot (NaN left out).
+fn peak(parsed: &ParsedTable, slot: usize) -> Option<(usize, f64)> {
+    parsed
+        .slots
+        .get(slot)?
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|(_, v)| v.is_finite())
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// A length channel of a soil test (plate sinkage, shear displacement) within
+/// (−[`PLATE_HEAVE_M`], `max_m`).
+fn check_length(
+    file: &str,
+    fmt: &LogFormat,
+    parsed: &ParsedTable,
+    slot: usize,
+    what: &str,
+    max_m: f64,
+) -> Result<(), IngestError> {
+    let ok = |z: f64| z > -PLATE_HEAVE_M && z < max_m;
+    let Some(v) = parsed.slots.get(slot) else {
+        return Ok(());
+    };
+    // The worst sample: a unit mistake is plainest at the deepest one.
+    let worst = v
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|(_, z)| !ok(*z))
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
+    if let Some((row, z)) = worst {
+        let hint = unit_hint("m", z, ok);
+        return Err(cell_err(
+            file,
+            fmt,
+            parsed,
+            slot,
+            row,
+            format!(
+                "{what} {} m is outside the plausible {} to {} m{hint}",
+                num(z),
+                num(-PLATE_HEAVE_M),
+                num(max_m)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A plate test's sinkage and pressure (see the section's rules).
+pub fn check_plate(file: &str, fmt: &LogFormat, parsed: &ParsedTable) -> Result<(), IngestError> {
+    check_length(file, fmt, parsed, 0, "plate sinkage", PLATE_MAX_SINKAGE_M)?;
+    let Some((row, p)) = peak(parsed, 1) else {
+        return Ok(());
+    };
+    let ok = |p: f64| (PLATE_MIN_PEAK_PA..=PLATE_MAX_PEAK_PA).contains(&p);
+    if !ok(p) {
+        let hint = stress_hint("pressure_Pa", p, ok);
+        return Err(cell_err(
+            file,
+            fmt,
+            parsed,
+            1,
+            row,
+            format!(
+                "the largest plate pressure is {} Pa: expected {} to {} Pa for a plate pressed into a soil bin{hint}",
+                num(p),
+                num(PLATE_MIN_PEAK_PA),
+                num(PLATE_MAX_PEAK_PA)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A shear test's displacement and stress at `normal_stress_pa` (see the section's rules).
+pub fn check_shear(
+    file: &str,
+    fmt: &LogFormat,
+    parsed: &ParsedTable,
+    normal_stress_pa: f64,
+) -> Result<(), IngestError> {
+    check_length(file, fmt, parsed, 0, "shear displacement", SHEAR_MAX_DISP_M)?;
+    let Some((row, tau)) = peak(parsed, 1) else {
+        return Ok(());
+    };
+    let ok = |t: f64| (SHEAR_MIN_RATIO..=SHEAR_MAX_RATIO).contains(&(t / normal_stress_pa));
+    if !ok(tau) {
+        let mut hint = stress_hint("shear_stress_Pa", tau, ok);
+        if hint.is_empty() && ok(tau / 1e3) {
+            hint = "; was normal_stress_Pa given in kPa in batch.toml?".into();
+        }
+        return Err(cell_err(
+            file,
+            fmt,
+            parsed,
+            1,
+            row,
+            format!(
+                "peak shear stress {} Pa at normal stress {} Pa is {} times it: expected {SHEAR_MIN_RATIO} to {SHEAR_MAX_RATIO} (tan φ of a granular soil, a little more with cohesion){hint}",
+                num(tau),
+                num(normal_stress_pa),
+                num(tau / normal_stress_pa)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// One plate test as its siblings see it: its pressure at a common sinkage.
+#[derive(Debug, Clone)]
+pub struct PlateLevel {
+    pub file: String,
+    pub soil_state: soilbin_model::SoilState,
+    pub sinkage_m: Vec<f64>,
+    pub pressure_pa: Vec<f64>,
+    /// 1-based line of each sample, and the pressure column.
+    pub lines: Vec<usize>,
+    pub column: usize,
+}
+
+/// The pressure at `z` by linear interpolation over sorted sinkage (None outside the range).
+fn pressure_at(t: &PlateLevel, z: f64) -> Option<(f64, usize)> {
+    let mut idx: Vec<usize> = (0..t.sinkage_m.len())
+        .filter(|&i| t.sinkage_m[i].is_finite() && t.pressure_pa[i].is_finite())
+        .collect();
+    idx.sort_by(|&a, &b| t.sinkage_m[a].total_cmp(&t.sinkage_m[b]));
+    for w in idx.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let (za, zb) = (t.sinkage_m[a], t.sinkage_m[b]);
+        if za <= z && z <= zb && zb > za {
+            let f = (z - za) / (zb - za);
+            return Some((
+                t.pressure_pa[a] + f * (t.pressure_pa[b] - t.pressure_pa[a]),
+                b,
+            ));
+        }
+    }
+    None
+}
+
+/// Plate tests of one soil state against each other: at the deepest sinkage every test reaches
+/// (half of it), a test whose pressure is more than [`SIBLING_FACTOR`] times off the median of
+/// the others is refused, with the unit a factor of 10ⁿ explains (at least three tests in the
+/// state; wider plates carry a little less pressure, never a factor of 30).
+pub fn check_plate_siblings(tests: &[PlateLevel]) -> Result<(), IngestError> {
+    for state in soilbin_model::SoilState::ALL {
+        let mine: Vec<&PlateLevel> = tests.iter().filter(|t| t.soil_state == state).collect();
+        if mine.len() < 3 {
+            continue;
+        }
+        let reach = mine
+            .iter()
+            .map(|t| {
+                t.sinkage_m
+                    .iter()
+                    .copied()
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
+            .fold(f64::INFINITY, f64::min);
+        if !(reach.is_finite() && reach > 0.0) {
+            continue;
+        }
+        let z = reach / 2.0;
+        let at: Vec<Option<(f64, usize)>> = mine.iter().map(|t| pressure_at(t, z)).collect();
+        for (i, t) in mine.iter().enumerate() {
+            let Some((p, k)) = at[i] else { continue };
+            let mut others: Vec<f64> = at
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .filter_map(|(_, v)| v.map(|v| v.0))
+                .filter(|v| *v > 0.0)
+                .collect();
+            if others.len() < 2 || p <= 0.0 {
+                continue;
+            }
+            others.sort_by(f64::total_cmp);
+            let median = others[others.len() / 2];
+            let ratio = p / median;
+            if (1.0 / SIBLING_FACTOR..=SIBLING_FACTOR).contains(&ratio) {
+                continue;
+            }
+            let near = |f: f64| (ratio * f - 1.0).abs() < 0.7;
+            let hint = STRESS_MISTAKES
+                .iter()
+                .find(|(f, _)| near(*f))
+                .map(|(_, u)| format!("; was pressure_Pa logged in {u}?"))
+                .unwrap_or_default();
+            return Err(IngestError::Implausible {
+                file: t.file.clone(),
+                line: t.lines.get(k).copied().unwrap_or(0),
+                column: t.column,
+                column_name: "pressure_Pa".into(),
+                message: format!(
+                    "pressure {} Pa at sinkage {} m is {} times the median of the other {} plate tests of {state} soil ({} Pa): one test in another unit{hint}",
+                    num(p),
+                    num(z),
+                    num(ratio),
+                    others.len(),
+                    num(median)
+                ),
+            });
+        }
+    }
+    Ok(())
+}

@@ -1573,3 +1573,162 @@ fn a_load_above_the_rated_100_n_is_accepted_with_a_warning_naming_the_trial() {
     let d = batch_with(&MANIFEST.replace("load_N = 30.0", "load_N = 100.0"), files);
     assert!(read_batch(d.path()).unwrap().warnings().is_empty());
 }
+
+/// The example natural batch copied, with `edit` applied to the text of `file` (and batch.toml
+/// extended by `extra`); the refusal's text.
+fn soil_test_refusal(file: &str, edit: impl Fn(&str) -> String, extra: &str) -> String {
+    let d = tempfile::tempdir().unwrap();
+    let src = datasets().join("2011-05-natural");
+    for e in walk(&src) {
+        let rel = e.strip_prefix(&src).unwrap();
+        let dst = d.path().join(rel);
+        std::fs::create_dir_all(dst.parent().unwrap()).unwrap();
+        std::fs::copy(&e, &dst).unwrap();
+    }
+    let toml = d.path().join("batch.toml");
+    let m = std::fs::read_to_string(&toml).unwrap();
+    std::fs::write(&toml, format!("{m}{extra}")).unwrap();
+    let p = d.path().join(file);
+    let text = std::fs::read_to_string(&p).unwrap_or_default();
+    std::fs::write(&p, edit(&text)).unwrap();
+    match read_batch(d.path()) {
+        Ok(_) => panic!("expected a refusal of {file}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// Scale the second column of a two-column CSV (after its header) by `f`.
+fn scale_second(text: &str, f: f64) -> String {
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                return format!("{l}\n");
+            }
+            let (a, b) = l.split_once(',').unwrap();
+            format!("{a},{:.6}\n", b.parse::<f64>().unwrap() * f)
+        })
+        .collect()
+}
+
+/// Scale the first column likewise.
+fn scale_first(text: &str, f: f64) -> String {
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                return format!("{l}\n");
+            }
+            let (a, b) = l.split_once(',').unwrap();
+            format!("{:.6},{b}\n", a.parse::<f64>().unwrap() * f)
+        })
+        .collect()
+}
+
+#[test]
+fn soil_tests_in_the_wrong_unit_are_refused_with_the_probable_unit() {
+    // Shear stress in kPa: the peak over the normal stress is a thousandth of a friction angle.
+    let e = soil_test_refusal("shear/natural-s2000.csv", |t| scale_second(t, 1e-3), "");
+    assert!(
+        e.starts_with("shear/natural-s2000.csv:") && e.contains("(column shear_stress_Pa)"),
+        "{e}"
+    );
+    assert!(
+        e.contains("at normal stress 2000 Pa") && e.contains("was shear_stress_Pa logged in kPa?"),
+        "{e}"
+    );
+    // The normal stress in batch.toml in kPa instead: the stress is a thousand times it.
+    let e = soil_test_refusal(
+        "batch.toml",
+        |t| t.replacen("normal_stress_Pa = 2000", "normal_stress_Pa = 2", 1),
+        "",
+    );
+    assert!(
+        e.contains("was normal_stress_Pa given in kPa in batch.toml?"),
+        "{e}"
+    );
+    // Plate pressure in kPa.
+    let e = soil_test_refusal("plate/natural-b30.csv", |t| scale_second(t, 1e-3), "");
+    assert!(
+        e.starts_with("plate/natural-b30.csv:") && e.contains("(column pressure_Pa)"),
+        "{e}"
+    );
+    assert!(e.contains("was pressure_Pa logged in kPa?"), "{e}");
+    // Plate sinkage in mm: at the deepest sample (the file's last line, column 1).
+    let e = soil_test_refusal("plate/natural-b30.csv", |t| scale_first(t, 1e3), "");
+    let last = std::fs::read_to_string(datasets().join("2011-05-natural/plate/natural-b30.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert!(
+        e.starts_with(&format!(
+            "plate/natural-b30.csv:{last}:1 (column sinkage_m)"
+        )),
+        "{e}"
+    );
+    assert!(e.contains("was it logged in mm?"), "{e}");
+    // Shear displacement in mm.
+    let e = soil_test_refusal("shear/natural-s4000.csv", |t| scale_first(t, 1e3), "");
+    assert!(
+        e.contains("(column shear_disp_m)") && e.contains("was it logged in mm?"),
+        "{e}"
+    );
+    // A third plate test a hundred times off its siblings (inside the absolute range, but not
+    // the same soil in the same unit).
+    let third = "\n[[plate_test]]\nfile = \"plate/natural-b50-r2.csv\"\nsoil_state = \"natural\"\nplate_width_m = 0.05\n";
+    let e = soil_test_refusal(
+        "plate/natural-b50-r2.csv",
+        |_| {
+            scale_second(
+                &std::fs::read_to_string(datasets().join("2011-05-natural/plate/natural-b50.csv"))
+                    .unwrap(),
+                1e-2,
+            )
+        },
+        third,
+    );
+    assert!(e.starts_with("plate/natural-b50-r2.csv:"), "{e}");
+    assert!(
+        e.contains("times the median of the other 2 plate tests of natural soil"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_third_plate_test_in_the_same_unit_is_accepted() {
+    // The sibling rule lets a real replicate through: the same width again, 20 % stiffer.
+    let d = tempfile::tempdir().unwrap();
+    let src = datasets().join("2011-05-natural");
+    for e in walk(&src) {
+        let dst = d.path().join(e.strip_prefix(&src).unwrap());
+        std::fs::create_dir_all(dst.parent().unwrap()).unwrap();
+        std::fs::copy(&e, &dst).unwrap();
+    }
+    let m = std::fs::read_to_string(d.path().join("batch.toml")).unwrap();
+    std::fs::write(
+        d.path().join("batch.toml"),
+        format!("{m}\n[[plate_test]]\nfile = \"plate/natural-b50-r2.csv\"\nsoil_state = \"natural\"\nplate_width_m = 0.05\n"),
+    )
+    .unwrap();
+    let b50 = std::fs::read_to_string(src.join("plate/natural-b50.csv")).unwrap();
+    std::fs::write(
+        d.path().join("plate/natural-b50-r2.csv"),
+        scale_second(&b50, 1.2),
+    )
+    .unwrap();
+    let b = read_batch(d.path()).unwrap();
+    assert_eq!(b.plate_tests.len(), 3);
+}
