@@ -389,3 +389,22 @@ fn refuses_a_bad_out_before_the_discovery_runs_and_writes_nothing() {
         "the catalog changed"
     );
 }
+
+#[test]
+fn a_rerun_removes_the_figures_an_earlier_run_left_and_nothing_else() {
+    let dir = tempfile::tempdir().unwrap();
+    let cat = catalog(dir.path(), "discover-slip-power.toml");
+    let out = dir.path().join("discovery");
+    std::fs::create_dir_all(&out).unwrap();
+    // A figure of an effect an earlier run named, and a file of the user's.
+    std::fs::write(out.join("discovery-residuals-9-lug.svg"), "<svg/>").unwrap();
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    ok(&discover(&cat, &out, &[]));
+    assert!(!out.join("discovery-residuals-9-lug.svg").exists());
+    assert_eq!(
+        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    assert!(out.join("discovery-gap.svg").exists());
+    assert!(out.join("discovery.json").exists());
+}

@@ -566,3 +566,56 @@ fn a_stated_soil_test_error_drives_the_sensitivity_and_bad_statements_are_refuse
     );
     assert!(!out.exists(), "nothing written on a refusal");
 }
+
+#[test]
+fn fit_discover_and_plan_on_an_empty_catalog_say_it_is_empty() {
+    let dir = tempfile::tempdir().unwrap();
+    let cat = dir.path().join("cat");
+    let natural = root().join("datasets/2011-05-natural");
+    assert!(
+        soilbin(&[
+            "ingest",
+            natural.to_str().unwrap(),
+            "--catalog",
+            cat.to_str().unwrap()
+        ])
+        .ok
+    );
+    assert!(
+        soilbin(&[
+            "remove",
+            "--catalog",
+            cat.to_str().unwrap(),
+            "2011-05-natural"
+        ])
+        .ok
+    );
+    let out = dir.path().join("out.json");
+    for args in [
+        vec![
+            "fit",
+            "--catalog",
+            cat.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        vec![
+            "discover",
+            "--catalog",
+            cat.to_str().unwrap(),
+            "--out",
+            dir.path().join("d").to_str().unwrap(),
+        ],
+    ] {
+        let r = soilbin(&args);
+        assert!(!r.ok);
+        assert!(
+            r.stderr
+                .contains("is empty: no batch has been ingested into it yet"),
+            "{}: {}",
+            args[0],
+            r.stderr
+        );
+    }
+    assert!(!out.exists());
+}

@@ -633,17 +633,33 @@ fn verdict_of(sc: &Score, g: usize, th: &crate::Thresholds) -> (Outcome, String,
     }
     let mut fails = Vec::new();
     if sc.rel.is_nan() || sc.rel < th.min_relative_drop {
-        fails.push(format!(
-            "the held-out gap drops by {:.1} % (< {:.0} %)",
-            100.0 * sc.rel,
-            100.0 * th.min_relative_drop
-        ));
+        // A negative drop is a rise: say so ("rises by 3.4 %", not "drops by -3.4 %").
+        fails.push(if sc.rel < 0.0 {
+            format!(
+                "the held-out gap rises by {:.1} % (a drop of {:.0} % is needed)",
+                -100.0 * sc.rel,
+                100.0 * th.min_relative_drop
+            )
+        } else {
+            format!(
+                "the held-out gap drops by {:.1} % (< {:.0} %)",
+                100.0 * sc.rel,
+                100.0 * th.min_relative_drop
+            )
+        });
     }
     if sc.in_se.is_nan() || sc.in_se < th.min_drop_in_se {
-        fails.push(format!(
-            "the drop is {:.1} standard errors (< {})",
-            sc.in_se, th.min_drop_in_se
-        ));
+        fails.push(if sc.in_se < 0.0 {
+            format!(
+                "the gap rises by {:.1} standard errors (a drop of {} is needed)",
+                -sc.in_se, th.min_drop_in_se
+            )
+        } else {
+            format!(
+                "the drop is {:.1} standard errors (< {})",
+                sc.in_se, th.min_drop_in_se
+            )
+        });
     }
     if sc.d_aicc.is_nan() || sc.d_aicc > th.max_delta_aicc {
         fails.push(format!(

@@ -180,7 +180,31 @@ fn write_outputs(out: &Path, run: &DiscoverRun) -> Result<Vec<PathBuf>> {
         output::write_bytes(&path, text.as_bytes())?;
         written.push(path);
     }
+    remove_stale_figures(out, &written)?;
     Ok(written)
+}
+
+/// Removes the discovery figures (`discovery-*.svg`) an earlier run left in `out` that this run
+/// did not write: a figure of an effect this run did not name must not survive beside its
+/// results. Only those names are touched; any other file in the folder is the user's.
+fn remove_stale_figures(out: &Path, written: &[PathBuf]) -> Result<()> {
+    let entries = std::fs::read_dir(out).map_err(|source| WorkflowError::Read {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    for e in entries.flatten() {
+        let path = e.path();
+        let name = e.file_name().to_string_lossy().into_owned();
+        let ours = name.starts_with("discovery-") && name.ends_with(".svg");
+        if ours && path.is_file() && !written.iter().any(|w| w.file_name() == path.file_name()) {
+            std::fs::remove_file(&path).map_err(|e| output::OutputError::Refused {
+                flag: "--out".into(),
+                path: path.clone(),
+                why: format!(": cannot remove this earlier run's figure: {e}"),
+            })?;
+        }
+    }
+    Ok(())
 }
 
 fn gap_text(g: &Gap) -> String {

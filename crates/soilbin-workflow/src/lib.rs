@@ -56,6 +56,12 @@ pub enum WorkflowError {
         /// The batches asked for (empty: all).
         batches: Vec<String>,
     },
+    /// The catalog holds no batch at all.
+    #[error("catalog {} is empty: no batch has been ingested into it yet (soilbin ingest BATCH --catalog {})", path.display(), path.display())]
+    EmptyCatalog {
+        /// The catalog folder.
+        path: PathBuf,
+    },
     /// A file could not be read.
     #[error("cannot read {}: {source}", path.display())]
     Read {
@@ -208,6 +214,11 @@ pub fn load_catalog(
             path: catalog.to_path_buf(),
             source: Box::new(source),
         })?;
+    if data.batches.is_empty() {
+        return Err(WorkflowError::EmptyCatalog {
+            path: catalog.to_path_buf(),
+        });
+    }
     Ok((reader, data))
 }
 
