@@ -304,6 +304,29 @@ fn refuses_bad_model_files_naming_the_place() {
         ),
         "soils.natural: kphi (N/m^(n+2)) = -5 is out of range",
     );
+    // Valid for the solver, implausible for a soil: refused with the range and the unit.
+    for (soil, says) in [
+        (
+            r#""kc": 1400, "kphi": 820, "n": 1.0, "c": 170, "phi_deg": 35, "K": 0.018"#,
+            "soils.natural: kphi = 820: expected 10000 to 1000000000 N/m^(n+2) for a granular soil; was it given in kN/m^(n+2)?",
+        ),
+        (
+            r#""kc": 1400, "kphi": 820000, "n": 1.0, "c": 170, "phi_deg": 5, "K": 0.018"#,
+            "soils.natural: phi_deg = 5: expected 10 to 60 ° for a granular soil",
+        ),
+        (
+            r#""kc": 1400, "kphi": 820000, "n": 1.0, "c": 170, "phi_deg": 35, "K": 0.5"#,
+            "soils.natural: K = 0.5: expected 0.0001 to 0.2 m for a granular soil; was it given in mm?",
+        ),
+    ] {
+        check_refusal(
+            &row,
+            Some(&format!(
+                r#"{{"soils": {{"natural": {{{soil}}}}}, "stress": {{"a0": 0.4, "a1": 0.3}}}}"#
+            )),
+            says,
+        );
+    }
     check_refusal(
         &format!("{HEADER}0.15,0.11,cylinder,0.15,0,0,loose,60,0.2,15\n"),
         Some(

@@ -68,6 +68,53 @@ pub struct SoilParams {
     pub k: f64,
 }
 
+/// Where the parameters of a granular soil (terrestrial sands and lunar simulants, natural or
+/// loose) lie, beyond the hard validity of [`Soil::new`]: (name, lowest, highest, unit, the unit
+/// a value outside is probably in and the factor from it). A value outside is valid for the
+/// solver but almost always a unit or typing mistake.
+pub const PLAUSIBLE: [(&str, f64, f64, &str, &str, f64); 5] = [
+    ("kphi", 1.0e4, 1.0e9, "N/m^(n+2)", "kN/m^(n+2)", 1e3),
+    ("n", 0.3, 2.5, "", "", 1.0),
+    ("phi_deg", 10.0, 60.0, "°", "", 1.0),
+    ("c", 0.0, 1.0e5, "Pa", "kPa", 1e3),
+    ("K", 1.0e-4, 0.2, "m", "mm", 1e-3),
+];
+
+impl SoilParams {
+    /// The first parameter outside [`PLAUSIBLE`], as "name = value: expected lo to hi unit"
+    /// with the probable unit where its factor brings the value inside.
+    pub fn implausible(&self) -> Option<String> {
+        let value = |name: &str| match name {
+            "kphi" => self.kphi,
+            "n" => self.n,
+            "phi_deg" => self.phi_deg,
+            "c" => self.c,
+            _ => self.k,
+        };
+        PLAUSIBLE
+            .iter()
+            .find_map(|&(name, lo, hi, unit, wrong, f)| {
+                let v = value(name);
+                if (lo..=hi).contains(&v) {
+                    return None;
+                }
+                let hint = if f != 1.0 && (lo..=hi).contains(&(v * f)) {
+                    format!("; was it given in {wrong}?")
+                } else {
+                    String::new()
+                };
+                Some(format!(
+                    "{name} = {v}: expected {lo} to {hi}{} for a granular soil{hint}",
+                    if unit.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" {unit}")
+                    }
+                ))
+            })
+    }
+}
+
 /// Validated soil: Bekker pressure-sinkage and Mohr-Coulomb / Janosi-Hanamoto shear.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Soil {
@@ -316,6 +363,47 @@ mod tests {
             phi_deg: 35.0,
             k: 0.018,
         }
+    }
+
+    #[test]
+    fn the_laboratorys_soils_are_plausible_and_unit_mistakes_are_not() {
+        let natural = SoilParams {
+            kc: 1400.0,
+            kphi: 820_000.0,
+            n: 1.0,
+            c: 170.0,
+            phi_deg: 35.0,
+            k: 0.018,
+        };
+        let loose = SoilParams {
+            kc: 1000.0,
+            kphi: 520_000.0,
+            n: 1.1,
+            c: 110.0,
+            phi_deg: 32.0,
+            k: 0.022,
+        };
+        assert_eq!(natural.implausible(), None);
+        assert_eq!(loose.implausible(), None);
+        let kn = SoilParams {
+            kphi: 820.0,
+            ..natural
+        };
+        assert!(
+            kn.implausible()
+                .unwrap()
+                .ends_with("was it given in kN/m^(n+2)?")
+        );
+        let c_kpa = SoilParams {
+            c: 170_000.0 * 1.0e3,
+            ..natural
+        };
+        assert!(c_kpa.implausible().unwrap().starts_with("c = "));
+        let n = SoilParams { n: 0.2, ..natural };
+        assert_eq!(
+            n.implausible().unwrap(),
+            "n = 0.2: expected 0.3 to 2.5 for a granular soil"
+        );
     }
 
     #[test]

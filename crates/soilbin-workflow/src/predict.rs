@@ -371,6 +371,16 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
         });
     }
     let (file, models) = crate::model_file::read_model(&s.model)?;
+    // A soil that is valid but implausible (kphi in kN, K in mm, φ of 5°) is a mistake: every
+    // point would come out infeasible or meaningless.
+    for (state, soil) in &file.soils {
+        if let Some(why) = soil.implausible() {
+            return Err(WorkflowError::Invalid {
+                path: s.model.clone(),
+                what: format!("soils.{state}: {why}"),
+            });
+        }
+    }
     let intervals = Intervals::of(&file, s.level);
     let (headers, rows, source) = match &s.points {
         PointsSource::File(p) => {
