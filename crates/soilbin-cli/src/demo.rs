@@ -13,21 +13,24 @@ use std::time::Instant;
 /// Flags of `soilbin demo`.
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Input: a simulator campaign (TOML, schemas/campaign.schema.json: wheels \
-with radius and width in m, soil parameters in SI units, loads in N, slips, speeds in mm/s, the \
-hidden effects).\n\n\
-Example:\n  cargo run --release -- demo\n\
-    simulates datasets/campaigns/demo.toml into reports/demo/batch, ingests it into\n\
-    reports/demo/catalog, fits, discovers and writes reports/demo/report.pdf"
+    after_help = "Five stages, each the library function its command runs: 1 simulate a \
+campaign (the built-in demo campaign, or --config: TOML, wheels in m, soil parameters in SI \
+units, loads in N, slips, speeds in mm/s, the hidden effects) into OUT/batch; 2 ingest it into \
+OUT/catalog; 3 fit (OUT/fit.json); 4 discover what the classical model misses \
+(OUT/discovery/); 5 write the report (OUT/report.pdf, report.html, summary.json, figures/).\n\n\
+Example:\n  soilbin demo\n    \
+writes into ./soilbin-demo (reports/demo inside a soilbin checkout)"
 )]
 pub struct Args {
     /// Output folder: batch/, truth.json, catalog/, fit.json, discovery/, report.pdf,
-    /// report.html, summary.json, figures/.
-    #[arg(long, default_value = "reports/demo")]
-    pub out: PathBuf,
-    /// Campaign to simulate (TOML, schemas/campaign.schema.json).
-    #[arg(long, default_value = "datasets/campaigns/demo.toml")]
-    pub config: PathBuf,
+    /// report.html, summary.json, figures/ (default ./soilbin-demo; reports/demo inside a
+    /// soilbin checkout).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Campaign to simulate (TOML, schemas/campaign.schema.json; default the built-in demo
+    /// campaign).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
     /// Print nothing but errors.
     #[arg(long)]
     pub quiet: bool,
@@ -52,7 +55,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     };
     let settings = DemoSettings {
-        out: args.out.clone(),
+        out: args
+            .out
+            .clone()
+            .unwrap_or_else(soilbin_workflow::demo::default_out),
         config: args.config.clone(),
     };
     let result = run_demo(&settings, &|m| bar.set_message(m.to_string()), &say);

@@ -16,9 +16,13 @@ use std::time::Instant;
 pub struct DemoSettings {
     /// Output folder: batch/, truth.json, catalog/, fit.json, discovery/, the report.
     pub out: PathBuf,
-    /// Campaign to simulate.
-    pub config: PathBuf,
+    /// Campaign to simulate (None: the demo campaign built into the binary, [`DEMO_CAMPAIGN`]).
+    pub config: Option<PathBuf>,
 }
+
+/// The demo's campaign (`datasets/campaigns/demo.toml`), built into the binary so that the
+/// demo runs from any folder, installed or not.
+pub const DEMO_CAMPAIGN: &str = include_str!("../../../datasets/campaigns/demo.toml");
 
 /// What the demo made.
 #[derive(Debug, Clone)]
@@ -33,7 +37,16 @@ pub struct DemoRun {
 /// Run the demo. `stage` names the running stage (for a spinner), `say` receives each line the
 /// demo reports.
 pub fn run(s: &DemoSettings, stage: &dyn Fn(&str), say: &dyn Fn(String)) -> Result<DemoRun> {
-    let campaign = soilbin_sim::Campaign::from_path(&s.config)?;
+    let (campaign, source) = match &s.config {
+        Some(path) => (
+            soilbin_sim::Campaign::from_path(path)?,
+            path.display().to_string(),
+        ),
+        None => (
+            soilbin_sim::Campaign::from_toml_str(DEMO_CAMPAIGN)?,
+            "the built-in demo campaign (datasets/campaigns/demo.toml)".to_string(),
+        ),
+    };
     let seed = campaign.seed.unwrap_or(0);
     std::fs::create_dir_all(&s.out).map_err(|e| output::OutputError::Refused {
         flag: "--out".into(),
@@ -65,7 +78,7 @@ pub fn run(s: &DemoSettings, stage: &dyn Fn(&str), say: &dyn Fn(String)) -> Resu
         truth.plate_tests.len(),
         truth.shear_tests.len(),
         sim.size_bytes() as f64 / 1e6,
-        s.config.display(),
+        source,
         batch_dir.display(),
         t.elapsed().as_secs_f64()
     ));
@@ -158,7 +171,7 @@ pub fn run(s: &DemoSettings, stage: &dyn Fn(&str), say: &dyn Fn(String)) -> Resu
         discovery: Some(disc.outcome.report.clone()),
         notes: vec![format!(
             "Demo: a campaign simulated from {} (seed {seed}); the hidden effects are in {}.",
-            s.config.display(),
+            source,
             s.out.join("truth.json").display()
         )],
     };
@@ -182,7 +195,40 @@ pub fn run(s: &DemoSettings, stage: &dyn Fn(&str), say: &dyn Fn(String)) -> Resu
     })
 }
 
-/// The default output folder of the demo, relative to the working directory.
-pub fn default_out() -> &'static Path {
-    Path::new("reports/demo")
+/// The default output folder of the demo, relative to the working directory: `reports/demo`
+/// inside a soilbin checkout (a folder with `datasets/campaigns/demo.toml` and `reports/`),
+/// `soilbin-demo` anywhere else.
+pub fn default_out() -> PathBuf {
+    default_out_in(Path::new("."))
+}
+
+/// [`default_out`] for a working directory `cwd`.
+pub fn default_out_in(cwd: &Path) -> PathBuf {
+    let checkout =
+        cwd.join("datasets/campaigns/demo.toml").is_file() && cwd.join("reports").is_dir();
+    if checkout {
+        PathBuf::from("reports/demo")
+    } else {
+        PathBuf::from("soilbin-demo")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_demo_needs_no_checkout_and_writes_inside_one_to_reports() {
+        // The built-in campaign is a valid campaign.
+        let c = soilbin_sim::Campaign::from_toml_str(DEMO_CAMPAIGN).unwrap();
+        assert_eq!(c.campaign, "sim-demo");
+        // Outside a checkout: ./soilbin-demo; inside: reports/demo.
+        let elsewhere = tempfile::tempdir().unwrap();
+        assert_eq!(
+            default_out_in(elsewhere.path()),
+            PathBuf::from("soilbin-demo")
+        );
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        assert_eq!(default_out_in(&root), PathBuf::from("reports/demo"));
+    }
 }
