@@ -755,3 +755,86 @@ fn report_draws_prediction_bands_with_a_fit_record_and_says_when_there_are_none(
         "{text}"
     );
 }
+
+#[test]
+fn a_fit_or_discovery_of_other_runs_is_refused_naming_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let catalog = tmp.path().join("catalog");
+    ingest(&catalog);
+    let cat = catalog.to_str().unwrap();
+    // Fitted and discovered on the natural batch only.
+    let fit = tmp.path().join("fit.json");
+    let disc = tmp.path().join("disc");
+    let run = soilbin(&[
+        "fit",
+        "--catalog",
+        cat,
+        "--batch",
+        "2011-05-natural",
+        "--no-corrections",
+        "--out",
+        fit.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    let run = soilbin(&[
+        "discover",
+        "--catalog",
+        cat,
+        "--batch",
+        "2011-05-natural",
+        "--out",
+        disc.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    let out = tmp.path().join("r");
+    // The report of both batches with that fit: refused, naming both selections.
+    let run = soilbin(&[
+        "report",
+        "--catalog",
+        cat,
+        "--fit",
+        fit.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!run.ok);
+    assert!(
+        run.stderr.contains("fit.json")
+            && run.stderr.contains("fitted on batches 2011-05-natural but the report's selection is 2011-05-natural, 2011-06-loose"),
+        "{}",
+        run.stderr
+    );
+    // With that discovery: refused before any fit is made for the report.
+    let run = soilbin(&[
+        "report",
+        "--catalog",
+        cat,
+        "--discovery",
+        disc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!run.ok);
+    assert!(
+        run.stderr
+            .contains("discovery.json: made from 48 runs, the report's selection has 60"),
+        "{}",
+        run.stderr
+    );
+    assert!(!out.join("report.pdf").exists());
+    // The same selection is accepted.
+    let run = soilbin(&[
+        "report",
+        "--catalog",
+        cat,
+        "--batch",
+        "2011-05-natural",
+        "--fit",
+        fit.to_str().unwrap(),
+        "--discovery",
+        disc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+}

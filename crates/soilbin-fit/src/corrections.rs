@@ -203,11 +203,16 @@ pub fn fit_correction(
         sol.status.record(),
         sol.iterations,
     );
+    let dof = analysis
+        .stats
+        .points
+        .saturating_sub(analysis.stats.parameters);
     stats::constrain_intervals(
         &mut analysis.estimates,
         &rows,
         &x,
-        r.len().saturating_sub(x.len()),
+        dof,
+        &analysis.covariance,
     );
     let mut factor = CorrectionFactor::default();
     for (i, s) in states.iter().enumerate() {

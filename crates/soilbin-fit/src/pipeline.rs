@@ -333,17 +333,24 @@ fn propagate_soil(
         }
     }
     let dof = fit.stats.points.saturating_sub(fit.stats.parameters);
-    let (t, t1) = (crate::stats::t975(dof), crate::stats::t95(dof));
+    let t = crate::stats::t975(dof);
     for (x, e) in fit.estimates.iter_mut().enumerate() {
-        if e.std_err.is_some() {
+        if let Some(old) = e.std_err {
             let se = fit.covariance[x][x].max(0.0).sqrt();
             let b = &fit.bounds[x];
             e.std_err = Some(se);
-            // An interval made one-sided by an active constraint stays one-sided.
-            e.ci95 = Some(match &e.one_sided {
-                Some(OneSided::BlockedAbove(_)) => ((e.value - t1 * se).max(b.lower), e.value),
-                Some(OneSided::BlockedBelow(_)) => (e.value, (e.value + t1 * se).min(b.upper)),
-                _ => crate::stats::interval(e.value, se, t, b),
+            let (lo, hi) = crate::stats::interval(e.value, se, t, b);
+            // An interval an active constraint shortened stays shortened on that side, its
+            // along-the-constraint half-width scaled as the standard error grew.
+            let grow = if old > 0.0 { se / old } else { 1.0 };
+            e.ci95 = Some(match (&e.one_sided, e.ci95) {
+                (Some(OneSided::BlockedAbove(_)), Some((_, h))) => {
+                    (lo, (e.value + (h - e.value) * grow).min(hi))
+                }
+                (Some(OneSided::BlockedBelow(_)), Some((l, _))) => {
+                    ((e.value - (e.value - l) * grow).max(lo), hi)
+                }
+                _ => (lo, hi),
             });
         }
     }

@@ -167,6 +167,15 @@ pub fn plan(input: &PlanInput<'_>) -> Result<Plan, FitError> {
     let names = planned_names(&planning, &input.fitted, &input.targets);
     let refs: Vec<&str> = names.iter().map(|(n, _)| n.as_str()).collect();
     let p = refs.len();
+    if p == 0 && input.pairs.is_empty() {
+        // Nothing to pin (every fitted coefficient at a bound, no target): no trial gains.
+        return Ok(Plan {
+            planned: Vec::new(),
+            parameters: Vec::new(),
+            pairs: Vec::new(),
+            unsolved: 0,
+        });
+    }
 
     // Sensitivities of the runs made and of the candidates, and the noise at each.
     let raw_runs: Vec<Option<Raw>> = input
@@ -407,6 +416,9 @@ impl Raw {
     fn rows(&self, noise: &Noise) -> Vec<Vec<f64>> {
         let sigma = noise.at(self.size);
         let mut out = Vec::new();
+        if self.d[0].is_empty() {
+            return out;
+        }
         for q in 0..3 {
             let Some(sg) = sigma[q] else { continue };
             let row: Vec<f64> = self.d[q].iter().map(|v| v / sg).collect();
@@ -627,7 +639,11 @@ fn most_shrunk(
         }
         let b = before[j][j].max(0.0).sqrt();
         let a = after[j][j].max(0.0).sqrt();
-        let shrink = if b > 0.0 { 1.0 - a / b } else { 0.0 };
+        let shrink = if b > 0.0 {
+            1.0 - a / b
+        } else {
+            f64::NEG_INFINITY
+        };
         if shrink > best.3 {
             best = (j, b, a, shrink);
         }

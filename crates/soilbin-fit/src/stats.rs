@@ -98,19 +98,24 @@ pub fn t95(dof: usize) -> f64 {
         + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * v * v * v)
 }
 
-/// Make the intervals of the estimates on an active linear constraint one-sided: for a row
-/// active at its upper side, a parameter with a positive coefficient cannot increase with the
-/// others held (its interval ends at its value above), one with a negative coefficient cannot
-/// decrease; the reverse at the lower side. The open side becomes value ∓ t₀.₉₅·se. An estimate
-/// already one-sided (at a bound) or without a standard error is left as it is.
+/// Shorten the intervals of the estimates on an active linear constraint aᵀθ ≤ u (or ≥ l) on
+/// the side the constraint blocks. The estimate cannot cross the constraint, but it can move
+/// along it: with d = Σa, a parameter with dⱼ > 0 moves toward the constraint as it increases,
+/// so at an active upper side its upper end becomes value + t₀.₉₅·√(Σⱼⱼ − dⱼ²/aᵀΣa) (its sd
+/// along the constraint surface) while its lower end stays value − t·se; dⱼ < 0 shortens the
+/// lower end instead; the reverse at an active lower side. For a one-parameter row this ends
+/// at the value, as at a bound. An estimate already one-sided (at a bound), without a standard
+/// error or with dⱼ = 0 is left as it is.
 pub fn constrain_intervals(
     estimates: &mut [Estimate],
     rows: &[crate::qp::Row],
     x: &[f64],
     dof: usize,
+    covariance: &[Vec<f64>],
 ) {
     use soilbin_model::fit_record::OneSided;
     let t = t95(dof);
+    let k = estimates.len();
     for r in rows {
         let v: f64 = r.coefs.iter().zip(x).map(|(a, b)| a * b).sum();
         let scale: f64 = r
@@ -127,23 +132,40 @@ pub fn constrain_intervals(
         if !at_upper && !at_lower {
             continue;
         }
+        let a: Vec<f64> = (0..k)
+            .map(|j| r.coefs.get(j).copied().unwrap_or(0.0))
+            .collect();
+        let cov = |i: usize, j: usize| {
+            covariance
+                .get(i)
+                .and_then(|r| r.get(j))
+                .copied()
+                .unwrap_or(0.0)
+        };
+        let d: Vec<f64> = (0..k)
+            .map(|i| (0..k).map(|j| cov(i, j) * a[j]).sum())
+            .collect();
+        let q: f64 = (0..k).map(|i| a[i] * d[i]).sum();
+        if !(q > 0.0 && q.is_finite()) {
+            continue;
+        }
         let name = r.name.split(" at ").next().unwrap_or(&r.name).to_string();
         for (j, e) in estimates.iter_mut().enumerate() {
-            let c = r.coefs.get(j).copied().unwrap_or(0.0);
             let (Some(se), None) = (e.std_err, &e.one_sided) else {
                 continue;
             };
-            if c == 0.0 {
+            if a[j] == 0.0 || d[j] == 0.0 {
                 continue;
             }
-            // Blocked above: c > 0 at the upper side, c < 0 at the lower side.
-            let above = (c > 0.0) == at_upper;
-            let (lo, hi) = e.ci95.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
-            if above {
-                e.ci95 = Some(((e.value - t * se).max(lo), e.value));
+            let along = (cov(j, j) - d[j] * d[j] / q).max(0.0).sqrt();
+            let (lo, hi) = e.ci95.unwrap_or((e.value - t * se, e.value + t * se));
+            // Blocked above: moving up moves toward the active upper side (d > 0), or toward
+            // the active lower side from above (d < 0).
+            if (d[j] > 0.0) == at_upper {
+                e.ci95 = Some((lo, (e.value + t * along).min(hi)));
                 e.one_sided = Some(OneSided::BlockedAbove(name.clone()));
             } else {
-                e.ci95 = Some((e.value, (e.value + t * se).min(hi)));
+                e.ci95 = Some(((e.value - t * along).max(lo), hi));
                 e.one_sided = Some(OneSided::BlockedBelow(name.clone()));
             }
         }
@@ -602,7 +624,7 @@ mod tests {
     }
 
     #[test]
-    fn an_active_constraint_makes_its_parameters_intervals_one_sided() {
+    fn an_active_constraint_shortens_its_parameters_intervals_on_the_blocked_side() {
         use soilbin_model::fit_record::OneSided;
         let mk = |name: &str, v: f64| Estimate {
             name: name.into(),
@@ -613,27 +635,62 @@ mod tests {
             identifiable: true,
             one_sided: None,
         };
-        let mut est = vec![mk("a0", 0.3), mk("a1", 0.7), mk("c", 2.0)];
         let rows = vec![crate::qp::Row {
             name: "a0 + a1 <= 1".into(),
             coefs: vec![1.0, 1.0, 0.0],
             lower: 0.0,
             upper: 1.0,
         }];
-        constrain_intervals(&mut est, &rows, &[0.3, 0.7, 2.0], 20);
         let t = t95(20);
-        assert_eq!(est[0].ci95, Some((0.3 - t * 0.1, 0.3)));
+        // Independent a0, a1 (Σ = 0.01 I): along a0 + a1 = 1 each moves with sd
+        // √(0.01 − 0.01²/0.02) = 0.1/√2, so the upper ends shorten to value + t·0.0707.
+        let cov = vec![
+            vec![0.01, 0.0, 0.0],
+            vec![0.0, 0.01, 0.0],
+            vec![0.0, 0.0, 0.01],
+        ];
+        let mut est = vec![mk("a0", 0.3), mk("a1", 0.7), mk("c", 2.0)];
+        constrain_intervals(&mut est, &rows, &[0.3, 0.7, 2.0], 20, &cov);
+        let along = 0.1 / 2f64.sqrt();
+        let (lo, hi) = est[0].ci95.unwrap();
+        assert!((lo - 0.1).abs() < 1e-12 && (hi - (0.3 + t * along)).abs() < 1e-12);
         assert_eq!(
             est[0].one_sided,
             Some(OneSided::BlockedAbove("a0 + a1 <= 1".into()))
         );
-        assert_eq!(est[1].ci95.unwrap().1, 0.7);
+        assert!((est[1].ci95.unwrap().1 - (0.7 + t * along)).abs() < 1e-12);
+        // A feasible truth along the constraint (a0 = 0.35, a1 = 0.65) stays inside both.
+        assert!(est[0].ci95.unwrap().1 > 0.35 && est[1].ci95.unwrap().0 < 0.65);
         // Not in the constraint: untouched.
         assert_eq!(est[2].ci95, Some((1.8, 2.2)));
         assert_eq!(est[2].one_sided, None);
+        // Strongly anti-correlated a0, a1 (d₀ < 0): a0's lower end is the one that shortens.
+        let cov = vec![
+            vec![0.01, -0.015, 0.0],
+            vec![-0.015, 0.04, 0.0],
+            vec![0.0, 0.0, 0.01],
+        ];
+        let mut est = vec![mk("a0", 0.3), mk("a1", 0.7), mk("c", 2.0)];
+        constrain_intervals(&mut est, &rows, &[0.3, 0.7, 2.0], 20, &cov);
+        assert_eq!(
+            est[0].one_sided,
+            Some(OneSided::BlockedBelow("a0 + a1 <= 1".into()))
+        );
+        assert_eq!(est[0].ci95.unwrap().1, 0.5);
+        // A row at its upper bound with one parameter ends at the value.
+        let one = vec![crate::qp::Row {
+            name: "b <= 1".into(),
+            coefs: vec![1.0],
+            lower: f64::NEG_INFINITY,
+            upper: 1.0,
+        }];
+        let mut est = vec![mk("b", 1.0)];
+        constrain_intervals(&mut est, &one, &[1.0], 20, &[vec![0.01]]);
+        let (lo, hi) = est[0].ci95.unwrap();
+        assert!((lo - 0.8).abs() < 1e-12 && hi == 1.0, "{lo} {hi}");
         // Inactive: untouched.
         let mut est = vec![mk("a0", 0.2), mk("a1", 0.3)];
-        constrain_intervals(&mut est, &rows[..], &[0.2, 0.3, 0.0], 20);
+        constrain_intervals(&mut est, &rows[..], &[0.2, 0.3, 0.0], 20, &cov);
         assert!(est.iter().all(|e| e.one_sided.is_none()));
     }
 

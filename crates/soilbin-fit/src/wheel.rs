@@ -619,12 +619,8 @@ pub fn fit_wheel(
         out.status.record(),
         out.iterations,
     );
-    stats::constrain_intervals(
-        &mut an.estimates,
-        &rows,
-        &out.x,
-        layout.len().saturating_sub(free.len()),
-    );
+    let dof = an.stats.points.saturating_sub(an.stats.parameters);
+    stats::constrain_intervals(&mut an.estimates, &rows, &out.x, dof, &an.covariance);
     Ok(WheelFit {
         models,
         estimates: an.estimates,

@@ -347,12 +347,13 @@ pub fn check_summary_forces(
 // - plate pressure: the largest between [`PLATE_MIN_PEAK_PA`] and [`PLATE_MAX_PEAK_PA`] (a plate
 //   pressed a few centimetres into lunar simulant carries kPa to MPa; in kPa the values are a
 //   thousand times too small);
-// - one plate test whose pressure at a common sinkage is more than [`SIBLING_FACTOR`] times off
-//   the median of its state's other tests (all in one unit but it);
+// - one plate test whose pressure at a common sinkage (at least [`SIBLING_MIN_SINKAGE_M`], past
+//   the seating) is 10³ or 10⁶ times off (within a factor of 3) the median of its state's other
+//   tests, which agree with each other within [`SIBLING_FACTOR`];
 // - shear displacement: every sample within −[`PLATE_HEAVE_M`] and [`SHEAR_MAX_DISP_M`];
 // - shear stress: the peak over the normal stress between [`SHEAR_MIN_RATIO`] and
-//   [`SHEAR_MAX_RATIO`] (tan φ of a granular soil is about 0.3–1; cohesion adds a little at low
-//   normal stress; a stress in kPa gives a ratio a thousand times too small).
+//   [`SHEAR_MAX_RATIO`] (tan φ + c/σ: tan φ of a granular soil is about 0.3–1, cohesion adds
+//   c/σ at low normal stress; a stress in kPa gives a ratio a thousand times too small).
 // ---------------------------------------------------------------------------------------------
 
 /// Deepest plate sinkage, m.
@@ -363,14 +364,20 @@ pub const PLATE_HEAVE_M: f64 = 0.005;
 pub const PLATE_MIN_PEAK_PA: f64 = 100.0;
 /// Largest plausible peak plate pressure, Pa.
 pub const PLATE_MAX_PEAK_PA: f64 = 2.0e7;
-/// A plate test this many times off its siblings is in another unit.
+/// The other plate tests of a state agree within this factor for one to be judged against them.
 pub const SIBLING_FACTOR: f64 = 30.0;
+/// The sibling comparison is made at this sinkage or deeper (shallower is the plate's seating,
+/// where pressures near 0 give any ratio).
+pub const SIBLING_MIN_SINKAGE_M: f64 = 0.005;
 /// Largest shear displacement, m.
 pub const SHEAR_MAX_DISP_M: f64 = 0.5;
-/// Peak shear stress over normal stress: at least this ...
-pub const SHEAR_MIN_RATIO: f64 = 0.05;
-/// ... and at most this.
-pub const SHEAR_MAX_RATIO: f64 = 3.0;
+/// Peak shear stress over normal stress: at least this (tan φ of 0.6° — a stress in kPa reads
+/// about a thousandth of tan φ) ...
+pub const SHEAR_MIN_RATIO: f64 = 0.01;
+/// ... and at most this: tan φ + c/σ, so a compacted or cohesive simulant at a low normal
+/// stress (c = 20 kPa at σ = 1 kPa) is still accepted, while a normal stress given in kPa (a
+/// ratio near a thousand) is not.
+pub const SHEAR_MAX_RATIO: f64 = 30.0;
 
 /// Units a stress in Pa may have been logged in by mistake, with the factor from that unit to
 /// Pa (a stress logged in kPa reads 1000 times too small).
@@ -487,7 +494,7 @@ pub fn check_shear(
             1,
             row,
             format!(
-                "peak shear stress {} Pa at normal stress {} Pa is {} times it: expected {SHEAR_MIN_RATIO} to {SHEAR_MAX_RATIO} (tan φ of a granular soil, a little more with cohesion){hint}",
+                "peak shear stress {} Pa at normal stress {} Pa is {} times it: expected {SHEAR_MIN_RATIO} to {SHEAR_MAX_RATIO} (tan φ + c/σ of a soil){hint}",
                 num(tau),
                 num(normal_stress_pa),
                 num(tau / normal_stress_pa)
@@ -548,10 +555,10 @@ pub fn check_plate_siblings(tests: &[PlateLevel]) -> Result<(), IngestError> {
                     .fold(f64::NEG_INFINITY, f64::max)
             })
             .fold(f64::INFINITY, f64::min);
-        if !(reach.is_finite() && reach > 0.0) {
+        if !(reach.is_finite() && reach >= SIBLING_MIN_SINKAGE_M) {
             continue;
         }
-        let z = reach / 2.0;
+        let z = (reach / 2.0).max(SIBLING_MIN_SINKAGE_M);
         let at: Vec<Option<(f64, usize)>> = mine.iter().map(|t| pressure_at(t, z)).collect();
         for (i, t) in mine.iter().enumerate() {
             let Some((p, k)) = at[i] else { continue };
@@ -566,17 +573,27 @@ pub fn check_plate_siblings(tests: &[PlateLevel]) -> Result<(), IngestError> {
                 continue;
             }
             others.sort_by(f64::total_cmp);
-            let median = others[others.len() / 2];
-            let ratio = p / median;
-            if (1.0 / SIBLING_FACTOR..=SIBLING_FACTOR).contains(&ratio) {
+            // The others must agree among themselves: two tests in kPa and one in Pa is
+            // ambiguous, and the absolute range above catches most such files anyway.
+            if others[others.len() - 1] / others[0] > SIBLING_FACTOR {
                 continue;
             }
-            let near = |f: f64| (ratio * f - 1.0).abs() < 0.7;
-            let hint = STRESS_MISTAKES
-                .iter()
-                .find(|(f, _)| near(*f))
-                .map(|(_, u)| format!("; was pressure_Pa logged in {u}?"))
-                .unwrap_or_default();
+            let median = others[others.len() / 2];
+            let ratio = p / median;
+            // Only a unit's factor (10³, 10⁶ either way, within a factor of 3) is refused: any
+            // other ratio is a soil, not a unit.
+            let off = ratio.log10();
+            let Some(decades) = [-6i32, -3, 3, 6]
+                .into_iter()
+                .find(|d| (off - f64::from(*d)).abs() < 3f64.log10())
+            else {
+                continue;
+            };
+            let hint = match decades {
+                -3 => "; was pressure_Pa logged in kPa?",
+                -6 => "; was pressure_Pa logged in MPa?",
+                _ => "; are the other tests' pressures in kPa?",
+            };
             return Err(IngestError::Implausible {
                 file: t.file.clone(),
                 line: t.lines.get(k).copied().unwrap_or(0),

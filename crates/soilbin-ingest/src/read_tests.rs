@@ -1686,24 +1686,62 @@ fn soil_tests_in_the_wrong_unit_are_refused_with_the_probable_unit() {
         e.contains("(column shear_disp_m)") && e.contains("was it logged in mm?"),
         "{e}"
     );
-    // A third plate test a hundred times off its siblings (inside the absolute range, but not
-    // the same soil in the same unit).
-    let third = "\n[[plate_test]]\nfile = \"plate/natural-b50-r2.csv\"\nsoil_state = \"natural\"\nplate_width_m = 0.05\n";
-    let e = soil_test_refusal(
-        "plate/natural-b50-r2.csv",
-        |_| {
-            scale_second(
-                &std::fs::read_to_string(datasets().join("2011-05-natural/plate/natural-b50.csv"))
-                    .unwrap(),
-                1e-2,
-            )
-        },
-        third,
-    );
-    assert!(e.starts_with("plate/natural-b50-r2.csv:"), "{e}");
+}
+
+#[test]
+fn a_plate_test_a_thousand_times_off_its_siblings_is_refused_and_a_soil_is_not() {
+    use crate::plausible::{PlateLevel, check_plate_siblings};
+    // Dense soil: 500 kPa at 20 mm, so the same test in kPa (500 "Pa") passes the absolute
+    // range and only its siblings show it.
+    let z: Vec<f64> = (1..=20).map(|i| 0.001 * f64::from(i)).collect();
+    let test = |file: &str, k: f64| PlateLevel {
+        file: file.into(),
+        soil_state: soilbin_model::SoilState::Natural,
+        sinkage_m: z.clone(),
+        pressure_pa: z.iter().map(|z| k * z).collect(),
+        lines: (2..=21).collect(),
+        column: 2,
+    };
+    let stiff = 2.5e7;
+    let e = check_plate_siblings(&[
+        test("a.csv", stiff),
+        test("b.csv", 1.2 * stiff),
+        test("c.csv", stiff / 1e3),
+    ])
+    .unwrap_err()
+    .to_string();
+    assert!(e.starts_with("c.csv:11:2 (column pressure_Pa)"), "{e}");
+    assert!(e.contains("was pressure_Pa logged in kPa?"), "{e}");
+    // Fifty times softer is a soil (a loose preparation), not a unit: accepted.
     assert!(
-        e.contains("times the median of the other 2 plate tests of natural soil"),
+        check_plate_siblings(&[
+            test("a.csv", stiff),
+            test("b.csv", stiff),
+            test("c.csv", stiff / 50.0)
+        ])
+        .is_ok()
+    );
+    // Two tests in kPa and one in Pa: the one in Pa stands out, and the message asks whether
+    // the others are in kPa rather than blaming its unit.
+    let e = check_plate_siblings(&[
+        test("a.csv", stiff),
+        test("b.csv", stiff / 1e3),
+        test("c.csv", stiff / 1e3),
+    ])
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.starts_with("a.csv:") && e.contains("are the other tests' pressures in kPa?"),
         "{e}"
+    );
+    // Siblings that disagree among themselves judge nobody.
+    assert!(
+        check_plate_siblings(&[
+            test("a.csv", stiff),
+            test("b.csv", stiff / 100.0),
+            test("c.csv", stiff / 1e5)
+        ])
+        .is_ok()
     );
 }
 

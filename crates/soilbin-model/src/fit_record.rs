@@ -357,10 +357,12 @@ pub struct EstimateRecord {
     pub one_sided: Option<OneSided>,
 }
 
-/// Why and how a 95 % interval is one-sided. A value pinned by a bound or a constraint has no
-/// symmetric interval: the estimate cannot move past the bound, so its sampling distribution
-/// is piled on it. The open side is value ± t₀.₉₅·se (the one-sided 95 % quantile of Student's
-/// t), se from the Jacobian at the solution (for a value at a bound, with the bound released).
+/// Why and how a 95 % interval is not symmetric. A value pinned by a bound has no symmetric
+/// interval: the estimate cannot move past the bound, so its sampling distribution is piled on
+/// it; the open side is value ± t₀.₉₅·se (the one-sided 95 % quantile of Student's t), se from
+/// the Jacobian with the bound released. A value on an active linear constraint can still move
+/// along it: the side toward the constraint is shortened to its spread along the constraint
+/// surface (see `soilbin_fit::stats::constrain_intervals`).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum OneSided {
@@ -368,10 +370,10 @@ pub enum OneSided {
     AtLowerBound,
     /// At its upper bound: [value − t₀.₉₅·se, bound].
     AtUpperBound,
-    /// On an active linear constraint (named) that blocks an increase with the other
-    /// parameters held: [value − t₀.₉₅·se, value].
+    /// On an active linear constraint (named) that an increase moves toward: the upper end is
+    /// value + t₀.₉₅·(sd along the constraint surface), the lower end two-sided.
     BlockedAbove(String),
-    /// On an active linear constraint that blocks a decrease: [value, value + t₀.₉₅·se].
+    /// On an active linear constraint that a decrease moves toward: the lower end shortened.
     BlockedBelow(String),
 }
 
@@ -381,8 +383,8 @@ impl OneSided {
         match self {
             OneSided::AtLowerBound => "one-sided: at its lower bound".into(),
             OneSided::AtUpperBound => "one-sided: at its upper bound".into(),
-            OneSided::BlockedAbove(c) => format!("one-sided: {c} blocks an increase"),
-            OneSided::BlockedBelow(c) => format!("one-sided: {c} blocks a decrease"),
+            OneSided::BlockedAbove(c) => format!("upper end shortened: on {c}"),
+            OneSided::BlockedBelow(c) => format!("lower end shortened: on {c}"),
         }
     }
 }
@@ -503,6 +505,11 @@ impl SoilTestError {
                 return Err(format!(
                     "errors[{i}].parameter = {:?}: expected one of kc, kphi, n",
                     e.parameter
+                ));
+            }
+            if let Some(r) = e.relative.filter(|r| *r >= 1.0) {
+                return Err(format!(
+                    "errors[{i}].relative = {r}: expected a fraction below 1 (0.16 for ± 16 %)"
                 ));
             }
             match (e.relative, e.absolute) {

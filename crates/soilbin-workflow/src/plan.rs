@@ -191,8 +191,11 @@ fn levels(lo: f64, hi: f64, k: usize, floor: f64, step: f64) -> Vec<f64> {
             .map(|i| lo + (hi - lo) * i as f64 / (k - 1) as f64)
             .collect()
     };
+    // Round to whole steps through the step's inverse, so that 0.7 prints as 0.7, not as
+    // 0.7000000000000001.
+    let per = (1.0 / step).round();
     for v in &mut out {
-        *v = (*v / step).round() * step;
+        *v = (*v * per).round() / per;
     }
     out.dedup_by(|a, b| (*a - *b).abs() < step / 2.0);
     out
@@ -518,7 +521,7 @@ pub fn run(s: &PlanSettings) -> Result<PlanRun> {
                     *separation_se,
                     "separation_se",
                     format!(
-                        "T-optimal: the two alternatives differ here by {separation_se:.1} standard errors ({cumulative_se:.1} over this pair's trials so far)"
+                        "T-optimal: the two alternatives' predictions (each fitted to the runs made) differ here by {separation_se:.1} standard errors of one run ({cumulative_se:.1} over this pair's trials so far)"
                     ),
                 ),
             };
@@ -634,17 +637,21 @@ pub fn summary(run: &PlanRun) -> String {
     ));
     out.push_str(&p.render());
     for pg in &run.plan.pairs {
+        let note = match (&pg.note, pg.separation_se > 0.0) {
+            (Some(n), _) => format!(" ({n})"),
+            (None, false) => " (no trial went to this pair: raise --budget)".into(),
+            (None, true) => String::new(),
+        };
         out.push_str(&format!(
-            "\n{} vs {}: the runs made separate them by {:.1} standard errors, the planned trials by {:.1}{}",
+            "\n{} vs {}: the alternatives' predictions (each fitted to the runs made) differ by {:.1} standard errors over the runs made and by {:.1} over the planned trials{note}",
             pg.a.as_str(),
             pg.b.as_str(),
             pg.separation_now_se,
             pg.separation_se,
-            pg.note
-                .as_ref()
-                .map(|n| format!(" ({n})"))
-                .unwrap_or_default()
         ));
+    }
+    if run.plan.parameters.is_empty() && run.plan.pairs.is_empty() {
+        out.push_str("\nnote: nothing to plan for: every fitted coefficient is at a bound and nothing is undecided");
     }
     for n in &run.notes {
         out.push_str(&format!("\nnote: {n}"));
@@ -674,6 +681,9 @@ mod tests {
             vec![0.05, 0.14, 0.23, 0.32, 0.42, 0.51, 0.6]
         );
         assert_eq!(levels(40.0, 40.0, 5, 4.0, 1.0), vec![40.0]);
+        let s = levels(0.1, 0.7, 7, MIN_SLIP, 0.01);
+        assert_eq!(format!("{}", s[6]), "0.7");
+        assert_eq!(format!("{}", s[1]), "0.2");
         assert_eq!(parse_range("20..100"), Ok((20.0, 100.0)));
         assert_eq!(parse_range("0.3"), Ok((0.3, 0.3)));
         assert!(parse_range("a..3").unwrap_err().contains("\"a\""));

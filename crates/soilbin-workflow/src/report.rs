@@ -80,10 +80,24 @@ pub fn resolve(s: &ReportSettings) -> Result<Sources> {
             batches: s.batches.clone(),
         });
     }
+    let runs = from_catalog(&data);
     let mut notes = Vec::new();
+    let discovery = match &s.discovery {
+        Some(dir) => {
+            let path = dir.join("discovery.json");
+            let d = read_discovery(&path)?;
+            same_runs_as_discovery(&path, &d, &runs)?;
+            Some(d)
+        }
+        None => {
+            notes.push("No --discovery given: the discovery section is left out.".to_string());
+            None
+        }
+    };
     let fit = match &s.fit {
         Some(p) => {
             let (file, models) = read_model(p)?;
+            same_batches_as_fit(p, &file, &data)?;
             Some(FitSource {
                 file,
                 models,
@@ -109,14 +123,6 @@ pub fn resolve(s: &ReportSettings) -> Result<Sources> {
             })
         }
     };
-    let discovery = match &s.discovery {
-        Some(dir) => Some(read_discovery(&dir.join("discovery.json"))?),
-        None => {
-            notes.push("No --discovery given: the discovery section is left out.".to_string());
-            None
-        }
-    };
-    let runs = from_catalog(&data);
     Ok(Sources {
         catalog: s.catalog.clone(),
         reader,
@@ -125,6 +131,75 @@ pub fn resolve(s: &ReportSettings) -> Result<Sources> {
         fit,
         discovery,
         notes,
+    })
+}
+
+/// A fit file made from other batches than the report's selection describes other runs:
+/// refused, naming both. A model file without a fit record (or one without batch names) is
+/// not checked.
+fn same_batches_as_fit(path: &Path, file: &ModelFile, data: &CatalogData) -> Result<()> {
+    let Some(rec) = file.fit.as_ref().filter(|r| !r.batches.is_empty()) else {
+        return Ok(());
+    };
+    let mut fitted: Vec<&str> = rec.batches.iter().map(String::as_str).collect();
+    let mut selected: Vec<&str> = data.batches.iter().map(|b| b.name.as_str()).collect();
+    fitted.sort_unstable();
+    selected.sort_unstable();
+    fitted.dedup();
+    selected.dedup();
+    if fitted != selected {
+        return Err(WorkflowError::Invalid {
+            path: path.to_path_buf(),
+            what: format!(
+                "fitted on batches {} but the report's selection is {}: select the same batches (--batch) or refit",
+                fitted.join(", "),
+                selected.join(", ")
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// A discovery made from other runs than the report's selection: refused, naming how many and
+/// one of them.
+fn same_runs_as_discovery(
+    path: &Path,
+    d: &soilbin_discover::Discovery,
+    runs: &crate::CatalogRuns,
+) -> Result<()> {
+    let ours: std::collections::BTreeSet<&str> = runs
+        .input
+        .runs
+        .iter()
+        .map(|r| r.trial_id.as_str())
+        .collect();
+    let theirs: std::collections::BTreeSet<&str> = d
+        .final_stage
+        .residuals
+        .iter()
+        .map(|r| r.trial_id.as_str())
+        .collect();
+    if theirs.is_empty() || (ours == theirs && d.runs == runs.input.runs.len()) {
+        return Ok(());
+    }
+    let missing: Vec<&&str> = theirs.difference(&ours).collect();
+    let extra: Vec<&&str> = ours.difference(&theirs).collect();
+    let example = missing
+        .first()
+        .map(|t| format!("its run {t} is not in the selection"))
+        .or_else(|| {
+            extra
+                .first()
+                .map(|t| format!("the selection's run {t} is not in it"))
+        })
+        .unwrap_or_else(|| "the run counts differ".into());
+    Err(WorkflowError::Invalid {
+        path: path.to_path_buf(),
+        what: format!(
+            "made from {} runs, the report's selection has {} ({example}): run discover on the same catalog and batches",
+            d.runs,
+            runs.input.runs.len()
+        ),
     })
 }
 
