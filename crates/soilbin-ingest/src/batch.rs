@@ -764,6 +764,12 @@ fn read_batch_toml(dir: &Path) -> Result<(String, RawFile), IngestError> {
             });
         }
     }
+    if !dir.join(MANIFEST).exists() {
+        return Err(IngestError::NoBatchFolder {
+            path: dir.to_path_buf(),
+            reason: "it has no batch.toml (a batch folder holds a batch.toml that lists its logs and tests)",
+        });
+    }
     let (mbytes, mraw) = read_raw(dir, MANIFEST, format!("the batch folder {}", dir.display()))?;
     let text = String::from_utf8(mbytes).map_err(|e| {
         let bytes = e.as_bytes();

@@ -1510,7 +1510,13 @@ fn a_missing_batch_folder_is_not_a_missing_batch_toml() {
     );
     // A folder without batch.toml is still that.
     let e = read_batch(d.path()).unwrap_err().to_string();
-    assert!(e.starts_with("batch.toml: cannot read"), "{e}");
+    assert_eq!(
+        e,
+        format!(
+            "batch folder {}: it has no batch.toml (a batch folder holds a batch.toml that lists its logs and tests)",
+            d.path().display()
+        )
+    );
 }
 
 /// A run whose measured slip is below 0 (wheel angle behind the carriage: s = 1 − v/(rω) =
