@@ -10,6 +10,7 @@ pub mod batch_name;
 pub mod batch_toml;
 #[cfg(feature = "catalog")]
 pub mod catalog;
+pub mod duplicates;
 mod error;
 pub mod formats;
 pub mod fuzz;

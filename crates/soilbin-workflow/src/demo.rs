@@ -81,7 +81,15 @@ pub fn run(s: &DemoSettings, stage: &dyn Fn(&str), say: &dyn Fn(String)) -> Resu
     let dropped: u64 = batch.trials.iter().map(|t| t.dropped_rows).sum();
     let spikes: u64 = batch.trials.iter().map(|t| t.spikes_removed).sum();
     CatalogWriter::open(&catalog)
-        .and_then(|mut w| w.ingest(&batch, &IngestSettings { replace: true }))
+        .and_then(|mut w| {
+            w.ingest(
+                &batch,
+                &IngestSettings {
+                    replace: true,
+                    ..Default::default()
+                },
+            )
+        })
         .map_err(|source| WorkflowError::Catalog {
             action: "ingest into",
             path: catalog.clone(),

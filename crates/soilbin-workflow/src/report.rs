@@ -894,8 +894,7 @@ mod tests {
                 .join("../../datasets")
                 .join(b);
             let batch = soilbin_ingest::read_batch(&path).unwrap();
-            w.ingest(&batch, &IngestSettings { replace: false })
-                .unwrap();
+            w.ingest(&batch, &IngestSettings::default()).unwrap();
         }
         drop(w);
         let fit = dir.join("fit.json");

@@ -95,6 +95,30 @@ pub enum CatalogError {
         name: String,
         changes: Vec<FileChange>,
     },
+    /// The batch holds data (a file's SHA-256) already in the catalog or twice in itself, and
+    /// duplicates were not allowed.
+    #[error(transparent)]
+    Duplicate(#[from] crate::duplicates::DuplicateData),
+    /// The catalog folder is, or would be, inside a batch folder (one holding batch.toml).
+    #[error(
+        "catalog {} is inside the batch folder {} (it holds batch.toml): the catalog would be written among the raw data; put the catalog outside every batch folder",
+        catalog.display(),
+        batch_dir.display()
+    )]
+    CatalogInsideBatch {
+        catalog: PathBuf,
+        batch_dir: PathBuf,
+    },
+    /// The batch folder is inside a catalog folder.
+    #[error(
+        "batch folder {} is inside the catalog {}: keep raw batches outside the catalog",
+        batch_dir.display(),
+        catalog.display()
+    )]
+    BatchInsideCatalog {
+        batch_dir: PathBuf,
+        catalog: PathBuf,
+    },
     /// An output file whose extension names no known format.
     #[error(
         "{}: unknown output format {ext:?} (expected a .csv, .json or .parquet extension)",

@@ -488,3 +488,17 @@ impl CatalogReader {
         Ok(out)
     }
 }
+
+/// The trial ids of one trials part (`rel`, relative to the catalog `root`), in row order.
+pub(crate) fn trial_ids_of_part(root: &Path, rel: &str) -> Result<Vec<String>, CatalogError> {
+    let path = root.join(rel);
+    let file = std::fs::File::open(&path).map_err(CatalogError::io("open", &path))?;
+    let df = ParquetReader::new(file)
+        .finish()
+        .map_err(CatalogError::table("read", &path))?;
+    Cells {
+        df: &df,
+        path: &path,
+    }
+    .strs_required("trial_id")
+}

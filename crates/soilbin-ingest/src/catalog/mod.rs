@@ -25,6 +25,7 @@
 
 mod error;
 mod export;
+mod folders;
 mod load;
 pub mod manifest;
 mod query;
@@ -36,6 +37,7 @@ mod tests;
 
 pub use error::{CatalogError, FileChange};
 pub use export::{TableFormat, write_table};
+pub use folders::{check_batch_outside_catalogs, check_catalog_outside_batches, check_folders};
 pub use load::CatalogData;
 pub use manifest::{
     BatchCounts, BatchEntry, BatchTables, CATALOG_VERSION, Manifest, ManifestFile, TablePart,
@@ -44,6 +46,7 @@ pub use manifest::{
 pub use query::{CatalogReader, TrialsFilter};
 
 use crate::IngestedBatch;
+use crate::duplicates::{DuplicateData, DuplicateFile};
 use polars_core::prelude::DataFrame;
 use polars_io::parquet::write::{ParquetCompression, ParquetWriter};
 use std::collections::{BTreeMap, BTreeSet};
@@ -97,6 +100,36 @@ fn fail_point(step: &'static str, path: &Path) -> Result<(), CatalogError> {
 pub struct IngestSettings {
     /// Replace a batch of the same name whose raw files differ (otherwise refused).
     pub replace: bool,
+    /// Accept a batch whose data files repeat (same SHA-256) a file of another batch of the
+    /// catalog or another file of the same batch (otherwise [`CatalogError::Duplicate`]).
+    pub allow_duplicate: bool,
+}
+
+/// A trial id of a new batch that another batch of the catalog already holds.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TrialIdElsewhere {
+    /// The trial id.
+    pub trial_id: String,
+    /// The file of the new batch it comes from.
+    pub file: String,
+    /// The batches of the catalog that hold it already, in name order.
+    pub batches: Vec<String>,
+}
+
+impl std::fmt::Display for TrialIdElsewhere {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: trial {:?} is already in batch {}",
+            self.file,
+            self.trial_id,
+            self.batches
+                .iter()
+                .map(|b| format!("{b:?}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    }
 }
 
 /// What an ingest did.
@@ -137,6 +170,7 @@ impl CatalogWriter {
     /// manifest lists). A catalog in a consistent state is not modified.
     pub fn open(root: &Path) -> Result<Self, CatalogError> {
         check_folder_path(root)?;
+        check_catalog_outside_batches(root)?;
         fs::create_dir_all(root).map_err(CatalogError::io("create catalog folder", root))?;
         let lock_path = root.join(LOCK_FILE);
         let lock = fs::OpenOptions::new()
@@ -161,6 +195,67 @@ impl CatalogWriter {
         &self.root
     }
 
+    /// The data files of `batch` whose SHA-256 another file already has: an earlier file of
+    /// the same batch, or a file of another batch of the catalog (the batch of the same name,
+    /// which an ingest would replace, does not count), in the batch's file order. batch.toml is
+    /// left out (see [`crate::duplicates`]).
+    pub fn duplicates(&self, batch: &IngestedBatch) -> Vec<DuplicateFile> {
+        let others: Vec<(&str, Vec<crate::RawFile>)> = (self.manifest.batches.iter())
+            .filter(|b| b.name != batch.name)
+            .map(|b| {
+                let files = b.files.iter().map(raw_file).collect();
+                (b.name.as_str(), files)
+            })
+            .collect();
+        let mut out = crate::duplicates::within_batch(&batch.files);
+        let across = crate::duplicates::across_batches(
+            &batch.files,
+            others.iter().map(|(n, f)| (*n, f.as_slice())),
+        );
+        for d in across {
+            if !out.iter().any(|o| o.file == d.file) {
+                out.push(d);
+            }
+        }
+        let order = |file: &str| batch.files.iter().position(|f| f.path == file);
+        out.sort_by_key(|d| order(&d.file));
+        out
+    }
+
+    /// The trial ids of `batch` that another batch of the catalog (not the one of the same
+    /// name) already holds, in the batch's run order. Reads the trials parts of the other
+    /// batches.
+    pub fn trial_ids_elsewhere(
+        &self,
+        batch: &IngestedBatch,
+    ) -> Result<Vec<TrialIdElsewhere>, CatalogError> {
+        let mut held: BTreeMap<String, Vec<String>> = BTreeMap::new();
+        for b in self
+            .manifest
+            .batches
+            .iter()
+            .filter(|b| b.name != batch.name)
+        {
+            for id in load::trial_ids_of_part(&self.root, &b.tables.trials.path)? {
+                let v = held.entry(id).or_default();
+                if !v.contains(&b.name) {
+                    v.push(b.name.clone());
+                }
+            }
+        }
+        Ok(batch
+            .trials
+            .iter()
+            .filter_map(|t| {
+                held.get(&t.trial_id).map(|batches| TrialIdElsewhere {
+                    trial_id: t.trial_id.clone(),
+                    file: t.file.clone(),
+                    batches: batches.clone(),
+                })
+            })
+            .collect())
+    }
+
     /// The committed manifest.
     pub fn manifest(&self) -> &Manifest {
         &self.manifest
@@ -172,7 +267,12 @@ impl CatalogWriter {
     /// - in it with the same raw files (paths, sizes, SHA-256): nothing is written, not even
     ///   the manifest ([`IngestOutcome::Unchanged`]);
     /// - in it with other raw files: [`CatalogError::BatchChanged`] naming the files, the
-    ///   catalog untouched, unless `settings.replace` ([`IngestOutcome::Replaced`]).
+    ///   catalog untouched, unless `settings.replace` ([`IngestOutcome::Replaced`]);
+    /// - added or replacing, with a data file whose SHA-256 a file of another batch or another
+    ///   file of the same batch has ([`CatalogWriter::duplicates`]): [`CatalogError::Duplicate`]
+    ///   naming them, the catalog untouched, unless `settings.allow_duplicate`.
+    ///
+    /// A batch folder inside a catalog is [`CatalogError::BatchInsideCatalog`].
     pub fn ingest(
         &mut self,
         batch: &IngestedBatch,
@@ -192,6 +292,17 @@ impl CatalogWriter {
                     name: batch.name.clone(),
                     changes,
                 });
+            }
+        }
+        check_batch_outside_catalogs(&batch.source_dir, &self.root)?;
+        if !settings.allow_duplicate {
+            let duplicates = self.duplicates(batch);
+            if !duplicates.is_empty() {
+                return Err(DuplicateData {
+                    batch: batch.name.clone(),
+                    duplicates,
+                }
+                .into());
             }
         }
 
@@ -458,11 +569,14 @@ pub(crate) fn check_folder_path(root: &Path) -> Result<(), CatalogError> {
 }
 
 /// Opens the catalog at `root` for writing and ingests `batch` (see [`CatalogWriter::ingest`]).
+/// The folders are checked first ([`check_folders`]), so a mix-up writes nothing, not even the
+/// lock file.
 pub fn ingest_batch(
     root: &Path,
     batch: &IngestedBatch,
     settings: &IngestSettings,
 ) -> Result<IngestOutcome, CatalogError> {
+    check_folders(&batch.source_dir, root)?;
     CatalogWriter::open(root)?.ingest(batch, settings)
 }
 
@@ -497,6 +611,14 @@ pub fn diff_files(old: &[ManifestFile], new: &[ManifestFile]) -> Vec<FileChange>
         }
     }
     changes
+}
+
+fn raw_file(f: &ManifestFile) -> crate::RawFile {
+    crate::RawFile {
+        path: f.path.clone(),
+        size_bytes: f.size_bytes,
+        sha256: f.sha256.clone(),
+    }
 }
 
 fn new_entry(batch: &IngestedBatch, files: Vec<ManifestFile>, tables: BatchTables) -> BatchEntry {

@@ -497,7 +497,15 @@ fn identical_reingest_is_a_no_op_and_writes_nothing() {
     ingest_batch(root, &batch("b1", "v1"), &IngestSettings::default()).unwrap();
     let before = snapshot(root);
     for replace in [false, true] {
-        let out = ingest_batch(root, &batch("b1", "v1"), &IngestSettings { replace }).unwrap();
+        let out = ingest_batch(
+            root,
+            &batch("b1", "v1"),
+            &IngestSettings {
+                replace,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         assert!(matches!(out, IngestOutcome::Unchanged(_)), "{out:?}");
         assert_eq!(snapshot(root), before);
     }
@@ -542,7 +550,15 @@ fn changed_content_is_refused_unchanged_and_replaced_on_request() {
         "a refused batch must not touch the catalog"
     );
 
-    let out = ingest_batch(root, &changed, &IngestSettings { replace: true }).unwrap();
+    let out = ingest_batch(
+        root,
+        &changed,
+        &IngestSettings {
+            replace: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let IngestOutcome::Replaced { entry, changes } = out else {
         panic!("expected Replaced")
     };
@@ -578,7 +594,14 @@ fn a_failure_after_the_commit_rename_keeps_the_committed_batch_whole() {
     ingest_batch(root, &batch("b1", "v1"), &IngestSettings::default()).unwrap();
     let changed = batch("b1", "v2 longer");
     FAIL_AT.with(|f| f.set(Some("sync-after-commit")));
-    let result = ingest_batch(root, &changed, &IngestSettings { replace: true });
+    let result = ingest_batch(
+        root,
+        &changed,
+        &IngestSettings {
+            replace: true,
+            ..Default::default()
+        },
+    );
     FAIL_AT.with(|f| f.set(None));
     let err = result.unwrap_err();
     match &err {
@@ -1223,8 +1246,15 @@ fn any_accepted_batch_name_keeps_the_catalog_listing_reading_and_accepting() {
     }
     // Replacing the names that look like paths works too.
     for name in ["run..2", "..", "../evil", "/abs"] {
-        ingest_batch(&root, &batch(name, "v2"), &IngestSettings { replace: true })
-            .unwrap_or_else(|e| panic!("{name:?}: replace failed: {e}"));
+        ingest_batch(
+            &root,
+            &batch(name, "v2"),
+            &IngestSettings {
+                replace: true,
+                ..Default::default()
+            },
+        )
+        .unwrap_or_else(|e| panic!("{name:?}: replace failed: {e}"));
     }
     // A later ingest, then everything lists and reads.
     ingest_batch(&root, &batch("later", "v1"), &IngestSettings::default()).unwrap();
