@@ -264,7 +264,14 @@ fn awkward_batch_names_never_brick_the_catalog() {
     ok(&soilbin(&[&"ingest", &natural(), &"--catalog", &cat]));
     for name in ["run..2", "..", "../evil", "50% sand", "月"] {
         let b = renamed_loose(tmp.path(), name);
-        ok(&soilbin(&[&"ingest", &b, &"--catalog", &cat]));
+        // The same logs under each name: duplicates, accepted on purpose.
+        ok(&soilbin(&[
+            &"ingest",
+            &b,
+            &"--catalog",
+            &cat,
+            &"--allow-duplicate",
+        ]));
         names.push(name.to_string());
         // Every later command still works on the catalog.
         let csv = ok(&soilbin(&[

@@ -614,7 +614,7 @@ fn readers_never_see_a_half_written_state_while_writers_replace() {
 }
 
 /// A missing batch folder is refused as such (not as a missing batch.toml), a folder without
-/// batch.toml naming batch.toml, and the OS reason is said once: the CLI does not repeat a
+/// batch.toml saying so plainly, and the OS reason is said once: the CLI does not repeat a
 /// cause that the library's message already quotes.
 #[test]
 fn a_missing_batch_folder_is_refused_saying_the_reason_once() {
@@ -637,10 +637,250 @@ fn a_missing_batch_folder_is_refused_saying_the_reason_once() {
     let out = soilbin(&[&"ingest", &empty, &"--catalog", &cat]);
     assert!(!out.status.success());
     let err = text(&out.stderr);
-    assert!(err.contains("batch.toml: cannot read"), "{err}");
-    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
+    assert_eq!(
+        err,
+        format!(
+            "error: batch {} refused: batch folder {}: it has no batch.toml (a batch folder holds a batch.toml that lists its logs and tests)\n",
+            empty.display(),
+            empty.display()
+        )
+    );
     assert!(
         !cat.exists(),
         "no catalog may be created for a refused batch"
+    );
+}
+
+/// The loose example batch copied to `dir/<folder>` under the batch name `name`.
+fn loose_as(dir: &Path, folder: &str, name: &str) -> std::path::PathBuf {
+    let b = dir.join(folder);
+    copy_dir(&loose(), &b);
+    let toml = std::fs::read_to_string(b.join("batch.toml")).unwrap();
+    let toml = toml.replacen(
+        "batch = \"2011-06-loose\"",
+        &format!("batch = \"{name}\""),
+        1,
+    );
+    assert!(toml.contains(&format!("batch = \"{name}\"")));
+    std::fs::write(b.join("batch.toml"), toml).unwrap();
+    b
+}
+
+#[test]
+fn a_copy_under_a_new_name_is_refused_naming_the_original_unless_allow_duplicate() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cat = tmp.path().join("cat");
+    ok(&soilbin(&[&"ingest", &loose(), &"--catalog", &cat]));
+    let copy = loose_as(tmp.path(), "copy", "2011-06-loose-again");
+    let before = snapshot(&cat);
+    let out = soilbin(&[&"ingest", &copy, &"--catalog", &cat]);
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    let hash = sha256_hex(&std::fs::read(copy.join("plate/loose-b30.csv")).unwrap());
+    assert!(
+        err.contains(&format!(
+            "batch \"2011-06-loose-again\" repeats data already ingested: plate/loose-b30.csv (sha256 {}…) repeats plate/loose-b30.csv of batch \"2011-06-loose\"",
+            &hash[..12]
+        )),
+        "{err}"
+    );
+    assert!(err.contains("more files)"), "{err}");
+    assert!(err.contains("--allow-duplicate"), "{err}");
+    assert_eq!(snapshot(&cat), before, "a refused copy changed the catalog");
+
+    // Accepted on request, and the output says which files repeat which, and which trial ids
+    // the other batch holds already.
+    let out = soilbin(&[&"ingest", &copy, &"--catalog", &cat, &"--allow-duplicate"]);
+    let stdout = ok(&out);
+    let err = text(&out.stderr);
+    assert!(
+        stdout.starts_with("ingested 2011-06-loose-again: 12 runs"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("accepted 18 duplicate files (--allow-duplicate): plate/loose-b30.csv"),
+        "{stdout}"
+    );
+    assert!(
+        err.contains(
+            "run-0002.csv: trial \"L-SC-040-30-40-r1\" is already in batch \"2011-06-loose\""
+        ),
+        "{err}"
+    );
+    assert_eq!(err.matches("is already in batch").count(), 12, "{err}");
+    assert_eq!(batch_names(&cat), ["2011-06-loose", "2011-06-loose-again"]);
+}
+
+#[test]
+fn a_same_name_re_ingest_is_still_unchanged_and_a_replace_is_no_duplicate() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cat = tmp.path().join("cat");
+    let b = tmp.path().join("loose");
+    copy_dir(&loose(), &b);
+    ok(&soilbin(&[&"ingest", &b, &"--catalog", &cat]));
+    let before = snapshot(&cat);
+    let out = soilbin(&[&"ingest", &b, &"--catalog", &cat]);
+    let stdout = ok(&out);
+    assert!(stdout.starts_with("unchanged 2011-06-loose"), "{stdout}");
+    assert!(
+        !text(&out.stderr).contains("already in batch"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert_eq!(snapshot(&cat), before);
+    // Replacing the batch by itself with one log changed: its other files repeat only the
+    // batch being replaced, which is no duplicate.
+    touch_a_value(&b.join("run-0004.csv"));
+    let out = soilbin(&[&"ingest", &b, &"--catalog", &cat, &"--replace"]);
+    let stdout = ok(&out);
+    assert!(
+        stdout.starts_with("replaced 2011-06-loose (run-0004.csv changed)"),
+        "{stdout}"
+    );
+    assert!(!stdout.contains("duplicate"), "{stdout}");
+}
+
+#[test]
+fn a_byte_identical_log_listed_as_a_second_replicate_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let b = tmp.path().join("twice");
+    copy_dir(&loose(), &b);
+    std::fs::copy(b.join("run-0002.csv"), b.join("run-0002-r2.csv")).unwrap();
+    let mut toml = std::fs::read_to_string(b.join("batch.toml")).unwrap();
+    toml.push_str(
+        "\n[[trial]]\nfile = \"run-0002-r2.csv\"\nformat = \"generic-v1\"\nid = \"L-SC-040-30-40-r2\"\nwheel = \"SC\"\nsoil_state = \"loose\"\nload_N = 40.0\nslip_set = 0.3\nspeed_set_mm_s = 40.0\nsample_rate_Hz = 100\n",
+    );
+    std::fs::write(b.join("batch.toml"), toml).unwrap();
+    let hash = sha256_hex(&std::fs::read(b.join("run-0002.csv")).unwrap());
+    let expected = format!(
+        "run-0002-r2.csv (sha256 {}…) repeats run-0002.csv of the same batch",
+        &hash[..12]
+    );
+    let cat = tmp.path().join("cat");
+    let out = soilbin(&[&"ingest", &b, &"--catalog", &cat]);
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    assert!(err.contains(&expected), "{err}");
+    assert!(err.contains("--allow-duplicate"), "{err}");
+    assert!(
+        !cat.join("manifest.json").exists(),
+        "a refused batch was committed"
+    );
+    // --check refuses it too, and both accept it on request, saying so.
+    let out = soilbin(&[&"ingest", &"--check", &b]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains(&expected),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = soilbin(&[&"ingest", &"--check", &b, &"--allow-duplicate"]);
+    ok(&out);
+    assert!(
+        text(&out.stderr).contains(&expected),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = soilbin(&[&"ingest", &b, &"--catalog", &cat, &"--allow-duplicate"]);
+    let stdout = ok(&out);
+    assert!(
+        stdout.starts_with("ingested 2011-06-loose: 13 runs"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains(&format!(
+            "accepted 1 duplicate file (--allow-duplicate): {expected}"
+        )),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn a_catalog_inside_a_batch_folder_is_refused_and_nothing_is_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let b = tmp.path().join("loose");
+    copy_dir(&loose(), &b);
+    let before = snapshot(tmp.path());
+    for cat in [b.clone(), b.join("catalog"), b.join("plate/deeper/cat")] {
+        let out = soilbin(&[&"ingest", &b, &"--catalog", &cat]);
+        assert!(!out.status.success(), "{}", cat.display());
+        let err = text(&out.stderr);
+        assert!(
+            err.contains(&format!(
+                "catalog {} is inside the batch folder",
+                cat.display()
+            )) && err.contains("nothing written"),
+            "{err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+        assert_eq!(snapshot(tmp.path()), before, "{}", cat.display());
+    }
+    // Whichever batch the catalog is in, even one not being ingested.
+    let out = soilbin(&[&"ingest", &natural(), &"--catalog", &b.join("cat")]);
+    assert!(!out.status.success());
+    assert_eq!(snapshot(tmp.path()), before);
+}
+
+#[test]
+fn a_batch_inside_a_catalog_is_refused_and_nothing_is_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    // A folder of batches given as the catalog.
+    let data = tmp.path().join("data");
+    let b = data.join("loose");
+    copy_dir(&loose(), &b);
+    let before = snapshot(tmp.path());
+    let out = soilbin(&[&"ingest", &b, &"--catalog", &data]);
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    assert!(
+        err.contains(&format!(
+            "batch folder {} is inside the catalog {}",
+            b.display(),
+            data.display()
+        )),
+        "{err}"
+    );
+    assert_eq!(snapshot(tmp.path()), before);
+    // A batch inside an existing catalog, ingested into another one.
+    let cat = tmp.path().join("cat");
+    ok(&soilbin(&[&"ingest", &natural(), &"--catalog", &cat]));
+    let inside = cat.join("loose");
+    copy_dir(&loose(), &inside);
+    let other = tmp.path().join("other");
+    let out = soilbin(&[&"ingest", &inside, &"--catalog", &other]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("is inside the catalog"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert!(!other.exists());
+}
+
+#[test]
+fn log_files_the_batch_toml_does_not_list_are_warned_by_name() {
+    let tmp = tempfile::tempdir().unwrap();
+    let b = tmp.path().join("loose");
+    copy_dir(&loose(), &b);
+    std::fs::write(b.join("run-0099.csv"), "time_s\n").unwrap();
+    std::fs::write(b.join("shear/loose-s16000.CSV"), "x\n").unwrap();
+    std::fs::write(b.join("notes.md"), "not a log\n").unwrap();
+    let out = soilbin(&[&"ingest", &"--check", &b]);
+    ok(&out);
+    let err = text(&out.stderr);
+    assert!(
+        err.contains(&format!(
+            "warning: batch {}: 2 log-like files in the folder not listed in batch.toml (not ingested): run-0099.csv, shear/loose-s16000.CSV",
+            b.display()
+        )),
+        "{err}"
+    );
+    // The example batches list every file they hold.
+    let out = soilbin(&[&"ingest", &"--check", &loose(), &natural()]);
+    ok(&out);
+    assert!(
+        !text(&out.stderr).contains("not listed"),
+        "{}",
+        text(&out.stderr)
     );
 }

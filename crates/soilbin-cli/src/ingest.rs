@@ -26,6 +26,10 @@ pub struct IngestArgs {
     /// Replace a batch of the same name with different content.
     #[arg(long, conflicts_with = "check")]
     pub replace: bool,
+    /// Accept a batch whose data files repeat (same SHA-256) a file of another batch of the
+    /// catalog, or another file of the same batch; the output names them.
+    #[arg(long)]
+    pub allow_duplicate: bool,
     /// Read and validate each batch whole and extract the steady state, write nothing, and
     /// print the per-file quality table.
     #[arg(long)]
@@ -84,6 +88,7 @@ pub fn run_ingest(args: IngestArgs) -> anyhow::Result<ExitCode> {
         catalog: if args.check { None } else { args.catalog },
         settings: IngestSettings {
             replace: args.replace,
+            allow_duplicate: args.allow_duplicate,
         },
         progress: std::io::stderr().is_terminal(),
         table: args.check || args.verbose,
@@ -99,6 +104,11 @@ pub fn run_ingest(args: IngestArgs) -> anyhow::Result<ExitCode> {
     } else {
         ProgressBar::hidden()
     };
+    // A catalog inside a batch folder is refused before anything, for every batch.
+    if let Some(catalog) = &plan.catalog {
+        soilbin_ingest::catalog::check_catalog_outside_batches(catalog)
+            .context("ingest refused, nothing written")?;
+    }
     let mut refused = Vec::new();
     for dir in &plan.batches {
         bar.set_message(dir.display().to_string());
@@ -143,13 +153,41 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<(String, Vec<Stri
     let batch = soilbin_ingest::read_batch(dir)
         .with_context(|| format!("batch {} refused", dir.display()))?;
     let mut out = String::new();
-    let warnings: Vec<String> = (batch.warnings().iter())
+    let mut warnings: Vec<String> = (batch.warnings().iter())
         .map(|w| format!("warning: batch {}: {w}", dir.display()))
         .collect();
+    let unlisted = soilbin_ingest::duplicates::unlisted_logs(dir, &batch.files);
+    if !unlisted.is_empty() {
+        warnings.push(format!(
+            "warning: batch {}: {} log-like file{} in the folder not listed in batch.toml (not ingested): {}",
+            dir.display(),
+            unlisted.len(),
+            if unlisted.len() == 1 { "" } else { "s" },
+            unlisted.join(", ")
+        ));
+    }
     if plan.table {
         out.push_str(&quality_table(&batch));
     }
+    let within = soilbin_ingest::duplicates::within_batch(&batch.files);
     let Some(catalog) = &plan.catalog else {
+        if !within.is_empty() {
+            let e = soilbin_ingest::duplicates::DuplicateData {
+                batch: batch.name.clone(),
+                duplicates: within,
+            };
+            if !plan.settings.allow_duplicate {
+                anyhow::bail!(
+                    "batch {} refused: {e}; pass --allow-duplicate to accept it",
+                    dir.display()
+                );
+            }
+            warnings.push(format!(
+                "warning: batch {}: accepted with --allow-duplicate: {}",
+                dir.display(),
+                soilbin_ingest::duplicates::describe(&e.duplicates)
+            ));
+        }
         out.push_str(&format!(
             "checked {}: batch {:?} is valid: {} runs, {} plate tests, {} shear tests; nothing written",
             dir.display(),
@@ -160,13 +198,26 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<(String, Vec<Stri
         ));
         return Ok((out, warnings));
     };
+    soilbin_ingest::catalog::check_batch_outside_catalogs(dir, catalog)
+        .with_context(|| format!("batch {} refused (nothing written)", dir.display()))?;
     let mut writer =
         CatalogWriter::open(catalog).with_context(|| format!("catalog {}", catalog.display()))?;
+    // Before the commit: afterwards the batch itself is in the catalog.
+    let duplicates = writer.duplicates(&batch);
+    let elsewhere = writer
+        .trial_ids_elsewhere(&batch)
+        .with_context(|| format!("catalog {}", catalog.display()))?;
     let outcome = match writer.ingest(&batch, &plan.settings) {
         Ok(o) => o,
         Err(e @ CatalogError::BatchChanged { .. }) => {
             anyhow::bail!(
                 "batch {} refused: {e}; pass --replace to replace it",
+                dir.display()
+            )
+        }
+        Err(e @ CatalogError::Duplicate(_)) => {
+            anyhow::bail!(
+                "batch {} refused: {e}; pass --allow-duplicate to accept it",
                 dir.display()
             )
         }
@@ -180,6 +231,14 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<(String, Vec<Stri
             });
         }
     };
+    if !matches!(outcome, IngestOutcome::Unchanged(_)) {
+        warnings.extend(elsewhere.iter().map(|t| {
+            format!(
+                "warning: batch {}: {t} (both are kept; select one batch where it matters)",
+                dir.display()
+            )
+        }));
+    }
     out.push_str(&match &outcome {
         IngestOutcome::Added(e) => format!("ingested {}: {}", e.name, counts(e)),
         IngestOutcome::Replaced { entry, changes } => format!(
@@ -198,6 +257,14 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<(String, Vec<Stri
             e.files.len()
         ),
     });
+    if !duplicates.is_empty() && !matches!(outcome, IngestOutcome::Unchanged(_)) {
+        out.push_str(&format!(
+            "\n  accepted {} duplicate file{} (--allow-duplicate): {}",
+            duplicates.len(),
+            if duplicates.len() == 1 { "" } else { "s" },
+            soilbin_ingest::duplicates::describe(&duplicates)
+        ));
+    }
     Ok((out, warnings))
 }
 
