@@ -117,8 +117,9 @@ fn batch(name: &str, version: &str) -> IngestedBatch {
         gravity_m_s2: 9.81,
         files: vec![
             raw("batch.toml", name),
-            raw("N-LC-1.txt", version),
-            raw("plate/p.csv", "plate"),
+            // Each batch's own data: the same content in two batches is a duplicate.
+            raw("N-LC-1.txt", &format!("{name}/{version}")),
+            raw("plate/p.csv", &format!("{name}/plate")),
         ],
         trials: vec![
             trial(name, "N-LC-1", "LC", SoilState::Natural, 0.2),
@@ -1427,4 +1428,146 @@ fn remove_commits_a_manifest_without_the_batches_then_deletes_their_parts() {
     assert!(!root.join(STAGING_DIR).exists());
     let data = CatalogReader::open(&root).unwrap().load(&[]).unwrap();
     assert_eq!(data.trials, batch("b", "v").trials);
+}
+
+#[test]
+fn data_already_in_another_batch_or_twice_in_one_is_refused_unless_allowed() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let original = batch("orig", "v1");
+    ingest_batch(root, &original, &IngestSettings::default()).unwrap();
+    let before = snapshot(root);
+    // The same files under another name (batch.toml differs: it names the batch).
+    let mut copy = batch("copy", "v1");
+    copy.files = original.files.clone();
+    copy.files[0] = raw("batch.toml", "copy");
+    let err = ingest_batch(root, &copy, &IngestSettings::default()).unwrap_err();
+    let CatalogError::Duplicate(d) = &err else {
+        panic!("{err:?}")
+    };
+    assert_eq!(d.batch, "copy");
+    assert_eq!(d.duplicates.len(), 2, "{d:?}");
+    assert_eq!(d.duplicates[0].file, "N-LC-1.txt");
+    assert_eq!(d.duplicates[0].sha256, original.files[1].sha256);
+    assert_eq!(
+        d.duplicates[0].repeats,
+        crate::duplicates::Repeats::InCatalog {
+            batch: "orig".into(),
+            file: "N-LC-1.txt".into()
+        }
+    );
+    let msg = err.to_string();
+    assert!(
+        msg.contains(&format!(
+            "N-LC-1.txt (sha256 {}…) repeats N-LC-1.txt of batch \"orig\"",
+            &original.files[1].sha256[..12]
+        )),
+        "{msg}"
+    );
+    assert_eq!(
+        snapshot(root),
+        before,
+        "a refused duplicate changed the catalog"
+    );
+
+    // Two identical files within one batch.
+    let mut twice = batch("twice", "v1");
+    twice.files.push(RawFile {
+        path: "N-LC-1-r2.txt".into(),
+        ..twice.files[1].clone()
+    });
+    let err = ingest_batch(root, &twice, &IngestSettings::default()).unwrap_err();
+    let CatalogError::Duplicate(d) = &err else {
+        panic!("{err:?}")
+    };
+    assert_eq!(
+        d.duplicates[0].repeats,
+        crate::duplicates::Repeats::InBatch {
+            file: "N-LC-1.txt".into()
+        }
+    );
+    assert_eq!(snapshot(root), before);
+
+    // Allowed on request; the writer still says which files repeat.
+    let allow = IngestSettings {
+        allow_duplicate: true,
+        ..Default::default()
+    };
+    let mut w = CatalogWriter::open(root).unwrap();
+    // The batch of the same name is no duplicate of itself: unchanged, and replacing it with
+    // files it held already is no duplicate either.
+    assert!(matches!(
+        w.ingest(&original, &IngestSettings::default()).unwrap(),
+        IngestOutcome::Unchanged(_)
+    ));
+    let mut changed = batch("orig", "v2");
+    changed.files[2] = original.files[2].clone();
+    assert!(w.duplicates(&changed).is_empty());
+    let replace = IngestSettings {
+        replace: true,
+        ..Default::default()
+    };
+    assert!(matches!(
+        w.ingest(&changed, &replace).unwrap(),
+        IngestOutcome::Replaced { .. }
+    ));
+    assert!(matches!(
+        w.ingest(&original, &replace).unwrap(),
+        IngestOutcome::Replaced { .. }
+    ));
+    assert_eq!(w.duplicates(&copy).len(), 2);
+    let elsewhere = w.trial_ids_elsewhere(&copy).unwrap();
+    assert_eq!(elsewhere.len(), 3, "{elsewhere:?}");
+    assert_eq!(elsewhere[0].trial_id, "N-LC-1");
+    assert_eq!(elsewhere[0].batches, ["orig"]);
+    assert!(matches!(
+        w.ingest(&copy, &allow).unwrap(),
+        IngestOutcome::Added(_)
+    ));
+    assert_eq!(w.manifest().batches.len(), 2);
+}
+
+#[test]
+fn a_catalog_in_a_batch_folder_and_a_batch_in_a_catalog_are_refused_writing_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let batch_dir = dir.path().join("b1");
+    std::fs::create_dir_all(batch_dir.join("plate")).unwrap();
+    std::fs::write(batch_dir.join("batch.toml"), "batch = \"b1\"\n").unwrap();
+    let mut b = batch("b1", "v1");
+    b.source_dir = batch_dir.clone();
+    let before = snapshot(dir.path());
+    for cat in [
+        batch_dir.clone(),
+        batch_dir.join("cat"),
+        batch_dir.join("plate/../plate/x/y"),
+    ] {
+        let err = ingest_batch(&cat, &b, &IngestSettings::default()).unwrap_err();
+        assert!(
+            matches!(&err, CatalogError::CatalogInsideBatch { catalog, .. } if *catalog == cat),
+            "{err:?}"
+        );
+        assert!(CatalogWriter::open(&cat).is_err());
+        assert_eq!(snapshot(dir.path()), before);
+    }
+    // `..` out of a batch folder is outside it.
+    let beside = batch_dir.join("../cat");
+    folders::check_catalog_outside_batches(&beside).unwrap();
+
+    // A batch folder inside the catalog folder (which holds no catalog yet), and inside a
+    // catalog that is one.
+    let err = ingest_batch(dir.path(), &b, &IngestSettings::default()).unwrap_err();
+    assert!(
+        matches!(&err, CatalogError::BatchInsideCatalog { .. }),
+        "{err:?}"
+    );
+    assert_eq!(snapshot(dir.path()), before);
+    let cat = dir.path().join("cat");
+    ingest_batch(&cat, &batch("b0", "v1"), &IngestSettings::default()).unwrap();
+    let inside = cat.join("raw");
+    std::fs::create_dir_all(&inside).unwrap();
+    let err = check_batch_outside_catalogs(&inside, &dir.path().join("other")).unwrap_err();
+    assert!(
+        matches!(&err, CatalogError::BatchInsideCatalog { catalog, .. } if *catalog == cat.canonicalize().unwrap()),
+        "{err:?}"
+    );
 }
