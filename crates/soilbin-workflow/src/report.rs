@@ -902,6 +902,7 @@ mod tests {
             catalog: catalog.clone(),
             batches: Vec::new(),
             options: crate::fit::default_options(),
+            soil_test_error: None,
             out: fit.clone(),
         })
         .unwrap();
