@@ -473,13 +473,45 @@ fn read_trial(
     let ParsedTable {
         mut slots,
         dropped_rows,
+        columns,
+        column_line,
         ..
     } = parsed;
+    // A refusal of the steady values names the channel's column header cell.
+    let values_err = |source: crate::run_check::RunCheckError| {
+        let slot = source.slot();
+        IngestError::RunValues {
+            file: file.clone(),
+            line: column_line,
+            column: columns.get(slot).copied().unwrap_or(0),
+            column_name: (fmt.columns.iter().find(|c| c.slot == slot))
+                .map_or_else(String::new, |c| c.name.to_string()),
+            source,
+        }
+    };
+    let (angle_unit, angle_name) = crate::run_check::angle_column(fmt);
     let mut samples = run_samples(meta.trial_id.clone(), &mut slots);
-    let st = steady::extract(&mut samples, r, w.lug_count).map_err(|source| IngestError::Run {
-        file: file.clone(),
-        source,
-    })?;
+    let st = match steady::extract(&mut samples, r, w.lug_count) {
+        Ok(st) => st,
+        Err(source) => {
+            // A wheel angle in the wrong unit can stop the extraction itself (radians under
+            // degrees give a lugged wheel less than one lug period): blame the unit when the
+            // run's rough slip says so.
+            if let Some(s) = crate::run_check::rough_slip(&samples, r)
+                && let Err(e @ crate::run_check::RunCheckError::AngleUnit { .. }) =
+                    crate::run_check::check_slip(s, meta.slip_set, angle_unit, angle_name)
+            {
+                return Err(values_err(e));
+            }
+            return Err(IngestError::Run {
+                file: file.clone(),
+                source,
+            });
+        }
+    };
+    crate::run_check::check_slip(st.slip, meta.slip_set, angle_unit, angle_name)
+        .map_err(values_err)?;
+    crate::run_check::check_signs(&samples, &st, r, meta.load_n).map_err(values_err)?;
     let efficiency = soilbin_model::tractive_efficiency(st.drawbar_n, st.torque_nm, r, st.slip);
     let summary = TrialSummary {
         trial_id: meta.trial_id,

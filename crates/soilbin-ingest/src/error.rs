@@ -192,6 +192,23 @@ pub enum IngestError {
         #[source]
         source: crate::steady::SteadyError,
     },
+    /// A run whose steady values contradict its command or its own channels (see `run_check`):
+    /// a slip another wheel-angle unit explains, a slip outside the physical range, a driven
+    /// wheel's torque or drawbar pull of the wrong sign. Line and column are the channel's
+    /// column header cell.
+    ///
+    /// Display: `run.csv:1:4 (column wheel_angle_rad): measured slip 0.988 against the
+    /// commanded 0.300 (expected within 0.15); with the wheel angle in degrees it would be
+    /// 0.300: was wheel_angle_rad logged in degrees?`.
+    #[error("{file}:{line}:{column} (column {column_name}): {source}")]
+    RunValues {
+        file: String,
+        line: usize,
+        column: usize,
+        column_name: String,
+        #[source]
+        source: crate::run_check::RunCheckError,
+    },
 }
 
 impl IngestError {
@@ -212,7 +229,8 @@ impl IngestError {
             | IngestError::Implausible { file, .. }
             | IngestError::NotUtf8Like { file, .. }
             | IngestError::BadDate { file, .. }
-            | IngestError::Run { file, .. } => file,
+            | IngestError::Run { file, .. }
+            | IngestError::RunValues { file, .. } => file,
             IngestError::NoBatchFolder { .. } => "",
         }
     }

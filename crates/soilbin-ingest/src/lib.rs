@@ -14,6 +14,7 @@ mod error;
 pub mod formats;
 pub mod fuzz;
 pub mod plausible;
+pub mod run_check;
 pub mod steady;
 
 pub use batch::read_batch;
@@ -235,6 +236,14 @@ pub enum IngestWarning {
         file: String,
         slip: f64,
     },
+    /// A run's measured slip is more than [`run_check::SLIP_TOLERANCE`] from the commanded one
+    /// and no wheel-angle unit explains it (that would refuse the run): stored as measured.
+    SlipFarFromCommanded {
+        trial_id: String,
+        file: String,
+        slip: f64,
+        slip_set: f64,
+    },
 }
 
 impl std::fmt::Display for IngestWarning {
@@ -255,6 +264,17 @@ impl std::fmt::Display for IngestWarning {
             } => write!(
                 f,
                 "{file}: trial {trial_id:?}: measured slip {slip:.4} < 0: the wheel was pushed; fit, discover and report leave it out"
+            ),
+            IngestWarning::SlipFarFromCommanded {
+                trial_id,
+                file,
+                slip,
+                slip_set,
+            } => write!(
+                f,
+                "{file}: trial {trial_id:?}: measured slip {slip:.3} is {:.3} from the commanded {slip_set:.3} (more than {}; no wheel-angle unit explains it): stored as measured; check the rig's slip control",
+                (slip - slip_set).abs(),
+                run_check::SLIP_TOLERANCE
             ),
         }
     }
@@ -277,6 +297,16 @@ impl IngestedBatch {
                     trial_id: t.trial_id.clone(),
                     file: t.file.clone(),
                     slip,
+                });
+            }
+            if let (Some(slip), Some(slip_set)) = (t.slip, t.slip_set)
+                && (slip - slip_set).abs() > run_check::SLIP_TOLERANCE
+            {
+                out.push(IngestWarning::SlipFarFromCommanded {
+                    trial_id: t.trial_id.clone(),
+                    file: t.file.clone(),
+                    slip,
+                    slip_set,
                 });
             }
         }
