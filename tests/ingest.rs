@@ -644,3 +644,105 @@ fn a_missing_batch_folder_is_refused_saying_the_reason_once() {
         "no catalog may be created for a refused batch"
     );
 }
+
+/// `file` with column `col` (0-based) of every data row passed through `f` (header and `#`
+/// lines kept; a BOM-led first line is a header line).
+fn edit_column(file: &Path, col: usize, f: impl Fn(f64) -> String) {
+    let s = std::fs::read_to_string(file).unwrap();
+    let mut out = String::new();
+    for line in s.lines() {
+        let data = line.starts_with(|c: char| c.is_ascii_digit() || c == '-');
+        if data {
+            let cells: Vec<String> = line
+                .split(',')
+                .enumerate()
+                .map(|(k, c)| match c.trim().parse::<f64>() {
+                    Ok(v) if k == col => f(v),
+                    _ => c.to_string(),
+                })
+                .collect();
+            out.push_str(&cells.join(","));
+        } else {
+            out.push_str(line);
+        }
+        out.push('\n');
+    }
+    std::fs::write(file, out).unwrap();
+}
+
+/// Wheel angle in the wrong unit and torque of the wrong sign are refused with the probable
+/// mistake; a slip far from the commanded one that no unit explains is a warning naming the run;
+/// the example batches ingest without either.
+#[test]
+fn slip_units_and_torque_signs_are_checked_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let refused = |name: &str, edit: &dyn Fn(&Path)| {
+        let b = dir.path().join(name);
+        copy_dir(&loose(), &b);
+        edit(&b);
+        let out = soilbin(&[&"ingest", &"--check", &b]);
+        assert!(!out.status.success(), "{name}: accepted");
+        let err = text(&out.stderr);
+        assert!(!err.contains("panicked"), "{err}");
+        err
+    };
+    // generic-v1, commanded 0.3: degrees under wheel_angle_rad.
+    let err = refused("deg", &|b| {
+        edit_column(&b.join("run-0002.csv"), 3, |v| {
+            format!("{:.4}", v.to_degrees())
+        })
+    });
+    assert!(
+        err.contains("run-0002.csv:1:4 (column wheel_angle_rad): measured slip 0.988 against the commanded 0.300")
+            && err.contains("was wheel_angle_rad logged in degrees?"),
+        "{err}"
+    );
+    // jlu-daq-v1, commanded 0.05: radians under 轮转角(°).
+    let err = refused("rad", &|b| {
+        edit_column(&b.join("L-SC-040-05-20-r1.txt"), 3, |v| {
+            format!("{:.5}", v.to_radians())
+        })
+    });
+    assert!(
+        err.contains("L-SC-040-05-20-r1.txt:11:4 (column 轮转角(°)): measured slip -5")
+            && err.contains("was 轮转角(°) logged in radians?"),
+        "{err}"
+    );
+    // The torque of a driven wheel with its sign flipped.
+    let err = refused("torque", &|b| {
+        edit_column(&b.join("run-0002.csv"), 4, |v| format!("{:.4}", -v))
+    });
+    assert!(
+        err.contains("run-0002.csv:1:5 (column torque_Nm): torque of a driven wheel below 0")
+            && err.contains("torque logged with the opposite sign?"),
+        "{err}"
+    );
+    // Commanded 0.6, measured 0.300: no unit explains it, a warning; the batch is valid.
+    let b = dir.path().join("far");
+    copy_dir(&loose(), &b);
+    let toml = std::fs::read_to_string(b.join("batch.toml")).unwrap();
+    let toml = toml.replacen(
+        "id = \"L-SC-040-30-40-r1\"\nwheel = \"SC\"\nsoil_state = \"loose\"\nload_N = 40.0\nslip_set = 0.3",
+        "id = \"L-SC-040-30-40-r1\"\nwheel = \"SC\"\nsoil_state = \"loose\"\nload_N = 40.0\nslip_set = 0.6",
+        1,
+    );
+    std::fs::write(b.join("batch.toml"), toml).unwrap();
+    let out = soilbin(&[&"ingest", &"--check", &b]);
+    ok(&out);
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("warning: batch ")
+            && err.contains("run-0002.csv: trial \"L-SC-040-30-40-r1\": measured slip 0.300 is 0.300 from the commanded 0.600"),
+        "{err}"
+    );
+    // The examples: valid, and no slip warning.
+    for batch in [natural(), loose(), datasets().join("published-like")] {
+        let out = soilbin(&[&"ingest", &"--check", &batch]);
+        ok(&out);
+        assert!(
+            !text(&out.stderr).contains("from the commanded"),
+            "{}",
+            text(&out.stderr)
+        );
+    }
+}

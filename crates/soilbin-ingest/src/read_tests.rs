@@ -1553,7 +1553,10 @@ fn a_negative_measured_slip_is_stored_with_a_warning_naming_the_trial() {
         let d = batch_with(&manifest, &[("run.csv", log.as_bytes())]);
         let b = read_batch(d.path()).unwrap();
         assert!(b.trials[0].slip.unwrap() > 0.0);
-        assert!(b.warnings().is_empty(), "{:?}", b.warnings());
+        // (0.2 against the commanded 0 is a far-slip warning, not a pushed wheel.)
+        let pushed =
+            (b.warnings().iter()).any(|w| matches!(w, crate::IngestWarning::NegativeSlip { .. }));
+        assert!(!pushed, "{:?}", b.warnings());
     }
 }
 
@@ -1571,5 +1574,133 @@ fn a_load_above_the_rated_100_n_is_accepted_with_a_warning_naming_the_trial() {
         ]
     );
     let d = batch_with(&MANIFEST.replace("load_N = 30.0", "load_N = 100.0"), files);
+    assert!(read_batch(d.path()).unwrap().warnings().is_empty());
+}
+
+// ---------------------------------------------------------------- steady values (run_check)
+
+/// The good generic log at a true slip `s` (slip_set 0.2 in `MANIFEST`), the angle written
+/// by `angle` (radians → what the column holds), torque × `torque_sign`, drawbar pull `dp`.
+fn generic_run(s: f64, angle: impl Fn(f64) -> f64, torque_sign: f64, dp: f64) -> String {
+    let mut out = String::from(GOOD_LOG);
+    for i in 0..300 {
+        let t = i as f64 * 0.01;
+        let m = (t - 0.5).max(0.0);
+        let _ = writeln!(
+            out,
+            "{t:.3},{:.6},{:.6},{:.5},{:.4},{:.3}",
+            0.02 * m,
+            0.01 + 0.001 * (i % 3) as f64,
+            angle(0.02 * m / 0.15 / (1.0 - s)),
+            torque_sign * (1.0 + 0.01 * (i % 5) as f64),
+            dp - 0.02 * (i % 4) as f64
+        );
+    }
+    out
+}
+
+#[test]
+fn steady_values_that_contradict_the_command_or_the_torque_are_refused() {
+    let same = |m: &str| m.to_string();
+    let rows = [
+        refusal(
+            "degrees under wheel_angle_rad",
+            same,
+            Some(generic_run(0.2, f64::to_degrees, 1.0, 0.5)),
+            "run.csv:1:4",
+            "(column wheel_angle_rad): measured slip 0.986 against the commanded 0.200 (expected within 0.15); with the wheel angle in degrees it would be 0.200: was wheel_angle_rad logged in degrees?",
+        ),
+        refusal(
+            "carriage travel going backwards",
+            same,
+            Some(generic_with_column(1, |v| -v)),
+            "run.csv:1:2",
+            "(column carriage_x_m): measured slip 1.800 (commanded 0.200) is outside the physical range -1 <= slip <= 1: the carriage moved backwards while the wheel turned forward; was carriage travel logged with the opposite sign?",
+        ),
+        refusal(
+            "a torque of the opposite sign",
+            same,
+            Some(generic_run(0.2, |a| a, -1.0, 0.5)),
+            "run.csv:1:5",
+            "(column torque_Nm): torque of a driven wheel below 0 over the steady window",
+        ),
+        // T/r ≈ 6.8 N at 30 N (0.23·W), DP −6.5 N: DP ≈ −T/r.
+        refusal(
+            "a drawbar pull of the opposite sign",
+            same,
+            Some(generic_run(0.2, |a| a, 1.0, -6.5)),
+            "run.csv:1:6",
+            "(column drawbar_N): drawbar pull -6.530 N against the run's torque 1.02",
+        ),
+    ];
+    for r in &rows {
+        check(r);
+    }
+    // The messages end with the hint.
+    let e = refuse(
+        MANIFEST,
+        &[("run.csv", generic_run(0.2, |a| a, -1.0, 0.5).as_bytes())],
+    );
+    assert!(e.ends_with("torque logged with the opposite sign?"), "{e}");
+    let e = refuse(
+        MANIFEST,
+        &[("run.csv", generic_run(0.2, |a| a, 1.0, -6.5).as_bytes())],
+    );
+    assert!(
+        e.ends_with("drawbar pull logged with the opposite sign?"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_jlu_log_in_radians_is_refused_naming_its_angle_column() {
+    // jlu_log writes degrees; the same numbers in radians.
+    let mut log = String::new();
+    for line in jlu_log("30", "自然").split("\r\n") {
+        if line.starts_with(|c: char| c.is_ascii_digit()) {
+            let cells: Vec<String> = line
+                .split(',')
+                .enumerate()
+                .map(|(k, c)| {
+                    if k == 3 {
+                        format!("{:.5}", c.parse::<f64>().unwrap().to_radians())
+                    } else {
+                        c.to_string()
+                    }
+                })
+                .collect();
+            log.push_str(&cells.join(","));
+        } else {
+            log.push_str(line);
+        }
+        log.push_str("\r\n");
+    }
+    let e = refuse(JLU_MANIFEST, &[("j.txt", log.trim_end().as_bytes())]);
+    assert!(
+        e.starts_with("j.txt:11:4 (column 轮转角(°)): measured slip -44.8")
+            && e.ends_with(
+                "with the wheel angle in radians it would be 0.200: was 轮转角(°) logged in radians?"
+            ),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_slip_far_from_the_commanded_one_that_no_unit_explains_is_a_warning() {
+    // Commanded 0.2, measured 0.5: rigs miss their set slip.
+    let log = generic_run(0.5, |a| a, 1.0, 0.5);
+    let d = batch_with(MANIFEST, &[("run.csv", log.as_bytes())]);
+    let b = read_batch(d.path()).unwrap();
+    assert!((b.trials[0].slip.unwrap() - 0.5).abs() < 1e-3);
+    let w: Vec<String> = b.warnings().iter().map(ToString::to_string).collect();
+    assert_eq!(
+        w,
+        [
+            "run.csv: trial \"A\": measured slip 0.500 is 0.300 from the commanded 0.200 (more than 0.15; no wheel-angle unit explains it): stored as measured; check the rig's slip control"
+        ]
+    );
+    // 0.3 measured against 0.2 commanded: within the tolerance, no warning.
+    let log = generic_run(0.3, |a| a, 1.0, 0.5);
+    let d = batch_with(MANIFEST, &[("run.csv", log.as_bytes())]);
     assert!(read_batch(d.path()).unwrap().warnings().is_empty());
 }
