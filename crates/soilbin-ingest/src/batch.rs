@@ -486,7 +486,7 @@ fn read_trial(
             column: columns.get(slot).copied().unwrap_or(0),
             column_name: (fmt.columns.iter().find(|c| c.slot == slot))
                 .map_or_else(String::new, |c| c.name.to_string()),
-            source,
+            source: Box::new(source),
         }
     };
     let (angle_unit, angle_name) = crate::run_check::angle_column(fmt);

@@ -207,7 +207,7 @@ pub enum IngestError {
         column: usize,
         column_name: String,
         #[source]
-        source: crate::run_check::RunCheckError,
+        source: Box<crate::run_check::RunCheckError>,
     },
 }
 
