@@ -227,6 +227,9 @@ fn filters_by_batch_wheel_and_soil_state() {
     let df = run(&["--batch", "2011-06-loose"]);
     assert_eq!(df.height(), 12);
     assert!(strs(&df, "batch").iter().all(|b| b == "2011-06-loose"));
+    // --batch is repeatable, as in fit, discover and report.
+    let df = run(&["--batch", "2011-06-loose", "--batch", "2011-05-natural"]);
+    assert_eq!(df.height(), 60);
     let df = run(&["--wheel", "LD"]);
     assert!(df.height() > 0);
     assert!(strs(&df, "wheel").iter().all(|w| w == "LD"));

@@ -51,9 +51,9 @@ pub struct TrialsArgs {
     /// Output file (.csv, .json or .parquet); CSV to stdout without it.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Only the trials of this batch.
-    #[arg(long)]
-    pub batch: Option<String>,
+    /// Only the trials of these batches (repeatable; default every batch).
+    #[arg(long = "batch")]
+    pub batches: Vec<String>,
     /// Only the trials of this wheel id.
     #[arg(long)]
     pub wheel: Option<String>,
@@ -348,7 +348,7 @@ pub fn run_trials(args: TrialsArgs) -> anyhow::Result<ExitCode> {
         catalog: args.catalog,
         out,
         filter: TrialsFilter {
-            batch: args.batch,
+            batches: args.batches,
             wheel: args.wheel,
             soil_state,
         },

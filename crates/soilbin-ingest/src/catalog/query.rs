@@ -21,8 +21,8 @@ pub struct CatalogReader {
 /// Which trials to keep (all when every field is `None`).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct TrialsFilter {
-    /// Only this batch (must be in the catalog).
-    pub batch: Option<String>,
+    /// Only these batches (each must be in the catalog; empty: every batch).
+    pub batches: Vec<String>,
     /// Only this wheel id.
     pub wheel: Option<String>,
     /// Only this soil state.
@@ -82,23 +82,25 @@ impl CatalogReader {
         filter: &TrialsFilter,
         must_match: bool,
     ) -> Result<DataFrame, CatalogError> {
-        let batches: Vec<&BatchEntry> = match &filter.batch {
-            None => self.manifest.batches.iter().collect(),
-            Some(name) => match self.manifest.batch(name) {
-                Some(b) => vec![b],
-                None => {
-                    return Err(CatalogError::UnknownBatch {
-                        name: name.clone(),
-                        known: self
-                            .manifest
-                            .batches
-                            .iter()
-                            .map(|b| b.name.clone())
-                            .collect(),
-                    });
-                }
-            },
-        };
+        for name in &filter.batches {
+            if self.manifest.batch(name).is_none() {
+                return Err(CatalogError::UnknownBatch {
+                    name: name.clone(),
+                    known: self
+                        .manifest
+                        .batches
+                        .iter()
+                        .map(|b| b.name.clone())
+                        .collect(),
+                });
+            }
+        }
+        let batches: Vec<&BatchEntry> = self
+            .manifest
+            .batches
+            .iter()
+            .filter(|b| filter.batches.is_empty() || filter.batches.contains(&b.name))
+            .collect();
         // Each batch's trials part, read whole with the eager reader, gets its hive key back as
         // the `batch` column (second), then the parts are stacked in name order.
         let mut df = trials_frame(&[])

@@ -681,7 +681,7 @@ fn filters_select_batch_wheel_and_soil_state() {
     assert_eq!(count(TrialsFilter::default()), 6);
     assert_eq!(
         count(TrialsFilter {
-            batch: Some("b2".into()),
+            batches: vec!["b2".into()],
             ..Default::default()
         }),
         3
@@ -695,7 +695,7 @@ fn filters_select_batch_wheel_and_soil_state() {
     );
     assert_eq!(
         count(TrialsFilter {
-            batch: Some("b1".into()),
+            batches: vec!["b1".into()],
             wheel: Some("SD".into()),
             soil_state: Some(SoilState::Loose),
         }),
@@ -711,7 +711,7 @@ fn filters_select_batch_wheel_and_soil_state() {
     );
     let err = reader
         .trials(&TrialsFilter {
-            batch: Some("b3".into()),
+            batches: vec!["b3".into()],
             ..Default::default()
         })
         .unwrap_err();
@@ -1271,7 +1271,7 @@ fn any_accepted_batch_name_keeps_the_catalog_listing_reading_and_accepting() {
     for name in &names {
         let only = reader
             .trials(&TrialsFilter {
-                batch: Some(name.clone()),
+                batches: vec![name.clone()],
                 ..TrialsFilter::default()
             })
             .unwrap();
