@@ -99,6 +99,25 @@ pub struct Row {
     pub upper: f64,
 }
 
+/// Whether `r` is active at `x` at its (lower, upper) side: its value within 1e-7 of the larger
+/// of |value| and the coefficients' scale of that finite bound.
+pub fn row_activity(r: &Row, x: &[f64]) -> (bool, bool) {
+    let v: f64 = r.coefs.iter().zip(x).map(|(a, b)| a * b).sum();
+    let scale: f64 = r
+        .coefs
+        .iter()
+        .zip(x)
+        .map(|(a, b)| (a * b).abs())
+        .sum::<f64>()
+        .max(r.coefs.iter().map(|a| a.abs()).sum::<f64>())
+        .max(1e-12);
+    let tol = 1e-7 * scale.max(v.abs());
+    (
+        r.lower.is_finite() && (v - r.lower).abs() <= tol,
+        r.upper.is_finite() && (v - r.upper).abs() <= tol,
+    )
+}
+
 /// The rows of `rows` active at `x`: the row's value within a small tolerance of a finite
 /// bound (1e-7 of the larger of |value| and the coefficients' scale). A row whose name repeats
 /// is listed once (a grid of rows for one rule, such as a monotone slip factor, shares a name's
@@ -106,19 +125,8 @@ pub struct Row {
 pub fn active_rows(rows: &[Row], x: &[f64]) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();
     for r in rows {
-        let v: f64 = r.coefs.iter().zip(x).map(|(a, b)| a * b).sum();
-        let scale: f64 = r
-            .coefs
-            .iter()
-            .zip(x)
-            .map(|(a, b)| (a * b).abs())
-            .sum::<f64>()
-            .max(r.coefs.iter().map(|a| a.abs()).sum::<f64>())
-            .max(1e-12);
-        let tol = 1e-7 * scale.max(v.abs());
-        let at = (r.lower.is_finite() && (v - r.lower).abs() <= tol)
-            || (r.upper.is_finite() && (v - r.upper).abs() <= tol);
-        if at {
+        let (at_lower, at_upper) = row_activity(r, x);
+        if at_lower || at_upper {
             let name = r.name.split(" at ").next().unwrap_or(&r.name).to_string();
             if !out.contains(&name) {
                 out.push(name);

@@ -53,17 +53,27 @@ pub const RCOND: f64 = 1e-10;
 /// Two-sided 97.5 % quantile of Student's t with `dof` degrees of freedom (Cornish-Fisher
 /// expansion around the normal quantile, better than 2e-3 for dof > 5; tabulated below).
 pub fn t975(dof: usize) -> f64 {
-    let z = 1.959_963_984_540_054_f64;
+    student_t(
+        dof,
+        1.959_963_984_540_054,
+        [
+            12.706_204_736,
+            4.302_652_73,
+            3.182_446_305,
+            2.776_445_105,
+            2.570_581_836,
+        ],
+    )
+}
+
+/// Student's t quantile for `dof` degrees of freedom: `table` for 1–5, above that the
+/// Cornish-Fisher expansion around the normal quantile `z` of the same probability.
+fn student_t(dof: usize, z: f64, table: [f64; 5]) -> f64 {
     if dof == 0 {
         return f64::INFINITY;
     }
-    match dof {
-        1 => return 12.706_204_736,
-        2 => return 4.302_652_73,
-        3 => return 3.182_446_305,
-        4 => return 2.776_445_105,
-        5 => return 2.570_581_836,
-        _ => {}
+    if dof <= 5 {
+        return table[dof - 1];
     }
     let v = dof as f64;
     let z3 = z.powi(3);
@@ -77,25 +87,17 @@ pub fn t975(dof: usize) -> f64 {
 /// One-sided 95 % quantile of Student's t with `dof` degrees of freedom (tabulated to 5,
 /// Cornish-Fisher above, as [`t975`]).
 pub fn t95(dof: usize) -> f64 {
-    let z = 1.644_853_626_951_472_f64;
-    if dof == 0 {
-        return f64::INFINITY;
-    }
-    match dof {
-        1 => return 6.313_751_515,
-        2 => return 2.919_985_580,
-        3 => return 2.353_363_435,
-        4 => return 2.131_846_786,
-        5 => return 2.015_048_373,
-        _ => {}
-    }
-    let v = dof as f64;
-    let z3 = z.powi(3);
-    let z5 = z.powi(5);
-    let z7 = z.powi(7);
-    z + (z3 + z) / (4.0 * v)
-        + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * v * v)
-        + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * v * v * v)
+    student_t(
+        dof,
+        1.644_853_626_951_472,
+        [
+            6.313_751_515,
+            2.919_985_580,
+            2.353_363_435,
+            2.131_846_786,
+            2.015_048_373,
+        ],
+    )
 }
 
 /// Shorten the intervals of the estimates on an active linear constraint aᵀθ ≤ u (or ≥ l) on
@@ -117,18 +119,7 @@ pub fn constrain_intervals(
     let t = t95(dof);
     let k = estimates.len();
     for r in rows {
-        let v: f64 = r.coefs.iter().zip(x).map(|(a, b)| a * b).sum();
-        let scale: f64 = r
-            .coefs
-            .iter()
-            .zip(x)
-            .map(|(a, b)| (a * b).abs())
-            .sum::<f64>()
-            .max(r.coefs.iter().map(|a| a.abs()).sum::<f64>())
-            .max(1e-12);
-        let tol = 1e-7 * scale.max(v.abs());
-        let at_upper = r.upper.is_finite() && (v - r.upper).abs() <= tol;
-        let at_lower = r.lower.is_finite() && (v - r.lower).abs() <= tol;
+        let (at_lower, at_upper) = crate::qp::row_activity(r, x);
         if !at_upper && !at_lower {
             continue;
         }

@@ -1586,14 +1586,7 @@ fn a_load_above_the_rated_100_n_is_accepted_with_a_warning_naming_the_trial() {
 /// The example natural batch copied, with `edit` applied to the text of `file` (and batch.toml
 /// extended by `extra`); the refusal's text.
 fn soil_test_refusal(file: &str, edit: impl Fn(&str) -> String, extra: &str) -> String {
-    let d = tempfile::tempdir().unwrap();
-    let src = datasets().join("2011-05-natural");
-    for e in walk(&src) {
-        let rel = e.strip_prefix(&src).unwrap();
-        let dst = d.path().join(rel);
-        std::fs::create_dir_all(dst.parent().unwrap()).unwrap();
-        std::fs::copy(&e, &dst).unwrap();
-    }
+    let d = copy_natural();
     let toml = d.path().join("batch.toml");
     let m = std::fs::read_to_string(&toml).unwrap();
     std::fs::write(&toml, format!("{m}{extra}")).unwrap();
@@ -1604,6 +1597,18 @@ fn soil_test_refusal(file: &str, edit: impl Fn(&str) -> String, extra: &str) -> 
         Ok(_) => panic!("expected a refusal of {file}"),
         Err(e) => e.to_string(),
     }
+}
+
+/// The example natural batch, copied into a fresh folder.
+fn copy_natural() -> tempfile::TempDir {
+    let d = tempfile::tempdir().unwrap();
+    let src = datasets().join("2011-05-natural");
+    for e in walk(&src) {
+        let dst = d.path().join(e.strip_prefix(&src).unwrap());
+        std::fs::create_dir_all(dst.parent().unwrap()).unwrap();
+        std::fs::copy(&e, &dst).unwrap();
+    }
+    d
 }
 
 fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
@@ -1757,13 +1762,8 @@ fn a_plate_test_a_thousand_times_off_its_siblings_is_refused_and_a_soil_is_not()
 #[test]
 fn a_third_plate_test_in_the_same_unit_is_accepted() {
     // The sibling rule lets a real replicate through: the same width again, 20 % stiffer.
-    let d = tempfile::tempdir().unwrap();
+    let d = copy_natural();
     let src = datasets().join("2011-05-natural");
-    for e in walk(&src) {
-        let dst = d.path().join(e.strip_prefix(&src).unwrap());
-        std::fs::create_dir_all(dst.parent().unwrap()).unwrap();
-        std::fs::copy(&e, &dst).unwrap();
-    }
     let m = std::fs::read_to_string(d.path().join("batch.toml")).unwrap();
     std::fs::write(
         d.path().join("batch.toml"),
