@@ -838,6 +838,88 @@ fn prediction_intervals_of_a_fit_cover_90_to_98_percent_of_a_held_out_batch() {
         "sinkage_corrected_hi_m",
     );
     assert!((0.35..=0.65).contains(&rate), "50 % level: {rate:.3}");
+
+    // The fit records the operating points its runs covered, cross-checked against the
+    // catalog read through the library; points beyond them are warned as extrapolation,
+    // naming the line, and the speed effect's rate law says so.
+    let file: soilbin_model::ModelFile =
+        serde_json::from_str(&std::fs::read_to_string(&fit).unwrap()).unwrap();
+    let rec = file.fit.as_ref().unwrap();
+    assert!(
+        rec.effects.iter().any(|e| e == "speed"),
+        "{:?}",
+        rec.effects
+    );
+    let data = soilbin_ingest::catalog::CatalogReader::open(&cats[0])
+        .unwrap()
+        .load(&[])
+        .unwrap();
+    let natural = rec
+        .ranges
+        .iter()
+        .find(|r| r.soil_state == soilbin_model::SoilState::Natural)
+        .unwrap();
+    let trials: Vec<_> = data
+        .trials
+        .iter()
+        .filter(|t| t.soil_state == soilbin_model::SoilState::Natural)
+        .collect();
+    let max_load = trials.iter().map(|t| t.load_n).fold(f64::MIN, f64::max);
+    let max_speed = trials
+        .iter()
+        .filter_map(|t| t.speed_m_s)
+        .fold(f64::MIN, f64::max);
+    assert_eq!(natural.load_N[1], max_load);
+    assert_eq!(natural.speed_m_s[1], max_speed);
+    assert_eq!(natural.runs, trials.len());
+    let mid = |r: [f64; 2]| 0.5 * (r[0] + r[1]);
+    let (load, slip, speed) = (
+        mid(natural.load_N),
+        mid(natural.slip),
+        mid(natural.speed_m_s) * 1e3,
+    );
+    let wheel = "0.15,0.11,cylinder,0.15,0,0,natural";
+    let points = dir.path().join("points.csv");
+    std::fs::write(
+        &points,
+        format!(
+            "{HEADER}{wheel},{load},{slip},{speed}\n{wheel},{load},{slip},{}\n{wheel},{},{slip},{speed}\n",
+            (max_speed * 2e3).round(),
+            (max_load * 1.5).round()
+        ),
+    )
+    .unwrap();
+    let stderr = soilbin_ok(&[
+        "predict".as_ref(),
+        "--model".as_ref(),
+        &os(&fit),
+        "--points".as_ref(),
+        &os(&points),
+        "--out".as_ref(),
+        &os(&dir.path().join("points-pred.csv")),
+    ]);
+    assert!(
+        stderr.contains("warning: 2 of 3 lie outside the operating points the fit's runs covered"),
+        "{stderr}"
+    );
+    assert!(
+        !stderr.contains("line 2:"),
+        "the point inside is not warned: {stderr}"
+    );
+    assert!(
+        stderr.contains(&format!(
+            "line 3: speed {} mm/s outside the fit's",
+            (max_speed * 2e3).round()
+        )) && stderr.contains("(the speed effect is extrapolated)"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains(&format!(
+            "line 4: load {} N outside the fit's",
+            (max_load * 1.5).round()
+        )),
+        "{stderr}"
+    );
 }
 
 #[test]

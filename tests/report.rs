@@ -837,4 +837,58 @@ fn a_fit_or_discovery_of_other_runs_is_refused_naming_them() {
         out.to_str().unwrap(),
     ]);
     assert!(run.ok, "{}", run.stderr);
+
+    // The same batch name and runs, but a file that changed since the fit (here batch.toml,
+    // edited by a comment): the fit and the discovery record every file's SHA-256, so both are
+    // refused, naming the file and both hashes (read back through the library).
+    let edited = tmp.path().join("2011-05-natural");
+    crate::common::copy_dir(&root().join("datasets/2011-05-natural"), &edited);
+    let toml = edited.join("batch.toml");
+    let text = std::fs::read_to_string(&toml).unwrap();
+    std::fs::write(&toml, format!("{text}# edited after the fit\n")).unwrap();
+    let catalog2 = tmp.path().join("catalog2");
+    let run = soilbin(&[
+        "ingest",
+        edited.to_str().unwrap(),
+        "--catalog",
+        catalog2.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    let sha = |cat: &Path| {
+        let data = soilbin_ingest::catalog::CatalogReader::open(cat)
+            .unwrap()
+            .load(&["2011-05-natural".to_string()])
+            .unwrap();
+        data.batches[0]
+            .files
+            .iter()
+            .find(|f| f.path == "batch.toml")
+            .unwrap()
+            .sha256
+            .clone()
+    };
+    let (then, now) = (sha(&catalog), sha(&catalog2));
+    assert_ne!(then, now);
+    for (flag, path, what) in [
+        ("--fit", fit.clone(), "the fit"),
+        ("--discovery", disc.clone(), "the discovery"),
+    ] {
+        let run = soilbin(&[
+            "report",
+            "--catalog",
+            catalog2.to_str().unwrap(),
+            flag,
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!run.ok, "{flag}");
+        assert!(
+            run.stderr.contains(&format!(
+                "{what} was made from batch.toml of batch 2011-05-natural with sha256 {then}; the catalog now holds sha256 {now}"
+            )),
+            "{}",
+            run.stderr
+        );
+    }
 }

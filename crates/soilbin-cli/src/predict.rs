@@ -76,5 +76,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
             eprintln!("  {f}");
         }
     }
+    if !run.extrapolated.is_empty() {
+        eprintln!(
+            "warning: {} of {} lie outside the operating points the fit's runs covered (extrapolated):",
+            run.extrapolated.len(),
+            run.rows
+        );
+        for e in &run.extrapolated {
+            eprintln!("  {e}");
+        }
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -62,6 +62,11 @@ pub struct Discovery {
     /// their prior's uncertainty); `soilbin fit` propagates the soil tests' covariance.
     #[serde(default)]
     pub intervals: String,
+    /// Every file of the batches the discovery read, with its SHA-256 as the catalog recorded
+    /// it (filled in by the workflow that read the catalog): `soilbin report` refuses a
+    /// discovery whose files are not the selection's.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inputs: Vec<soilbin_model::fit_record::InputFile>,
 }
 
 /// The words of [`Discovery::intervals`]: with the soil nuisance adopted, n and kphi are free

@@ -1421,6 +1421,7 @@ pub(crate) fn select(
         measured,
         cv: cv_out,
         intervals: crate::result::intervals_basis(soil.is_some()),
+        inputs: Vec::new(),
         soil,
         nested: None,
         leave_one_wheel_out: None,

@@ -866,6 +866,15 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
         corrections_not_fitted: not_fitted,
         confounded,
         scatter,
+        ranges: soilbin_model::fit_record::RangeRecord::of(input.runs.iter().map(|r| {
+            (
+                r.state,
+                r.point.load_n(),
+                r.point.slip(),
+                r.point.speed_m_s(),
+            )
+        })),
+        inputs: Vec::new(),
     });
     Ok(FitOutcome {
         model_file,

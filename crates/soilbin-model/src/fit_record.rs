@@ -67,6 +67,99 @@ pub struct FitRecord {
     /// quantity: the model-discrepancy term of `soilbin predict`'s intervals.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub scatter: Vec<ScatterRecord>,
+    /// The range of the operating points the wheel runs covered, per soil state: `soilbin
+    /// predict` warns of points outside it (extrapolation).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ranges: Vec<RangeRecord>,
+    /// Every file of the batches the fit read, with its SHA-256 as the catalog recorded it:
+    /// `soilbin report` refuses a fit whose files are not the selection's.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inputs: Vec<InputFile>,
+}
+
+/// One raw file a fit or a discovery was made from.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct InputFile {
+    pub batch: String,
+    /// Path in the batch folder, `/`-separated.
+    pub path: String,
+    /// SHA-256 of the content, lowercase hex.
+    pub sha256: String,
+}
+
+/// The operating points the wheel runs of one soil state covered: [min, max] of each.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+pub struct RangeRecord {
+    pub soil_state: SoilState,
+    pub runs: usize,
+    pub load_N: [f64; 2],
+    pub slip: [f64; 2],
+    pub speed_m_s: [f64; 2],
+}
+
+impl RangeRecord {
+    /// The covariates of a point outside this range, as (name, value, [min, max]) in SI
+    /// (`load_N`, `slip`, `speed_m_s`); empty inside. Load and slip are allowed a margin of a
+    /// tenth of their span (at least 5 % of the largest load, 0.02 in slip): a neighbour of
+    /// the data is not an extrapolation worth a warning. Speed is allowed 5 % of the largest
+    /// speed only: the speed effect is a rate law that says nothing outside its data.
+    pub fn outside(
+        &self,
+        load_n: f64,
+        slip: f64,
+        speed_m_s: f64,
+    ) -> Vec<(&'static str, f64, [f64; 2])> {
+        let span = |r: [f64; 2]| r[1] - r[0];
+        [
+            (
+                "load_N",
+                load_n,
+                self.load_N,
+                (0.1 * span(self.load_N)).max(0.05 * self.load_N[1].abs()),
+            ),
+            ("slip", slip, self.slip, (0.1 * span(self.slip)).max(0.02)),
+            (
+                "speed_m_s",
+                speed_m_s,
+                self.speed_m_s,
+                0.05 * self.speed_m_s[1].abs(),
+            ),
+        ]
+        .into_iter()
+        .filter(|&(_, v, r, margin)| v < r[0] - margin || v > r[1] + margin)
+        .map(|(name, v, r, _)| (name, v, r))
+        .collect()
+    }
+
+    /// The range of (state, load N, slip, speed m/s) points, one record per state in state
+    /// order; points with a non-finite covariate are left out.
+    pub fn of(points: impl IntoIterator<Item = (SoilState, f64, f64, f64)>) -> Vec<RangeRecord> {
+        let mut by: BTreeMap<SoilState, RangeRecord> = BTreeMap::new();
+        let widen = |r: &mut [f64; 2], v: f64| {
+            r[0] = r[0].min(v);
+            r[1] = r[1].max(v);
+        };
+        for (state, load, slip, speed) in points {
+            if !(load.is_finite() && slip.is_finite() && speed.is_finite()) {
+                continue;
+            }
+            let r = by.entry(state).or_insert(RangeRecord {
+                soil_state: state,
+                runs: 0,
+                load_N: [load; 2],
+                slip: [slip; 2],
+                speed_m_s: [speed; 2],
+            });
+            r.runs += 1;
+            widen(&mut r.load_N, load);
+            widen(&mut r.slip, slip);
+            widen(&mut r.speed_m_s, speed);
+        }
+        by.into_values().collect()
+    }
 }
 
 /// The scatter of one quantity's measured values around the predictions of the runs the file
@@ -557,5 +650,45 @@ impl SoilTestError {
                 (None, Some(a)) => Some(a),
                 _ => None,
             })
+    }
+}
+
+#[cfg(test)]
+mod range_tests {
+    use super::*;
+
+    #[test]
+    fn a_range_spans_its_points_per_state_and_names_what_lies_outside() {
+        let r = RangeRecord::of([
+            (SoilState::Loose, 30.0, 0.1, 0.01),
+            (SoilState::Natural, 60.0, 0.2, 0.02),
+            (SoilState::Loose, 90.0, 0.5, 0.03),
+            (SoilState::Loose, f64::NAN, 0.9, 0.03),
+        ]);
+        assert_eq!(r.len(), 2);
+        assert_eq!(r[0].soil_state, SoilState::Natural, "in state order");
+        let loose = &r[1];
+        assert_eq!(loose.soil_state, SoilState::Loose);
+        assert_eq!(loose.runs, 2, "the NaN load is left out");
+        assert_eq!(loose.load_N, [30.0, 90.0]);
+        assert_eq!(loose.slip, [0.1, 0.5]);
+        assert_eq!(loose.speed_m_s, [0.01, 0.03]);
+        // Inside, and within the margins (slip 0.04 = a tenth of 0.4 below 0.1; load 6 N).
+        assert!(loose.outside(60.0, 0.3, 0.02).is_empty());
+        assert!(loose.outside(24.5, 0.061, 0.0315).is_empty());
+        // Just beyond each margin.
+        let names =
+            |v: Vec<(&'static str, f64, [f64; 2])>| v.into_iter().map(|o| o.0).collect::<Vec<_>>();
+        assert_eq!(names(loose.outside(23.5, 0.3, 0.02)), ["load_N"]);
+        assert_eq!(names(loose.outside(60.0, 0.55, 0.02)), ["slip"]);
+        assert_eq!(names(loose.outside(60.0, 0.3, 0.032)), ["speed_m_s"]);
+        assert_eq!(
+            loose.outside(100.0, 0.0, 0.05),
+            [
+                ("load_N", 100.0, [30.0, 90.0]),
+                ("slip", 0.0, [0.1, 0.5]),
+                ("speed_m_s", 0.05, [0.01, 0.03])
+            ]
+        );
     }
 }

@@ -81,8 +81,9 @@ pub fn run(s: &DiscoverSettings, progress: &(dyn Fn(Tick) + Sync)) -> Result<Dis
         soil: soils.iter().map(soil_prior).collect(),
         ..Options::default()
     };
-    let outcome =
+    let mut outcome =
         soilbin_discover::discover(&runs.input.runs, &StateModels(models), &opts, progress)?;
+    outcome.report.inputs = crate::runs::inputs_of(&data);
     let mut run = DiscoverRun {
         outcome,
         runs,

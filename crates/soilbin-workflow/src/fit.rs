@@ -71,7 +71,10 @@ pub fn fit_data(
             batches: batches.to_vec(),
         });
     }
-    let outcome = fit_all(&runs.input, options)?;
+    let mut outcome = fit_all(&runs.input, options)?;
+    if let Some(rec) = outcome.model_file.fit.as_mut() {
+        rec.inputs = crate::runs::inputs_of(data);
+    }
     outcome
         .model_file
         .build()

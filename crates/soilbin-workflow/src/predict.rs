@@ -5,7 +5,7 @@
 //! one ingest and the simulator use.
 
 use crate::{Result, WorkflowError, load_catalog, output};
-use soilbin_model::fit_record::IntervalMethod;
+use soilbin_model::fit_record::{FitRecord, IntervalMethod};
 use soilbin_model::{
     Corrected, Job, Model, ModelFile, ModelSet, OperatingPoint, PointSpec, Prediction, Quantity,
     ShapeKind, SoilState, Solve, Wheel, WheelSpec, solve_batch,
@@ -138,6 +138,9 @@ pub struct PredictRun {
     /// What the intervals rest on, in words (None: the model file has no fit record, so no
     /// intervals were written).
     pub intervals: Option<String>,
+    /// Rows outside the operating points the fit's runs covered (`<source>: <row>: load 120 N
+    /// outside the fit's 20 to 80 N`), from the fit record's `ranges`; empty without them.
+    pub extrapolated: Vec<String>,
 }
 
 /// The prediction intervals of a fit file: the parameter uncertainty of its final wheel-run
@@ -431,12 +434,73 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
             (None, Ok(_)) => {}
         }
     }
+    let extrapolated = match &file.fit {
+        Some(rec) => rows
+            .iter()
+            .filter_map(|r| {
+                let (state, _, p) = r.point.as_ref().ok()?;
+                let why = extrapolation(rec, *state, p)?;
+                Some(format!("{}: {}: {why}", source.display(), r.label))
+            })
+            .collect(),
+        None => Vec::new(),
+    };
     Ok(PredictRun {
         rows: rows.len(),
         failed,
         catalog: matches!(s.points, PointsSource::Catalog { .. }),
         intervals: intervals.map(|i| i.basis),
+        extrapolated,
     })
+}
+
+/// Where a point lies outside the operating points of the fit's runs in its soil state, in
+/// words (None: inside, or the record has no ranges). A state the fit had no runs in is
+/// outside by itself. A speed outside the data under a fitted speed effect says so: the rate
+/// law is then extrapolated.
+fn extrapolation(rec: &FitRecord, state: SoilState, p: &OperatingPoint) -> Option<String> {
+    if rec.ranges.is_empty() {
+        return None;
+    }
+    let Some(range) = rec.ranges.iter().find(|r| r.soil_state == state) else {
+        return Some(format!("the fit has no runs in {state} soil"));
+    };
+    let out = range.outside(p.load_n(), p.slip(), p.speed_m_s());
+    if out.is_empty() {
+        return None;
+    }
+    let speed_effect = rec.effects.iter().any(|e| e == "speed");
+    let words: Vec<String> = out
+        .iter()
+        .map(|&(name, v, [lo, hi])| {
+            let (what, f, unit) = match name {
+                "load_N" => ("load", 1.0, " N"),
+                "speed_m_s" => ("speed", 1e3, " mm/s"),
+                _ => ("slip", 1.0, ""),
+            };
+            let n = |x: f64| crate::table::short(x * f, 3);
+            let note = if name == "speed_m_s" && speed_effect {
+                " (the speed effect is extrapolated)"
+            } else {
+                ""
+            };
+            if n(lo) == n(hi) {
+                format!(
+                    "{what} {}{unit} where the fit's runs all had {}{unit}{note}",
+                    n(v),
+                    n(lo)
+                )
+            } else {
+                format!(
+                    "{what} {}{unit} outside the fit's {} to {}{unit}{note}",
+                    n(v),
+                    n(lo),
+                    n(hi)
+                )
+            }
+        })
+        .collect();
+    Some(words.join(", "))
 }
 
 /// The soil-state refusal shared by both modes.

@@ -87,6 +87,7 @@ pub fn resolve(s: &ReportSettings) -> Result<Sources> {
             let path = dir.join("discovery.json");
             let d = read_discovery(&path)?;
             same_runs_as_discovery(&path, &d, &runs)?;
+            crate::runs::same_inputs(&path, "the discovery", &d.inputs, &data)?;
             Some(d)
         }
         None => {
@@ -98,6 +99,9 @@ pub fn resolve(s: &ReportSettings) -> Result<Sources> {
         Some(p) => {
             let (file, models) = read_model(p)?;
             same_batches_as_fit(p, &file, &data)?;
+            if let Some(rec) = &file.fit {
+                crate::runs::same_inputs(p, "the fit", &rec.inputs, &data)?;
+            }
             Some(FitSource {
                 file,
                 models,

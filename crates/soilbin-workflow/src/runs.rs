@@ -11,6 +11,7 @@
 use soilbin_fit::{FitInput, PlateData, RunData, ShearData};
 use soilbin_ingest::TrialSummary;
 use soilbin_ingest::catalog::CatalogData;
+use soilbin_model::fit_record::InputFile;
 
 /// A run left out, and why.
 #[derive(Debug, Clone, PartialEq)]
@@ -125,6 +126,69 @@ pub fn from_catalog(data: &CatalogData) -> CatalogRuns {
         skipped,
         trial_index,
     }
+}
+
+/// Every file of the selected batches, with its SHA-256 (sorted): what a fit or a discovery
+/// records it was made from.
+pub fn inputs_of(data: &CatalogData) -> Vec<InputFile> {
+    let mut v: Vec<InputFile> = data
+        .batches
+        .iter()
+        .flat_map(|b| {
+            b.files.iter().map(|f| InputFile {
+                batch: b.name.clone(),
+                path: f.path.clone(),
+                sha256: f.sha256.clone(),
+            })
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+/// Refuse a fit or discovery file (`path`, `what` = "the fit" or "the discovery") whose
+/// recorded inputs are not the selection's files, naming the first file that differs. A file
+/// without a record (written before soilbin recorded its inputs) is not checked.
+pub fn same_inputs(
+    path: &std::path::Path,
+    what: &str,
+    recorded: &[InputFile],
+    data: &CatalogData,
+) -> crate::Result<()> {
+    if recorded.is_empty() {
+        return Ok(());
+    }
+    let ours = inputs_of(data);
+    let key = |f: &InputFile| (f.batch.clone(), f.path.clone());
+    let theirs: std::collections::BTreeMap<_, _> =
+        recorded.iter().map(|f| (key(f), &f.sha256)).collect();
+    let mine: std::collections::BTreeMap<_, _> = ours.iter().map(|f| (key(f), &f.sha256)).collect();
+    let first = |m: &std::collections::BTreeMap<(String, String), &String>,
+                 o: &std::collections::BTreeMap<(String, String), &String>| {
+        m.iter()
+            .find(|(k, sha)| o.get(*k) != Some(*sha))
+            .map(|(k, sha)| (k.clone(), (*sha).clone(), o.get(k).map(|s| (*s).clone())))
+    };
+    let why = if let Some(((batch, file), then, now)) = first(&theirs, &mine) {
+        match now {
+            Some(now) => format!(
+                "{what} was made from {file} of batch {batch} with sha256 {then}; the catalog now holds sha256 {now}"
+            ),
+            None => format!(
+                "{what} was made from {file} of batch {batch} (sha256 {then}), which the selection does not hold"
+            ),
+        }
+    } else if let Some(((batch, file), now, _)) = first(&mine, &theirs) {
+        format!(
+            "the selection holds {file} of batch {batch} (sha256 {now}), which {what} was not made from"
+        )
+    } else {
+        return Ok(());
+    };
+    Err(crate::WorkflowError::Invalid {
+        path: path.to_path_buf(),
+        what: format!("{why}: select the same batches (--batch) or run it again on this catalog"),
+    })
 }
 
 #[cfg(test)]

@@ -106,6 +106,17 @@ pub fn sig(v: f64, digits: usize) -> String {
     }
 }
 
+/// [`sig`] without trailing zeros after the point (`70.0` → `70`, `0.250` → `0.25`), for
+/// numbers in sentences.
+pub fn short(v: f64, digits: usize) -> String {
+    let s = sig(v, digits);
+    if s.contains('.') && !s.contains('e') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
 /// An optional number to `digits` significant digits, `-` when absent.
 pub fn sig_opt(v: Option<f64>, digits: usize) -> String {
     v.map_or_else(|| "-".to_string(), |v| sig(v, digits))
@@ -155,6 +166,16 @@ pub fn stats_cells(problem: &str, s: &StatsRecord) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn short_numbers_drop_trailing_zeros_only_after_a_point() {
+        assert_eq!(short(70.0, 3), "70");
+        assert_eq!(short(700.0, 3), "700");
+        assert_eq!(short(0.25, 3), "0.25");
+        assert_eq!(short(0.0123456, 3), "0.0123");
+        assert_eq!(short(1.0e-6, 3), "1.00e-6");
+        assert_eq!(short(-35.04, 3), "-35");
+    }
 
     #[test]
     fn significant_digits_round_and_switch_to_exponents_far_from_one() {
