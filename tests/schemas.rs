@@ -5,19 +5,9 @@
 
 use std::path::Path;
 
+/// The one list, as `soilbin schema` prints it.
 fn all() -> Vec<(&'static str, schemars::Schema)> {
-    let mut v = soilbin_model::json_schemas();
-    v.extend(soilbin_ingest::json_schemas());
-    v.extend(soilbin_sim::json_schemas());
-    v.extend(soilbin_discover::json_schemas());
-    v.extend(soilbin_report::json_schemas());
-    v.extend(soilbin_cli_schemas());
-    v
-}
-
-/// Schemas of files only the CLI writes (none yet).
-fn soilbin_cli_schemas() -> Vec<(&'static str, schemars::Schema)> {
-    Vec::new()
+    soilbin_workflow::json_schemas()
 }
 
 #[test]
@@ -89,4 +79,72 @@ fn model_schema_and_reader_agree_on_the_example_and_on_unknown_keys() {
         err.to_string().contains("unknown field `slip_sinkge`"),
         "{err}"
     );
+}
+
+#[test]
+fn soilbin_schema_prints_the_committed_schemas_and_refuses_an_unknown_name() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../schemas");
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_soilbin"))
+            .arg("schema")
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    // The list is the committed folder's, by short name.
+    let listed = String::from_utf8(run(&[]).stdout).unwrap();
+    let mut committed: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| {
+            let name = e.unwrap().file_name().into_string().unwrap();
+            name.trim_end_matches(".schema.json").to_string()
+        })
+        .collect();
+    committed.sort();
+    assert_eq!(listed.lines().collect::<Vec<_>>(), committed);
+    // Each prints byte for byte what schemas/ holds, by short or file name.
+    for name in ["model", "discovery.schema.json", "campaign"] {
+        let o = run(&[name]);
+        assert!(o.status.success());
+        let file = format!("{}.schema.json", name.trim_end_matches(".schema.json"));
+        assert_eq!(
+            String::from_utf8(o.stdout).unwrap(),
+            std::fs::read_to_string(dir.join(file)).unwrap()
+        );
+    }
+    let o = run(&["modle"]);
+    assert!(!o.status.success());
+    let stderr = String::from_utf8(o.stderr).unwrap();
+    assert!(
+        stderr.contains("no schema named \"modle\"; the schemas are: campaign, ")
+            && stderr.contains(", model, "),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn no_help_text_points_at_the_repository_schemas_folder() {
+    // An installed binary has no schemas/: help texts name `soilbin schema NAME` instead.
+    let help = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_soilbin"))
+            .args(args)
+            .arg("--help")
+            .output()
+            .unwrap();
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let top = help(&[]);
+    let commands: Vec<&str> = top
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .collect();
+    assert!(commands.len() >= 12, "{commands:?}");
+    for c in commands {
+        let text = help(&[c]);
+        assert!(!text.contains("schemas/"), "soilbin {c} --help: {text}");
+    }
 }

@@ -27,7 +27,7 @@ pub struct Args {
     /// soilbin checkout).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Campaign to simulate (TOML, schemas/campaign.schema.json; default the built-in demo
+    /// Campaign to simulate (TOML, `soilbin schema campaign`; default the built-in demo
     /// campaign).
     #[arg(long)]
     pub config: Option<PathBuf>,

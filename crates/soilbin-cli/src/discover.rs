@@ -16,9 +16,9 @@ use std::process::ExitCode;
     after_help = "Inputs: the catalog's trials (load in N, measured slip, carriage speed in mm/s, \
 steady sinkage in m, drawbar pull in N, torque in N·m), plate tests (sinkage in m, pressure in Pa) \
 and shear tests (normal stress and shear stress in Pa, displacement in m).\n\n\
-Writes into --out: discovery.json (schemas/discovery.schema.json), model.json (a model file \
+Writes into --out: discovery.json (`soilbin schema discovery`), model.json (a model file \
 for predict and simulate), discovery-gap.svg and discovery-residuals-<n>-<effect>.svg.\n\n\
-Example:\n  soilbin ingest datasets/2011-05-natural datasets/2011-06-loose --catalog CAT\n  \
+Example, from a soilbin checkout (its datasets/ holds the example batches and campaigns):\n  soilbin ingest datasets/2011-05-natural datasets/2011-06-loose --catalog CAT\n  \
 soilbin discover --catalog CAT --seed 1 --out DISCOVERY"
 )]
 pub struct Args {

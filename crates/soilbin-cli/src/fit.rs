@@ -44,13 +44,13 @@ pub struct Args {
     /// Seed of the bootstrap and of the Monte Carlo sensitivity.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// The laboratory's own soil-test error (JSON, schemas/soil-test-error.schema.json), e.g.
+    /// The laboratory's own soil-test error (JSON, `soilbin schema soil-test-error`), e.g.
     /// {"level": 0.9, "errors": [{"parameter": "kphi", "relative": 0.16}, {"parameter": "n",
     /// "absolute": 0.05}]}: the sensitivity to soil-test error draws those parameters from it
     /// instead of from the plate fit's covariance.
     #[arg(long)]
     pub soil_test_error: Option<PathBuf>,
-    /// Fit file to write (JSON, a model file: schemas/model.schema.json).
+    /// Fit file to write (JSON, a model file: `soilbin schema model`).
     #[arg(long)]
     pub out: PathBuf,
     /// No progress spinner (there is none anyway when stderr is not a terminal).

@@ -14,6 +14,7 @@ mod ingest;
 mod plan;
 mod predict;
 mod report;
+mod schema;
 mod simulate;
 
 /// Single-wheel soil-bin experiments on lunar-rover wheels.
@@ -54,6 +55,8 @@ enum Command {
     /// Propose the next trials: those that best pin the fitted coefficients and separate what
     /// the runs cannot decide.
     Plan(plan::Args),
+    /// Print the JSON Schema of a file soilbin reads or writes (without a name: list them).
+    Schema(schema::Args),
 }
 
 fn main() -> ExitCode {
@@ -70,6 +73,7 @@ fn main() -> ExitCode {
         Command::Report(a) => report::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Plan(a) => plan::run(a),
+        Command::Schema(a) => schema::run(a),
     };
     match result {
         Ok(code) => code,

@@ -9,12 +9,14 @@ use std::process::ExitCode;
 
 /// Flags of `soilbin predict`.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Examples:\n  \
+#[command(
+    after_help = "Examples, from a soilbin checkout (its datasets/ holds the example model and points):\n  \
     soilbin predict --model datasets/predict/lunar-model.json --points datasets/predict/points.csv --out pred.csv\n  \
-    soilbin predict --model fit.json --catalog catalog/ --batch 2011-05-natural --out pred.csv")]
+    soilbin predict --model fit.json --catalog catalog/ --batch 2011-05-natural --out pred.csv"
+)]
 pub struct Args {
     /// Model file (JSON): soils per state, stress distribution, effects, optional corrections
-    /// (schemas/model.schema.json); a fit file is a model file.
+    /// (`soilbin schema model`); a fit file is a model file.
     #[arg(long)]
     pub model: PathBuf,
     /// Operating points (CSV): radius_m,width_m,shape,edge_radius_m,lug_count,lug_height_m,soil_state,load_N,slip,speed_mm_s

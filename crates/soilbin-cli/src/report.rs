@@ -15,8 +15,8 @@ tests (sinkage in m, pressure in Pa) and shear tests (stresses in Pa, displaceme
 from `soilbin fit` (without it the report fits first, as `soilbin fit` with its defaults); \
 DIR/discovery.json from `soilbin discover`.\n\n\
 Writes into --out: report.pdf, report.html (figures inline, no network), summary.json \
-(schemas/report-summary.schema.json) and figures/*.svg.\n\n\
-Example:\n  soilbin ingest datasets/2011-05-natural datasets/2011-06-loose --catalog cat\n  \
+(`soilbin schema report-summary`) and figures/*.svg.\n\n\
+Example, from a soilbin checkout (its datasets/ holds the example batches and campaigns):\n  soilbin ingest datasets/2011-05-natural datasets/2011-06-loose --catalog cat\n  \
 soilbin discover --catalog cat --out disc\n  \
 soilbin report --catalog cat --discovery disc --out reports/cat"
 )]
@@ -27,7 +27,7 @@ pub struct Args {
     /// Only these batches (repeatable; default: every batch of the catalog).
     #[arg(long = "batch")]
     pub batches: Vec<String>,
-    /// Fitted model file (JSON, schemas/model.schema.json) for the corrected predictions.
+    /// Fitted model file (JSON, `soilbin schema model`) for the corrected predictions.
     #[arg(long)]
     pub fit: Option<PathBuf>,
     /// Discovery folder holding discovery.json (from `soilbin discover`).

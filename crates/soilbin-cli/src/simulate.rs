@@ -10,12 +10,12 @@ use std::process::ExitCode;
 #[derive(Debug, clap::Args)]
 #[command(
     after_help = "With --model MODEL.json (a model file: soilbin discover's model.json, soilbin fit's FIT.json, \
-or one written by hand, schemas/model.schema.json), the campaign's truth is the model file's: every \
+or one written by hand, `soilbin schema model`), the campaign's truth is the model file's: every \
 soil state's parameters (kc in N/m^(n+1), kphi in N/m^(n+2), n, c in Pa, phi in degrees, K in m), the stress distribution \
 (a0, a1) and the effects with their coefficients; the campaign's truth forms are dropped. Wheels, \
 design (loads in N, slips, speeds in mm/s), soil tests, variability and signal stay the campaign's. \
 Correction factors and the fit record in the file are not simulated.\n\n\
-Example:\n  soilbin simulate --config datasets/campaigns/smoke.toml --out sim-batch --truth sim-truth.json --seed 7\n  \
+Example, from a soilbin checkout (its datasets/ holds the example batches and campaigns):\n  soilbin simulate --config datasets/campaigns/smoke.toml --out sim-batch --truth sim-truth.json --seed 7\n  \
 soilbin simulate --config datasets/campaigns/demo.toml --model DISCOVERY/model.json --out sim-batch --truth sim-truth.json"
 )]
 pub struct Args {

@@ -19,7 +19,7 @@ pub struct FitSettings {
     pub batches: Vec<String>,
     /// The fit's options.
     pub options: FitOptions,
-    /// The laboratory's stated soil-test error (schemas/soil-test-error.schema.json), read into
+    /// The laboratory's stated soil-test error (`soilbin schema soil-test-error`), read into
     /// `options.soil_test_error` by [`run`].
     pub soil_test_error: Option<PathBuf>,
     /// Fit file to write.
@@ -102,7 +102,7 @@ pub fn run(s: &FitSettings) -> Result<FitRun> {
 pub fn read_soil_test_error(path: &Path) -> Result<SoilTestError> {
     let st: SoilTestError = crate::model_file::read_json(
         path,
-        "a soil-test error statement (schemas/soil-test-error.schema.json): {\"level\": 0.9, \"errors\": [{\"parameter\": \"n\", \"absolute\": 0.05}]}",
+        "a soil-test error statement (`soilbin schema soil-test-error`): {\"level\": 0.9, \"errors\": [{\"parameter\": \"n\", \"absolute\": 0.05}]}",
     )?;
     st.check().map_err(|what| WorkflowError::Invalid {
         path: path.to_path_buf(),

@@ -56,6 +56,14 @@ pub enum WorkflowError {
         /// The batches asked for (empty: all).
         batches: Vec<String>,
     },
+    /// `soilbin schema NAME` with a name no schema has.
+    #[error("no schema named {name:?}; the schemas are: {}", known.join(", "))]
+    UnknownSchema {
+        /// The name asked for.
+        name: String,
+        /// The names there are.
+        known: Vec<String>,
+    },
     /// The catalog holds no batch at all.
     #[error("catalog {} is empty: no batch has been ingested into it yet (soilbin ingest BATCH --catalog {})", path.display(), path.display())]
     EmptyCatalog {
@@ -191,6 +199,46 @@ pub type Result<T, E = WorkflowError> = std::result::Result<T, E>;
 
 /// soilbin's version, for records and reports.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// Every JSON Schema of a file soilbin reads or writes, as (file name, schema), generated
+/// from the Rust types: the one list that `soilbin schema` prints and schemas/ holds (a test
+/// fails when they drift).
+pub fn json_schemas() -> Vec<(&'static str, schemars::Schema)> {
+    let mut v = soilbin_model::json_schemas();
+    v.extend(soilbin_ingest::json_schemas());
+    v.extend(soilbin_sim::json_schemas());
+    v.extend(soilbin_discover::json_schemas());
+    v.extend(soilbin_report::json_schemas());
+    v.sort_by_key(|(name, _)| *name);
+    v
+}
+
+/// The short names of the schemas (`model` for model.schema.json), in name order.
+pub fn schema_names() -> Vec<String> {
+    json_schemas()
+        .iter()
+        .map(|(n, _)| n.trim_end_matches(".schema.json").to_string())
+        .collect()
+}
+
+/// One schema as the pretty JSON text schemas/ holds (trailing newline), by its short name
+/// (`model`) or its file name (`model.schema.json`).
+pub fn schema_text(name: &str) -> Result<String> {
+    let short = name.trim_end_matches(".schema.json");
+    let (_, schema) = json_schemas()
+        .into_iter()
+        .find(|(n, _)| n.trim_end_matches(".schema.json") == short)
+        .ok_or_else(|| WorkflowError::UnknownSchema {
+            name: name.to_string(),
+            known: schema_names(),
+        })?;
+    serde_json::to_string_pretty(&schema)
+        .map(|t| t + "\n")
+        .map_err(|e| WorkflowError::UnknownSchema {
+            name: format!("{name} ({e})"),
+            known: schema_names(),
+        })
+}
 
 /// Open a catalog read-only and load the selected batches (all when `batches` is empty).
 pub fn load_catalog(

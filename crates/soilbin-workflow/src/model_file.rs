@@ -39,7 +39,7 @@ fn strip_position(msg: &str) -> &str {
 
 /// Read a model file as written (not yet built).
 pub fn read_model_file(path: &Path) -> Result<ModelFile> {
-    read_json(path, "a model file (schemas/model.schema.json)")
+    read_json(path, "a model file (`soilbin schema model`)")
 }
 
 /// Read and validate a model file (also a fit file or discover's model.json).
@@ -52,10 +52,10 @@ pub fn read_model(path: &Path) -> Result<(ModelFile, ModelSet)> {
     Ok((file, set))
 }
 
-/// Read discovery.json (schemas/discovery.schema.json).
+/// Read discovery.json (`soilbin schema discovery`).
 pub fn read_discovery(path: &Path) -> Result<soilbin_discover::Discovery> {
     read_json(
         path,
-        "a discovery file from `soilbin discover` (schemas/discovery.schema.json)",
+        "a discovery file from `soilbin discover` (`soilbin schema discovery`)",
     )
 }
