@@ -153,6 +153,21 @@ fn fits_a_catalog_and_predict_reproduces_the_corrected_values() {
     assert!(r.stdout.contains("error table"), "{}", r.stdout);
     assert!(r.stdout.contains("[plate.natural]"), "{}", r.stdout);
     assert!(r.stdout.contains("[corrections.sinkage]"), "{}", r.stdout);
+    // The printed kphi has its unit and the digits its standard error supports: the value's
+    // last digit is at the se's second significant digit (cross-checked with the file).
+    let kphi_line = r
+        .stdout
+        .lines()
+        .skip_while(|l| !l.starts_with("[plate.natural]"))
+        .find(|l| l.trim_start().starts_with("kphi "))
+        .unwrap();
+    assert!(kphi_line.contains("N/m^(n+2)"), "{kphi_line}");
+    let printed: f64 = kphi_line
+        .split_whitespace()
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
 
     let text = std::fs::read_to_string(&fit).unwrap();
     let file: ModelFile = serde_json::from_str(&text).unwrap();
@@ -177,6 +192,20 @@ fn fits_a_catalog_and_predict_reproduces_the_corrected_values() {
         };
         assert!((n.value - truth).abs() < 0.03, "{state}: n = {}", n.value);
         assert_eq!(n.given, None);
+        if state == SoilState::Natural {
+            let kphi = plate.estimates.iter().find(|e| e.name == "kphi").unwrap();
+            let se = kphi.std_err.unwrap();
+            let step = 10f64.powi(se.log10().floor() as i32 - 1);
+            assert!(
+                (printed - kphi.value).abs() <= 0.5 * step + 1e-9 * kphi.value.abs(),
+                "printed {printed}, value {}, se {se}",
+                kphi.value
+            );
+            assert!(
+                (printed / step - (printed / step).round()).abs() < 1e-6,
+                "printed {printed} has digits below the se's second ({step}): {kphi_line}"
+            );
+        }
     }
     let cal = rec
         .problems

@@ -1433,6 +1433,24 @@ pub(crate) fn select(
     })
 }
 
+/// An estimate's 95 % interval as the soil sentence writes it (` [lo, hi]`, in exponent form
+/// for kphi), with a one-sided interval (the value at a bound or on an active constraint)
+/// saying so; empty without an interval.
+fn interval_words(e: &soilbin_fit::Estimate, exponent: bool) -> String {
+    let Some((a, b)) = e.ci95 else {
+        return String::new();
+    };
+    let side = e
+        .one_sided
+        .as_ref()
+        .map_or(String::new(), |o| format!(" ({})", o.describe()));
+    if exponent {
+        format!(" [{a:.4e}, {b:.4e}]{side}")
+    } else {
+        format!(" [{a:.4}, {b:.4}]{side}")
+    }
+}
+
 /// What the wheel runs imply for each state's soil, in words.
 fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
     let est = |name: String| fit.estimates.iter().find(|e| e.name == name);
@@ -1447,10 +1465,7 @@ fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
             } else {
                 "given values"
             };
-            let ci = |e: &soilbin_fit::Estimate| {
-                e.ci95
-                    .map_or(String::new(), |(a, b)| format!(" [{a:.4}, {b:.4}]"))
-            };
+            let ci = |e: &soilbin_fit::Estimate| interval_words(e, false);
             let text = format!(
                 "{} soil: the wheel runs imply n = {:.3}{} instead of the {src}' {:.3} (± {:.3}), and kphi = {:.4e}{} instead of {:.4e}{}",
                 p.state,
@@ -1459,8 +1474,7 @@ fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
                 p.n,
                 p.n_sd,
                 kphi.value,
-                kphi.ci95
-                    .map_or(String::new(), |(a, b)| format!(" [{a:.4e}, {b:.4e}]")),
+                interval_words(kphi, true),
                 p.kphi,
                 phi.map_or(String::new(), |phi| format!(
                     ", and φ = {:.1}° instead of {:.1}°",
@@ -1684,5 +1698,33 @@ pub(crate) fn outer_ctx<'a>(
         progress,
         priors,
         noise,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use soilbin_model::fit_record::OneSided;
+
+    #[test]
+    fn the_soil_sentence_marks_a_one_sided_interval() {
+        let mut e = soilbin_fit::Estimate {
+            name: "n[natural]".into(),
+            value: 0.3,
+            std_err: Some(0.02),
+            ci95: Some((0.3, 0.3328)),
+            at_bound: true,
+            identifiable: true,
+            one_sided: Some(OneSided::AtLowerBound),
+        };
+        assert_eq!(
+            interval_words(&e, false),
+            " [0.3000, 0.3328] (one-sided: at its lower bound)"
+        );
+        e.one_sided = None;
+        e.ci95 = Some((820000.0, 910000.0));
+        assert_eq!(interval_words(&e, true), " [8.2000e5, 9.1000e5]");
+        e.ci95 = None;
+        assert_eq!(interval_words(&e, false), "");
     }
 }

@@ -65,8 +65,14 @@ impl StateSoil {
             && (self.pressure_sinkage == PartSource::Tests || self.shear == PartSource::Tests)
         {
             out.push_str(&format!(
-                " (the batches also give [soil_parameters.{}]: kc = {}, kphi = {}, n = {}, c = {} Pa, phi = {} deg, K = {} m; used only for a part without tests)",
-                self.state, g.kc, g.kphi, g.n, g.c, g.phi_deg, g.k
+                " (the batches also give [soil_parameters.{}]: kc = {} N/m^(n+1), kphi = {} N/m^(n+2), n = {}, c = {} Pa, phi = {} deg, K = {} mm; used only for a part without tests)",
+                self.state,
+                sig(g.kc),
+                sig(g.kphi),
+                sig(g.n),
+                sig(g.c),
+                sig(g.phi_deg),
+                sig(g.k * 1e3)
             ));
         }
         out
@@ -76,18 +82,18 @@ impl StateSoil {
     pub fn values(&self) -> String {
         let p = &self.params;
         format!(
-            "kc = {:.4}, kphi = {:.4}, n = {:.3}, c = {:.4} Pa, phi = {:.2} deg, K = {:.4} mm",
+            "kc = {} N/m^(n+1), kphi = {} N/m^(n+2), n = {}, c = {} Pa, phi = {} deg, K = {} mm",
             sig(p.kc),
             sig(p.kphi),
-            p.n,
+            sig(p.n),
             sig(p.c),
-            p.phi_deg,
-            p.k * 1e3
+            sig(p.phi_deg),
+            sig(p.k * 1e3)
         )
     }
 }
 
-/// `v` rounded to 4 significant digits (for captions).
+/// `v` rounded to 4 significant digits (for captions; printed with `{}`, so no trailing zeros).
 fn sig(v: f64) -> f64 {
     if v == 0.0 || !v.is_finite() {
         return v;
@@ -204,4 +210,33 @@ pub fn soils_of(
             )
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_are_four_significant_digits_with_their_units() {
+        let s = StateSoil {
+            state: SoilState::Natural,
+            params: SoilParams {
+                kc: 1469.0,
+                kphi: 837_202.478092,
+                n: 1.00412,
+                c: 170.8,
+                phi_deg: 35.0312,
+                k: 0.0181017,
+            },
+            pressure_sinkage: PartSource::Tests,
+            shear: PartSource::Tests,
+            given: None,
+            plate_fit: None,
+            shear_fit: None,
+        };
+        assert_eq!(
+            s.values(),
+            "kc = 1469 N/m^(n+1), kphi = 837200 N/m^(n+2), n = 1.004, c = 170.8 Pa, phi = 35.03 deg, K = 18.1 mm"
+        );
+    }
 }

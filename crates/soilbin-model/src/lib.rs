@@ -56,7 +56,7 @@ pub use effects::{
     SlipSinkage, SpeedEffect, WheelShape,
 };
 pub use error::ModelError;
-pub use params::{Bounds, LinearConstraint, Param};
+pub use params::{Bounds, LinearConstraint, Param, unit_of};
 pub use sensitivity::{Sensitivity, SensitivityError};
 pub use soil::{Soil, SoilParams, SoilState, Stress, StressParams};
 pub use solver::{

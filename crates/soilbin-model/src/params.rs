@@ -12,6 +12,21 @@ use crate::error::ModelError;
 use crate::soil::{Soil, SoilParams, Stress, StressParams};
 use crate::solver::Model;
 
+/// The unit of a parameter's value as [`Model::parameters`] names it and the model file
+/// writes it: Bekker's moduli in N/m^(n+1) and N/m^(n+2) (their unit depends on n), c in Pa,
+/// φ in degrees, K in m; the stress and effect coefficients are dimensionless (empty string).
+/// A per-state name (`kphi[natural]`) has its parameter's unit.
+pub fn unit_of(name: &str) -> &'static str {
+    match name.split('[').next().unwrap_or(name) {
+        "kc" => "N/m^(n+1)",
+        "kphi" => "N/m^(n+2)",
+        "c" => "Pa",
+        "phi_deg" => "deg",
+        "K" => "m",
+        _ => "",
+    }
+}
+
 /// An interval of admissible values; either end may be open (excluded) or infinite.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bounds {
@@ -306,6 +321,23 @@ mod tests {
         v.push((f64::NAN, false));
         v.push((f64::INFINITY, false));
         v
+    }
+
+    #[test]
+    fn every_parameter_has_its_unit_and_per_state_names_share_it() {
+        let m = model(1.0, 0.4, 0.2, -0.5, 0.2, 0.3);
+        for p in m.parameters() {
+            let unit = unit_of(p.name);
+            match p.name {
+                "kc" | "kphi" => assert!(unit.starts_with("N/m^(n+"), "{}", p.name),
+                "c" => assert_eq!(unit, "Pa"),
+                "phi_deg" => assert_eq!(unit, "deg"),
+                "K" => assert_eq!(unit, "m"),
+                _ => assert_eq!(unit, "", "{} is dimensionless", p.name),
+            }
+        }
+        assert_eq!(unit_of("kphi[natural]"), unit_of("kphi"));
+        assert_eq!(unit_of("n[loose]"), "");
     }
 
     /// Every exported parameter, at, inside and just outside its bounds: the constructor

@@ -4,7 +4,7 @@
 
 use crate::figures::discovery_figures;
 use crate::runs::{CatalogRuns, from_catalog};
-use crate::table::{Align, Table, sig};
+use crate::table::{Align, Table, sig_se};
 use crate::{Result, WorkflowError, load_catalog, output, to_json};
 use soilbin_discover::{Discovered, Discovery, Gap, Options, SoilPrior, StateModels, Tick};
 use soilbin_fit::{StateSoil, soils_of};
@@ -331,16 +331,18 @@ pub fn summary(run: &DiscoverRun) -> String {
         ("coefficient", Align::Left),
         ("value", Align::Right),
         ("ci95", Align::Left),
+        ("unit", Align::Left),
         ("note", Align::Left),
     ]);
     for c in &d.final_stage.coefficients {
         t.row(vec![
             c.name.clone(),
-            sig(c.value, 4),
+            sig_se(c.value, c.std_err),
             c.ci95.map_or_else(
                 || "-".into(),
-                |[lo, hi]| format!("[{}, {}]", sig(lo, 4), sig(hi, 4)),
+                |[lo, hi]| format!("[{}, {}]", sig_se(lo, c.std_err), sig_se(hi, c.std_err)),
             ),
+            soilbin_model::unit_of(&c.name).to_string(),
             if let Some(o) = &c.one_sided {
                 o.describe()
             } else if c.at_bound {

@@ -2,7 +2,7 @@
 //! fit file written atomically, and what the command prints.
 
 use crate::runs::{CatalogRuns, from_catalog};
-use crate::table::{Align, Table, pct, sig, stats_cells, stats_columns};
+use crate::table::{Align, Table, pct, sig, sig_se, stats_cells, stats_columns};
 use crate::{Result, WorkflowError, load_catalog, output, to_json};
 use soilbin_fit::pipeline::{FitOptions, FitOutcome, fit_all};
 use soilbin_ingest::catalog::CatalogData;
@@ -199,6 +199,7 @@ pub fn summary(run: &FitRun) -> String {
             ("value", Align::Right),
             ("std_err", Align::Right),
             ("ci95", Align::Left),
+            ("unit", Align::Left),
             ("note", Align::Left),
         ]);
         for e in &p.estimates {
@@ -218,12 +219,13 @@ pub fn summary(run: &FitRun) -> String {
             }
             t.row(vec![
                 e.name.clone(),
-                sig(e.value, 6),
-                e.std_err.map_or_else(|| "-".into(), |v| sig(v, 3)),
+                sig_se(e.value, e.std_err),
+                e.std_err.map_or_else(|| "-".into(), |v| sig(v, 2)),
                 e.ci95.map_or_else(
                     || "-".into(),
-                    |[lo, hi]| format!("[{}, {}]", sig(lo, 4), sig(hi, 4)),
+                    |[lo, hi]| format!("[{}, {}]", sig_se(lo, e.std_err), sig_se(hi, e.std_err)),
                 ),
+                soilbin_model::unit_of(&e.name).to_string(),
                 note.join("; "),
             ]);
         }

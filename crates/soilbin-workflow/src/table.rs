@@ -95,7 +95,13 @@ pub fn sig(v: f64, digits: usize) -> String {
     if !(-4..7).contains(&mag) {
         return format!("{:.*e}", digits.saturating_sub(1), v);
     }
-    let decimals = (digits as i32 - 1 - mag).max(0) as usize;
+    let places = digits as i32 - 1 - mag;
+    if places < 0 {
+        // Digits left of the point beyond `digits` are zeros (837202 to 3 digits is 837000).
+        let q = 10f64.powi(-places);
+        return format!("{:.0}", (v / q).round() * q);
+    }
+    let decimals = places as usize;
     let rounded = format!("{v:.decimals$}");
     // Rounding can carry into a new digit (9.996 → 10.00): one decimal fewer then.
     match rounded.parse::<f64>() {
@@ -115,6 +121,21 @@ pub fn short(v: f64, digits: usize) -> String {
     } else {
         s
     }
+}
+
+/// A value to the precision its standard error supports: the se to two significant digits
+/// fixes the last digit shown (837202.478 with se 12 345 → `837000`; 0.41237 with se 0.0213
+/// → `0.412`); without a usable se, four significant digits. Never fewer than two digits nor
+/// more than six.
+pub fn sig_se(v: f64, se: Option<f64>) -> String {
+    let digits = match se {
+        Some(se) if se.is_finite() && se > 0.0 && v != 0.0 && v.is_finite() => {
+            let mag = |x: f64| x.abs().log10().floor() as i32;
+            (mag(v) - mag(se) + 2).clamp(2, 6) as usize
+        }
+        _ => 4,
+    };
+    sig(v, digits)
 }
 
 /// An optional number to `digits` significant digits, `-` when absent.
@@ -168,6 +189,24 @@ mod tests {
     use super::*;
 
     #[test]
+    fn values_are_shown_to_the_precision_of_their_standard_error() {
+        assert_eq!(sig_se(837202.478092, Some(12345.0)), "837000");
+        assert_eq!(sig_se(0.41237, Some(0.0213)), "0.412");
+        assert_eq!(sig_se(0.41237, None), "0.4124");
+        assert_eq!(
+            sig_se(35.123456, Some(1e-9)),
+            "35.1235",
+            "at most six digits"
+        );
+        assert_eq!(sig_se(0.41237, Some(40.0)), "0.41", "at least two digits");
+        assert_eq!(
+            sig_se(0.41237, Some(0.0)),
+            "0.4124",
+            "a zero se is no precision"
+        );
+    }
+
+    #[test]
     fn short_numbers_drop_trailing_zeros_only_after_a_point() {
         assert_eq!(short(70.0, 3), "70");
         assert_eq!(short(700.0, 3), "700");
@@ -181,6 +220,13 @@ mod tests {
     fn significant_digits_round_and_switch_to_exponents_far_from_one() {
         assert_eq!(sig(0.0123456, 3), "0.0123");
         assert_eq!(sig(820_000.0, 3), "820000");
+        assert_eq!(
+            sig(837_202.478092, 3),
+            "837000",
+            "zeros beyond the digits asked"
+        );
+        assert_eq!(sig(13_396.0, 2), "13000");
+        assert_eq!(sig(99_960.0, 3), "100000", "rounding may carry");
         assert_eq!(sig(1.23456, 4), "1.235");
         assert_eq!(sig(-2.5e-6, 2), "-2.5e-6");
         assert_eq!(sig(3.2e9, 3), "3.20e9");
