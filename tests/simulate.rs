@@ -469,7 +469,12 @@ fn a_model_file_replaces_the_campaigns_truth() {
     assert!(truth.model.effects.lug.is_none());
     // The batch's soil tests are of the file's soils too.
     for p in &truth.plate_tests {
-        assert_eq!(p.soil, file.soils[&p.soil_state], "{}", p.file);
+        assert_eq!(
+            soilbin_model::SoilSpec::Bekker(p.soil),
+            file.soils[&p.soil_state],
+            "{}",
+            p.file
+        );
     }
     // Design and wheels stay the campaign's: the same trials as without --model.
     let (out2, truth2) = (dir.path().join("c"), dir.path().join("truth2.json"));

@@ -552,7 +552,10 @@ fn given_soil_parameters_are_used_when_tests_are_missing_and_reported_beside_fit
             .any(|w| w.contains("'loose': no plate tests"))
     );
     // The model file carries the given loose soil exactly.
-    assert_eq!(out.model_file.soils["loose"], loose);
+    assert_eq!(
+        out.model_file.soils["loose"],
+        soilbin_model::SoilSpec::Bekker(loose)
+    );
 }
 
 #[test]

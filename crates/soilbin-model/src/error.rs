@@ -44,6 +44,12 @@ pub enum ModelError {
     /// A soil state that is neither `natural` nor `loose`.
     #[error("unknown soil state `{0}`: expected `natural` or `loose`")]
     UnknownSoilState(String),
+    /// A prediction at another gravity for a Bekker soil whose file does not say at which
+    /// gravity its moduli were measured.
+    #[error(
+        "a Bekker soil's kphi carries the gravity it was measured at, and the file does not give it: add \"gravity_m_s2\" (9.81 for an Earth soil bin) to the model file, or give the soil in Reece's form"
+    )]
+    UnknownMeasuredGravity,
     /// A wheel shape that is neither `cylinder` nor `drum`.
     #[error("unknown wheel shape `{0}`: expected `cylinder` or `drum`")]
     UnknownShape(String),

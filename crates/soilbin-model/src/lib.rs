@@ -58,7 +58,10 @@ pub use effects::{
 pub use error::ModelError;
 pub use params::{Bounds, LinearConstraint, Param, unit_of};
 pub use sensitivity::{Sensitivity, SensitivityError};
-pub use soil::{Soil, SoilParams, SoilState, Stress, StressParams};
+pub use soil::{
+    EARTH_GRAVITY_M_S2, ReeceParams, Soil, SoilFile, SoilForm, SoilParams, SoilSpec, SoilState,
+    Stress, StressParams,
+};
 pub use solver::{
     ARC_NODES, FINAL_STEP_BELOW, Forces, Job, LOAD_TOLERANCE, MAX_ITERATIONS, Model, Prediction,
     Profile, Solve, StaticSinkage, WIDTH_NODES, rolling_resistance_n, solve_batch,

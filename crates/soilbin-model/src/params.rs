@@ -9,7 +9,7 @@
 
 use crate::effects::{Effect, Effects};
 use crate::error::ModelError;
-use crate::soil::{Soil, SoilParams, Stress, StressParams};
+use crate::soil::{Soil, SoilParams, SoilSpec, Stress, StressParams};
 use crate::solver::Model;
 
 /// The unit of a parameter's value as [`Model::parameters`] names it and the model file
@@ -168,9 +168,20 @@ impl Model {
     pub fn parameters(&self) -> Vec<Param> {
         let soil = self.soil();
         let st = self.stress();
-        let mut v = vec![
-            Param::new("kc", soil.kc(), Soil::KC),
-            Param::new("kphi", soil.kphi(), Soil::KPHI),
+        // Reece's soil exports its dimensionless moduli in place of Bekker's (ρ and g are
+        // measured, not fitted).
+        let moduli = match soil.reece_moduli() {
+            None => [
+                Param::new("kc", soil.kc(), Soil::KC),
+                Param::new("kphi", soil.kphi(), Soil::KPHI),
+            ],
+            Some((kc_prime, kphi_prime, _)) => [
+                Param::new("kc_prime", kc_prime, Soil::KC_PRIME),
+                Param::new("kphi_prime", kphi_prime, Soil::KPHI_PRIME),
+            ],
+        };
+        let mut v = moduli.to_vec();
+        v.extend([
             Param::new("n", soil.n(), Soil::N),
             Param::new("c", soil.cohesion_pa(), Soil::C),
             Param::new("phi_deg", soil.phi_deg(), Soil::PHI_DEG),
@@ -179,7 +190,7 @@ impl Model {
             Param::new("a1", st.a1(), Stress::A1),
             Param::new("b0", st.b0(), Stress::B0),
             Param::new("b1", st.b1(), Stress::B1),
-        ];
+        ]);
         for e in self.effects().iter() {
             for (c, &name) in e.coefficients().iter().zip(e.parameter_names()) {
                 v.push(Param::new(name, c.value, Bounds::closed(c.min, c.max)));
@@ -219,6 +230,11 @@ impl Model {
     /// not have) are refused with [`ModelError::UnknownParameter`].
     pub fn with_parameters(&self, values: &[(&str, f64)]) -> Result<Model, ModelError> {
         let mut soil: SoilParams = self.soil().params();
+        let reece = self.soil().spec();
+        let mut reece = match reece {
+            SoilSpec::Reece(r) => Some(r),
+            SoilSpec::Bekker(_) => None,
+        };
         let st = self.stress();
         let mut stress = StressParams {
             a0: st.a0(),
@@ -232,18 +248,27 @@ impl Model {
             .map(|e| (e, e.coefficients().iter().map(|c| c.value).collect()))
             .collect();
         for &(name, value) in values {
-            match name {
-                "kc" => soil.kc = value,
-                "kphi" => soil.kphi = value,
-                "n" => soil.n = value,
-                "c" => soil.c = value,
-                "phi_deg" => soil.phi_deg = value,
-                "K" => soil.k = value,
-                "a0" => stress.a0 = value,
-                "a1" => stress.a1 = value,
-                "b0" => stress.b0 = Some(value),
-                "b1" => stress.b1 = Some(value),
-                other => {
+            match (name, reece.as_mut()) {
+                ("kc_prime", Some(r)) => r.kc_prime = value,
+                ("kphi_prime", Some(r)) => r.kphi_prime = value,
+                ("n", Some(r)) => r.n = value,
+                ("c", Some(r)) => r.c = value,
+                ("phi_deg", Some(r)) => r.phi_deg = value,
+                ("K", Some(r)) => r.k = value,
+                ("kc", None) => soil.kc = value,
+                ("kphi", None) => soil.kphi = value,
+                ("n", None) => soil.n = value,
+                ("c", None) => soil.c = value,
+                ("phi_deg", None) => soil.phi_deg = value,
+                ("K", None) => soil.k = value,
+                ("kc" | "kphi", Some(_)) | ("kc_prime" | "kphi_prime", None) => {
+                    return Err(ModelError::UnknownParameter(name.to_string()));
+                }
+                ("a0", _) => stress.a0 = value,
+                ("a1", _) => stress.a1 = value,
+                ("b0", _) => stress.b0 = Some(value),
+                ("b1", _) => stress.b1 = Some(value),
+                (other, _) => {
                     let slot = effects.iter_mut().find_map(|(e, vals)| {
                         e.parameter_names()
                             .iter()
@@ -261,7 +286,11 @@ impl Model {
             .iter()
             .map(|(e, vals)| e.with_coefficients(vals))
             .collect::<Result<Vec<_>, _>>()?;
-        Model::new(Soil::new(soil)?, Stress::new(stress)?, Effects::new(list)?)
+        let soil = match (reece, self.soil().gravity_m_s2()) {
+            (Some(r), Some(g)) => Soil::reece(r, g)?,
+            _ => Soil::new(soil)?,
+        };
+        Model::new(soil, Stress::new(stress)?, Effects::new(list)?)
     }
 }
 

@@ -68,6 +68,226 @@ pub struct SoilParams {
     pub k: f64,
 }
 
+/// Standard gravity, m/s²: the gravity a soil's parameters were measured at when a file does
+/// not say.
+pub const EARTH_GRAVITY_M_S2: f64 = 9.81;
+
+/// Soil parameters in Reece's dimensionless pressure–sinkage form, as in a model file
+/// (`"form": "reece"`): p = (c·k′c + γ·b·k′φ)·(z/b)ⁿ with γ = ρ·g the soil's unit weight.
+/// The shear parameters (c, φ, K) are as in [`SoilParams`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ReeceParams {
+    /// Cohesive modulus k′c (dimensionless).
+    pub kc_prime: f64,
+    /// Frictional modulus k′φ (dimensionless).
+    pub kphi_prime: f64,
+    /// Sinkage exponent n (dimensionless; of z/b).
+    pub n: f64,
+    /// Cohesion c, Pa.
+    pub c: f64,
+    /// Internal friction angle, degrees.
+    pub phi_deg: f64,
+    /// Shear deformation modulus K, m.
+    #[serde(rename = "K")]
+    pub k: f64,
+    /// Bulk density ρ, kg/m³.
+    pub density_kg_m3: f64,
+}
+
+/// A soil of a model file in either pressure–sinkage form: Bekker's (the default; no `form`
+/// key, or `"form": "bekker"`) or Reece's (`"form": "reece"`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(try_from = "SoilFile", into = "SoilFile")]
+pub enum SoilSpec {
+    Bekker(SoilParams),
+    Reece(ReeceParams),
+}
+
+/// Which pressure–sinkage law a soil of a file uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum SoilForm {
+    /// p = (kc/b + kphi)·zⁿ.
+    Bekker,
+    /// p = (c·k′c + ρ·g·b·k′φ)·(z/b)ⁿ.
+    Reece,
+}
+
+/// The file form of a [`SoilSpec`]: the keys of both forms, each form's own required.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SoilFile {
+    /// `bekker` (default) or `reece`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub form: Option<SoilForm>,
+    /// Bekker: kc, N/m^(n+1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kc: Option<f64>,
+    /// Bekker: kphi, N/m^(n+2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kphi: Option<f64>,
+    /// Reece: k′c (dimensionless).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kc_prime: Option<f64>,
+    /// Reece: k′φ (dimensionless).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kphi_prime: Option<f64>,
+    /// Sinkage exponent n.
+    pub n: f64,
+    /// Cohesion, Pa.
+    pub c: f64,
+    /// Friction angle, degrees.
+    pub phi_deg: f64,
+    /// Shear deformation modulus, m.
+    #[serde(rename = "K")]
+    pub k: f64,
+    /// Reece: bulk density ρ, kg/m³ (the unit weight is ρ·g).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density_kg_m3: Option<f64>,
+}
+
+impl TryFrom<SoilFile> for SoilSpec {
+    type Error = String;
+    fn try_from(f: SoilFile) -> Result<Self, String> {
+        let need = |v: Option<f64>, key: &str, form: &str| {
+            v.ok_or_else(|| format!("a {form} soil needs `{key}`"))
+        };
+        let refuse = |present: bool, key: &str, form: &str, other: &str| {
+            if present {
+                Err(format!(
+                    "`{key}` belongs to the {other} form, not to a {form} soil"
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        match f.form.unwrap_or(SoilForm::Bekker) {
+            SoilForm::Bekker => {
+                refuse(
+                    f.kc_prime.is_some(),
+                    "kc_prime",
+                    "bekker",
+                    "reece (\"form\": \"reece\")",
+                )?;
+                refuse(
+                    f.kphi_prime.is_some(),
+                    "kphi_prime",
+                    "bekker",
+                    "reece (\"form\": \"reece\")",
+                )?;
+                refuse(
+                    f.density_kg_m3.is_some(),
+                    "density_kg_m3",
+                    "bekker",
+                    "reece (\"form\": \"reece\")",
+                )?;
+                Ok(SoilSpec::Bekker(SoilParams {
+                    kc: need(f.kc, "kc", "bekker")?,
+                    kphi: need(f.kphi, "kphi", "bekker")?,
+                    n: f.n,
+                    c: f.c,
+                    phi_deg: f.phi_deg,
+                    k: f.k,
+                }))
+            }
+            SoilForm::Reece => {
+                refuse(f.kc.is_some(), "kc", "reece", "bekker")?;
+                refuse(f.kphi.is_some(), "kphi", "reece", "bekker")?;
+                Ok(SoilSpec::Reece(ReeceParams {
+                    kc_prime: need(f.kc_prime, "kc_prime", "reece")?,
+                    kphi_prime: need(f.kphi_prime, "kphi_prime", "reece")?,
+                    n: f.n,
+                    c: f.c,
+                    phi_deg: f.phi_deg,
+                    k: f.k,
+                    density_kg_m3: need(f.density_kg_m3, "density_kg_m3", "reece")?,
+                }))
+            }
+        }
+    }
+}
+
+impl From<SoilSpec> for SoilFile {
+    fn from(s: SoilSpec) -> SoilFile {
+        match s {
+            // No `form` key: a Bekker soil's file form is what it was before Reece's existed.
+            SoilSpec::Bekker(p) => SoilFile {
+                form: None,
+                kc: Some(p.kc),
+                kphi: Some(p.kphi),
+                kc_prime: None,
+                kphi_prime: None,
+                n: p.n,
+                c: p.c,
+                phi_deg: p.phi_deg,
+                k: p.k,
+                density_kg_m3: None,
+            },
+            SoilSpec::Reece(p) => SoilFile {
+                form: Some(SoilForm::Reece),
+                kc: None,
+                kphi: None,
+                kc_prime: Some(p.kc_prime),
+                kphi_prime: Some(p.kphi_prime),
+                n: p.n,
+                c: p.c,
+                phi_deg: p.phi_deg,
+                k: p.k,
+                density_kg_m3: Some(p.density_kg_m3),
+            },
+        }
+    }
+}
+
+impl From<SoilParams> for SoilSpec {
+    fn from(p: SoilParams) -> SoilSpec {
+        SoilSpec::Bekker(p)
+    }
+}
+
+impl SoilSpec {
+    /// Whether a valid value lies outside where a granular soil's lies (see
+    /// [`SoilParams::implausible`]); for a Reece soil, n, c, φ, K as for Bekker's and ρ between
+    /// 500 and 3000 kg/m³.
+    pub fn implausible(&self) -> Option<String> {
+        match self {
+            SoilSpec::Bekker(p) => p.implausible(),
+            SoilSpec::Reece(r) => {
+                let as_bekker = SoilParams {
+                    kc: 0.0,
+                    kphi: 820_000.0,
+                    n: r.n,
+                    c: r.c,
+                    phi_deg: r.phi_deg,
+                    k: r.k,
+                };
+                as_bekker.implausible().or_else(|| {
+                    (!(500.0..=3000.0).contains(&r.density_kg_m3)).then(|| {
+                        format!(
+                            "density_kg_m3 = {}: expected 500 to 3000 kg/m³ for a granular soil{}",
+                            r.density_kg_m3,
+                            if (500.0..=3000.0).contains(&(r.density_kg_m3 * 1000.0)) {
+                                "; was it given in g/cm³?"
+                            } else {
+                                ""
+                            }
+                        )
+                    })
+                })
+            }
+        }
+    }
+
+    /// n, c, φ, K: the parts both forms share.
+    pub fn n(&self) -> f64 {
+        match self {
+            SoilSpec::Bekker(p) => p.n,
+            SoilSpec::Reece(r) => r.n,
+        }
+    }
+}
+
 /// Where the parameters of a granular soil (terrestrial sands and lunar simulants, natural or
 /// loose) lie, beyond the hard validity of [`Soil::new`]: (name, lowest, highest, unit, the unit
 /// a value outside is probably in and the factor from it). A value outside is valid for the
@@ -115,11 +335,23 @@ impl SoilParams {
     }
 }
 
-/// Validated soil: Bekker pressure-sinkage and Mohr-Coulomb / Janosi-Hanamoto shear.
+/// Reece's moduli and the unit weight they act with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Reece {
+    kc_prime: f64,
+    kphi_prime: f64,
+    density_kg_m3: f64,
+    gravity_m_s2: f64,
+}
+
+/// Validated soil: Bekker's or Reece's pressure-sinkage law and Mohr-Coulomb /
+/// Janosi-Hanamoto shear.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Soil {
     kc: f64,
     kphi: f64,
+    /// Reece's form (None: Bekker's, kc and kphi above).
+    reece: Option<Reece>,
     n: f64,
     c_pa: f64,
     /// φ as given, so that the file form round-trips exactly.
@@ -170,6 +402,7 @@ impl Soil {
         Ok(Soil {
             kc,
             kphi,
+            reece: None,
             n,
             c_pa,
             phi_deg,
@@ -179,7 +412,158 @@ impl Soil {
         })
     }
 
-    /// Back to the file form.
+    /// Bounds of k′c (dimensionless): k′c ≥ 0.
+    pub const KC_PRIME: Bounds = Bounds::at_least(0.0);
+    /// Bounds of k′φ (dimensionless): k′φ > 0.
+    pub const KPHI_PRIME: Bounds = Bounds::above(0.0);
+    /// Bounds of ρ, kg/m³: 100 < ρ ≤ 5000.
+    pub const DENSITY: Bounds = Bounds::open_closed(100.0, 5000.0);
+    /// Bounds of a gravity, m/s²: 0 < g ≤ 30.
+    pub const GRAVITY: Bounds = Bounds::open_closed(0.0, 30.0);
+
+    /// Validate a soil in Reece's form under gravity `gravity_m_s2` (γ = ρ·g). The shear
+    /// parameters and n have [`Soil::new`]'s ranges; k′c ≥ 0, k′φ > 0, 100 < ρ ≤ 5000 kg/m³,
+    /// 0 < g ≤ 30 m/s².
+    pub fn reece(p: ReeceParams, gravity_m_s2: f64) -> Result<Self, ModelError> {
+        let kc_prime = check(
+            "kc_prime",
+            p.kc_prime,
+            |v| Self::KC_PRIME.contains(v),
+            "kc_prime >= 0",
+        )?;
+        let kphi_prime = check(
+            "kphi_prime",
+            p.kphi_prime,
+            |v| Self::KPHI_PRIME.contains(v),
+            "kphi_prime > 0",
+        )?;
+        let density_kg_m3 = check(
+            "density_kg_m3",
+            p.density_kg_m3,
+            |v| Self::DENSITY.contains(v),
+            "100 < density_kg_m3 <= 5000",
+        )?;
+        let gravity_m_s2 = check(
+            "gravity_m_s2",
+            gravity_m_s2,
+            |v| Self::GRAVITY.contains(v),
+            "0 < gravity <= 30 m/s^2",
+        )?;
+        // The shear part and n through the one Bekker validation (kc, kphi are placeholders
+        // that it accepts; a Reece soil never reads them).
+        let mut soil = Soil::new(SoilParams {
+            kc: 0.0,
+            kphi: 1.0,
+            n: p.n,
+            c: p.c,
+            phi_deg: p.phi_deg,
+            k: p.k,
+        })?;
+        soil.reece = Some(Reece {
+            kc_prime,
+            kphi_prime,
+            density_kg_m3,
+            gravity_m_s2,
+        });
+        Ok(soil)
+    }
+
+    /// A soil from a file's spec; `gravity_m_s2` is the gravity a Reece soil acts under (a
+    /// Bekker soil's moduli already carry the gravity they were measured at).
+    pub fn from_spec(spec: SoilSpec, gravity_m_s2: f64) -> Result<Self, ModelError> {
+        match spec {
+            SoilSpec::Bekker(p) => Soil::new(p),
+            SoilSpec::Reece(r) => Soil::reece(r, gravity_m_s2),
+        }
+    }
+
+    /// Back to a file's spec.
+    pub fn spec(&self) -> SoilSpec {
+        match self.reece {
+            None => SoilSpec::Bekker(self.params()),
+            Some(r) => SoilSpec::Reece(ReeceParams {
+                kc_prime: r.kc_prime,
+                kphi_prime: r.kphi_prime,
+                n: self.n,
+                c: self.c_pa,
+                phi_deg: self.phi_deg,
+                k: self.k_m,
+                density_kg_m3: r.density_kg_m3,
+            }),
+        }
+    }
+
+    /// Whether this soil is in Reece's form.
+    pub fn is_reece(&self) -> bool {
+        self.reece.is_some()
+    }
+
+    /// Reece's (k′c, k′φ, ρ kg/m³), None for a Bekker soil.
+    pub fn reece_moduli(&self) -> Option<(f64, f64, f64)> {
+        self.reece
+            .map(|r| (r.kc_prime, r.kphi_prime, r.density_kg_m3))
+    }
+
+    /// The gravity a Reece soil acts under, m/s² (None for a Bekker soil).
+    pub fn gravity_m_s2(&self) -> Option<f64> {
+        self.reece.map(|r| r.gravity_m_s2)
+    }
+
+    /// The soil's unit weight γ = ρ·g, N/m³, when the soil knows its density (Reece's form).
+    pub fn unit_weight_n_m3(&self) -> Option<f64> {
+        self.reece.map(|r| r.density_kg_m3 * r.gravity_m_s2)
+    }
+
+    /// The same soil under gravity `to_m_s2`, its parameters measured under `measured_m_s2`.
+    /// Reece's soil takes γ = ρ·g at the new gravity (its moduli are dimensionless). A Bekker
+    /// soil is converted by the usual frictional-soil reading: kc (the cohesive part) held,
+    /// kphi (the frictional part, which carries the soil's weight) scaled by
+    /// `to_m_s2 / measured_m_s2`.
+    pub fn at_gravity(&self, to_m_s2: f64, measured_m_s2: f64) -> Result<Soil, ModelError> {
+        let to = check(
+            "gravity_m_s2",
+            to_m_s2,
+            |v| Self::GRAVITY.contains(v),
+            "0 < gravity <= 30 m/s^2",
+        )?;
+        let from = check(
+            "measured gravity_m_s2",
+            measured_m_s2,
+            |v| Self::GRAVITY.contains(v),
+            "0 < gravity <= 30 m/s^2",
+        )?;
+        match self.reece {
+            Some(r) => {
+                let mut s = *self;
+                s.reece = Some(Reece {
+                    gravity_m_s2: to,
+                    ..r
+                });
+                Ok(s)
+            }
+            None => {
+                let mut p = self.params();
+                p.kphi *= to / from;
+                Soil::new(p)
+            }
+        }
+    }
+
+    /// The pressure–sinkage modulus k such that p = k·zⁿ for a plate (or rim strip) of width
+    /// `b_m` at exponent `n`: Bekker's kc/b + kphi (independent of n), or Reece's
+    /// (c·k′c + γ·b·k′φ)·b⁻ⁿ, N/m^(n+2).
+    pub fn modulus(&self, b_m: f64, n: f64) -> f64 {
+        match self.reece {
+            None => self.kc / b_m + self.kphi,
+            Some(r) => {
+                (self.c_pa * r.kc_prime + r.density_kg_m3 * r.gravity_m_s2 * b_m * r.kphi_prime)
+                    * b_m.powf(-n)
+            }
+        }
+    }
+
+    /// Back to the Bekker file form. For a Reece soil kc and kphi are placeholders (0 and 1):
+    /// use [`Soil::spec`] where a soil may be in either form.
     pub fn params(&self) -> SoilParams {
         SoilParams {
             kc: self.kc,
@@ -224,9 +608,10 @@ impl Soil {
         self.k_m
     }
 
-    /// Bekker plate pressure p = (kc/b + kphi)·z^n, Pa, for a plate (or wheel) of width `b_m`.
+    /// Plate pressure p = k·zⁿ, Pa, for a plate (or wheel) of width `b_m`, in the soil's form
+    /// ([`Soil::modulus`]).
     pub fn bekker_pressure_pa(&self, b_m: f64, z_m: f64) -> f64 {
-        (self.kc / b_m + self.kphi) * z_m.max(0.0).powf(self.n)
+        self.modulus(b_m, self.n) * z_m.max(0.0).powf(self.n)
     }
 
     /// Janosi-Hanamoto shear stress at normal stress σ and shear displacement j, Pa.

@@ -2,7 +2,7 @@
 //! vertical balance that gives the sinkage.
 
 use crate::bekker;
-use crate::effects::{Effect, Effects};
+use crate::effects::{Bulldozing, Effect, Effects, LoadSinkage};
 use crate::error::ModelError;
 use crate::quad::ClusteredRule;
 use crate::soil::{Soil, Stress};
@@ -199,7 +199,8 @@ struct Strip {
     s: f64,
     /// Sinkage exponent.
     n: f64,
-    /// kc/b + kphi, N/m^(n+2).
+    /// The pressure–sinkage modulus at the strip's width and exponent ([`Soil::modulus`]:
+    /// kc/b + kphi, or Reece's (c·k′c + γ·b·k′φ)·b⁻ⁿ), N/m^(n+2).
     k_eq: f64,
     /// Cohesive part of the shear strength, Pa (with lug thrust and speed factor).
     c_eff: f64,
@@ -338,6 +339,34 @@ impl Model {
         })
     }
 
+    /// This model under gravity `to_m_s2`, its soil measured under `measured_m_s2`
+    /// ([`Soil::at_gravity`]). A Reece soil takes γ = ρ·g at the new gravity, and bulldozing
+    /// reads that γ; a Bekker soil keeps kc and scales kphi, and bulldozing's own unit weight
+    /// is scaled likewise, by `to_m_s2 / measured_m_s2`. `load_sinkage`'s reference load is
+    /// scaled by the same ratio: the exponent follows the contact pressure, and under a weaker
+    /// gravity the same pressure comes with a proportionally smaller load. The stress
+    /// distribution and the other effects are dimensionless and kept.
+    pub fn at_gravity(&self, to_m_s2: f64, measured_m_s2: f64) -> Result<Model, ModelError> {
+        let soil = self.soil.at_gravity(to_m_s2, measured_m_s2)?;
+        let ratio = to_m_s2 / measured_m_s2;
+        let effects = Effects::new(
+            self.effects
+                .iter()
+                .map(|e| match e {
+                    Effect::Bulldozing(b) if !soil.is_reece() => {
+                        Bulldozing::new(b.coefficient(), b.unit_weight_n_m3() * ratio)
+                            .map(Effect::Bulldozing)
+                    }
+                    Effect::LoadSinkage(l) => {
+                        LoadSinkage::new(l.beta(), l.w_ref_n() * ratio).map(Effect::LoadSinkage)
+                    }
+                    other => Ok(other),
+                })
+                .collect::<Result<Vec<_>, _>>()?,
+        )?;
+        Model::new(soil, self.stress, effects)
+    }
+
     /// The classical model: no effects.
     pub fn classical(soil: Soil, stress: Stress) -> Self {
         Model {
@@ -439,12 +468,13 @@ impl Model {
             bull_quad += quad;
         }
         let r_s = r + dr_s;
+        let n = self.sinkage_exponent_at(point);
         Strip {
             r,
             r_s,
             s,
-            n: self.sinkage_exponent_at(point),
-            k_eq: soil.kc() / b_m + soil.kphi(),
+            n,
+            k_eq: soil.modulus(b_m, n),
             c_eff,
             tan_eff,
             inv_k: 1.0 / soil.shear_modulus_m(),
@@ -569,9 +599,10 @@ impl Model {
         let guess = if guess_sinkage_m.is_finite() && guess_sinkage_m > 0.0 {
             guess_sinkage_m
         } else {
+            // kc + b·kphi = b·modulus: the closed form in either soil form.
             bekker::static_sinkage_m(
-                self.soil.kc(),
-                self.soil.kphi(),
+                0.0,
+                self.soil.modulus(wheel.width_m(), n),
                 n,
                 wheel.width_m(),
                 2.0 * z_max,

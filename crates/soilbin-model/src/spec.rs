@@ -7,7 +7,7 @@
 use crate::corrections::Corrections;
 use crate::effects::Effects;
 use crate::error::{ModelError, check};
-use crate::soil::{Soil, SoilParams, SoilState, Stress, StressParams};
+use crate::soil::{Soil, SoilSpec, SoilState, Stress, StressParams};
 use crate::solver::Model;
 use crate::wheel::{Lugs, OperatingPoint, ShapeKind, Wheel};
 use schemars::JsonSchema;
@@ -28,9 +28,15 @@ pub struct ModelFile {
     /// Free text describing where the model comes from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub description: Option<String>,
-    /// Soil parameters per soil state (`natural`, `loose`), each state once.
+    /// Soil parameters per soil state (`natural`, `loose`), each state once, in Bekker's
+    /// form (the default) or Reece's (`"form": "reece"`).
     #[serde(deserialize_with = "unique_soil_states")]
-    pub soils: BTreeMap<String, SoilParams>,
+    pub soils: BTreeMap<String, SoilSpec>,
+    /// The gravity the soil parameters were measured at, m/s² (absent: 9.81 for a Reece soil,
+    /// unknown for a Bekker one). Reece soils act with γ = ρ·g at the gravity of the
+    /// prediction, this one unless another is asked for.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity_m_s2: Option<f64>,
     /// Stress-distribution parameters.
     pub stress: StressParams,
     /// Effects switched on, by id, with their coefficients; `{}` for the classical model.
@@ -64,13 +70,13 @@ pub struct StateSpec {
 
 /// A JSON object of soil states, refusing a state given twice (a plain map would silently keep
 /// the last copy: a pasted block whose key was not renamed).
-fn unique_soil_states<'de, D>(d: D) -> Result<BTreeMap<String, SoilParams>, D::Error>
+fn unique_soil_states<'de, D>(d: D) -> Result<BTreeMap<String, SoilSpec>, D::Error>
 where
     D: serde::Deserializer<'de>,
 {
     struct Unique;
     impl<'de> serde::de::Visitor<'de> for Unique {
-        type Value = BTreeMap<String, SoilParams>;
+        type Value = BTreeMap<String, SoilSpec>;
         fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
             f.write_str("an object of soil states to soil parameters")
         }
@@ -244,8 +250,51 @@ pub struct SpecError {
 }
 
 impl ModelFile {
-    /// Validate every part into models per soil state.
+    /// Validate every part into models per soil state, at the gravity the soil was measured
+    /// at.
     pub fn build(&self) -> Result<ModelSet, SpecError> {
+        self.build_at_gravity(None)
+    }
+
+    /// The gravity the file's soil was measured at: `gravity_m_s2`, else 9.81 when every soil
+    /// is in Reece's form (whose moduli need one), else unknown.
+    pub fn measured_gravity_m_s2(&self) -> Option<f64> {
+        self.gravity_m_s2.or_else(|| {
+            self.soils
+                .values()
+                .all(|s| matches!(s, SoilSpec::Reece(_)))
+                .then_some(crate::soil::EARTH_GRAVITY_M_S2)
+        })
+    }
+
+    /// [`ModelFile::build`], the models under gravity `to_m_s2` instead (None: as measured).
+    /// Reece soils take γ = ρ·g at it; a Bekker soil is converted by [`Model::at_gravity`]'s
+    /// stated assumption (kc held, kphi and bulldozing's unit weight scaled by g/g_measured),
+    /// refused when the file does not say at which gravity it was measured.
+    pub fn build_at_gravity(&self, to_m_s2: Option<f64>) -> Result<ModelSet, SpecError> {
+        let mut set = self.build_measured()?;
+        if let Some(to) = to_m_s2 {
+            let from = self.gravity_m_s2.unwrap_or(crate::soil::EARTH_GRAVITY_M_S2);
+            for (state, m) in set.models.iter_mut() {
+                let key = state.as_str().to_string();
+                if !m.soil().is_reece() && self.gravity_m_s2.is_none() {
+                    return Err(SpecError {
+                        soil: Some(key.clone()),
+                        place: Some(format!("soils.{key}")),
+                        source: ModelError::UnknownMeasuredGravity,
+                    });
+                }
+                *m = m.at_gravity(to, from).map_err(|source| SpecError {
+                    soil: Some(key.clone()),
+                    place: Some(format!("soils.{key}")),
+                    source,
+                })?;
+            }
+        }
+        Ok(set)
+    }
+
+    fn build_measured(&self) -> Result<ModelSet, SpecError> {
         let general = |source| SpecError {
             soil: None,
             place: None,
@@ -277,7 +326,8 @@ impl ModelFile {
                 }
             };
             let state: SoilState = key.parse().map_err(at("soils"))?;
-            let soil = Soil::new(*params).map_err(at("soils"))?;
+            let gravity = self.gravity_m_s2.unwrap_or(crate::soil::EARTH_GRAVITY_M_S2);
+            let soil = Soil::from_spec(*params, gravity).map_err(at("soils"))?;
             let own = self.states.get(key).copied().unwrap_or_default();
             let stress = match own.stress {
                 Some(p) => Stress::new(p).map_err(at("states"))?,
@@ -307,10 +357,16 @@ impl ModelFile {
         models: impl IntoIterator<Item = (SoilState, &'a Model)>,
     ) -> Option<Self> {
         let mut soils = BTreeMap::new();
+        let mut gravity = None;
         let mut shared: Option<(Stress, Effects)> = None;
         let mut states = BTreeMap::new();
         for (state, m) in models {
-            soils.insert(state.as_str().to_string(), m.soil().params());
+            soils.insert(state.as_str().to_string(), m.soil().spec());
+            // A Reece soil away from Earth's gravity keeps it in the file.
+            gravity = gravity.or(m
+                .soil()
+                .gravity_m_s2()
+                .filter(|&g| g != crate::soil::EARTH_GRAVITY_M_S2));
             let (stress, effects) = *shared.get_or_insert((*m.stress(), *m.effects()));
             let own = StateSpec {
                 stress: (*m.stress() != stress).then(|| m.stress().params()),
@@ -324,6 +380,7 @@ impl ModelFile {
         Some(ModelFile {
             description: None,
             soils,
+            gravity_m_s2: gravity,
             stress: stress.params(),
             effects: EffectsSpec::from_effects(&effects),
             states,
@@ -515,6 +572,7 @@ mod tests {
 #[cfg(test)]
 mod state_tests {
     use super::*;
+    use crate::SoilParams;
     use crate::corrections::CorrectionFactor;
     use crate::effects::{Bulldozing, Effect, LoadSinkage, SlipSinkage};
 
@@ -580,7 +638,7 @@ mod state_tests {
             set.get(SoilState::Natural).unwrap().soil().params().phi_deg,
             30.0
         );
-        assert_eq!(back.soils["natural"].phi_deg, 30.0);
+        assert!(matches!(back.soils["natural"], SoilSpec::Bekker(p) if p.phi_deg == 30.0));
         // When all states agree nothing per-state is written.
         let same =
             ModelFile::from_models([(SoilState::Natural, &natural), (SoilState::Loose, &natural)])
@@ -773,5 +831,82 @@ mod example_tests {
                 );
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod reece_file_tests {
+    use super::*;
+
+    const REECE: &str = r#"{"soils": {"natural": {"form": "reece", "kc_prime": 9, "kphi_prime": 420, "n": 1.0, "c": 170, "phi_deg": 35, "K": 0.018, "density_kg_m3": 1600}}, "stress": {"a0": 0.4, "a1": 0.3}}"#;
+
+    #[test]
+    fn a_reece_soil_reads_builds_and_round_trips() {
+        let f: ModelFile = serde_json::from_str(REECE).unwrap();
+        assert!(matches!(f.soils["natural"], SoilSpec::Reece(r) if r.kphi_prime == 420.0));
+        assert_eq!(
+            f.measured_gravity_m_s2(),
+            Some(9.81),
+            "Reece soils default to Earth"
+        );
+        let set = f.build().unwrap();
+        let soil = set.get(SoilState::Natural).unwrap().soil();
+        assert_eq!(soil.unit_weight_n_m3(), Some(1600.0 * 9.81));
+        let moon = f.build_at_gravity(Some(1.62)).unwrap();
+        let soil = moon.get(SoilState::Natural).unwrap().soil();
+        assert_eq!(soil.unit_weight_n_m3(), Some(1600.0 * 1.62));
+        let back = ModelFile::from_models(set.states().map(|s| (s, set.get(s).unwrap()))).unwrap();
+        assert_eq!(back.soils, f.soils);
+        let text = serde_json::to_string(&back).unwrap();
+        assert!(text.contains(r#""form":"reece""#), "{text}");
+        // A Bekker soil writes no `form` key: files from before Reece's form are unchanged.
+        let bekker = r#"{"soils": {"natural": {"kc": 1400, "kphi": 820000, "n": 1.0, "c": 170, "phi_deg": 35, "K": 0.018}}, "stress": {"a0": 0.4, "a1": 0.3}}"#;
+        let b: ModelFile = serde_json::from_str(bekker).unwrap();
+        assert!(!serde_json::to_string(&b).unwrap().contains("form"));
+        let explicit = bekker.replace(r#"{"kc""#, r#"{"form": "bekker", "kc""#);
+        let e: ModelFile = serde_json::from_str(&explicit).unwrap();
+        assert_eq!(e.soils, b.soils);
+    }
+
+    #[test]
+    fn mixed_or_missing_keys_and_an_unknown_gravity_are_refused_by_name() {
+        let cases = [
+            (
+                REECE.replace(r#""kc_prime": 9, "#, ""),
+                "a reece soil needs `kc_prime`",
+            ),
+            (
+                REECE.replace(r#", "density_kg_m3": 1600"#, ""),
+                "a reece soil needs `density_kg_m3`",
+            ),
+            (
+                REECE.replace(r#""kc_prime": 9"#, r#""kc": 9, "kc_prime": 9"#),
+                "`kc` belongs to the bekker form",
+            ),
+            (
+                REECE.replace(r#""form": "reece", "#, ""),
+                "`kc_prime` belongs to the reece",
+            ),
+            (REECE.replace("reece", "wong"), "unknown variant `wong`"),
+        ];
+        for (text, want) in cases {
+            let e = serde_json::from_str::<ModelFile>(&text)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(want), "{want}: {e}");
+            assert!(e.contains("line 1 column"), "{e}");
+        }
+        // A Bekker soil whose measuring gravity the file does not give cannot be moved.
+        let bekker: ModelFile = serde_json::from_str(r#"{"soils": {"loose": {"kc": 1400, "kphi": 820000, "n": 1.0, "c": 170, "phi_deg": 35, "K": 0.018}}, "stress": {"a0": 0.4, "a1": 0.3}}"#).unwrap();
+        let e = bekker.build_at_gravity(Some(1.62)).unwrap_err().to_string();
+        assert!(
+            e.starts_with("soils.loose: a Bekker soil's kphi carries the gravity"),
+            "{e}"
+        );
+        let mut with_g = bekker.clone();
+        with_g.gravity_m_s2 = Some(9.81);
+        let moon = with_g.build_at_gravity(Some(1.62)).unwrap();
+        let kphi = moon.get(SoilState::Loose).unwrap().soil().kphi();
+        assert!((kphi - 820000.0 * 1.62 / 9.81).abs() < 1e-6, "{kphi}");
     }
 }

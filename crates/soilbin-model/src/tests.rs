@@ -1386,3 +1386,205 @@ fn a_drum_s_pressure_sinkage_term_uses_the_width_in_contact() {
         assert!((full.forces(&drum, &pt, z).load_n - a.load_n).abs() > 1e-6 * a.load_n);
     }
 }
+
+/// Reece's dimensionless pressure–sinkage form and gravity: two identities the physics
+/// implies, checked through the one solver over wheels, slips and effects.
+mod reece {
+    use super::*;
+
+    const G0: f64 = EARTH_GRAVITY_M_S2;
+
+    fn wheels() -> Vec<(&'static str, Wheel)> {
+        let lugs = Some(Lugs::new(16, 0.01, 0.003).unwrap());
+        vec![
+            ("smooth cylinder", Wheel::cylinder(0.15, 0.11).unwrap()),
+            (
+                "lugged cylinder",
+                Wheel::new(0.15, 0.11, ShapeKind::Cylinder, None, lugs).unwrap(),
+            ),
+            (
+                "smooth drum",
+                Wheel::new(0.15, 0.11, ShapeKind::Drum, Some(0.135), None).unwrap(),
+            ),
+            (
+                "lugged drum",
+                Wheel::new(0.15, 0.11, ShapeKind::Drum, Some(0.135), lugs).unwrap(),
+            ),
+        ]
+    }
+
+    /// Every effect (bulldozing's own unit weight set to the soil's ρ·g0, so that the Bekker
+    /// twin, which has no density, sees the same wedge).
+    fn all_effects(rho: f64) -> Effects {
+        Effects::new([
+            Effect::SlipSinkage(SlipSinkage::new(0.3).unwrap()),
+            Effect::Lug(LugEffect::new(0.5, 0.3).unwrap()),
+            Effect::WheelShape(WheelShape::with_depth(2.5, 1.4).unwrap()),
+            Effect::Speed(SpeedEffect::new(0.1, 0.01).unwrap()),
+            Effect::Bulldozing(Bulldozing::new(0.6, rho * G0).unwrap()),
+            Effect::LoadSinkage(LoadSinkage::new(0.1, 40.0).unwrap()),
+        ])
+        .unwrap()
+    }
+
+    fn reece_params(kc_prime: f64, c: f64, n: f64) -> ReeceParams {
+        ReeceParams {
+            kc_prime,
+            kphi_prime: 420.0,
+            n,
+            c,
+            phi_deg: 35.0,
+            k: 0.018,
+            density_kg_m3: 1600.0,
+        }
+    }
+
+    fn close(a: f64, b: f64, rel: f64, what: &str) {
+        assert!(
+            (a - b).abs() <= rel * a.abs().max(b.abs()).max(1e-12),
+            "{what}: {a} vs {b}"
+        );
+    }
+
+    /// With n = 1, p = (c·k′c + γ·b·k′φ)·z/b = (kc/b + kphi)·z for kc = c·k′c,
+    /// kphi = ρ·g·k′φ: the Reece soil and its Bekker twin predict the same.
+    #[test]
+    fn with_n_1_reece_equals_the_bekker_soil_kc_c_kc_prime_kphi_rho_g_kphi_prime() {
+        let r = reece_params(9.0, 170.0, 1.0);
+        let reece = Soil::reece(r, G0).unwrap();
+        let bekker = Soil::new(SoilParams {
+            kc: r.c * r.kc_prime,
+            kphi: r.density_kg_m3 * G0 * r.kphi_prime,
+            n: 1.0,
+            c: r.c,
+            phi_deg: r.phi_deg,
+            k: r.k,
+        })
+        .unwrap();
+        for b in [0.05, 0.11, 0.3] {
+            close(
+                reece.modulus(b, 1.0),
+                bekker.modulus(b, 1.0),
+                1e-12,
+                "modulus",
+            );
+        }
+        // The identity needs the exponent at 1: the effects that move it (slip_sinkage,
+        // load_sinkage) are left out; every other effect composes with both forms.
+        let keep_n = Effects::new(
+            all_effects(r.density_kg_m3)
+                .iter()
+                .filter(|e| !matches!(e, Effect::SlipSinkage(_) | Effect::LoadSinkage(_))),
+        )
+        .unwrap();
+        for effects in [Effects::none(), keep_n] {
+            let mr = Model::new(reece, stress(0.4, 0.2), effects).unwrap();
+            let mb = Model::new(bekker, stress(0.4, 0.2), effects).unwrap();
+            for (name, wheel) in wheels() {
+                for s in [0.0, 0.1, 0.3, 0.6] {
+                    let p = point(60.0, s);
+                    let (a, b) = (solved(&mr, &wheel, &p), solved(&mb, &wheel, &p));
+                    let what = format!("{name} s = {s}");
+                    close(a.sinkage_m, b.sinkage_m, 1e-9, &format!("{what} sinkage"));
+                    close(a.drawbar_n, b.drawbar_n, 1e-7, &format!("{what} drawbar"));
+                    close(a.torque_nm, b.torque_nm, 1e-7, &format!("{what} torque"));
+                }
+            }
+        }
+    }
+
+    /// A purely frictional Reece soil (c = 0, k′c = 0): every stress scales with γ = ρ·g, so
+    /// the sinkage at load W under gravity G equals the sinkage at W·g0/G under g0, and
+    /// drawbar pull and torque scale by G/g0. Checked for the Moon's gravity and twice Earth's.
+    #[test]
+    fn a_frictional_reece_soil_scales_with_gravity() {
+        let r = reece_params(0.0, 0.0, 0.9);
+        let earth = Model::new(
+            Soil::reece(r, G0).unwrap(),
+            stress(0.4, 0.2),
+            all_effects(r.density_kg_m3),
+        )
+        .unwrap();
+        for g in [1.62, 2.0 * G0] {
+            let there = earth.at_gravity(g, G0).unwrap();
+            close(
+                there.soil().unit_weight_n_m3().unwrap(),
+                r.density_kg_m3 * g,
+                1e-12,
+                "γ = ρ·g",
+            );
+            for (name, wheel) in wheels() {
+                for s in [0.05, 0.2, 0.5] {
+                    let w = 30.0;
+                    let a = solved(&there, &wheel, &point(w, s));
+                    let b = solved(&earth, &wheel, &point(w * G0 / g, s));
+                    let what = format!("g = {g} {name} s = {s}");
+                    close(a.sinkage_m, b.sinkage_m, 1e-8, &format!("{what} sinkage"));
+                    close(
+                        a.drawbar_n,
+                        b.drawbar_n * g / G0,
+                        1e-6,
+                        &format!("{what} drawbar"),
+                    );
+                    close(
+                        a.torque_nm,
+                        b.torque_nm * g / G0,
+                        1e-6,
+                        &format!("{what} torque"),
+                    );
+                }
+            }
+        }
+    }
+
+    /// A Bekker soil under another gravity: kc held, kphi and bulldozing's unit weight scaled.
+    #[test]
+    fn a_bekker_soil_at_another_gravity_scales_kphi_and_keeps_kc() {
+        let m = Model::new(lunar(), stress(0.4, 0.2), all_effects(1600.0)).unwrap();
+        let moon = m.at_gravity(1.62, G0).unwrap();
+        assert_eq!(moon.soil().kc(), lunar().kc());
+        close(
+            moon.soil().kphi(),
+            lunar().kphi() * 1.62 / G0,
+            1e-12,
+            "kphi",
+        );
+        let bull = moon.effects().bulldozing.unwrap();
+        close(
+            bull.unit_weight_n_m3(),
+            1600.0 * 1.62,
+            1e-12,
+            "bulldozing γ",
+        );
+        let ls = moon.effects().load_sinkage.unwrap();
+        close(ls.w_ref_n(), 40.0 * 1.62 / G0, 1e-12, "load_sinkage W_ref");
+        // Back to Earth is the identity.
+        let back = moon.at_gravity(G0, 1.62).unwrap();
+        close(back.soil().kphi(), lunar().kphi(), 1e-12, "round trip");
+        assert!(m.at_gravity(0.0, G0).is_err(), "no gravity is refused");
+    }
+
+    /// Reece soils validate their moduli and density, and a parameter vector names k′c, k′φ.
+    #[test]
+    fn reece_soils_are_validated_and_export_their_moduli() {
+        assert!(Soil::reece(reece_params(-1.0, 170.0, 1.0), G0).is_err());
+        let mut r = reece_params(9.0, 170.0, 1.0);
+        r.density_kg_m3 = 1.6;
+        let e = Soil::reece(r, G0).unwrap_err().to_string();
+        assert!(e.contains("density_kg_m3 = 1.6"), "{e}");
+        let soil = Soil::reece(reece_params(9.0, 170.0, 1.0), G0).unwrap();
+        let m = Model::classical(soil, stress(0.4, 0.2));
+        let names: Vec<&str> = m.parameters().iter().map(|p| p.name).collect();
+        assert_eq!(&names[..3], ["kc_prime", "kphi_prime", "n"]);
+        let m2 = m.with_parameters(&[("kphi_prime", 500.0)]).unwrap();
+        assert_eq!(m2.soil().reece_moduli(), Some((9.0, 500.0, 1600.0)));
+        assert!(m.with_parameters(&[("kphi", 1.0)]).is_err());
+        assert_eq!(
+            m2.soil().spec(),
+            SoilSpec::Reece(ReeceParams {
+                kphi_prime: 500.0,
+                ..reece_params(9.0, 170.0, 1.0)
+            })
+        );
+    }
+}

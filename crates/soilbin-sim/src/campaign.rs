@@ -625,7 +625,14 @@ impl Campaign {
                     has: file.soils.keys().cloned().collect::<Vec<_>>().join(", "),
                 }));
             };
-            spec.parameters = *p;
+            spec.parameters = match *p {
+                soilbin_model::SoilSpec::Bekker(p) => p,
+                soilbin_model::SoilSpec::Reece(_) => {
+                    return Err(refuse(crate::error::TruthModelError::ReeceSoil {
+                        state: state.clone(),
+                    }));
+                }
+            };
         }
         c.stress = file.stress;
         c.effects = file.effects;

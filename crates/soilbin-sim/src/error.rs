@@ -84,6 +84,14 @@ pub enum TruthModelError {
         /// The model file's soil states, comma separated.
         has: String,
     },
+    /// A soil in Reece's form: the simulator writes plate tests from Bekker moduli.
+    #[error(
+        "soils.{state}: a soil in Reece's form; the simulator's truth takes Bekker soils (kc, kphi) only"
+    )]
+    ReeceSoil {
+        /// The soil state.
+        state: String,
+    },
     /// A state's own stress or effects differ from the shared ones: the simulator's truth has
     /// one stress distribution and one set of effects for every soil state.
     #[error(

@@ -613,8 +613,9 @@ impl Campaign {
             description: self.description.clone(),
             soils: soils
                 .iter()
-                .map(|(st, soil)| (st.as_str().to_string(), soil.params()))
+                .map(|(st, soil)| (st.as_str().to_string(), soil.spec()))
                 .collect(),
+            gravity_m_s2: None,
             stress: self.stress,
             effects: self.effects,
             states: Default::default(),

@@ -142,8 +142,17 @@ impl EffectLaw for Bulldozing {
 
     /// [`Bulldozing::per_width`] with the soil's c and φ.
     #[inline]
+    /// A soil that knows its unit weight (Reece's form: ρ·g at the gravity of the prediction)
+    /// gives γ; a Bekker soil's does not, and the effect's own `unit_weight_N_m3` is used.
     fn resistance_per_width(&self, soil: &Soil) -> (f64, f64) {
-        self.per_width(soil.cohesion_pa(), soil.phi_rad())
+        let b = match soil.unit_weight_n_m3() {
+            Some(gamma) => Bulldozing {
+                unit_weight_n_m3: gamma,
+                ..*self
+            },
+            None => *self,
+        };
+        b.per_width(soil.cohesion_pa(), soil.phi_rad())
     }
 }
 
