@@ -4,7 +4,7 @@
 //! No per-cell allocation for numbers: cells are byte slices, numbers go through `fast-float2`;
 //! only text cells (summary tables) become strings.
 
-use crate::error::{FormatError, quote};
+use crate::error::{FormatError, Hint, is_nan_word, quote, separator_hint};
 use crate::{CellKind, LogFormat, MetaField, MetaKind};
 use soilbin_model::SoilState;
 
@@ -110,7 +110,22 @@ impl<'a> Iterator for Lines<'a> {
 }
 
 /// Parse `bytes` (the whole file) as `fmt`. `file` names the file in errors.
+///
+/// A refused cell of a file that looks like a semicolon- or tab-separated export (see
+/// [`crate::Hint`]) carries that hint, unless the cell has one of its own.
 pub fn parse_table(file: &str, bytes: &[u8], fmt: &LogFormat) -> Result<ParsedTable, FormatError> {
+    parse(file, bytes, fmt).map_err(|mut e| {
+        if let FormatError::Cell {
+            hint: hint @ None, ..
+        } = &mut e
+        {
+            *hint = separator_hint(bytes, fmt.header_prefix);
+        }
+        e
+    })
+}
+
+fn parse(file: &str, bytes: &[u8], fmt: &LogFormat) -> Result<ParsedTable, FormatError> {
     let bytes = bytes.strip_prefix(BOM).unwrap_or(bytes);
     let mut lines = Lines {
         rest: bytes,
@@ -176,6 +191,7 @@ pub fn parse_table(file: &str, bytes: &[u8], fmt: &LogFormat) -> Result<ParsedTa
                 column_name: name.to_string(),
                 expected: format!("one of the columns {}", fmt.column_names()),
                 found: format!("{name:?} (an extra or unknown column)"),
+                hint: None,
             });
         };
         if names.contains(&spec.name) {
@@ -186,6 +202,7 @@ pub fn parse_table(file: &str, bytes: &[u8], fmt: &LogFormat) -> Result<ParsedTa
                 column_name: name.to_string(),
                 expected: "each column once".to_string(),
                 found: format!("{name:?} a second time"),
+                hint: None,
             });
         }
         names.push(spec.name);
@@ -202,6 +219,7 @@ pub fn parse_table(file: &str, bytes: &[u8], fmt: &LogFormat) -> Result<ParsedTa
             column_name: missing.name.to_string(),
             expected: format!("column {:?} (columns {})", missing.name, fmt.column_names()),
             found: "no such column (a missing column)".to_string(),
+            hint: None,
         });
     }
     let ncols = map.len();
@@ -241,6 +259,7 @@ pub fn parse_table(file: &str, bytes: &[u8], fmt: &LogFormat) -> Result<ParsedTa
                     column_name: "(none)".to_string(),
                     expected: format!("{ncols} cells ({})", column_names_in_order(&names)),
                     found: format!("an extra cell {}", quote(cell)),
+                    hint: None,
                 });
             }
             let c = trim(cell);
@@ -282,7 +301,17 @@ pub fn parse_table(file: &str, bytes: &[u8], fmt: &LogFormat) -> Result<ParsedTa
                             } else {
                                 "a number or an empty cell"
                             };
-                            return Err(cell_error(file, n, col, &names, expected, quote(cell)));
+                            let mut e = cell_error(file, n, col, &names, expected, quote(cell));
+                            if is_nan_word(c)
+                                && let FormatError::Cell { hint, .. } = &mut e
+                            {
+                                *hint = Some(match (kind, fmt.drop_empty_rows) {
+                                    (CellKind::NumberOrEmpty, _) => Hint::NanInSummary,
+                                    (_, true) => Hint::NanInLog,
+                                    (_, false) => Hint::NanInSoilTest,
+                                });
+                            }
+                            return Err(e);
                         }
                     }
                     if fmt.increasing == Some(slot) {
@@ -359,6 +388,7 @@ fn cell_error(
         column_name: names.get(col).copied().unwrap_or("(none)").to_string(),
         expected: expected.to_string(),
         found,
+        hint: None,
     }
 }
 
@@ -424,6 +454,7 @@ fn read_header_line(
                     column_name: key.to_string(),
                     expected: "a value".to_string(),
                     found: "nothing".to_string(),
+                    hint: None,
                 });
             }
         }
@@ -437,6 +468,7 @@ fn read_header_line(
                     column_name: key.to_string(),
                     expected: "a number".to_string(),
                     found: format!("{value:?}"),
+                    hint: None,
                 });
             }
         },
@@ -457,6 +489,7 @@ fn read_header_line(
                             .join(", ")
                     ),
                     found: format!("{value:?}"),
+                    hint: None,
                 });
             }
         },

@@ -584,6 +584,7 @@ fn summary_trials(
             column_name: name.to_string(),
             expected,
             found,
+            hint: None,
         })
     };
     let check = |row: &SummaryRow,

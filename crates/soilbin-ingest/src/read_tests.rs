@@ -462,6 +462,164 @@ fn refusals_name_file_line_column_and_what_was_expected() {
     }
 }
 
+/// A table exported the way a spreadsheet in another locale saves CSV: cells separated by
+/// `sep`, and with `decimal_comma` the decimal points written as commas.
+fn exported(text: &str, sep: &str, decimal_comma: bool) -> String {
+    text.lines()
+        .map(|l| {
+            if l.starts_with('#') {
+                return l.to_string();
+            }
+            let l = if decimal_comma {
+                l.replace('.', "\u{1}")
+            } else {
+                l.to_string()
+            };
+            l.replace(',', sep).replace('\u{1}', ",")
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+        + "\n"
+}
+
+const PLATE_MANIFEST: &str =
+    "\n[[plate_test]]\nfile = \"plate/p.csv\"\nsoil_state = \"natural\"\nplate_width_m = 0.05\n";
+const PLATE: &str = "sinkage_m,pressure_Pa\n0.000500,424.81\n0.001256,1087.93\n0.002100,1700.50\n";
+
+#[test]
+fn foreign_csv_dialects_and_nan_cells_are_refused_with_a_hint() {
+    let same = |m: &str| m.to_string();
+    let with_plate = |m: &str| format!("{m}{PLATE_MANIFEST}");
+    let log = generic_rows(300);
+    let summary =
+        |m: &str| format!("{m}\n[[summary]]\nfile = \"ding.csv\"\nformat = \"summary-v1\"\n");
+    let mut rows = vec![
+        refusal(
+            "a semicolon-separated log with decimal commas",
+            same,
+            Some(exported(&log, ";", true)),
+            "run.csv:1:1",
+            "(an extra or unknown column); the file looks like a semicolon-separated export with decimal commas: save it comma-separated with decimal points (0.123, not 0,123)",
+        ),
+        refusal(
+            "a semicolon-separated log with decimal points",
+            same,
+            Some(exported(&log, ";", false)),
+            "run.csv:1:1",
+            "; the file looks like a semicolon-separated export: save it comma-separated",
+        ),
+        refusal(
+            "a tab-separated log",
+            same,
+            Some(exported(&log, "\t", false)),
+            "run.csv:1:1",
+            "; the file looks like a tab-separated export: save it comma-separated",
+        ),
+        refusal(
+            "a tab-separated log with decimal commas",
+            same,
+            Some(exported(&log, "\t", true)),
+            "run.csv:1:1",
+            "; the file looks like a tab-separated export with decimal commas",
+        ),
+        refusal(
+            "NaN in a log",
+            same,
+            Some(log_with_line(17, "0.150,0.000000,NaN,0.00000,1.0000,0.500")),
+            "run.csv:17:3",
+            "(column sinkage_m): expected a number, found \"NaN\"; leave a dropped sample empty (a row with an empty cell is left out and counted as dropped)",
+        ),
+        refusal(
+            "nan in a log",
+            same,
+            Some(log_with_line(20, "0.180,0.000000,0.01,0.00000,nan,0.500")),
+            "run.csv:20:5",
+            "(column torque_Nm): expected a number, found \"nan\"; leave a dropped sample empty",
+        ),
+        refusal(
+            "NA in a log",
+            same,
+            Some(log_with_line(21, "0.190,0.000000,0.01,0.00000,1.0,NA")),
+            "run.csv:21:6",
+            "(column drawbar_N): expected a number, found \"NA\"; leave a dropped sample empty",
+        ),
+        refusal(
+            "-nan in a log",
+            same,
+            Some(log_with_line(22, "0.200,-nan,0.01,0.00000,1.0,0.5")),
+            "run.csv:22:2",
+            "(column carriage_x_m): expected a number, found \"-nan\"; leave a dropped sample empty",
+        ),
+        // Words that are not a missing number get no hint (checked exactly below).
+        refusal(
+            "inf in a log",
+            same,
+            Some(log_with_line(23, "0.210,0.000000,inf,0.00000,1.0,0.5")),
+            "run.csv:23:3",
+            "(column sinkage_m): expected a number, found \"inf\"",
+        ),
+        Refusal {
+            files: vec![("run.csv", log.clone().into_bytes()), ("plate/p.csv", exported(PLATE, ";", true).into_bytes())],
+            ..refusal(
+                "a semicolon-separated plate test",
+                with_plate,
+                None,
+                "plate/p.csv:1:1",
+                "; the file looks like a semicolon-separated export with decimal commas",
+            )
+        },
+        Refusal {
+            files: vec![("run.csv", log.clone().into_bytes()), ("plate/p.csv", PLATE.replace("1087.93", "NaN").into_bytes())],
+            ..refusal(
+                "NaN in a plate test",
+                with_plate,
+                None,
+                "plate/p.csv:3:2",
+                "(column pressure_Pa): expected a number, found \"NaN\"; delete the row of a dropped sample (a plate or shear test takes no empty cells)",
+            )
+        },
+        Refusal {
+            files: vec![
+                ("run.csv", log.clone().into_bytes()),
+                ("ding.csv", b"trial_id,wheel,soil_state,load_N,slip,speed_mm_s,sinkage_m,torque_Nm,drawbar_N\nD1,SC,natural,60,#N/A,20,0.012,1.5,3.0\n".to_vec()),
+            ],
+            ..refusal(
+                "#N/A in a summary table",
+                summary,
+                None,
+                "ding.csv:2:5",
+                "(column slip): expected a number or an empty cell, found \"#N/A\"; leave a value that was not reported empty",
+            )
+        },
+    ];
+    // A jlu-daq-v1 log saved from a spreadsheet: its header lines pass, its column row not.
+    rows.push(Refusal {
+        what: "a semicolon-separated jlu-daq-v1 log",
+        manifest: JLU_MANIFEST.to_string(),
+        files: vec![(
+            "j.txt",
+            exported(&jlu_log("60", "自然"), ";", true).into_bytes(),
+        )],
+        at: "j.txt:11:1",
+        says: "; the file looks like a semicolon-separated export with decimal commas",
+    });
+    for r in &rows {
+        check(r);
+    }
+    // A comma-separated file's bad cell, or a word that is no missing number, has no hint.
+    let e = refuse(
+        MANIFEST,
+        &[(
+            "run.csv",
+            log_with_line(23, "0.210,0.000000,inf,0.00000,1.0,0.5").as_bytes(),
+        )],
+    );
+    assert_eq!(
+        e,
+        "run.csv:23:3 (column sinkage_m): expected a number, found \"inf\""
+    );
+}
+
 fn jlu_log(load: &str, state: &str) -> String {
     let mut s = format!(
         "\u{feff}# 轻载荷月壤—车轮土槽测试系统 数据文件\r\n# 试验编号: J1\r\n# 日期: 2011-05-14\r\n# 车轮编号: SC\r\n# 月壤: JLU-2a\r\n# 整备状态: {state}\r\n# 垂直载荷(N): {load}\r\n# 设定滑转率(%): 20\r\n# 设定速度(mm/s): 20\r\n# 采样频率(Hz): 100\r\n时间(ms),水平位移(mm),垂直位移(mm),轮转角(°),驱动扭矩(N·m),挂钩牵引力(N)\r\n"
