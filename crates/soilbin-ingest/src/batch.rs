@@ -173,18 +173,23 @@ fn read_raw(dir: &Path, rel: &str, listed_in: String) -> Result<(Vec<u8>, RawFil
             encoding,
         });
     }
-    let sha = Sha256::digest(&bytes);
+    let raw = RawFile {
+        path: rel.replace('\\', "/"),
+        size_bytes: bytes.len() as u64,
+        sha256: sha256_hex(&bytes),
+    };
+    Ok((bytes, raw))
+}
+
+/// The SHA-256 of `bytes`, lowercase hex (as the manifest records it).
+pub(crate) fn sha256_hex(bytes: &[u8]) -> String {
+    let sha = Sha256::digest(bytes);
     let mut hex = String::with_capacity(64);
     for b in sha.iter() {
         use std::fmt::Write;
         let _ = write!(hex, "{b:02x}");
     }
-    let raw = RawFile {
-        path: rel.replace('\\', "/"),
-        size_bytes: bytes.len() as u64,
-        sha256: hex,
-    };
-    Ok((bytes, raw))
+    hex
 }
 
 /// `Some("UTF-16LE")` (or BE) when `bytes` look like UTF-16 text: a UTF-16 byte-order mark, or

@@ -24,14 +24,6 @@ impl fmt::Display for FileChange {
     }
 }
 
-fn list(changes: &[FileChange]) -> String {
-    changes
-        .iter()
-        .map(ToString::to_string)
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
 /// Everything that can go wrong reading or writing a catalog.
 #[derive(Debug, thiserror::Error)]
 pub enum CatalogError {
@@ -89,11 +81,14 @@ pub enum CatalogError {
     /// The batch is in the catalog with different raw files, and replacing was not asked for.
     #[error(
         "batch {name:?} is already in the catalog with different content ({})",
-        list(changes)
+        super::status::describe_changes(changes, line_endings)
     )]
     BatchChanged {
         name: String,
+        /// The files whose content differs.
         changes: Vec<FileChange>,
+        /// The files that differ only in line endings besides.
+        line_endings: Vec<super::LineEndingChange>,
     },
     /// The batch holds data (a file's SHA-256) already in the catalog or twice in itself, and
     /// duplicates were not allowed.

@@ -29,6 +29,7 @@ mod folders;
 mod load;
 pub mod manifest;
 mod query;
+mod status;
 pub mod tables;
 mod time;
 
@@ -44,6 +45,7 @@ pub use manifest::{
     manifest_schema,
 };
 pub use query::{CatalogReader, TrialsFilter};
+pub use status::{BatchStatus, LineEndingChange, LineEndings, batch_status};
 
 use crate::IngestedBatch;
 use crate::duplicates::{DuplicateData, DuplicateFile};
@@ -144,6 +146,12 @@ pub enum IngestOutcome {
     },
     /// Already in the catalog with identical raw files: nothing written (the existing entry).
     Unchanged(BatchEntry),
+    /// Already in the catalog, and every file that differs is the committed file with other
+    /// line endings: the same data, nothing written (the existing entry, the files).
+    LineEndingsOnly {
+        entry: BatchEntry,
+        files: Vec<LineEndingChange>,
+    },
 }
 
 impl IngestOutcome {
@@ -151,7 +159,8 @@ impl IngestOutcome {
     pub fn entry(&self) -> &BatchEntry {
         match self {
             IngestOutcome::Added(e) | IngestOutcome::Unchanged(e) => e,
-            IngestOutcome::Replaced { entry, .. } => entry,
+            IngestOutcome::Replaced { entry, .. }
+            | IngestOutcome::LineEndingsOnly { entry, .. } => entry,
         }
     }
 }
@@ -266,6 +275,8 @@ impl CatalogWriter {
     /// - not in the catalog: written and committed ([`IngestOutcome::Added`]);
     /// - in it with the same raw files (paths, sizes, SHA-256): nothing is written, not even
     ///   the manifest ([`IngestOutcome::Unchanged`]);
+    /// - in it with the same files in other line endings ([`batch_status`]): nothing is
+    ///   written ([`IngestOutcome::LineEndingsOnly`]), unless `settings.replace`;
     /// - in it with other raw files: [`CatalogError::BatchChanged`] naming the files, the
     ///   catalog untouched, unless `settings.replace` ([`IngestOutcome::Replaced`]);
     /// - added or replacing, with a data file whose SHA-256 a file of another batch or another
@@ -281,17 +292,27 @@ impl CatalogWriter {
         let partition = partition_dir(&batch.name)?;
         let new_files: Vec<ManifestFile> = batch.files.iter().map(ManifestFile::from).collect();
         let old = self.manifest.batch(&batch.name).cloned();
-        let mut changes = Vec::new();
+        let changes = (old.as_ref()).map_or_else(Vec::new, |o| diff_files(&o.files, &new_files));
         if let Some(old) = &old {
-            changes = diff_files(&old.files, &new_files);
-            if changes.is_empty() {
-                return Ok(IngestOutcome::Unchanged(old.clone()));
-            }
-            if !settings.replace {
-                return Err(CatalogError::BatchChanged {
-                    name: batch.name.clone(),
+            match batch_status(batch, Some(old)) {
+                BatchStatus::Unchanged { .. } => return Ok(IngestOutcome::Unchanged(old.clone())),
+                BatchStatus::LineEndingsOnly(files) if !settings.replace => {
+                    return Ok(IngestOutcome::LineEndingsOnly {
+                        entry: old.clone(),
+                        files,
+                    });
+                }
+                BatchStatus::Conflicting {
                     changes,
-                });
+                    line_endings,
+                } if !settings.replace => {
+                    return Err(CatalogError::BatchChanged {
+                        name: batch.name.clone(),
+                        changes,
+                        line_endings,
+                    });
+                }
+                _ => {}
             }
         }
         check_batch_outside_catalogs(&batch.source_dir, &self.root)?;

@@ -527,7 +527,7 @@ fn changed_content_is_refused_unchanged_and_replaced_on_request() {
     changed.trials[0].torque_nm = Some(2.5);
     let err = ingest_batch(root, &changed, &IngestSettings::default()).unwrap_err();
     match &err {
-        CatalogError::BatchChanged { name, changes } => {
+        CatalogError::BatchChanged { name, changes, .. } => {
             assert_eq!(name, "b1");
             assert_eq!(
                 changes,
@@ -1569,5 +1569,139 @@ fn a_catalog_in_a_batch_folder_and_a_batch_in_a_catalog_are_refused_writing_noth
     assert!(
         matches!(&err, CatalogError::BatchInsideCatalog { catalog, .. } if *catalog == cat.canonicalize().unwrap()),
         "{err:?}"
+    );
+}
+
+/// `batch(name, "v1")` whose raw files are real files in `dir`, with `content` for each path
+/// (the hashes are the files').
+fn batch_in(dir: &Path, name: &str, content: &[(&str, &str)]) -> IngestedBatch {
+    let mut b = batch(name, "v1");
+    b.source_dir = dir.to_path_buf();
+    b.files = content
+        .iter()
+        .map(|(path, text)| {
+            let p = dir.join(path);
+            fs::create_dir_all(p.parent().unwrap()).unwrap();
+            fs::write(&p, text).unwrap();
+            RawFile {
+                path: (*path).into(),
+                size_bytes: text.len() as u64,
+                sha256: crate::batch::sha256_hex(text.as_bytes()),
+            }
+        })
+        .collect();
+    b
+}
+
+#[test]
+fn a_batch_that_differs_only_in_line_endings_is_said_to_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path().join("cat");
+    let lf = [
+        ("batch.toml", "batch = \"b1\"\n"),
+        ("N-LC-1.txt", "# a\nt,x\n0,1\n"),
+        ("plate/p.csv", "s,p\n0,0\n"),
+    ];
+    let crlf: Vec<(&str, String)> = lf
+        .iter()
+        .map(|(p, t)| (*p, t.replace('\n', "\r\n")))
+        .collect();
+    let crlf: Vec<(&str, &str)> = crlf.iter().map(|(p, t)| (*p, t.as_str())).collect();
+    let committed = batch_in(&tmp.path().join("lf"), "b1", &lf);
+    assert_eq!(batch_status(&committed, None), BatchStatus::New);
+    ingest_batch(&root, &committed, &IngestSettings::default()).unwrap();
+    let entry = read_manifest(&root).unwrap().batch("b1").unwrap().clone();
+    assert_eq!(
+        batch_status(&committed, Some(&entry)),
+        BatchStatus::Unchanged { files: 3 }
+    );
+    let before = snapshot(&root);
+
+    // Every file in CRLF: the same data.
+    let windows = batch_in(&tmp.path().join("crlf"), "b1", &crlf);
+    let status = batch_status(&windows, Some(&entry));
+    let BatchStatus::LineEndingsOnly(files) = &status else {
+        panic!("expected LineEndingsOnly, got {status:?}");
+    };
+    assert_eq!(files.len(), 3);
+    assert!(
+        files
+            .iter()
+            .all(|f| f.batch == LineEndings::Crlf && f.catalog == LineEndings::Lf)
+    );
+    assert_eq!(
+        status.to_string(),
+        "is already in the catalog; its files differ only in line endings (CRLF here, LF in the catalog: batch.toml, N-LC-1.txt, plate/p.csv)"
+    );
+    let out = ingest_batch(&root, &windows, &IngestSettings::default()).unwrap();
+    assert!(
+        matches!(out, IngestOutcome::LineEndingsOnly { .. }),
+        "{out:?}"
+    );
+    assert_eq!(
+        snapshot(&root),
+        before,
+        "line endings alone wrote to the catalog"
+    );
+
+    // One file in CRLF, the others LF: only that one is named.
+    let mut mixed = lf;
+    mixed[1] = crlf[1];
+    let one = batch_in(&tmp.path().join("one"), "b1", &mixed);
+    assert_eq!(
+        batch_status(&one, Some(&entry)),
+        BatchStatus::LineEndingsOnly(vec![LineEndingChange {
+            path: "N-LC-1.txt".into(),
+            batch: LineEndings::Crlf,
+            catalog: LineEndings::Lf,
+        }])
+    );
+
+    // CRLF and a changed value: a conflict, refused, naming the file.
+    let mut edited = crlf.clone();
+    edited[1] = ("N-LC-1.txt", "# a\r\nt,x\r\n0,2\r\n");
+    let changed = batch_in(&tmp.path().join("edited"), "b1", &edited);
+    let status = batch_status(&changed, Some(&entry));
+    let BatchStatus::Conflicting {
+        changes,
+        line_endings,
+    } = &status
+    else {
+        panic!("expected Conflicting, got {status:?}");
+    };
+    assert_eq!(changes, &[FileChange::Changed("N-LC-1.txt".into())]);
+    assert_eq!(line_endings.len(), 2);
+    let err = ingest_batch(&root, &changed, &IngestSettings::default()).unwrap_err();
+    assert!(matches!(err, CatalogError::BatchChanged { .. }), "{err:?}");
+    assert_eq!(
+        err.to_string(),
+        "batch \"b1\" is already in the catalog with different content (N-LC-1.txt changed; besides, 2 files differ only in line endings (CRLF here, LF in the catalog: batch.toml, plate/p.csv))"
+    );
+    assert_eq!(snapshot(&root), before);
+
+    // A batch folder whose file is gone (or changed) since it was read: not claimed as line
+    // endings.
+    fs::remove_file(tmp.path().join("crlf/plate/p.csv")).unwrap();
+    assert!(matches!(
+        batch_status(&windows, Some(&entry)),
+        BatchStatus::Conflicting { .. }
+    ));
+
+    // --replace records the CRLF copy; then the LF copy is the line-endings case the other
+    // way round.
+    let windows = batch_in(&tmp.path().join("crlf"), "b1", &crlf);
+    let replace = IngestSettings {
+        replace: true,
+        ..Default::default()
+    };
+    let out = ingest_batch(&root, &windows, &replace).unwrap();
+    assert!(matches!(out, IngestOutcome::Replaced { .. }), "{out:?}");
+    let entry = read_manifest(&root).unwrap().batch("b1").unwrap().clone();
+    let status = batch_status(&committed, Some(&entry));
+    assert!(
+        status
+            .to_string()
+            .contains("(LF here, CRLF in the catalog: batch.toml, N-LC-1.txt, plate/p.csv)"),
+        "{status}"
     );
 }
