@@ -55,6 +55,9 @@ fn check_validates_whole_prints_the_quality_table_and_writes_nothing() {
         header,
         [
             "file",
+            "trial_id",
+            "wheel",
+            "load_N",
             "runs",
             "samples",
             "dropped_rows",
@@ -74,20 +77,23 @@ fn check_validates_whole_prints_the_quality_table_and_writes_nothing() {
     let b = soilbin_ingest::read_batch(&natural()).unwrap();
     for t in &b.trials {
         let row = batch_rows.iter().find(|r| r[0] == t.file).unwrap();
-        assert_eq!(row[1], "1");
-        assert_eq!(row[2], t.samples.to_string());
-        assert_eq!(row[3], t.dropped_rows.to_string());
-        assert_eq!(row[4], t.spikes_removed.to_string());
+        assert_eq!(row[1], t.trial_id);
+        assert_eq!(row[2], t.wheel);
+        assert_eq!(row[3].parse::<f64>().unwrap(), t.load_n, "{}", t.file);
+        assert_eq!(row[4], "1");
+        assert_eq!(row[5], t.samples.to_string());
+        assert_eq!(row[6], t.dropped_rows.to_string());
+        assert_eq!(row[7], t.spikes_removed.to_string());
         assert_eq!(
-            row[5],
+            row[8],
             format!(
                 "{:.2}-{:.2}",
                 t.steady_start_s.unwrap(),
                 t.steady_end_s.unwrap()
             )
         );
-        assert_eq!(row[6], format!("{:.3}", t.slip_set.unwrap()));
-        assert_eq!(row[7], format!("{:.3}", t.slip.unwrap()));
+        assert_eq!(row[9], format!("{:.3}", t.slip_set.unwrap()));
+        assert_eq!(row[10], format!("{:.3}", t.slip.unwrap()));
     }
     assert!(
         stdout.trim_end().ends_with(
@@ -106,9 +112,16 @@ fn check_validates_whole_prints_the_quality_table_and_writes_nothing() {
         "{}",
         text(&out.stderr)
     );
-    // --check with --catalog still writes nothing.
+    // --check with --catalog still writes nothing, not even a catalog that is not there.
     let out = soilbin(&[&"ingest", &"--check", &natural(), &"--catalog", &cat]);
-    ok(&out);
+    assert!(
+        ok(&out).contains(&format!(
+            "catalog {}: batch \"2011-05-natural\" is new: not in the catalog; ingest adds it",
+            cat.display()
+        )),
+        "{}",
+        text(&out.stdout)
+    );
     assert!(!cat.exists());
 }
 

@@ -986,3 +986,153 @@ fn slip_units_and_torque_signs_are_checked_end_to_end() {
         );
     }
 }
+
+/// A log saved from a spreadsheet in a decimal-comma locale, and a dropped sample written as
+/// NaN, are refused at the cell with what the file looks like and what to do, by `--check` and
+/// by `ingest` alike, and nothing is written.
+#[test]
+fn a_semicolon_export_and_a_nan_cell_are_refused_with_a_hint() {
+    let dir = tempfile::tempdir().unwrap();
+    let cat = dir.path().join("cat");
+    let semi = dir.path().join("semi");
+    copy_dir(&loose(), &semi);
+    let log = semi.join("run-0004.csv");
+    let s = std::fs::read_to_string(&log).unwrap();
+    std::fs::write(&log, s.replace(',', ";").replace('.', ",")).unwrap();
+    let nan = dir.path().join("nan");
+    copy_dir(&loose(), &nan);
+    let log = nan.join("run-0006.csv");
+    let s = std::fs::read_to_string(&log).unwrap();
+    let mut lines: Vec<String> = s.lines().map(String::from).collect();
+    let mut cells: Vec<&str> = lines[40].split(',').collect();
+    cells[2] = "NaN";
+    lines[40] = cells.join(",");
+    std::fs::write(&log, lines.join("\n") + "\n").unwrap();
+    for check in [true, false] {
+        let run = |b: &Path| {
+            let out = if check {
+                soilbin(&[&"ingest", &"--check", &b])
+            } else {
+                soilbin(&[&"ingest", &b, &"--catalog", &cat])
+            };
+            assert!(!out.status.success(), "{}: accepted", b.display());
+            text(&out.stderr)
+        };
+        let err = run(&semi);
+        assert!(
+            err.contains("run-0004.csv:1:1 (column time_s;carriage_x_m;sinkage_m;")
+                && err.contains(
+                    "; the file looks like a semicolon-separated export with decimal commas: save it comma-separated with decimal points (0.123, not 0,123)\n"
+                ),
+            "{err}"
+        );
+        let err = run(&nan);
+        assert!(
+            err.contains(
+                "run-0006.csv:41:3 (column sinkage_m): expected a number, found \"NaN\"; leave a dropped sample empty (a row with an empty cell is left out and counted as dropped)\n"
+            ),
+            "{err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    assert!(!cat.exists(), "a refused batch created the catalog");
+}
+
+/// `path` with every line ending CRLF.
+fn to_crlf(path: &Path) {
+    let s = std::fs::read_to_string(path).unwrap();
+    assert!(!s.contains('\r'), "{}", path.display());
+    std::fs::write(path, s.replace('\n', "\r\n")).unwrap();
+}
+
+/// `ingest --check --catalog` says per batch whether it is new, unchanged, the committed
+/// batch in other line endings, or conflicting (naming the files), and writes nothing;
+/// `ingest` of the line-endings copy says so and writes nothing either.
+#[test]
+fn check_against_a_catalog_tells_new_unchanged_line_endings_and_conflicting() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cat = tmp.path().join("cat");
+    let status = |b: &Path| -> String {
+        let before = snapshot(&cat);
+        let out = soilbin(&[&"ingest", &"--check", &b, &"--catalog", &cat]);
+        let stdout = ok(&out);
+        assert_eq!(snapshot(&cat), before, "--check wrote to the catalog");
+        let prefix = format!("catalog {}: batch \"2011-06-loose\" ", cat.display());
+        let lines: Vec<&str> = stdout.lines().filter(|l| l.starts_with(&prefix)).collect();
+        assert_eq!(lines.len(), 1, "{stdout}");
+        lines[0][prefix.len()..].to_string()
+    };
+    let loose_dir = loose();
+    assert_eq!(
+        status(&loose_dir),
+        "is new: not in the catalog; ingest adds it"
+    );
+    ok(&soilbin(&[&"ingest", &loose_dir, &"--catalog", &cat]));
+    assert_eq!(
+        status(&loose_dir),
+        "is unchanged: already in the catalog with identical content (19 files); ingest writes nothing"
+    );
+
+    // The same batch with CRLF line endings in batch.toml and two logs.
+    let crlf = tmp.path().join("crlf");
+    copy_dir(&loose(), &crlf);
+    for f in ["batch.toml", "run-0002.csv", "L-SC-040-05-20-r1.txt"] {
+        to_crlf(&crlf.join(f));
+    }
+    assert_eq!(
+        status(&crlf),
+        "is already in the catalog; its files differ only in line endings (CRLF here, LF in the catalog: batch.toml, L-SC-040-05-20-r1.txt, run-0002.csv); ingest writes nothing (--replace records this copy's hashes)"
+    );
+    let before = snapshot(&cat);
+    let out = soilbin(&[&"ingest", &crlf, &"--catalog", &cat]);
+    assert_eq!(
+        ok(&out),
+        "batch \"2011-06-loose\" is already in the catalog; its files differ only in line endings (CRLF here, LF in the catalog: batch.toml, L-SC-040-05-20-r1.txt, run-0002.csv): the same data, nothing written (--replace records this copy's hashes)\n"
+    );
+    assert!(
+        !text(&out.stderr).contains("already in batch"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert_eq!(
+        snapshot(&cat),
+        before,
+        "line endings alone wrote to the catalog"
+    );
+
+    // A value changed besides: a conflict naming that file, as ingest refuses it.
+    touch_a_value(&crlf.join("run-0004.csv"));
+    let conflict = "is conflicting: already in the catalog with different content (run-0004.csv changed; besides, 3 files differ only in line endings (CRLF here, LF in the catalog: batch.toml, L-SC-040-05-20-r1.txt, run-0002.csv))";
+    assert_eq!(
+        status(&crlf),
+        format!("{conflict}; ingest refuses it unless --replace")
+    );
+    let out = soilbin(&[&"ingest", &crlf, &"--catalog", &cat]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr)
+            .contains("run-0004.csv changed; besides, 3 files differ only in line endings"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert_eq!(snapshot(&cat), before);
+
+    // Several batches at once: one line each.
+    let out = soilbin(&[
+        &"ingest",
+        &"--check",
+        &loose_dir,
+        &natural(),
+        &"--catalog",
+        &cat,
+    ]);
+    let stdout = ok(&out);
+    assert!(
+        stdout.contains("batch \"2011-06-loose\" is unchanged"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("batch \"2011-05-natural\" is new"),
+        "{stdout}"
+    );
+}

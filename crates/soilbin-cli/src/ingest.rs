@@ -3,8 +3,8 @@
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use soilbin_ingest::catalog::{
-    BatchEntry, CatalogError, CatalogReader, CatalogWriter, IngestOutcome, IngestSettings,
-    TableFormat, TrialsFilter, write_table,
+    BatchEntry, BatchStatus, CatalogError, CatalogReader, CatalogWriter, IngestOutcome,
+    IngestSettings, TableFormat, TrialsFilter, write_table,
 };
 use soilbin_model::SoilState;
 use std::io::{IsTerminal, Write};
@@ -20,7 +20,8 @@ pub struct IngestArgs {
     /// Batch folders (each with a batch.toml).
     #[arg(required = true)]
     pub batches: Vec<PathBuf>,
-    /// Catalog folder (created if missing); not needed with --check.
+    /// Catalog folder (created if missing); with --check, optional: each batch is then
+    /// reported as new, unchanged, line-endings-only or conflicting against it.
     #[arg(long, required_unless_present = "check")]
     pub catalog: Option<PathBuf>,
     /// Replace a batch of the same name with different content.
@@ -68,6 +69,8 @@ struct IngestPlan {
     batches: Vec<PathBuf>,
     /// `None`: `--check`, nothing is written.
     catalog: Option<PathBuf>,
+    /// `--check --catalog`: the catalog each batch is compared with (read only).
+    check_against: Option<PathBuf>,
     settings: IngestSettings,
     progress: bool,
     /// Print the quality table of each batch.
@@ -85,6 +88,11 @@ struct TrialsPlan {
 pub fn run_ingest(args: IngestArgs) -> anyhow::Result<ExitCode> {
     let plan = IngestPlan {
         batches: args.batches,
+        check_against: if args.check {
+            args.catalog.clone()
+        } else {
+            None
+        },
         catalog: if args.check { None } else { args.catalog },
         settings: IngestSettings {
             replace: args.replace,
@@ -167,7 +175,7 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<(String, Vec<Stri
         ));
     }
     if plan.table {
-        out.push_str(&quality_table(&batch));
+        out.push_str(&soilbin_workflow::ingest::quality_table(&batch));
     }
     let within = soilbin_ingest::duplicates::within_batch(&batch.files);
     let Some(catalog) = &plan.catalog else {
@@ -196,6 +204,16 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<(String, Vec<Stri
             batch.plate_tests.len(),
             batch.shear_tests.len()
         ));
+        if let Some(against) = &plan.check_against {
+            let status = soilbin_workflow::ingest::catalog_status(against, &batch)
+                .with_context(|| format!("batch {} not compared", dir.display()))?;
+            out.push('\n');
+            out.push_str(&soilbin_workflow::ingest::status_line(
+                against,
+                &batch.name,
+                &status,
+            ));
+        }
         return Ok((out, warnings));
     };
     soilbin_ingest::catalog::check_batch_outside_catalogs(dir, catalog)
@@ -231,7 +249,11 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<(String, Vec<Stri
             });
         }
     };
-    if !matches!(outcome, IngestOutcome::Unchanged(_)) {
+    let nothing_written = matches!(
+        outcome,
+        IngestOutcome::Unchanged(_) | IngestOutcome::LineEndingsOnly { .. }
+    );
+    if !nothing_written {
         warnings.extend(elsewhere.iter().map(|t| {
             format!(
                 "warning: batch {}: {t} (both are kept; select one batch where it matters)",
@@ -256,8 +278,13 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<(String, Vec<Stri
             e.name,
             e.files.len()
         ),
+        IngestOutcome::LineEndingsOnly { entry, files } => format!(
+            "batch {:?} {}: the same data, nothing written (--replace records this copy's hashes)",
+            entry.name,
+            BatchStatus::LineEndingsOnly(files.clone())
+        ),
     });
-    if !duplicates.is_empty() && !matches!(outcome, IngestOutcome::Unchanged(_)) {
+    if !duplicates.is_empty() && !nothing_written {
         out.push_str(&format!(
             "\n  accepted {} duplicate file{} (--allow-duplicate): {}",
             duplicates.len(),
@@ -266,58 +293,6 @@ fn ingest_one(dir: &Path, plan: &IngestPlan) -> anyhow::Result<(String, Vec<Stri
         ));
     }
     Ok((out, warnings))
-}
-
-/// The per-file quality table of a batch: runs, samples kept, rows dropped (empty cells),
-/// spikes removed, the steady window and the measured against the commanded slip.
-fn quality_table(batch: &soilbin_ingest::IngestedBatch) -> String {
-    use soilbin_workflow::table::{Align, Table};
-    let fmt =
-        |v: Option<f64>, d: usize| v.map_or_else(|| String::from("-"), |v| format!("{v:.d$}"));
-    let mut files: Vec<&str> = Vec::new();
-    for t in &batch.trials {
-        if !files.contains(&t.file.as_str()) {
-            files.push(&t.file);
-        }
-    }
-    let mut table = Table::new(&[
-        ("file", Align::Left),
-        ("runs", Align::Right),
-        ("samples", Align::Right),
-        ("dropped_rows", Align::Right),
-        ("spikes_removed", Align::Right),
-        ("steady_window_s", Align::Right),
-        ("slip_set", Align::Right),
-        ("slip", Align::Right),
-    ]);
-    for f in files {
-        let runs: Vec<_> = batch.trials.iter().filter(|t| t.file == f).collect();
-        let sum =
-            |g: fn(&soilbin_ingest::TrialSummary) -> u64| runs.iter().map(|t| g(t)).sum::<u64>();
-        let one = runs.len() == 1;
-        let t = runs[0];
-        let window = match (t.steady_start_s, t.steady_end_s) {
-            (Some(a), Some(b)) if one => format!("{a:.2}-{b:.2}"),
-            _ => String::from("-"),
-        };
-        let slip = |v: Option<f64>| if one { fmt(v, 3) } else { String::from("-") };
-        table.row(vec![
-            f.to_string(),
-            runs.len().to_string(),
-            sum(|t| t.samples).to_string(),
-            sum(|t| t.dropped_rows).to_string(),
-            sum(|t| t.spikes_removed).to_string(),
-            window,
-            slip(t.slip_set),
-            slip(t.slip),
-        ]);
-    }
-    format!(
-        "batch {:?} ({}):\n{}",
-        batch.name,
-        batch.source_dir.display(),
-        table.render()
-    )
 }
 
 fn counts(e: &BatchEntry) -> String {

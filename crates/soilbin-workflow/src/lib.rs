@@ -8,6 +8,8 @@
 //!   [`output::write_atomic`].
 //! - "Classical" and the soil of a state have one definition each, in soilbin-fit
 //!   (`soilbin_fit::classical`, `soilbin_fit::soil`), used here by fit, discover and report.
+//! - [`ingest`]: what `ingest --check` shows: the quality table of a batch and how it stands
+//!   against a catalog.
 //! - [`table`]: the printer for every table a command prints (columns, units, significant
 //!   digits), so `fit` and `report` show the same statistics under the same names.
 //!
@@ -17,6 +19,7 @@ pub mod demo;
 pub mod discover;
 pub mod figures;
 pub mod fit;
+pub mod ingest;
 pub mod model_file;
 pub mod output;
 pub mod plan;

@@ -45,7 +45,7 @@ pub use manifest::{
     manifest_schema,
 };
 pub use query::{CatalogReader, TrialsFilter};
-pub use status::{BatchStatus, LineEndingChange, LineEndings, batch_status};
+pub use status::{BatchStatus, LineEndingChange, LineEndings, batch_status, status_in};
 
 use crate::IngestedBatch;
 use crate::duplicates::{DuplicateData, DuplicateFile};

@@ -10,9 +10,10 @@
 //! that way and stays a conflict.
 
 use super::manifest::{BatchEntry, ManifestFile};
-use super::{FileChange, diff_files};
+use super::{CatalogError, FileChange, diff_files};
 use crate::IngestedBatch;
 use std::fmt;
+use std::path::Path;
 
 /// The line endings a file uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -213,6 +214,21 @@ pub fn batch_status(batch: &IngestedBatch, committed: Option<&BatchEntry>) -> Ba
             line_endings: endings,
         }
     }
+}
+
+/// How `batch` stands against the catalog at `root`, read without writing anything: a folder
+/// that does not exist yet, or has no manifest.json, holds no batch (an ingest would create
+/// the catalog there). The folder mix-ups an ingest refuses ([`super::check_folders`]) are
+/// refused here too.
+pub fn status_in(root: &Path, batch: &IngestedBatch) -> Result<BatchStatus, CatalogError> {
+    super::check_folders(&batch.source_dir, root)?;
+    let manifest = if root.exists() {
+        super::check_folder_path(root)?;
+        super::read_manifest_opt(root)?.unwrap_or_default()
+    } else {
+        super::Manifest::default()
+    };
+    Ok(batch_status(batch, manifest.batch(&batch.name)))
 }
 
 /// `Some` when the batch's file `here` (read again from the batch folder) is the committed
