@@ -112,7 +112,7 @@ mod tests {
         soilbin_ingest::read_batch(&dir).unwrap()
     }
 
-    fn rows(table: &str) -> Vec<Vec<String>> {
+    fn cells(table: &str) -> Vec<Vec<String>> {
         (table.lines().skip(1))
             .map(|l| l.split_whitespace().map(String::from).collect())
             .collect()
@@ -121,7 +121,7 @@ mod tests {
     #[test]
     fn the_check_table_shows_each_log_s_trial_id_wheel_and_load() {
         let b = dataset("2011-06-loose");
-        let rows = rows(&quality_table(&b));
+        let rows = cells(&quality_table(&b));
         assert_eq!(
             rows[0][..4],
             ["file", "trial_id", "wheel", "load_N"].map(String::from)
@@ -135,7 +135,7 @@ mod tests {
         }
         // A summary table of runs on two wheels at scattered loads: its wheels, no single id
         // or load.
-        let rows = rows(&quality_table(&dataset("published-like")));
+        let rows = cells(&quality_table(&dataset("published-like")));
         assert_eq!(
             rows[1][..5],
             ["steady-values.csv", "-", "SC,GC", "-", "24"].map(String::from)
