@@ -143,10 +143,150 @@ fn state_marker(state: &str) -> Marker {
     }
 }
 
-/// Mix a colour toward white by `t` in [0, 1].
+/// Mix a colour toward white by `t` in [0, 1] (for fills; lines and markers are never lightened,
+/// see [`plot::MIN_CONTRAST`]).
 fn lighten(c: RGBColor, t: f64) -> RGBColor {
     let f = |v: u8| (v as f64 + (255.0 - v as f64) * t).round() as u8;
     RGBColor(f(c.0), f(c.1), f(c.2))
+}
+
+/// Mix a colour toward black by `t` in [0, 1]: darkening keeps a line readable on white.
+fn darken(c: RGBColor, t: f64) -> RGBColor {
+    let f = |v: u8| (v as f64 * (1.0 - t)).round() as u8;
+    RGBColor(f(c.0), f(c.1), f(c.2))
+}
+
+/// The colour of load level `i` of `n` in a wheel's figure: the wheel's colour for the
+/// lightest load, darker for heavier ones (at most half-way to black).
+pub(crate) fn load_shade(base: RGBColor, i: usize, n: usize) -> RGBColor {
+    if n <= 1 {
+        base
+    } else {
+        darken(base, 0.5 * i as f64 / (n - 1) as f64)
+    }
+}
+
+/// A nominal load: the loads of one level, e.g. a dead weight whose load scatters from run to
+/// run (55–64 N), or one of a design's load levels (30, 60, 90 N).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoadLevel {
+    /// The median of the level's loads, N.
+    pub nominal_n: f64,
+    pub min_n: f64,
+    pub max_n: f64,
+}
+
+impl LoadLevel {
+    /// "60 N", or "60 N (55–64 N)" when the loads scatter by more than 1 N.
+    pub fn label(&self) -> String {
+        if self.max_n - self.min_n > 1.0 {
+            format!(
+                "{:.0} N ({:.0}–{:.0} N)",
+                self.nominal_n, self.min_n, self.max_n
+            )
+        } else {
+            format!("{:.0} N", self.nominal_n)
+        }
+    }
+}
+
+/// The nominal loads of a set of loads (the one rule of the figures and of the curves against
+/// slip): sorted, a new level where a load exceeds the one below it by more than 10 % (and
+/// 0.5 N). A dead weight scattering by a few percent is one level; design levels such as 30,
+/// 60 and 90 N (50 % apart) are three.
+pub fn load_levels(loads: impl IntoIterator<Item = f64>) -> Vec<LoadLevel> {
+    let mut v: Vec<f64> = loads.into_iter().filter(|l| l.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    let mut groups: Vec<Vec<f64>> = Vec::new();
+    for l in v {
+        match groups.last_mut() {
+            Some(g) if g.last().is_some_and(|&p| l - p <= (0.1 * l).max(0.5)) => g.push(l),
+            _ => groups.push(vec![l]),
+        }
+    }
+    groups
+        .into_iter()
+        .filter_map(|g| {
+            let n = g.len();
+            let median = if n % 2 == 1 {
+                g[n / 2]
+            } else {
+                (g[n / 2 - 1] + g[n / 2]) / 2.0
+            };
+            Some(LoadLevel {
+                nominal_n: median,
+                min_n: *g.first()?,
+                max_n: *g.last()?,
+            })
+        })
+        .collect()
+}
+
+/// The level a load belongs to: the one whose range holds it (0.5 N of slack), else the
+/// nearest nominal load.
+pub fn level_of(levels: &[LoadLevel], load: f64) -> Option<usize> {
+    levels
+        .iter()
+        .position(|l| load >= l.min_n - 0.5 && load <= l.max_n + 0.5)
+        .or_else(|| {
+            levels
+                .iter()
+                .enumerate()
+                .min_by(|a, b| {
+                    (a.1.nominal_n - load)
+                        .abs()
+                        .total_cmp(&(b.1.nominal_n - load).abs())
+                })
+                .map(|(i, _)| i)
+        })
+}
+
+/// Root-mean-square error and coefficient of determination of (measured, predicted) pairs:
+/// RMSE = √(Σ(p − m)²/n), R² = 1 − Σ(p − m)²/Σ(m − m̄)² (None with fewer than two pairs or no
+/// spread in the measured values). None without pairs.
+pub fn rmse_r2(pairs: &[(f64, f64)]) -> Option<(f64, Option<f64>)> {
+    let pairs: Vec<(f64, f64)> = pairs
+        .iter()
+        .copied()
+        .filter(|(m, p)| m.is_finite() && p.is_finite())
+        .collect();
+    if pairs.is_empty() {
+        return None;
+    }
+    let n = pairs.len() as f64;
+    let ss_res: f64 = pairs.iter().map(|(m, p)| (p - m).powi(2)).sum();
+    let mean = pairs.iter().map(|(m, _)| m).sum::<f64>() / n;
+    let ss_tot: f64 = pairs.iter().map(|(m, _)| (m - mean).powi(2)).sum();
+    let r2 = (pairs.len() >= 2 && ss_tot > 0.0).then(|| 1.0 - ss_res / ss_tot);
+    Some(((ss_res / n).sqrt(), r2))
+}
+
+/// A number to 3 significant figures, plainly ("0.0123", "1.23", "123", "1230").
+pub fn sig3(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let mag = v.abs().log10().floor() as i32;
+    let d = (2 - mag).max(0) as usize;
+    let s = format!("{v:.d$}");
+    match s.parse::<f64>() {
+        Ok(x) if d > 0 && x.abs() >= 10f64.powi(mag + 1) => format!("{v:.*}", d - 1),
+        _ => s,
+    }
+}
+
+/// The lines a parity panel prints: "RMSE = 1.23 mm", "R² = 0.954 (n = 60)".
+pub fn parity_note(pairs: &[(f64, f64)], unit: &str) -> Vec<String> {
+    match rmse_r2(pairs) {
+        None => Vec::new(),
+        Some((rmse, r2)) => vec![
+            format!("RMSE = {} {unit}", sig3(rmse)),
+            match r2 {
+                Some(r2) => format!("R² = {r2:.3} (n = {})", pairs.len()),
+                None => format!("R² undefined (n = {})", pairs.len()),
+            },
+        ],
+    }
 }
 
 fn states(input: &ReportInput) -> Vec<String> {
@@ -318,6 +458,8 @@ fn parity(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {
                 .or_default()
                 .push((m, pr));
         }
+        let pairs: Vec<(f64, f64)> = groups.values().flatten().copied().collect();
+        p.note = parity_note(&pairs, q.unit());
         for ((wi, state), pts) in groups {
             let colour = if wi == usize::MAX {
                 GREY
@@ -354,7 +496,8 @@ fn parity(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {
         id: format!("parity-{}", q.id()),
         caption: format!(
             "Each run's measured {} against the {} prediction (left) and the corrected one \
-             (right); points on the dashed line are predicted exactly.",
+             (right); points on the dashed line are predicted exactly. Each panel prints the \
+             RMSE and R² = 1 − Σ(predicted − measured)²/Σ(measured − mean measured)² of its runs.",
             q.name(),
             input.classical.short()
         ),
@@ -397,49 +540,59 @@ fn replicate_points(runs: &[&RunRow], q: Q) -> Vec<(f64, f64, f64)> {
     out
 }
 
-fn loads_of(input: &ReportInput, wheel: &str, state: &str) -> Vec<f64> {
-    let mut loads: Vec<f64> = input
+/// The nominal loads of a wheel × soil state: its runs' loads (the curves' where it has no
+/// runs), by [`load_levels`].
+fn levels_of(input: &ReportInput, wheel: &str, state: &str) -> Vec<LoadLevel> {
+    let runs: Vec<f64> = input
         .runs
         .iter()
         .filter(|r| r.wheel == wheel && r.soil_state == state)
         .map(|r| r.load_n)
-        .chain(
+        .collect();
+    if runs.is_empty() {
+        load_levels(
             input
                 .curves
                 .iter()
                 .filter(|c| c.wheel == wheel && c.soil_state == state)
                 .map(|c| c.load_n),
         )
-        .collect();
-    loads.sort_by(f64::total_cmp);
-    loads.dedup_by(|a, b| (*a - *b).abs() < 0.5);
-    loads
+    } else {
+        load_levels(runs)
+    }
 }
 
-fn load_index(loads: &[f64], load: f64) -> usize {
-    loads
-        .iter()
-        .position(|l| (l - load).abs() < 0.5)
-        .unwrap_or(0)
+/// What the tractive-efficiency panels show: efficiency from 0 up; a run with negative
+/// efficiency (drawbar pull below 0: the wheel does not pull) is left out, and the curves end
+/// at 0.
+fn efficiency_text(left_out: usize) -> String {
+    format!(
+        " Tractive efficiency is drawn from 0: negative efficiency (drawbar pull < 0, no useful \
+         traction) is not shown; {} with negative measured efficiency {} left out of that panel \
+         and the predicted curves end at 0.",
+        match left_out {
+            1 => "1 run".to_string(),
+            n => format!("{n} runs"),
+        },
+        if left_out == 1 { "is" } else { "are" }
+    )
 }
 
 fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, ReportError> {
     let title = format!("Wheel {wheel} in {state} soil against slip");
     let base = wheel_colour(input, wheel);
-    let loads = loads_of(input, wheel, state);
-    let shade = |i: usize| {
-        if loads.len() <= 1 {
-            base
-        } else {
-            lighten(base, 0.55 * (1.0 - i as f64 / (loads.len() - 1) as f64))
-        }
-    };
+    let levels = levels_of(input, wheel, state);
+    let shade = |i: usize| load_shade(base, i, levels.len());
     let marker = |i: usize| Marker::ALL[i % Marker::ALL.len()];
     let runs: Vec<&RunRow> = input
         .runs
         .iter()
         .filter(|r| r.wheel == wheel && r.soil_state == state)
         .collect();
+    let negative_efficiency = runs
+        .iter()
+        .filter(|r| Q::Efficiency.shown(&r.measured).is_some_and(|e| e < 0.0))
+        .count();
     let mut panels = Vec::new();
     for q in [Q::Sinkage, Q::Torque, Q::Drawbar, Q::Efficiency] {
         let mut p = Panel::new(q.name(), "slip (-)", q.label());
@@ -449,7 +602,7 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
             .iter()
             .filter(|c| c.wheel == wheel && c.soil_state == state)
         {
-            let i = load_index(&loads, c.load_n);
+            let i = level_of(&levels, c.load_n).unwrap_or(0);
             if let Some(b) = &c.band {
                 for points in band_segments(&c.slip, &b.lo, &b.hi, q) {
                     p.layers.push(Layer::Area {
@@ -470,11 +623,12 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
                 dashed: c.model == ModelKind::Classical,
             });
         }
-        for (i, &load) in loads.iter().enumerate() {
+        for i in 0..levels.len() {
             let at: Vec<&RunRow> = runs
                 .iter()
                 .copied()
-                .filter(|r| (r.load_n - load).abs() < 0.5)
+                .filter(|r| level_of(&levels, r.load_n) == Some(i))
+                .filter(|r| q != Q::Efficiency || q.shown(&r.measured).is_none_or(|e| e >= 0.0))
                 .collect();
             let pts = replicate_points(&at, q);
             if !pts.is_empty() {
@@ -486,19 +640,22 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
             }
         }
         if q == Q::Efficiency {
-            // Efficiency diverges where the torque goes to zero; keep the plot on the physical range.
-            if let Some(((_, _), (lo, hi))) = p.extent() {
-                p.y_range = Some(plot::pad((lo.max(-0.5), hi.min(1.0))));
-            }
+            // From 0 (negative efficiency is not traction) to at most 1 (efficiency diverges
+            // where the torque goes to zero).
+            let hi = p
+                .extent()
+                .map(|(_, (_, hi))| hi.clamp(0.05, 1.0))
+                .unwrap_or(1.0);
+            p.y_range = Some((0.0, hi * 1.06));
         }
         panels.push(PanelKind::Xy(p));
     }
-    let mut legend: Vec<LegendEntry> = loads
+    let mut legend: Vec<LegendEntry> = levels
         .iter()
         .enumerate()
         .map(|(i, l)| {
             LegendEntry::new(
-                format!("{l:.0} N measured"),
+                format!("{} measured", l.label()),
                 Glyph::Marker {
                     colour: shade(i),
                     marker: marker(i),
@@ -563,8 +720,10 @@ fn slip_figure(input: &ReportInput, wheel: &str, state: &str) -> Result<Figure, 
         caption: format!(
             "Wheel {wheel}, {state} soil: mean of the replicates with their run-to-run standard \
              deviation (the steady-window deviation where a condition has one run); {} \
-             (dashed) and corrected (solid) predictions per load, darker for heavier loads.{band}",
-            input.classical.short()
+             (dashed) and corrected (solid) predictions per nominal load (a load that scatters \
+             from run to run is one level, its range in the legend), darker for heavier loads.{band}{}",
+            input.classical.short(),
+            efficiency_text(negative_efficiency)
         ),
         title,
         section: Section::Slip,
@@ -824,9 +983,68 @@ fn stress_base(s: &crate::input::StressStudy) -> Result<Figure, ReportError> {
     })
 }
 
+/// Curves of a stress panel that differ by less than this share of the peak stress overlap
+/// (about a line's width at the panels' height).
+const OVERLAP: f64 = 0.03;
+
+/// The largest difference between any two profiles (σ and τ, each profile 0 outside its
+/// contact, compared on a common θ grid), and the largest stress, both Pa. None with fewer
+/// than two profiles.
+pub(crate) fn profiles_spread(profiles: &[StressProfile]) -> Option<(f64, f64)> {
+    if profiles.len() < 2 {
+        return None;
+    }
+    let at = |theta: &[f64], v: &[f64], t: f64| -> f64 {
+        let i = theta.partition_point(|&x| x < t);
+        if i == 0 || i >= theta.len() {
+            return if theta.first() == Some(&t) {
+                v.first().copied().unwrap_or(0.0)
+            } else {
+                0.0
+            };
+        }
+        let (t0, t1) = (theta[i - 1], theta[i]);
+        let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+        v[i - 1] + w * (v[i] - v[i - 1])
+    };
+    let lo = profiles
+        .iter()
+        .filter_map(|p| p.theta_rad.first())
+        .fold(f64::INFINITY, |a, &b| a.min(b));
+    let hi = profiles
+        .iter()
+        .filter_map(|p| p.theta_rad.last())
+        .fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+    if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+        return None;
+    }
+    let peak = profiles
+        .iter()
+        .flat_map(|p| p.sigma_pa.iter().chain(&p.tau_pa))
+        .fold(0.0_f64, |a, &b| a.max(b.abs()));
+    let mut diff = 0.0_f64;
+    for k in 0..=400 {
+        let t = lo + (hi - lo) * k as f64 / 400.0;
+        for which in [false, true] {
+            let vals: Vec<f64> = profiles
+                .iter()
+                .map(|p| at(&p.theta_rad, if which { &p.tau_pa } else { &p.sigma_pa }, t))
+                .collect();
+            let (mn, mx) = vals
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                    (a.min(v), b.max(v))
+                });
+            diff = diff.max(mx - mn);
+        }
+    }
+    Some((diff, peak))
+}
+
 fn stress_study(s: &crate::input::StressStudy) -> Result<Figure, ReportError> {
     let title = "How the stress distribution changes with n, kphi, r, c, φ and slip".to_string();
     let mut panels = Vec::new();
+    let mut overlapping: Vec<String> = Vec::new();
     for v in &s.variations {
         let mut p = Panel::new(
             format!("varying {}", v.parameter),
@@ -834,6 +1052,19 @@ fn stress_study(s: &crate::input::StressStudy) -> Result<Figure, ReportError> {
             "stress (kPa)",
         );
         p.y_zero = true;
+        if let Some((diff, peak)) = profiles_spread(&v.profiles)
+            && diff < OVERLAP * peak
+        {
+            overlapping.push(v.parameter.clone());
+            p.note = vec![
+                "no visible effect: the curves overlap".to_string(),
+                format!(
+                    "(they differ by at most {} kPa, {:.1} % of the peak)",
+                    sig3(diff / 1000.0),
+                    100.0 * diff / peak
+                ),
+            ];
+        }
         for (i, prof) in v.profiles.iter().enumerate() {
             let c = SERIES_COLOURS[i % SERIES_COLOURS.len()];
             p.layers.extend(profile_layers(prof, c));
@@ -873,8 +1104,22 @@ fn stress_study(s: &crate::input::StressStudy) -> Result<Figure, ReportError> {
     Ok(Figure {
         id: "stress-study".into(),
         caption: format!(
-            "The base case of the previous figure with one parameter changed at a time ({}).",
-            s.description
+            "The base case of the previous figure with one parameter changed at a time ({}).{}",
+            s.description,
+            if overlapping.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    " Changing {} has no visible effect here: its curves differ by less than \
+                     {:.0} % of the peak stress, less than a line's width, and the panel says so.",
+                    overlapping
+                        .iter()
+                        .map(|p| p.split(" (").next().unwrap_or(p))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    100.0 * OVERLAP
+                )
+            }
         ),
         title,
         section: Section::Stress,
@@ -1097,9 +1342,26 @@ fn discovery_residuals(e: &crate::input::EffectResiduals, i: usize) -> Result<Fi
         p.y_range = yr;
         panels.push(PanelKind::Xy(p));
     }
+    // Every marker drawn is in the legend.
+    let legend = vec![
+        LegendEntry::new(
+            format!("run before adding {}", e.effect),
+            Glyph::Marker {
+                colour: SERIES_COLOURS[1],
+                marker: Marker::Circle,
+            },
+        ),
+        LegendEntry::new(
+            format!("run after adding {}", e.effect),
+            Glyph::Marker {
+                colour: SERIES_COLOURS[0],
+                marker: Marker::Circle,
+            },
+        ),
+    ];
     let svg = plot::render(&FigureSpec {
         title: title.clone(),
-        legend: Vec::new(),
+        legend,
         cols: 2,
         panel_h: 360,
         panels,

@@ -15,7 +15,7 @@ mod plot;
 mod sample;
 pub mod summary;
 
-pub use figures::{Figure, Section, figures};
+pub use figures::{Figure, LoadLevel, Section, figures, level_of, load_levels, rmse_r2};
 pub use input::*;
 pub use summary::Summary;
 

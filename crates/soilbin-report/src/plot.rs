@@ -3,6 +3,7 @@
 //! is drawn by the same code, so fonts, margins, legends and tick formats agree everywhere.
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::element::{Circle, DashedPathElement, PathElement, Rectangle, Text};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -21,15 +22,37 @@ const DESC_SIZE: f64 = 15.0;
 const CAPTION_SIZE: f64 = 16.0;
 const LEGEND_SIZE: f64 = 14.0;
 
-/// Colours for wheels (index in the report's wheel list); colour-blind-safe (Okabe-Ito).
+/// Colours for wheels (index in the report's wheel list): Okabe-Ito's colour-blind-safe hues,
+/// the pale ones (orange, sky blue, reddish purple) replaced by darker ones, so that every line
+/// and marker has a contrast of at least 3:1 on white (WCAG's rule for graphics;
+/// [`contrast_on_white`], checked by a test).
 pub const WHEEL_COLOURS: [RGBColor; 6] = [
     RGBColor(0, 114, 178),
     RGBColor(213, 94, 0),
     RGBColor(0, 158, 115),
-    RGBColor(204, 121, 167),
-    RGBColor(230, 159, 0),
-    RGBColor(86, 180, 233),
+    RGBColor(190, 100, 150),
+    RGBColor(153, 120, 0),
+    RGBColor(136, 34, 85),
 ];
+/// The least contrast on white of a line or marker colour (WCAG 2's 3:1 for graphics).
+#[cfg(test)]
+pub const MIN_CONTRAST: f64 = 3.0;
+
+/// WCAG 2 contrast ratio of a colour against white: (1 + 0.05) / (L + 0.05), L the relative
+/// luminance of the sRGB colour.
+#[cfg(test)]
+pub fn contrast_on_white(c: RGBColor) -> f64 {
+    let lin = |v: u8| {
+        let v = f64::from(v) / 255.0;
+        if v <= 0.04045 {
+            v / 12.92
+        } else {
+            ((v + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let l = 0.2126 * lin(c.0) + 0.7152 * lin(c.1) + 0.0722 * lin(c.2);
+    1.05 / (l + 0.05)
+}
 /// Colours for series that are not wheels (values of a parameter, steps).
 pub const SERIES_COLOURS: [RGBColor; 4] = [
     RGBColor(0, 90, 160),
@@ -150,6 +173,9 @@ pub struct Panel {
     pub legend: Vec<LegendEntry>,
     /// Shown in the middle of an empty panel.
     pub empty_text: String,
+    /// Lines written inside the plot at its top left, on a white box (e.g. a parity plot's
+    /// RMSE and R², or that the curves of a panel overlap).
+    pub note: Vec<String>,
 }
 
 impl Panel {
@@ -168,6 +194,7 @@ impl Panel {
             y_zero: false,
             legend: Vec::new(),
             empty_text: "no data".into(),
+            note: Vec::new(),
         }
     }
 
@@ -419,8 +446,16 @@ pub struct BarPanel {
     pub log_y: bool,
 }
 
+#[cfg(test)]
+thread_local! {
+    /// Every figure rendered on this thread, for tests that check what was drawn.
+    pub static RENDERED: std::cell::RefCell<Vec<FigureSpec>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// Render a figure into an SVG string.
 pub fn render(spec: &FigureSpec) -> Result<String, ReportError> {
+    #[cfg(test)]
+    RENDERED.with(|r| r.borrow_mut().push(spec.clone()));
     draw(spec).map_err(|e| match e {
         ReportError::Plot { message, .. } => ReportError::Plot {
             figure: spec.title.clone(),
@@ -435,6 +470,7 @@ fn draw(spec: &FigureSpec) -> Result<String, ReportError> {
     let legend_h = legend_rows(&spec.legend, WIDTH).len() as u32 * LEGEND_ROW_H;
     let height = TITLE_H + legend_h + rows_n as u32 * spec.panel_h + 6;
     let mut svg = String::new();
+    let mut raw = Vec::new();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH, height)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
@@ -465,19 +501,20 @@ fn draw(spec: &FigureSpec) -> Result<String, ReportError> {
         let areas = body.split_evenly((rows_n.max(1), spec.cols.max(1)));
         for (area, panel) in areas.iter().zip(&spec.panels) {
             match panel {
-                PanelKind::Xy(p) => draw_xy(area, p, panel_legend_rows)?,
+                PanelKind::Xy(p) => draw_xy(area, p, panel_legend_rows, &mut raw)?,
                 PanelKind::Bars(b) => draw_bars(area, b)?,
             }
         }
         root.present().map_err(err)?;
     }
-    Ok(svg)
+    Ok(splice(&svg, &raw))
 }
 
 fn draw_xy<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     p: &Panel,
     legend_rows_n: usize,
+    raw: &mut Vec<String>,
 ) -> Result<(), ReportError> {
     // With a panel legend: caption, then the legend, then the plot (the legend never covers data).
     let (area, caption) = if p.legend.is_empty() {
@@ -563,6 +600,9 @@ fn draw_xy<DB: DrawingBackend>(
                 .map_err(err)?;
         }
     }
+    // Curves and areas go in with fractional pixel coordinates (plotters' backend rounds every
+    // coordinate to a whole pixel, which draws a flat curve as steps), clipped to the plot.
+    let px = Pixels::of(&chart, x, y);
     for l in &p.layers {
         if let Layer::Area { points, colour } = l {
             // The upper edge forward, the lower edge back; points with a non-finite value
@@ -577,15 +617,18 @@ fn draw_xy<DB: DrawingBackend>(
             }
             let outline: Vec<(f64, f64)> = pts
                 .iter()
-                .map(|&(a, _, hi)| (a, hi))
-                .chain(pts.iter().rev().map(|&(a, lo, _)| (a, lo)))
+                .map(|&(a, _, hi)| px.at(a, hi))
+                .chain(pts.iter().rev().map(|&(a, lo, _)| px.at(a, lo)))
                 .collect();
-            chart
-                .draw_series(std::iter::once(Polygon::new(
-                    outline,
-                    colour.mix(AREA_OPACITY).filled(),
-                )))
-                .map_err(err)?;
+            let clipped = clip_polygon(&outline, px.rect());
+            if clipped.len() >= 3 {
+                let e = format!(
+                    "<polygon class=\"area\" fill=\"{}\" opacity=\"{AREA_OPACITY}\" stroke=\"none\" points=\"{}\"/>",
+                    hex(*colour),
+                    svg_points(&clipped)
+                );
+                placeholder(&area, raw, e)?;
+            }
         }
     }
     for l in &p.layers {
@@ -646,23 +689,20 @@ fn draw_xy<DB: DrawingBackend>(
                     .iter()
                     .copied()
                     .filter(|(a, b)| a.is_finite() && b.is_finite())
+                    .map(|(a, b)| px.at(a, b))
                     .collect();
-                if *dashed {
-                    chart
-                        .draw_series(std::iter::once(DashedPathElement::new(
-                            pts,
-                            7,
-                            4,
-                            colour.stroke_width(2),
-                        )))
-                        .map_err(err)?;
-                } else {
-                    chart
-                        .draw_series(std::iter::once(PathElement::new(
-                            pts,
-                            colour.stroke_width(2),
-                        )))
-                        .map_err(err)?;
+                for piece in clip_polyline(&pts, px.rect()) {
+                    let e = format!(
+                        "<polyline class=\"curve\" fill=\"none\" stroke=\"{}\" stroke-width=\"2\" stroke-linejoin=\"round\"{} points=\"{}\"/>",
+                        hex(*colour),
+                        if *dashed {
+                            " stroke-dasharray=\"7 4\""
+                        } else {
+                            ""
+                        },
+                        svg_points(&piece)
+                    );
+                    placeholder(&area, raw, e)?;
                 }
             }
             Layer::Points {
@@ -713,6 +753,33 @@ fn draw_xy<DB: DrawingBackend>(
             _ => {}
         }
     }
+    if !p.note.is_empty() {
+        let plot = chart.plotting_area().strip_coord_spec();
+        let size = 13.0;
+        let lead = 16;
+        let w = p
+            .note
+            .iter()
+            .map(|t| text_width(t, size))
+            .max()
+            .unwrap_or(0) as i32;
+        let h = lead * p.note.len() as i32;
+        plot.draw(&Rectangle::new(
+            [(4, 4), (w + 14, h + 8)],
+            WHITE.mix(0.85).filled(),
+        ))
+        .map_err(err)?;
+        for (i, t) in p.note.iter().enumerate() {
+            plot.draw(&Text::new(
+                t.clone(),
+                (9, 6 + lead * i as i32),
+                TextStyle::from((FONT, size).into_font())
+                    .color(&NOTE_TEXT)
+                    .pos(Pos::new(HPos::Left, VPos::Top)),
+            ))
+            .map_err(err)?;
+        }
+    }
     if !p.has_data() {
         let plot = chart.plotting_area().strip_coord_spec();
         let (w, h) = plot.dim_in_pixel();
@@ -726,6 +793,224 @@ fn draw_xy<DB: DrawingBackend>(
         .map_err(err)?;
     }
     Ok(())
+}
+
+/// The colour of a panel's note.
+const NOTE_TEXT: RGBColor = RGBColor(40, 40, 40);
+
+/// Data → pixel coordinates of a chart as real numbers: the same linear map plotters uses,
+/// without its rounding to whole pixels.
+struct Pixels {
+    x: (f64, f64),
+    y: (f64, f64),
+    px: (f64, f64),
+    py: (f64, f64),
+}
+
+impl Pixels {
+    fn of<DB: DrawingBackend>(
+        chart: &ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+        x: (f64, f64),
+        y: (f64, f64),
+    ) -> Pixels {
+        // The corners of the data range map to whole pixels exactly (plotters' map at 0 and 1).
+        let (x0, y0) = chart.backend_coord(&(x.0, y.0));
+        let (x1, y1) = chart.backend_coord(&(x.1, y.1));
+        Pixels {
+            x,
+            y,
+            px: (f64::from(x0), f64::from(x1)),
+            py: (f64::from(y0), f64::from(y1)),
+        }
+    }
+    fn at(&self, a: f64, b: f64) -> (f64, f64) {
+        let f = |v: f64, (d0, d1): (f64, f64), (p0, p1): (f64, f64)| {
+            if d1 == d0 {
+                (p0 + p1) / 2.0
+            } else {
+                p0 + (v - d0) / (d1 - d0) * (p1 - p0)
+            }
+        };
+        (f(a, self.x, self.px), f(b, self.y, self.py))
+    }
+    /// The plot rectangle in pixels: (left, top, right, bottom).
+    fn rect(&self) -> (f64, f64, f64, f64) {
+        (
+            self.px.0.min(self.px.1),
+            self.py.0.min(self.py.1),
+            self.px.0.max(self.px.1),
+            self.py.0.max(self.py.1),
+        )
+    }
+}
+
+/// The prefix of the placeholder texts that [`splice`] replaces by raw SVG elements.
+const RAW_MARK: &str = "soilbin-raw-element-";
+
+/// Queue a raw SVG element and draw a placeholder text where it goes in the drawing order.
+fn placeholder<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    raw: &mut Vec<String>,
+    element: String,
+) -> Result<(), ReportError> {
+    let k = raw.len();
+    raw.push(element);
+    area.draw(&Text::new(
+        format!("{RAW_MARK}{k}"),
+        (0, 0),
+        TextStyle::from((FONT, 10.0).into_font()).color(&BLACK),
+    ))
+    .map_err(err)
+}
+
+/// Replace each placeholder text of `svg` by its raw element.
+fn splice(svg: &str, raw: &[String]) -> String {
+    let mut out = String::with_capacity(svg.len() + raw.iter().map(String::len).sum::<usize>());
+    let mut rest = svg;
+    for (k, e) in raw.iter().enumerate() {
+        let mark = format!(">\n{RAW_MARK}{k}\n</text>\n");
+        let Some(end) = rest.find(&mark) else {
+            continue;
+        };
+        let Some(start) = rest[..end].rfind("<text") else {
+            continue;
+        };
+        out.push_str(&rest[..start]);
+        out.push_str(e);
+        out.push('\n');
+        rest = &rest[end + mark.len()..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// `#rrggbb`.
+fn hex(c: RGBColor) -> String {
+    format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+}
+
+/// Points of an SVG polyline or polygon, to 1/100 px.
+fn svg_points(pts: &[(f64, f64)]) -> String {
+    let mut s = String::with_capacity(pts.len() * 16);
+    for (i, (a, b)) in pts.iter().enumerate() {
+        if i > 0 {
+            s.push(' ');
+        }
+        s.push_str(&format!("{a:.2},{b:.2}"));
+    }
+    s
+}
+
+/// A polyline cut to a rectangle (left, top, right, bottom): the pieces inside it
+/// (Liang-Barsky on each segment, consecutive inside parts joined).
+pub(crate) fn clip_polyline(pts: &[(f64, f64)], r: (f64, f64, f64, f64)) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        match clip_segment(a, b, r) {
+            Some((p, q)) => {
+                if cur
+                    .last()
+                    .is_none_or(|l| (l.0 - p.0).abs() > 1e-9 || (l.1 - p.1).abs() > 1e-9)
+                {
+                    if cur.len() >= 2 {
+                        out.push(std::mem::take(&mut cur));
+                    }
+                    cur.clear();
+                    cur.push(p);
+                }
+                cur.push(q);
+            }
+            None => {
+                if cur.len() >= 2 {
+                    out.push(std::mem::take(&mut cur));
+                }
+                cur.clear();
+            }
+        }
+    }
+    if cur.len() >= 2 {
+        out.push(cur);
+    }
+    out
+}
+
+fn clip_segment(
+    a: (f64, f64),
+    b: (f64, f64),
+    (x0, y0, x1, y1): (f64, f64, f64, f64),
+) -> Option<((f64, f64), (f64, f64))> {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for (p, q) in [
+        (-dx, a.0 - x0),
+        (dx, x1 - a.0),
+        (-dy, a.1 - y0),
+        (dy, y1 - a.1),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let t = q / p;
+            if p < 0.0 {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+        }
+    }
+    (t0 <= t1).then(|| {
+        (
+            (a.0 + t0 * dx, a.1 + t0 * dy),
+            (a.0 + t1 * dx, a.1 + t1 * dy),
+        )
+    })
+}
+
+/// A polygon cut to a rectangle (Sutherland-Hodgman).
+pub(crate) fn clip_polygon(
+    pts: &[(f64, f64)],
+    (x0, y0, x1, y1): (f64, f64, f64, f64),
+) -> Vec<(f64, f64)> {
+    type Edge = (
+        fn((f64, f64), f64) -> bool,
+        fn((f64, f64), (f64, f64), f64) -> (f64, f64),
+        f64,
+    );
+    let cut_x = |a: (f64, f64), b: (f64, f64), x: f64| {
+        let t = (x - a.0) / (b.0 - a.0);
+        (x, a.1 + t * (b.1 - a.1))
+    };
+    let cut_y = |a: (f64, f64), b: (f64, f64), y: f64| {
+        let t = (y - a.1) / (b.1 - a.1);
+        (a.0 + t * (b.0 - a.0), y)
+    };
+    let edges: [Edge; 4] = [
+        (|p, v| p.0 >= v, cut_x, x0),
+        (|p, v| p.0 <= v, cut_x, x1),
+        (|p, v| p.1 >= v, cut_y, y0),
+        (|p, v| p.1 <= v, cut_y, y1),
+    ];
+    let mut poly = pts.to_vec();
+    for (inside, cut, v) in edges {
+        let input = std::mem::take(&mut poly);
+        for (i, &b) in input.iter().enumerate() {
+            let a = input[(i + input.len() - 1) % input.len()];
+            match (inside(a, v), inside(b, v)) {
+                (true, true) => poly.push(b),
+                (true, false) => poly.push(cut(a, b, v)),
+                (false, true) => {
+                    poly.push(cut(a, b, v));
+                    poly.push(b);
+                }
+                (false, false) => {}
+            }
+        }
+    }
+    poly
 }
 
 fn draw_bars<DB: DrawingBackend>(

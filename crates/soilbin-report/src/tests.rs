@@ -427,3 +427,323 @@ fn a_quantity_no_run_measures_is_said_not_measured() {
         .expect("figure");
     assert!(!sinkage.svg.contains("not measured"));
 }
+
+/// Every rendered figure spec of `input` (the figures drawn on this thread by `figures`).
+fn specs_of(input: &ReportInput) -> (Vec<Figure>, Vec<crate::plot::FigureSpec>) {
+    crate::plot::RENDERED.with(|r| r.borrow_mut().clear());
+    let figs = figures(input).expect("figures");
+    let specs = crate::plot::RENDERED.with(|r| r.borrow_mut().drain(..).collect());
+    (figs, specs)
+}
+
+/// The points of every `<polyline class="curve">` of an SVG.
+fn curves(svg: &str) -> Vec<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    for part in svg.split("<polyline class=\"curve\"").skip(1) {
+        let pts = part
+            .split("points=\"")
+            .nth(1)
+            .and_then(|p| p.split('"').next())
+            .expect("points");
+        out.push(
+            pts.split(' ')
+                .map(|xy| {
+                    let (x, y) = xy.split_once(',').expect("x,y");
+                    (x.parse().expect("x"), y.parse().expect("y"))
+                })
+                .collect(),
+        );
+    }
+    out
+}
+
+#[test]
+fn curves_keep_fractional_coordinates_and_stay_inside_the_plot() {
+    let input = sample_input();
+    let figs = figures(&input).expect("figures");
+    let slip = figs
+        .iter()
+        .find(|f| f.id == "slip-sc-natural")
+        .expect("fig");
+    let cs = curves(&slip.svg);
+    // 4 panels × 2 loads × (classical + corrected).
+    assert_eq!(cs.len(), 4 * 2 * 2, "{}", slip.svg);
+    // The sample's curves have 20 slips each: every one is a vertex, not snapped to a pixel.
+    assert!(cs.iter().any(|c| c.len() == 20));
+    let fractional = cs
+        .iter()
+        .flatten()
+        .filter(|(x, y)| x.fract() != 0.0 || y.fract() != 0.0)
+        .count();
+    assert!(
+        fractional * 2 > cs.iter().map(Vec::len).sum::<usize>(),
+        "most vertices are between pixels"
+    );
+    // Clipped: every vertex lies inside the figure.
+    let (w, h) = (crate::plot::WIDTH as f64, 2000.0);
+    for (x, y) in cs.iter().flatten() {
+        assert!((0.0..=w).contains(x) && (0.0..=h).contains(y), "{x},{y}");
+    }
+}
+
+#[test]
+fn a_polyline_is_cut_where_it_leaves_the_plot() {
+    let r = (0.0, 0.0, 10.0, 10.0);
+    // From inside to beyond the right edge and back: two pieces, cut at x = 10.
+    let pieces = crate::plot::clip_polyline(&[(5.0, 5.0), (15.0, 5.0), (15.0, 8.0), (5.0, 8.0)], r);
+    assert_eq!(
+        pieces,
+        vec![vec![(5.0, 5.0), (10.0, 5.0)], vec![(10.0, 8.0), (5.0, 8.0)]]
+    );
+    // (5, 5) → (10, −5) crosses the top edge y = 0 half-way, at x = 7.5.
+    let pieces = crate::plot::clip_polyline(&[(5.0, 5.0), (10.0, -5.0)], r);
+    assert_eq!(pieces, vec![vec![(5.0, 5.0), (7.5, 0.0)]]);
+    // A square larger than the plot becomes the plot.
+    let mut poly =
+        crate::plot::clip_polygon(&[(-5.0, -5.0), (15.0, -5.0), (15.0, 15.0), (-5.0, 15.0)], r);
+    poly.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+    assert_eq!(
+        poly,
+        vec![(0.0, 0.0), (0.0, 10.0), (10.0, 0.0), (10.0, 10.0)]
+    );
+}
+
+#[test]
+fn rmse_and_r2_are_the_hand_computed_ones() {
+    // Residuals 0.5, 0, -0.5, 0: RMSE = √(0.5/4) = 0.35355; measured mean 2.5, Σ(m - m̄)² = 5,
+    // R² = 1 - 0.5/5 = 0.9.
+    let pairs = [(1.0, 1.5), (2.0, 2.0), (3.0, 2.5), (4.0, 4.0)];
+    let (rmse, r2) = crate::figures::rmse_r2(&pairs).expect("stats");
+    assert!((rmse - 0.125_f64.sqrt()).abs() < 1e-12, "{rmse}");
+    assert!((r2.expect("r2") - 0.9).abs() < 1e-12);
+    assert_eq!(
+        crate::figures::parity_note(&pairs, "mm"),
+        ["RMSE = 0.354 mm", "R² = 0.900 (n = 4)"]
+    );
+    // One pair: an RMSE, no R².
+    assert_eq!(crate::figures::rmse_r2(&[(1.0, 3.0)]), Some((2.0, None)));
+    assert_eq!(crate::figures::rmse_r2(&[]), None);
+}
+
+#[test]
+fn each_parity_panel_prints_the_rmse_and_r2_of_its_runs() {
+    let input = sample_input();
+    let figs = figures(&input).expect("figures");
+    let parity = figs.iter().find(|f| f.id == "parity-sinkage").expect("fig");
+    let texts = svg_texts(&parity.svg);
+    for (k, pick) in [
+        |r: &RunRow| r.classical.and_then(|q| q.sinkage_m),
+        |r: &RunRow| r.corrected.and_then(|q| q.sinkage_m),
+    ]
+    .iter()
+    .enumerate()
+    {
+        // Independently: mm, over the runs with both values.
+        let pairs: Vec<(f64, f64)> = input
+            .runs
+            .iter()
+            .filter_map(|r| Some((r.measured.sinkage_m? * 1e3, pick(r)? * 1e3)))
+            .collect();
+        let n = pairs.len() as f64;
+        let ss: f64 = pairs.iter().map(|(m, p)| (p - m).powi(2)).sum();
+        let mean = pairs.iter().map(|p| p.0).sum::<f64>() / n;
+        let tot: f64 = pairs.iter().map(|(m, _)| (m - mean).powi(2)).sum();
+        let rmse = format!("RMSE = {} mm", crate::figures::sig3((ss / n).sqrt()));
+        let r2 = format!("R² = {:.3} (n = {})", 1.0 - ss / tot, pairs.len());
+        let at: Vec<usize> = texts
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| t.starts_with("RMSE = "))
+            .map(|(i, _)| i)
+            .collect();
+        assert_eq!(at.len(), 2, "{texts:?}");
+        assert_eq!(texts[at[k]], rmse);
+        assert_eq!(texts[at[k] + 1], r2);
+    }
+}
+
+#[test]
+fn line_and_marker_colours_are_readable_on_white() {
+    use crate::plot::{GREY, MIN_CONTRAST, SERIES_COLOURS, WHEEL_COLOURS, contrast_on_white};
+    // WCAG's own examples: black on white 21:1, white on white 1:1.
+    assert!((contrast_on_white(plotters::style::RGBColor(0, 0, 0)) - 21.0).abs() < 1e-9);
+    assert!((contrast_on_white(plotters::style::RGBColor(255, 255, 255)) - 1.0).abs() < 1e-9);
+    for c in WHEEL_COLOURS.iter().chain(&SERIES_COLOURS).chain([&GREY]) {
+        assert!(contrast_on_white(*c) >= MIN_CONTRAST, "{c:?}");
+        for n in 1..=6 {
+            for i in 0..n {
+                let s = crate::figures::load_shade(*c, i, n);
+                assert!(contrast_on_white(s) >= MIN_CONTRAST, "{c:?} {i}/{n}: {s:?}");
+            }
+        }
+    }
+    // And every curve drawn in every figure.
+    for f in figures(&sample_input()).expect("figures") {
+        for part in f.svg.split("class=\"curve\"").skip(1) {
+            let hex = part
+                .split("stroke=\"#")
+                .nth(1)
+                .map(|h| &h[..6])
+                .expect("stroke");
+            let v = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).expect("hex");
+            let c = plotters::style::RGBColor(v(0), v(2), v(4));
+            assert!(contrast_on_white(c) >= MIN_CONTRAST, "{}: #{hex}", f.id);
+        }
+    }
+}
+
+#[test]
+fn every_marker_drawn_is_in_its_legend() {
+    use crate::plot::{Glyph, Layer, PanelKind};
+    let (_, specs) = specs_of(&sample_input());
+    assert!(specs.len() > 10);
+    for s in &specs {
+        let mut legend: Vec<crate::plot::Marker> = Vec::new();
+        let mut drawn = Vec::new();
+        let mut entries: Vec<&crate::plot::LegendEntry> = s.legend.iter().collect();
+        for p in &s.panels {
+            if let PanelKind::Xy(p) = p {
+                entries.extend(&p.legend);
+                for l in &p.layers {
+                    match l {
+                        Layer::Points { marker, .. } | Layer::ErrorPoints { marker, .. } => {
+                            drawn.push(*marker)
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+        for e in entries {
+            if let Glyph::Marker { marker, .. } = e.glyph {
+                legend.push(marker);
+            }
+        }
+        for m in drawn {
+            assert!(legend.contains(&m), "{}: {m:?} not in {legend:?}", s.title);
+        }
+    }
+}
+
+#[test]
+fn a_scattering_dead_weight_is_one_load_level() {
+    use crate::figures::{level_of, load_levels};
+    let levels = load_levels([58.35, 60.59, 54.74, 64.49, 30.0, 30.2, 61.8, 90.0, 56.4]);
+    let nominal: Vec<f64> = levels.iter().map(|l| l.nominal_n).collect();
+    // 54.74 … 64.49 (median of 6: (58.35 + 60.59) / 2), and 30 … 30.2, and 90.
+    assert_eq!(nominal, [30.1, 59.47, 90.0]);
+    assert_eq!(levels[1].label(), "59 N (55–64 N)");
+    assert_eq!(levels[2].label(), "90 N");
+    assert_eq!(level_of(&levels, 63.0), Some(1));
+    assert_eq!(level_of(&levels, 75.0), Some(2), "nearest nominal load");
+
+    // In a figure: wheel SC's loads scatter around 60 N from run to run; one legend entry.
+    let mut input = sample_input();
+    for (i, r) in input.runs.iter_mut().enumerate() {
+        if r.wheel == "SC" && r.soil_state == "natural" {
+            r.load_n = 55.0 + (i % 10) as f64;
+        }
+    }
+    for c in &mut input.curves {
+        if c.wheel == "SC" && c.soil_state == "natural" {
+            c.load_n = 59.5;
+        }
+    }
+    let figs = figures(&input).expect("figures");
+    let slip = figs
+        .iter()
+        .find(|f| f.id == "slip-sc-natural")
+        .expect("fig");
+    let measured: Vec<String> = svg_texts(&slip.svg)
+        .into_iter()
+        .filter(|t| t.ends_with(" measured"))
+        .collect();
+    assert_eq!(measured.len(), 1, "{measured:?}");
+    assert!(measured[0].contains("(55–64 N)"), "{measured:?}");
+}
+
+#[test]
+fn efficiency_is_drawn_from_zero_and_negative_runs_are_left_out_and_counted() {
+    use crate::plot::{Layer, PanelKind};
+    let input = sample_input();
+    let negative = input
+        .runs
+        .iter()
+        .filter(|r| r.wheel == "SC" && r.soil_state == "natural")
+        .filter(|r| r.measured.efficiency.is_some_and(|e| e < 0.0))
+        .count();
+    assert!(negative > 0, "the sample has runs that do not pull");
+    let (figs, specs) = specs_of(&input);
+    let spec = specs
+        .iter()
+        .find(|s| s.title == "Wheel SC in natural soil against slip")
+        .expect("spec");
+    let Some(PanelKind::Xy(eff)) = spec.panels.get(3) else {
+        panic!("no efficiency panel")
+    };
+    assert_eq!(eff.title, "tractive efficiency");
+    let (lo, hi) = eff.y_range.expect("fixed range");
+    assert_eq!(lo, 0.0);
+    assert!(hi <= 1.06 && hi > 0.0);
+    for l in &eff.layers {
+        if let Layer::ErrorPoints { points, .. } = l {
+            assert!(points.iter().all(|p| p.1 >= 0.0), "{points:?}");
+        }
+    }
+    let fig = figs
+        .iter()
+        .find(|f| f.id == "slip-sc-natural")
+        .expect("fig");
+    assert!(
+        fig.caption.contains(&format!(
+            "{negative} runs with negative measured efficiency are left out of that panel"
+        )),
+        "{}",
+        fig.caption
+    );
+}
+
+#[test]
+fn a_stress_panel_whose_curves_overlap_says_so() {
+    let mut input = sample_input();
+    let study = input.stress.as_mut().expect("stress");
+    // The second variation's profiles made identical: no visible effect; the first varies.
+    let same = study.variations[1].profiles[0].clone();
+    for p in &mut study.variations[1].profiles {
+        let label = p.label.clone();
+        *p = same.clone();
+        p.label = label;
+    }
+    let varied = study.variations[0].parameter.clone();
+    let flat = study.variations[1].parameter.clone();
+    let (figs, specs) = specs_of(&input);
+    let spec = specs
+        .iter()
+        .find(|s| s.title.starts_with("How the stress distribution"))
+        .expect("spec");
+    let note = |param: &str| {
+        spec.panels.iter().find_map(|p| match p {
+            crate::plot::PanelKind::Xy(p) if p.title == format!("varying {param}") => {
+                Some(p.note.clone())
+            }
+            _ => None,
+        })
+    };
+    let flat_note = note(&flat).expect("panel");
+    assert_eq!(
+        flat_note.first().map(String::as_str),
+        Some("no visible effect: the curves overlap")
+    );
+    assert!(
+        flat_note[1].contains("at most 0 kPa, 0.0 %"),
+        "{flat_note:?}"
+    );
+    assert!(note(&varied).expect("panel").is_empty());
+    let fig = figs.iter().find(|f| f.id == "stress-study").expect("fig");
+    assert!(fig.svg.contains("no visible effect: the curves overlap"));
+    assert!(
+        fig.caption.contains("has no visible effect here"),
+        "{}",
+        fig.caption
+    );
+}
