@@ -2,7 +2,7 @@
 //! documents carry the same content.
 
 use crate::figures::{Figure, Section};
-use crate::input::ReportInput;
+use crate::input::{OneSided, ReportInput};
 use crate::summary::percent;
 
 /// Column alignment.
@@ -51,12 +51,37 @@ pub const ERROR_HEADER: [&str; 7] = [
     "Corrected mean / worst",
 ];
 
-/// "mean / worst" as percentages; "–" when either is absent.
-fn pair(mean: Option<f64>, worst: Option<f64>) -> String {
-    match (mean, worst) {
-        (Some(_), Some(_)) => format!("{} / {}", percent(mean), percent(worst)),
+/// "mean / worst" as percentages; "–" when either is absent, and when the model was there
+/// but none of its predictions converged (`solved` = Some(0)), says so instead.
+fn pair(mean: Option<f64>, worst: Option<f64>, solved: Option<usize>, runs: usize) -> String {
+    match (mean, worst, solved) {
+        (Some(_), Some(_), _) => format!("{} / {}", percent(mean), percent(worst)),
+        (None, _, Some(0)) if runs > 0 => format!("none solved (0 of {runs})"),
         _ => "–".into(),
     }
+}
+
+/// The heading of the provenance appendix (checked in the PDF's text by the tests).
+pub const APPENDIX: &str = "Appendix: provenance";
+
+/// A wheel in words: "SD (drum, r = 150 mm, edge radius 135 mm, b = 110 mm, smooth)".
+pub fn wheel_words(w: &crate::input::WheelRow) -> String {
+    let edge = match w.edge_radius_m {
+        Some(e) => format!(", edge radius {:.0} mm", e * 1000.0),
+        None => String::new(),
+    };
+    let lugs = if w.lug_count > 0 {
+        format!("{} lugs of {:.0} mm", w.lug_count, w.lug_height_m * 1000.0)
+    } else {
+        "smooth".to_string()
+    };
+    format!(
+        "{} ({}, r = {:.0} mm{edge}, b = {:.0} mm, {lugs})",
+        w.id,
+        w.shape,
+        w.radius_m * 1000.0,
+        w.width_m * 1000.0
+    )
 }
 
 fn num(v: f64, decimals: usize) -> String {
@@ -87,37 +112,17 @@ fn sig(v: f64) -> String {
     }
 }
 
-/// The blocks of the report, in order.
+/// The blocks of the report, in order: the results (error table, fit, figures, discovery),
+/// then the notes, then the provenance (batches, every file with its full SHA-256) in an
+/// appendix.
 pub fn blocks(input: &ReportInput, figures: &[Figure]) -> Vec<Block> {
     let errors = &input.error_table;
     let mut b = vec![Block::Title(input.title.clone())];
-    let wheels: Vec<String> = input
-        .wheels
-        .iter()
-        .map(|w| {
-            if w.lug_count > 0 {
-                format!(
-                    "{} ({}, r = {:.0} mm, b = {:.0} mm, {} lugs of {:.0} mm)",
-                    w.id,
-                    w.shape,
-                    w.radius_m * 1000.0,
-                    w.width_m * 1000.0,
-                    w.lug_count,
-                    w.lug_height_m * 1000.0
-                )
-            } else {
-                format!(
-                    "{} ({}, r = {:.0} mm, b = {:.0} mm, smooth)",
-                    w.id,
-                    w.shape,
-                    w.radius_m * 1000.0,
-                    w.width_m * 1000.0
-                )
-            }
-        })
-        .collect();
+    let wheels: Vec<String> = input.wheels.iter().map(wheel_words).collect();
     b.push(Block::Para(format!(
-        "{} runs from {} batch{}; wheels: {}. Made by soilbin {}.",
+        "{} runs from {} batch{}; wheels: {}. Made by soilbin {}. The results come first; the \
+         notes on the fit and the data follow them, and the provenance of every file (its \
+         SHA-256, the rows dropped and the spikes removed) is in the appendix.",
         input.runs.len(),
         input.batches.len(),
         if input.batches.len() == 1 { "" } else { "es" },
@@ -128,79 +133,7 @@ pub fn blocks(input: &ReportInput, figures: &[Figure]) -> Vec<Block> {
         },
         input.soilbin_version
     )));
-    for n in &input.notes {
-        b.push(Block::Para(n.clone()));
-    }
 
-    b.push(Block::Heading("Provenance".into()));
-    b.push(Block::Table(Table {
-        header: [
-            "Batch",
-            "Soil",
-            "Source",
-            "Trials",
-            "Dropped rows",
-            "Spikes removed",
-        ]
-        .map(String::from)
-        .to_vec(),
-        rows: input
-            .batches
-            .iter()
-            .map(|x| {
-                vec![
-                    x.name.clone(),
-                    x.soil.clone(),
-                    x.source_dir.clone(),
-                    x.trials.to_string(),
-                    x.dropped_rows.to_string(),
-                    x.spikes_removed.to_string(),
-                ]
-            })
-            .collect(),
-        widths: vec![1.3, 1.6, 2.0, 0.6, 0.9, 1.0],
-        align: vec![
-            Align::Left,
-            Align::Left,
-            Align::Left,
-            Align::Right,
-            Align::Right,
-            Align::Right,
-        ],
-        size: 8.5,
-    }));
-    b.push(Block::Note(
-        "Dropped rows: logged rows with an empty cell, left out. Spikes removed: isolated samples \
-         more than 7 noise deviations from their neighbourhood, replaced by the filter."
-            .into(),
-    ));
-    let files: Vec<Vec<String>> = input
-        .batches
-        .iter()
-        .flat_map(|x| {
-            x.files.iter().map(move |f| {
-                vec![
-                    x.name.clone(),
-                    f.path.clone(),
-                    f.size_bytes.to_string(),
-                    f.sha256.clone(),
-                ]
-            })
-        })
-        .collect();
-    if !files.is_empty() {
-        b.push(Block::Table(Table {
-            header: ["Batch", "File", "Bytes", "SHA-256"]
-                .map(String::from)
-                .to_vec(),
-            rows: files,
-            widths: vec![1.0, 1.5, 0.6, 3.6],
-            align: vec![Align::Left, Align::Left, Align::Right, Align::Left],
-            size: 6.5,
-        }));
-    }
-
-    b.push(Block::PageBreak);
     b.push(Block::Heading("Error table".into()));
     b.push(Block::Table(Table {
         header: ERROR_HEADER.map(String::from).to_vec(),
@@ -212,9 +145,19 @@ pub fn blocks(input: &ReportInput, figures: &[Figure]) -> Vec<Block> {
                     e.soil_state.clone(),
                     e.quantity.clone(),
                     e.runs.to_string(),
-                    pair(e.classical_mean, e.classical_worst),
-                    pair(e.model_mean, e.model_worst),
-                    pair(e.corrected_mean, e.corrected_worst),
+                    pair(
+                        e.classical_mean,
+                        e.classical_worst,
+                        Some(e.classical_solved),
+                        e.runs,
+                    ),
+                    pair(e.model_mean, e.model_worst, e.model_solved, e.runs),
+                    pair(
+                        e.corrected_mean,
+                        e.corrected_worst,
+                        e.corrected_solved,
+                        e.runs,
+                    ),
                 ]
             })
             .collect(),
@@ -230,17 +173,32 @@ pub fn blocks(input: &ReportInput, figures: &[Figure]) -> Vec<Block> {
         ],
         size: 8.0,
     }));
+    let none_solved = errors.iter().any(|e| {
+        [
+            (e.classical_mean, Some(e.classical_solved)),
+            (e.model_mean, e.model_solved),
+            (e.corrected_mean, e.corrected_solved),
+        ]
+        .iter()
+        .any(|(m, s)| m.is_none() && *s == Some(0))
+    });
     b.push(Block::Note(format!(
         "Relative error |predicted − measured| / |measured| over the runs of each wheel and soil \
          state; for drawbar pull and rolling resistance below 5 % of the load, relative to the \
          load. A quantity a wheel's runs do not measure has no row (not measured). Classical: {}. \
          Model: the fitted model (its effects, no correction factors; – when no effect was \
-         fitted). Corrected: the fitted model times its correction factors.",
+         fitted). Corrected: the fitted model times its correction factors.{}",
         input
             .classical
             .description
             .strip_prefix("classical: ")
-            .unwrap_or(&input.classical.description)
+            .unwrap_or(&input.classical.description),
+        if none_solved {
+            " None solved (0 of N): the model was there, but its load balance converged for \
+             none of the N runs of that wheel and soil state, so it has no error to show."
+        } else {
+            ""
+        }
     )));
 
     b.push(Block::Heading("Fit".into()));
@@ -310,25 +268,32 @@ pub fn blocks(input: &ReportInput, figures: &[Figure]) -> Vec<Block> {
                 .iter()
                 .map(|c| {
                     let mut note = Vec::new();
-                    if c.at_bound {
-                        note.push("at a bound");
+                    match &c.one_sided {
+                        Some(OneSided::BlockedAbove(k) | OneSided::BlockedBelow(k)) => {
+                            note.push(format!("on {k}"))
+                        }
+                        Some(_) => note.push("at a bound".to_string()),
+                        None if c.at_bound => note.push("at a bound".to_string()),
+                        None => {}
                     }
                     if !c.identifiable {
-                        note.push("not identifiable");
+                        note.push("not identifiable".to_string());
                     }
+                    let mark = c.one_sided.as_ref().map_or("", |o| o.mark());
                     vec![
                         c.group.clone(),
                         c.name.clone(),
                         sig(c.value),
                         c.std_err.map(sig).unwrap_or_else(|| "–".into()),
                         c.ci95
-                            .map(|(a, z)| format!("{} … {}", sig(a), sig(z)))
+                            // No-break spaces: an interval stays on one line.
+                            .map(|(a, z)| format!("{}\u{a0}…\u{a0}{}{mark}", sig(a), sig(z)))
                             .unwrap_or_else(|| "–".into()),
                         note.join(", "),
                     ]
                 })
                 .collect(),
-            widths: vec![1.5, 1.8, 0.9, 0.9, 1.7, 1.0],
+            widths: vec![1.5, 1.8, 0.9, 0.9, 1.7, 1.6],
             align: vec![
                 Align::Left,
                 Align::Left,
@@ -337,8 +302,28 @@ pub fn blocks(input: &ReportInput, figures: &[Figure]) -> Vec<Block> {
                 Align::Right,
                 Align::Left,
             ],
-            size: 8.5,
+            // Small enough that the longest group and parameter names fit whole.
+            size: 7.5,
         }));
+        // One line per mark the table uses, in the marks' order.
+        let mut kinds: Vec<&OneSided> = Vec::new();
+        for c in &input.coefficients {
+            if let Some(o) = &c.one_sided
+                && !kinds.iter().any(|k| k.mark() == o.mark())
+            {
+                kinds.push(o);
+            }
+        }
+        kinds.sort_by_key(|k| k.mark());
+        if !kinds.is_empty() {
+            b.push(Block::Note(
+                kinds
+                    .iter()
+                    .map(|k| format!("{} {}.", k.mark(), k.meaning()))
+                    .collect::<Vec<_>>()
+                    .join(" "),
+            ));
+        }
     }
 
     let mut section = None;
@@ -363,6 +348,103 @@ pub fn blocks(input: &ReportInput, figures: &[Figure]) -> Vec<Block> {
             "No discovery was given (soilbin report --discovery DIR), so this section is left out."
                 .into(),
         ));
+    }
+
+    if !input.notes.is_empty() {
+        b.push(Block::SoftBreak);
+        b.push(Block::Heading("Notes on the fit and the data".into()));
+        for n in &input.notes {
+            b.push(Block::Para(n.clone()));
+        }
+    }
+
+    b.push(Block::PageBreak);
+    b.push(Block::Heading(APPENDIX.into()));
+    b.push(Block::Table(Table {
+        header: [
+            "Batch",
+            "Soil",
+            "Source",
+            "Trials",
+            "Dropped rows",
+            "Spikes removed",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: input
+            .batches
+            .iter()
+            .map(|x| {
+                vec![
+                    x.name.clone(),
+                    x.soil.clone(),
+                    x.source_dir.clone(),
+                    x.trials.to_string(),
+                    x.dropped_rows.to_string(),
+                    x.spikes_removed.to_string(),
+                ]
+            })
+            .collect(),
+        widths: vec![1.3, 1.6, 2.0, 0.6, 0.9, 1.0],
+        align: vec![
+            Align::Left,
+            Align::Left,
+            Align::Left,
+            Align::Right,
+            Align::Right,
+            Align::Right,
+        ],
+        size: 8.5,
+    }));
+    b.push(Block::Note(
+        "Dropped rows: logged rows with an empty cell, left out. Spikes removed: isolated samples \
+         more than 7 noise deviations from their neighbourhood, replaced by the filter. Per file \
+         below (– for a file that holds no runs: batch.toml, plate and shear tests), with each \
+         file's size and full SHA-256."
+            .into(),
+    ));
+    let count = |v: Option<u64>| v.map_or_else(|| "–".to_string(), |v| v.to_string());
+    for x in &input.batches {
+        if x.files.is_empty() {
+            continue;
+        }
+        b.push(Block::Para(format!("Files of batch {}:", x.name)));
+        b.push(Block::Table(Table {
+            header: [
+                "File",
+                "Bytes",
+                "Runs",
+                "Dropped rows",
+                "Spikes removed",
+                "SHA-256",
+            ]
+            .map(String::from)
+            .to_vec(),
+            rows: x
+                .files
+                .iter()
+                .map(|f| {
+                    vec![
+                        f.path.clone(),
+                        f.size_bytes.to_string(),
+                        count(f.runs),
+                        count(f.dropped_rows),
+                        count(f.spikes_removed),
+                        f.sha256.clone(),
+                    ]
+                })
+                .collect(),
+            widths: vec![1.6, 0.55, 0.4, 0.6, 0.6, 3.4],
+            align: vec![
+                Align::Left,
+                Align::Right,
+                Align::Right,
+                Align::Right,
+                Align::Right,
+                Align::Left,
+            ],
+            size: 6.5,
+        }));
     }
     b
 }

@@ -92,6 +92,16 @@ pub struct ErrorRow {
     /// The fitted model times its correction factors; None without corrections.
     pub corrected_mean: Option<f64>,
     pub corrected_worst: Option<f64>,
+    /// Runs (of `runs`) whose classical prediction converged.
+    #[serde(default)]
+    pub classical_solved: usize,
+    /// Runs whose fitted-model prediction converged; None when the column does not apply (no
+    /// effect fitted). Some(0) with no mean: every prediction failed, and the table says so.
+    #[serde(default)]
+    pub model_solved: Option<usize>,
+    /// Runs whose corrected prediction exists; None without corrections.
+    #[serde(default)]
+    pub corrected_solved: Option<usize>,
 }
 
 /// How a fit's solver ended (the fit record's statuses).
@@ -139,6 +149,9 @@ pub struct WheelRow {
     /// Number of lugs (0 for a smooth wheel).
     pub lug_count: u32,
     pub lug_height_m: f64,
+    /// A drum's radius at the edge of its tread (None for a cylinder).
+    #[serde(default)]
+    pub edge_radius_m: Option<f64>,
 }
 
 /// Where a batch's numbers came from.
@@ -162,7 +175,18 @@ pub struct BatchProvenance {
 pub struct FileRow {
     pub path: String,
     pub size_bytes: u64,
+    /// SHA-256 of the file, 64 hex digits (shown whole).
     pub sha256: String,
+    /// Runs read from the file; None for a file that holds no runs (batch.toml, plate and
+    /// shear tests).
+    #[serde(default)]
+    pub runs: Option<u64>,
+    /// Rows with an empty cell, left out, summed over the file's runs.
+    #[serde(default)]
+    pub dropped_rows: Option<u64>,
+    /// Spikes removed by the filter, summed over the file's runs.
+    #[serde(default)]
+    pub spikes_removed: Option<u64>,
 }
 
 /// The quantities of one run (measured, or predicted). None where not available.
@@ -314,6 +338,59 @@ pub struct CoefficientRow {
     pub ci95: Option<(f64, f64)>,
     pub at_bound: bool,
     pub identifiable: bool,
+    /// Set when `ci95` is one-sided or has a shortened end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub one_sided: Option<OneSided>,
+}
+
+/// Why a 95 % interval is not symmetric (the fit record's `one_sided`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum OneSided {
+    /// At its lower bound: the interval runs from the bound up.
+    AtLowerBound,
+    /// At its upper bound: the interval runs from the bound down.
+    AtUpperBound,
+    /// On an active linear constraint (named) that an increase moves toward: the upper end
+    /// is shortened to the spread along the constraint.
+    BlockedAbove(String),
+    /// On an active linear constraint that a decrease moves toward: the lower end shortened.
+    BlockedBelow(String),
+}
+
+impl OneSided {
+    /// The footnote mark of the coefficient table.
+    pub fn mark(&self) -> &'static str {
+        match self {
+            OneSided::AtLowerBound => "†",
+            OneSided::AtUpperBound => "‡",
+            OneSided::BlockedAbove(_) => "§",
+            OneSided::BlockedBelow(_) => "¶",
+        }
+    }
+    /// What the mark means, for the line under the table.
+    pub fn meaning(&self) -> &'static str {
+        match self {
+            OneSided::AtLowerBound => {
+                "one-sided: the value is at its lower bound, the interval runs from the bound up \
+                 (value + t₀.₉₅·se)"
+            }
+            OneSided::AtUpperBound => {
+                "one-sided: the value is at its upper bound, the interval runs from the bound down \
+                 (value − t₀.₉₅·se)"
+            }
+            OneSided::BlockedAbove(_) => {
+                "upper end shortened: the value sits on an active linear constraint (named in the \
+                 Note column) that an increase moves toward; that end is its spread along the \
+                 constraint"
+            }
+            OneSided::BlockedBelow(_) => {
+                "lower end shortened: the value sits on an active linear constraint (named in the \
+                 Note column) that a decrease moves toward; that end is its spread along the \
+                 constraint"
+            }
+        }
+    }
 }
 
 /// Statistics of a fit.

@@ -25,6 +25,8 @@ const PAGE_H: f32 = 841.89;
 const MARGIN: f32 = 48.0;
 const BOTTOM: f32 = PAGE_H - 56.0;
 const CONTENT_W: f32 = PAGE_W - 2.0 * MARGIN;
+/// Padding on each side of a table cell, pt.
+const CELL_PAD: f32 = 3.0;
 
 /// The usvg options every figure is parsed with: DejaVu only, sans-serif = DejaVu Sans.
 pub fn svg_options() -> usvg::Options<'static> {
@@ -192,44 +194,141 @@ impl Layout {
         }
         self.y += after;
     }
-    fn fit(&mut self, text: &str, size: f32, bold: bool, width: f32) -> String {
-        if self.m.width(text, size, bold) <= width {
-            return text.to_string();
-        }
-        let mut chars: Vec<char> = text.chars().collect();
-        while !chars.is_empty() {
-            chars.pop();
-            let t: String = chars.iter().collect::<String>() + "…";
-            if self.m.width(&t, size, bold) <= width {
-                return t;
+    /// A cell's text in lines no wider than `width`: broken at spaces (not at no-break spaces,
+    /// which keep e.g. an interval "a … b" on one line); a word wider than the
+    /// cell (which [`Layout::columns`] avoids) after a '.', '_', '/' or '-' where one fits,
+    /// else between characters. Nothing is ever cut off.
+    fn wrap_cell(&mut self, text: &str, size: f32, bold: bool, width: f32) -> Vec<String> {
+        // Rounding slack: a column sized to a word must hold it.
+        let width = width + 0.25;
+        let mut words: Vec<String> = Vec::new();
+        for word in text.split(' ').filter(|w| !w.is_empty()) {
+            let mut rest: Vec<char> = word.chars().collect();
+            while !rest.is_empty()
+                && self.m.width(&rest.iter().collect::<String>(), size, bold) > width
+            {
+                // The longest prefix that fits, ending after a break character if one does.
+                let mut fit = 0;
+                let mut brk = None;
+                for k in 1..=rest.len() {
+                    if self
+                        .m
+                        .width(&rest[..k].iter().collect::<String>(), size, bold)
+                        > width
+                    {
+                        break;
+                    }
+                    fit = k;
+                    if matches!(rest[k - 1], '.' | '_' | '/' | '-') {
+                        brk = Some(k);
+                    }
+                }
+                let cut = brk.unwrap_or(fit).max(1);
+                words.push(rest[..cut].iter().collect());
+                rest.drain(..cut);
+            }
+            if !rest.is_empty() {
+                words.push(rest.into_iter().collect());
             }
         }
-        String::new()
+        let mut lines = Vec::new();
+        let mut line = String::new();
+        for word in words {
+            let candidate = if line.is_empty() {
+                word.clone()
+            } else {
+                format!("{line} {word}")
+            };
+            if self.m.width(&candidate, size, bold) > width && !line.is_empty() {
+                lines.push(std::mem::replace(&mut line, word));
+            } else {
+                line = candidate;
+            }
+        }
+        if !line.is_empty() || lines.is_empty() {
+            lines.push(line);
+        }
+        lines
+    }
+    /// Column widths in pt, as a browser lays out an automatic table: every cell on one line
+    /// when the table fits (the room left shared by the relative widths); else each column at
+    /// least its longest word (so that names and hashes are not broken) plus a share of the
+    /// rest in proportion to what its cells would need on one line.
+    fn columns(&mut self, t: &Table) -> Vec<f32> {
+        let n = t.widths.len();
+        let rel_total: f32 = t.widths.iter().sum::<f32>().max(1e-3);
+        let mut min = vec![2.0 * CELL_PAD + 0.5; n];
+        let mut pref = min.clone();
+        for r in &t.rows {
+            for (j, c) in r.iter().enumerate().take(n) {
+                let whole = self.m.width(c, t.size, false) + 2.0 * CELL_PAD + 0.5;
+                pref[j] = pref[j].max(whole);
+                for w in c.split(' ') {
+                    let w = self.m.width(w, t.size, false) + 2.0 * CELL_PAD + 0.5;
+                    min[j] = min[j].max(w);
+                }
+            }
+        }
+        // A header word fits once shrunk to 70 % (headers shrink, then wrap between words).
+        for (j, h) in t.header.iter().enumerate().take(n) {
+            for w in h.split(' ') {
+                let w = self.m.width(w, t.size * 0.92 * 0.7, true) + 2.0 * CELL_PAD + 0.5;
+                min[j] = min[j].max(w);
+            }
+        }
+        for (p, m) in pref.iter_mut().zip(&min) {
+            *p = p.max(*m);
+        }
+        let (sum_min, sum_pref) = (min.iter().sum::<f32>(), pref.iter().sum::<f32>());
+        if sum_pref <= CONTENT_W {
+            let spare = CONTENT_W - sum_pref;
+            return pref
+                .iter()
+                .zip(&t.widths)
+                .map(|(p, r)| p + spare * r / rel_total)
+                .collect();
+        }
+        if sum_min > CONTENT_W {
+            return min.iter().map(|m| m * CONTENT_W / sum_min).collect();
+        }
+        let spare = CONTENT_W - sum_min;
+        let want = (sum_pref - sum_min).max(1e-3);
+        min.iter()
+            .zip(&pref)
+            .map(|(m, p)| m + spare * (p - m) / want)
+            .collect()
     }
     fn table(&mut self, t: &Table) {
-        let total: f32 = t.widths.iter().sum::<f32>().max(1e-3);
-        let cols: Vec<f32> = t.widths.iter().map(|w| w / total * CONTENT_W).collect();
+        let cols = self.columns(t);
         let lead = t.size * 1.45;
         let header = |l: &mut Layout| {
-            l.need(lead * 2.0);
+            let lines = l.cells(&t.header, &cols, t.size * 0.92, true);
+            let n = lines.iter().map(Vec::len).max().unwrap_or(1).max(1);
+            l.need(lead * (n as f32 + 1.0));
             let y = l.y;
             l.page().push(Item::Shade {
                 x: MARGIN,
                 y,
                 w: CONTENT_W,
-                h: lead,
+                h: lead * n as f32,
             });
-            l.row(&t.header, &cols, &t.align, t.size * 0.92, true);
-            l.y += lead;
+            for k in 0..n {
+                l.row(&lines, k, &cols, &t.align, t.size * 0.92, true);
+                l.y += lead;
+            }
         };
         header(self);
         for (i, r) in t.rows.iter().enumerate() {
-            if self.y + lead > BOTTOM {
+            let lines = self.cells(r, &cols, t.size, false);
+            let n = lines.iter().map(Vec::len).max().unwrap_or(1).max(1);
+            if self.y + lead * n as f32 > BOTTOM {
                 self.new_page();
                 header(self);
             }
-            self.row(r, &cols, &t.align, t.size, false);
-            self.y += lead;
+            for k in 0..n {
+                self.row(&lines, k, &cols, &t.align, t.size, false);
+                self.y += lead;
+            }
             if i + 1 == t.rows.len() {
                 let y = self.y;
                 self.page().push(Item::Rule {
@@ -241,33 +340,61 @@ impl Layout {
         }
         self.y += 6.0;
     }
-    fn row(&mut self, cells: &[String], cols: &[f32], align: &[Align], size: f32, bold: bool) {
+    /// Each cell's lines. Header cells (bold) first shrink, to 70 % at most, then wrap.
+    fn cells(
+        &mut self,
+        cells: &[String],
+        cols: &[f32],
+        size: f32,
+        bold: bool,
+    ) -> Vec<Vec<(String, f32)>> {
+        cells
+            .iter()
+            .enumerate()
+            .map(|(j, cell)| {
+                let w = cols.get(j).copied().unwrap_or(40.0) - 2.0 * CELL_PAD;
+                let natural = self.m.width(cell, size, bold);
+                let size = if bold && natural > w {
+                    (size * w / natural).max(size * 0.7)
+                } else {
+                    size
+                };
+                self.wrap_cell(cell, size, bold, w)
+                    .into_iter()
+                    .map(|l| (l, size))
+                    .collect()
+            })
+            .collect()
+    }
+    /// Line `k` of every cell of a row.
+    fn row(
+        &mut self,
+        lines: &[Vec<(String, f32)>],
+        k: usize,
+        cols: &[f32],
+        align: &[Align],
+        size: f32,
+        bold: bool,
+    ) {
         let mut x = MARGIN;
-        let pad = 3.0;
         let y = self.y + size * 0.2;
-        for (j, cell) in cells.iter().enumerate() {
+        for (j, cell) in lines.iter().enumerate() {
             let w = cols.get(j).copied().unwrap_or(40.0);
-            // Header cells shrink to fit (they are checked as text); body cells are cut with "…".
-            let natural = self.m.width(cell, size, bold);
-            let size = if bold && natural > w - 2.0 * pad {
-                (size * (w - 2.0 * pad) / natural).max(size * 0.7)
-            } else {
-                size
-            };
-            let text = self.fit(cell, size, bold, w - 2.0 * pad);
-            let tw = self.m.width(&text, size, bold);
-            let tx = match align.get(j).copied().unwrap_or(Align::Left) {
-                Align::Left => x + pad,
-                Align::Right => x + w - pad - tw,
-            };
-            self.page().push(Item::Text {
-                x: tx,
-                y: y + size,
-                size,
-                bold,
-                grey: false,
-                text,
-            });
+            if let Some((text, size)) = cell.get(k) {
+                let tw = self.m.width(text, *size, bold);
+                let tx = match align.get(j).copied().unwrap_or(Align::Left) {
+                    Align::Left => x + CELL_PAD,
+                    Align::Right => x + w - CELL_PAD - tw,
+                };
+                self.page().push(Item::Text {
+                    x: tx,
+                    y: y + size,
+                    size: *size,
+                    bold,
+                    grey: false,
+                    text: text.clone(),
+                });
+            }
             x += w;
         }
     }

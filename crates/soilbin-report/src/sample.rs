@@ -14,6 +14,7 @@ pub fn sample_input() -> ReportInput {
             width_m: 0.1,
             lug_count: 0,
             lug_height_m: 0.0,
+            edge_radius_m: None,
         },
         WheelRow {
             id: "LC".into(),
@@ -22,6 +23,7 @@ pub fn sample_input() -> ReportInput {
             width_m: 0.1,
             lug_count: 12,
             lug_height_m: 0.01,
+            edge_radius_m: None,
         },
     ];
     let mut runs = Vec::new();
@@ -174,6 +176,9 @@ pub fn sample_input() -> ReportInput {
             model_worst: None,
             corrected_mean: Some(0.0196),
             corrected_worst: Some(0.0392),
+            classical_solved: 12,
+            model_solved: Some(12),
+            corrected_solved: Some(12),
         }],
         wheels,
         batches: vec![BatchProvenance {
@@ -184,6 +189,9 @@ pub fn sample_input() -> ReportInput {
                 path: "run-0001.csv".into(),
                 size_bytes: 1234,
                 sha256: "ab".repeat(32),
+                runs: Some(48),
+                dropped_rows: Some(3),
+                spikes_removed: Some(7),
             }],
             trials: 48,
             dropped_rows: 3,
@@ -246,6 +254,7 @@ pub fn sample_input() -> ReportInput {
             ci95: Some((0.38, 0.46)),
             at_bound: false,
             identifiable: true,
+            one_sided: None,
         }],
         fits: vec![FitSummary {
             group: "SC".into(),

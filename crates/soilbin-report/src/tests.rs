@@ -747,3 +747,131 @@ fn a_stress_panel_whose_curves_overlap_says_so() {
         fig.caption
     );
 }
+
+#[test]
+fn the_pdf_puts_results_first_and_provenance_with_whole_hashes_and_names_in_an_appendix() {
+    let mut input = sample_input();
+    input.wheels.push(WheelRow {
+        id: "SD".into(),
+        shape: "drum".into(),
+        radius_m: 0.15,
+        width_m: 0.11,
+        lug_count: 0,
+        lug_height_m: 0.0,
+        edge_radius_m: Some(0.135),
+    });
+    // Long names that a narrow column used to cut with "…", and one-sided intervals.
+    let long = [
+        (
+            "corrections.rolling_resistance",
+            "wheel_shape.crown_exponent",
+            None,
+        ),
+        (
+            "effects",
+            "lug.lambda",
+            Some(crate::input::OneSided::AtLowerBound),
+        ),
+        (
+            "calibration",
+            "a1",
+            Some(crate::input::OneSided::BlockedAbove(
+                "0 <= a0 + a1 <= 1".into(),
+            )),
+        ),
+    ];
+    for (group, name, one_sided) in long {
+        input.coefficients.push(CoefficientRow {
+            group: group.into(),
+            name: name.into(),
+            value: 0.2,
+            std_err: Some(0.1),
+            ci95: Some((0.0, 0.4)),
+            at_bound: one_sided.is_some(),
+            identifiable: true,
+            one_sided,
+        });
+    }
+    let hash = "0123456789abcdef".repeat(4);
+    input.batches[0].files.push(FileRow {
+        path: "plate/natural-b30.csv".into(),
+        size_bytes: 726,
+        sha256: hash.clone(),
+        runs: None,
+        dropped_rows: None,
+        spikes_removed: None,
+    });
+    // The fitted model failed on every run of one row.
+    let mut failed = input.error_table[0].clone();
+    failed.quantity = "torque".into();
+    failed.model_mean = None;
+    failed.model_worst = None;
+    failed.model_solved = Some(0);
+    input.error_table.push(failed);
+    let report = render(&input).expect("report");
+    let dir = std::env::temp_dir().join(format!("soilbin-report-order-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join("report.pdf");
+    std::fs::write(&path, &report.pdf).expect("write");
+    let text = poppler("pdftotext", &[path.to_str().expect("utf-8"), "-"]);
+    let _ = std::fs::remove_dir_all(&dir);
+    let at = |s: &str| {
+        text.find(s)
+            .unwrap_or_else(|| panic!("{s:?} not in {text}"))
+    };
+    // Results, then the appendix; the appendix's tables after every figure.
+    let appendix = at(crate::document::APPENDIX);
+    assert!(at("Error table") < appendix);
+    for f in &report.figures {
+        assert!(at(&f.title) < appendix, "{}", f.id);
+    }
+    assert!(at("Files of batch b:") > appendix);
+    // Whole hashes and names, each one word of the text (not broken over lines); nothing cut
+    // with "…" at the end of a cell.
+    let words: Vec<&str> = text.split_whitespace().collect();
+    assert!(words.contains(&hash.as_str()), "{text}");
+    assert!(words.contains(&"ab".repeat(32).as_str()));
+    for name in [
+        "corrections.rolling_resistance",
+        "wheel_shape.crown_exponent",
+        "plate/natural-b30.csv",
+    ] {
+        assert!(words.contains(&name), "{name}: {text}");
+    }
+    assert!(!text.lines().any(|l| l.trim_end().ends_with('…')), "{text}");
+    // The drum's edge radius; per-file runs, dropped rows and spikes (– for a soil test).
+    let flat = text.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(
+        flat.contains("SD (drum, r = 150 mm, edge radius 135 mm, b = 110 mm, smooth)"),
+        "{flat}"
+    );
+    // One-sided intervals carry their mark, and the marks are explained once each.
+    assert!(flat.contains("0.4000† at a bound"), "{flat}");
+    assert!(flat.contains("0.4000§"), "{flat}");
+    assert_eq!(
+        flat.matches("† one-sided: the value is at its lower bound")
+            .count(),
+        1
+    );
+    assert_eq!(flat.matches("§ upper end shortened").count(), 1);
+    assert!(
+        !flat.contains("‡ one-sided"),
+        "a mark no row uses is not explained"
+    );
+    assert!(flat.contains("on 0 <= a0 + a1 <= 1"));
+    // All the model's predictions failed: said, not a dash; the model column stays between
+    // the classical and the corrected.
+    assert!(flat.contains("none solved (0 of 12)"), "{flat}");
+    assert!(
+        flat.contains("None solved (0 of N): the model was there"),
+        "{flat}"
+    );
+    let h = crate::document::ERROR_HEADER;
+    assert!(at(h[4]) < at(h[5]) && at(h[5]) < at(h[6]));
+    // The per-file table of the batch.
+    let html = &report.html;
+    assert!(
+        html.contains("<td class=\"r\">48</td><td class=\"r\">3</td><td class=\"r\">7</td>"),
+        "per-file counts"
+    );
+}

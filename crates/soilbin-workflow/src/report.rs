@@ -285,23 +285,58 @@ fn status(s: SolverStatus) -> FitStatus {
     }
 }
 
-/// The error table rows for the report (the fit's one rule), quantities named in words.
-fn error_rows(rows: &[soilbin_model::fit_record::ErrorRow]) -> Vec<ErrorRow> {
+/// The error table rows for the report (the fit's one rule), quantities named in words, with
+/// how many of each row's runs each model predicted (a model whose predictions all failed is
+/// stated, not shown as a dash).
+fn error_rows(
+    rows: &[soilbin_model::fit_record::ErrorRow],
+    runs: &[RunData],
+    classical: &[Solve],
+    model: Option<&[Solve]>,
+    corrected: Option<&[Option<Quad>]>,
+) -> Vec<ErrorRow> {
     rows.iter()
-        .map(|r| ErrorRow {
-            wheel: r.wheel.clone(),
-            soil_state: r.soil_state.to_string(),
-            quantity: r.quantity.label().to_string(),
-            runs: r.runs,
-            relative_to_load: r.relative_to_load,
-            classical_mean: Some(r.classical_mean).filter(|v| v.is_finite()),
-            classical_worst: Some(r.classical_worst).filter(|v| v.is_finite()),
-            model_mean: r.model_mean,
-            model_worst: r.model_worst,
-            corrected_mean: r.corrected_mean,
-            corrected_worst: r.corrected_worst,
+        .map(|r| {
+            let solved = |ok: &dyn Fn(usize) -> bool| {
+                runs.iter()
+                    .enumerate()
+                    .filter(|(i, x)| {
+                        x.wheel_id == r.wheel
+                            && x.state == r.soil_state
+                            && x.measured(r.quantity).is_some()
+                            && ok(*i)
+                    })
+                    .count()
+            };
+            ErrorRow {
+                wheel: r.wheel.clone(),
+                soil_state: r.soil_state.to_string(),
+                quantity: r.quantity.label().to_string(),
+                runs: r.runs,
+                relative_to_load: r.relative_to_load,
+                classical_mean: Some(r.classical_mean).filter(|v| v.is_finite()),
+                classical_worst: Some(r.classical_worst).filter(|v| v.is_finite()),
+                model_mean: r.model_mean,
+                model_worst: r.model_worst,
+                corrected_mean: r.corrected_mean,
+                corrected_worst: r.corrected_worst,
+                classical_solved: solved(&|i| classical[i].converged().is_some()),
+                model_solved: model.map(|m| solved(&|i| m[i].converged().is_some())),
+                corrected_solved: corrected.map(|c| solved(&|i| c[i].is_some())),
+            }
         })
         .collect()
+}
+
+/// The report's form of a fit record's one-sided interval.
+fn one_sided(o: &soilbin_model::fit_record::OneSided) -> soilbin_report::OneSided {
+    use soilbin_model::fit_record::OneSided as F;
+    match o {
+        F::AtLowerBound => soilbin_report::OneSided::AtLowerBound,
+        F::AtUpperBound => soilbin_report::OneSided::AtUpperBound,
+        F::BlockedAbove(c) => soilbin_report::OneSided::BlockedAbove(c.clone()),
+        F::BlockedBelow(c) => soilbin_report::OneSided::BlockedBelow(c.clone()),
+    }
 }
 
 /// Fill the report's input from the sources. Every prediction comes from `Model::solve`.
@@ -331,12 +366,30 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
         .fit
         .as_ref()
         .is_some_and(|f| f.file.fit.as_ref().is_some_and(|r| !r.effects.is_empty()));
-    let error_table = error_rows(&tables::error_table(
+    let error_table = error_rows(
+        &tables::error_table(
+            runs,
+            &classical_solves,
+            model_solves.as_deref().filter(|_| has_effects),
+            corrected_quads.as_deref(),
+        ),
         runs,
         &classical_solves,
         model_solves.as_deref().filter(|_| has_effects),
         corrected_quads.as_deref(),
-    ));
+    );
+    if let (Some(m), Some(f)) = (&model_solves, &s.fit)
+        && !runs.is_empty()
+        && m.iter().all(|x| x.converged().is_none())
+    {
+        notes.push(format!(
+            "The fitted model's predictions all failed: its load balance converged for none of \
+             the {} runs ({}), so the error table says \"none solved\" where its errors would be \
+             and the corrected figures are empty.",
+            runs.len(),
+            f.from
+        ));
+    }
 
     let mut wheels: Vec<WheelRow> = Vec::new();
     for t in &data.trials {
@@ -348,6 +401,7 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
                 width_m: t.width_m,
                 lug_count: t.lug_count,
                 lug_height_m: t.lug_height_m,
+                edge_radius_m: (t.shape == ShapeKind::Drum).then_some(t.edge_radius_m),
             });
         }
     }
@@ -462,10 +516,22 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
                 files: b
                     .files
                     .iter()
-                    .map(|f| FileRow {
-                        path: f.path.clone(),
-                        size_bytes: f.size_bytes,
-                        sha256: f.sha256.clone(),
+                    .map(|f| {
+                        // A file's runs: the trials read from it (none for batch.toml and the
+                        // soil tests).
+                        let of: Vec<&&TrialSummary> =
+                            trials.iter().filter(|t| t.file == f.path).collect();
+                        let sum = |g: fn(&TrialSummary) -> u64| {
+                            (!of.is_empty()).then(|| of.iter().map(|t| g(t)).sum())
+                        };
+                        FileRow {
+                            path: f.path.clone(),
+                            size_bytes: f.size_bytes,
+                            sha256: f.sha256.clone(),
+                            runs: (!of.is_empty()).then_some(of.len() as u64),
+                            dropped_rows: sum(|t| t.dropped_rows),
+                            spikes_removed: sum(|t| t.spikes_removed),
+                        }
                     })
                     .collect(),
                 trials: trials.len() as u64,
@@ -488,6 +554,7 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
             ci95: c.ci95.map(|[a, b]| (a, b)),
             at_bound: c.at_bound,
             identifiable: c.identifiable,
+            one_sided: c.one_sided.as_ref().map(one_sided),
         }));
         let f = &d.final_stage.fit;
         fits.push(FitSummary {
@@ -554,6 +621,7 @@ fn fit_tables(rec: &FitRecord) -> (Vec<CoefficientRow>, Vec<FitSummary>) {
                 ci95: e.bootstrap_ci95.or(e.ci95).map(|[a, b]| (a, b)),
                 at_bound: e.at_bound,
                 identifiable: e.identifiable,
+                one_sided: e.one_sided.as_ref().map(one_sided),
             });
         }
     }
@@ -570,15 +638,39 @@ fn display_dir(dir: &str) -> String {
         .unwrap_or_else(|| dir.to_string())
 }
 
-const CURVE_SLIPS: usize = 28;
+/// Slips per curve against slip: enough that a curve is smooth at the figures' size.
+const CURVE_SLIPS: usize = 101;
 
 /// The level of the prediction bands around the corrected curves against slip.
 pub const BAND_LEVEL: f64 = 0.95;
 
-/// The curves against slip: per wheel × soil state × load at the median measured speed, the
-/// classical model and the fitted one (corrected when the fit file has corrections); the
-/// fitted curves with the fit's prediction band when `intervals` are given ([`Intervals::at`],
-/// the intervals `soilbin predict` writes for the same point).
+/// The slips a wheel × soil state's curves are drawn at: `CURVE_SLIPS` from the smallest to
+/// the largest measured slip of its runs (±0.05 around a single slip).
+fn curve_slips(runs: &[&RunData]) -> Vec<f64> {
+    let (mut lo, mut hi) = runs
+        .iter()
+        .map(|r| r.point.slip())
+        .filter(|s| s.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), s| {
+            (a.min(s), b.max(s))
+        });
+    if !(lo.is_finite() && hi.is_finite()) {
+        (lo, hi) = (0.02, 0.7);
+    }
+    if hi - lo < 0.02 {
+        (lo, hi) = ((lo - 0.05).max(0.0), hi + 0.05);
+    }
+    (0..CURVE_SLIPS)
+        .map(|i| lo + (hi - lo) * i as f64 / (CURVE_SLIPS - 1) as f64)
+        .collect()
+}
+
+/// The curves against slip: per wheel × soil state × nominal load (`soilbin_report::load_levels`,
+/// the figures' one rule, so a dead weight that scatters is one curve), at the level's median
+/// load and the median measured speed of its runs, over the measured slip range of the wheel
+/// × state ([`curve_slips`]); the classical model and the fitted one (corrected when the fit
+/// file has corrections); the fitted curves with the fit's prediction band when `intervals`
+/// are given ([`Intervals::at`], the intervals `soilbin predict` writes for the same point).
 fn slip_curves(
     runs: &[RunData],
     classical: &BTreeMap<SoilState, Model>,
@@ -586,38 +678,62 @@ fn slip_curves(
     corrections: Option<&Corrections>,
     intervals: Option<&Intervals>,
 ) -> Vec<SlipCurve> {
-    // One curve per wheel × state × load, at the median measured speed of those runs.
-    let mut groups: BTreeMap<(String, SoilState, i64), Vec<&RunData>> = BTreeMap::new();
+    let mut groups: BTreeMap<(String, SoilState), Vec<&RunData>> = BTreeMap::new();
     for r in runs {
         groups
-            .entry((r.wheel_id.clone(), r.state, r.point.load_n().round() as i64))
+            .entry((r.wheel_id.clone(), r.state))
             .or_default()
             .push(r);
     }
-    let slips: Vec<f64> = (0..CURVE_SLIPS)
-        .map(|i| 0.02 + 0.68 * i as f64 / (CURVE_SLIPS - 1) as f64)
-        .collect();
-    let mut specs = Vec::new();
-    for ((wheel, state, _), rs) in &groups {
-        let mut speeds: Vec<f64> = rs.iter().map(|r| r.point.speed_m_s()).collect();
-        speeds.sort_by(f64::total_cmp);
-        let speed = speeds[speeds.len() / 2];
-        let r0 = rs[0];
-        for kind in [ModelKind::Classical, ModelKind::Corrected] {
-            let model = match kind {
-                ModelKind::Classical => classical.get(state),
-                ModelKind::Corrected => fitted.and_then(|m| m.get(state)),
+    type Spec<'a> = (
+        String,
+        &'a RunData,
+        f64,
+        f64,
+        ModelKind,
+        &'a Model,
+        Vec<f64>,
+    );
+    let mut specs: Vec<Spec> = Vec::new();
+    for ((wheel, state), rs) in &groups {
+        let slips = curve_slips(rs);
+        let levels = soilbin_report::load_levels(rs.iter().map(|r| r.point.load_n()));
+        for (li, level) in levels.iter().enumerate() {
+            let members: Vec<&RunData> = rs
+                .iter()
+                .copied()
+                .filter(|r| soilbin_report::level_of(&levels, r.point.load_n()) == Some(li))
+                .collect();
+            let Some(r0) = members.first().copied() else {
+                continue;
             };
-            if let Some(model) = model {
-                specs.push((wheel.clone(), r0, speed, kind, model));
+            let mut speeds: Vec<f64> = members.iter().map(|r| r.point.speed_m_s()).collect();
+            speeds.sort_by(f64::total_cmp);
+            let speed = speeds[speeds.len() / 2];
+            for kind in [ModelKind::Classical, ModelKind::Corrected] {
+                let model = match kind {
+                    ModelKind::Classical => classical.get(state),
+                    ModelKind::Corrected => fitted.and_then(|m| m.get(state)),
+                };
+                if let Some(model) = model {
+                    specs.push((
+                        wheel.clone(),
+                        r0,
+                        level.nominal_n,
+                        speed,
+                        kind,
+                        model,
+                        slips.clone(),
+                    ));
+                }
             }
         }
     }
     let mut jobs = Vec::new();
     let mut points = Vec::new();
-    for (_, r0, speed, _, model) in &specs {
-        for &s in &slips {
-            let point = OperatingPoint::new(r0.point.load_n(), s, *speed).ok();
+    for (_, r0, load, speed, _, model, slips) in &specs {
+        for &s in slips {
+            let point = OperatingPoint::new(*load, s, *speed).ok();
             points.push(point);
             if let Some(point) = point {
                 jobs.push(Job {
@@ -636,9 +752,9 @@ fn slip_curves(
     specs
         .iter()
         .enumerate()
-        .map(|(k, (wheel, r0, speed, kind, model))| {
+        .map(|(k, (wheel, r0, load, speed, kind, model, slips))| {
             let at = |i: usize| {
-                let at = k * slips.len() + i;
+                let at = k * CURVE_SLIPS + i;
                 let p = solved
                     .get(at)
                     .and_then(|s| s.as_ref()?.converged().copied());
@@ -674,7 +790,7 @@ fn slip_curves(
             SlipCurve {
                 wheel: wheel.clone(),
                 soil_state: r0.state.as_str().to_string(),
-                load_n: r0.point.load_n(),
+                load_n: *load,
                 speed_m_s: *speed,
                 model: *kind,
                 slip: slips.clone(),
@@ -808,7 +924,8 @@ fn stress_and_sensitivity(
     variations.insert(
         2,
         StressVariation {
-            parameter: "r (m)".into(),
+            // The legend gives r in mm: so does the title.
+            parameter: "r (mm)".into(),
             profiles: radii,
         },
     );
