@@ -82,7 +82,9 @@ fn check_report(dir: &Path) -> serde_json::Value {
             "PDF text lacks the error-table header {h:?}"
         );
     }
-    assert!(text.contains("Error table") && text.contains("Provenance"));
+    assert!(text.contains("Error table") && text.contains(soilbin_report::document::APPENDIX));
+    // The results come before the provenance appendix.
+    assert!(text.find("Error table") < text.find(soilbin_report::document::APPENDIX));
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     assert!(
         !html.contains("<script") && !html.contains("<link"),
@@ -837,4 +839,415 @@ fn a_fit_or_discovery_of_other_runs_is_refused_naming_them() {
         out.to_str().unwrap(),
     ]);
     assert!(run.ok, "{}", run.stderr);
+}
+
+/// A CSV written by soilbin (no quoted cells) as header → column index and rows.
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+fn cell<'a>(header: &[String], row: &'a [String], name: &str) -> &'a str {
+    let i = header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name} in {header:?}"));
+    &row[i]
+}
+
+/// The points of every `<polyline class="curve">` of an SVG.
+fn svg_curves(svg: &str) -> Vec<Vec<(f64, f64)>> {
+    svg.split("<polyline class=\"curve\"")
+        .skip(1)
+        .map(|part| {
+            let pts = part
+                .split("points=\"")
+                .nth(1)
+                .unwrap()
+                .split('"')
+                .next()
+                .unwrap();
+            pts.split(' ')
+                .map(|xy| {
+                    let (x, y) = xy.split_once(',').unwrap();
+                    (x.parse().unwrap(), y.parse().unwrap())
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The text elements of an SVG.
+fn svg_texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| {
+            let open = t.find('>')?;
+            let close = t.find("</text>")?;
+            Some(t[open + 1..close].trim().to_string())
+        })
+        .collect()
+}
+
+/// Issue 17, items 9 and 10: what the figures and the PDF of the example batches show, checked
+/// against independent computations from `soilbin trials`, `soilbin predict` and the manifest.
+#[test]
+fn report_figures_and_pdf_show_what_they_claim() {
+    let tmp = tempfile::tempdir().unwrap();
+    let catalog = tmp.path().join("catalog");
+    ingest(&catalog);
+    let cat = catalog.to_str().unwrap();
+    let fit = tmp.path().join("fit.json");
+    let run = soilbin(&["fit", "--catalog", cat, "--out", fit.to_str().unwrap()]);
+    assert!(run.ok, "{}", run.stderr);
+    let out = tmp.path().join("report");
+    let run = soilbin(&[
+        "report",
+        "--catalog",
+        cat,
+        "--fit",
+        fit.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    let summary = check_report(&out);
+    let trials_csv = tmp.path().join("trials.csv");
+    let run = soilbin(&[
+        "trials",
+        "--catalog",
+        cat,
+        "--out",
+        trials_csv.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    let (th, trials) = read_csv(&trials_csv);
+    let num = |row: &[String], name: &str| -> Option<f64> { cell(&th, row, name).parse().ok() };
+    let svg =
+        |id: &str| std::fs::read_to_string(out.join("figures").join(format!("{id}.svg"))).unwrap();
+
+    // Smooth curves: at least 100 vertices, between whole pixels.
+    let curves = svg_curves(&svg("slip-sc-natural"));
+    assert!(!curves.is_empty());
+    assert!(
+        curves.iter().any(|c| c.len() >= 100),
+        "{:?}",
+        curves.iter().map(Vec::len).collect::<Vec<_>>()
+    );
+    assert!(
+        curves
+            .iter()
+            .flatten()
+            .any(|(x, y)| x.fract() != 0.0 && y.fract() != 0.0),
+        "fractional coordinates"
+    );
+
+    // RMSE and R² of the corrected sinkage panel: the corrected predictions of `soilbin
+    // predict` at the runs' measured points against the measured sinkage, in mm.
+    let mut points = String::from(
+        "radius_m,width_m,shape,edge_radius_m,lug_count,lug_height_m,lug_thickness_m,soil_state,load_N,slip,speed_mm_s\n",
+    );
+    for r in &trials {
+        let c = |n: &str| cell(&th, r, n).to_string();
+        points.push_str(
+            &[
+                c("radius_m"),
+                c("width_m"),
+                c("shape"),
+                c("edge_radius_m"),
+                c("lug_count"),
+                c("lug_height_m"),
+                c("lug_thickness_m"),
+                c("soil_state"),
+                c("load_N"),
+                c("slip"),
+                c("speed_mm_s"),
+            ]
+            .join(","),
+        );
+        points.push('\n');
+    }
+    let points_csv = tmp.path().join("points.csv");
+    std::fs::write(&points_csv, points).unwrap();
+    let pred_csv = tmp.path().join("pred.csv");
+    let run = soilbin(&[
+        "predict",
+        "--model",
+        fit.to_str().unwrap(),
+        "--points",
+        points_csv.to_str().unwrap(),
+        "--out",
+        pred_csv.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    let (ph, preds) = read_csv(&pred_csv);
+    assert_eq!(preds.len(), trials.len());
+    let pairs: Vec<(f64, f64)> = trials
+        .iter()
+        .zip(&preds)
+        .filter_map(|(t, p)| {
+            Some((
+                num(t, "sinkage_m")? * 1e3,
+                cell(&ph, p, "sinkage_corrected_m").parse::<f64>().ok()? * 1e3,
+            ))
+        })
+        .collect();
+    assert_eq!(pairs.len(), 60);
+    let n = pairs.len() as f64;
+    let ss: f64 = pairs.iter().map(|(m, p)| (p - m).powi(2)).sum();
+    let mean = pairs.iter().map(|p| p.0).sum::<f64>() / n;
+    let tot: f64 = pairs.iter().map(|(m, _)| (m - mean).powi(2)).sum();
+    let (rmse, r2) = ((ss / n).sqrt(), 1.0 - ss / tot);
+    let texts = svg_texts(&svg("parity-sinkage"));
+    let shown: Vec<&String> = texts.iter().filter(|t| t.starts_with("RMSE = ")).collect();
+    assert_eq!(shown.len(), 2, "{texts:?}");
+    let value = |t: &str, prefix: &str| -> f64 {
+        t.strip_prefix(prefix)
+            .unwrap()
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let printed = value(shown[1], "RMSE = ");
+    assert!(
+        (printed - rmse).abs() <= 0.006 * rmse,
+        "RMSE {printed} vs {rmse}"
+    );
+    let r2_text = texts
+        .iter()
+        .filter(|t| t.starts_with("R² = "))
+        .nth(1)
+        .unwrap();
+    assert!(
+        (value(r2_text, "R² = ") - r2).abs() <= 0.0015,
+        "{r2_text} vs {r2}"
+    );
+    assert!(r2_text.ends_with("(n = 60)"), "{r2_text}");
+
+    // Tractive efficiency from 0: the caption counts the runs with negative efficiency that
+    // its panel leaves out.
+    let text = flat_text(&out.join("report.pdf"));
+    for (wheel, state) in [("SC", "natural"), ("LD", "loose")] {
+        let negative = trials
+            .iter()
+            .filter(|t| cell(&th, t, "wheel") == wheel && cell(&th, t, "soil_state") == state)
+            .filter(|t| num(t, "efficiency").is_some_and(|e| e < 0.0))
+            .count();
+        let caption = text
+            .split(&format!(
+                "Wheel {wheel}, {state} soil: mean of the replicates"
+            ))
+            .nth(1)
+            .unwrap();
+        let says = match negative {
+            1 => "1 run with negative measured efficiency is left out".to_string(),
+            k => format!("{k} runs with negative measured efficiency are left out"),
+        };
+        assert!(
+            caption[..1200.min(caption.len())].contains(&says),
+            "{wheel} {state}: {says}"
+        );
+    }
+
+    // Units of titles and legends agree.
+    let study = svg_texts(&svg("stress-study"));
+    assert!(
+        study.iter().any(|t| t == "varying r (mm)") && study.iter().any(|t| t == "r = 150 mm"),
+        "{study:?}"
+    );
+    assert!(!study.iter().any(|t| t == "varying r (m)"));
+
+    // The PDF: the drums' edge radius, whole coefficient names, every file's full hash (from
+    // the manifest) and per-file dropped rows and spikes (from the trials table).
+    for t in &trials {
+        if cell(&th, t, "shape") == "drum" {
+            let e = num(t, "edge_radius_m").unwrap() * 1000.0;
+            assert!(
+                text.contains(&format!(
+                    "{} (drum, r = 150 mm, edge radius {e:.0} mm",
+                    cell(&th, t, "wheel")
+                )),
+                "{e}"
+            );
+        }
+    }
+    let words: std::collections::BTreeSet<&str> = text.split_whitespace().collect();
+    for c in summary["coefficients"].as_array().unwrap() {
+        for k in ["name", "group"] {
+            let v = c[k].as_str().unwrap();
+            if !v.contains(' ') {
+                assert!(words.contains(v), "{k} {v} is not whole in the PDF");
+            }
+        }
+    }
+    // One-sided intervals are marked and the marks explained.
+    let one_sided: Vec<&serde_json::Value> = summary["coefficients"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| !c["one_sided"].is_null())
+        .collect();
+    assert!(
+        !one_sided.is_empty(),
+        "the example fit has intervals on a bound or a constraint"
+    );
+    for c in one_sided {
+        let (mark, meaning) = match c["one_sided"].as_str().or_else(|| {
+            c["one_sided"]
+                .as_object()
+                .and_then(|o| o.keys().next().map(String::as_str))
+        }) {
+            Some("at_lower_bound") => ("†", "† one-sided: the value is at its lower bound"),
+            Some("at_upper_bound") => ("‡", "‡ one-sided: the value is at its upper bound"),
+            Some("blocked_above") => ("§", "§ upper end shortened"),
+            Some("blocked_below") => ("¶", "¶ lower end shortened"),
+            other => panic!("{other:?}"),
+        };
+        assert!(text.contains(mark) && text.contains(meaning), "{meaning}");
+    }
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(catalog.join("manifest.json")).unwrap())
+            .unwrap();
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let appendix = text.find(soilbin_report::document::APPENDIX).unwrap();
+    for b in manifest["batches"].as_array().unwrap() {
+        for f in b["files"].as_array().unwrap() {
+            let sha = f["sha256"].as_str().unwrap();
+            assert_eq!(sha.len(), 64);
+            assert!(words.contains(sha), "{sha} not whole in the PDF");
+            assert!(
+                text.find(sha).unwrap() > appendix,
+                "hashes are in the appendix"
+            );
+            let path = f["path"].as_str().unwrap();
+            let of: Vec<&Vec<String>> = trials
+                .iter()
+                .filter(|t| {
+                    cell(&th, t, "batch") == b["name"].as_str().unwrap()
+                        && cell(&th, t, "file") == path
+                })
+                .collect();
+            let sum = |name: &str| of.iter().map(|t| num(t, name).unwrap() as u64).sum::<u64>();
+            let row = if of.is_empty() {
+                format!(
+                    "<td>{path}</td><td class=\"r\">{}</td><td class=\"r\">–</td><td class=\"r\">–</td><td class=\"r\">–</td>",
+                    f["size_bytes"]
+                )
+            } else {
+                format!(
+                    "<td>{path}</td><td class=\"r\">{}</td><td class=\"r\">{}</td><td class=\"r\">{}</td><td class=\"r\">{}</td>",
+                    f["size_bytes"],
+                    of.len(),
+                    sum("dropped_rows"),
+                    sum("spikes_removed")
+                )
+            };
+            assert!(html.contains(&row), "{row}");
+        }
+    }
+    // Every figure comes before the appendix.
+    for f in summary["figures"].as_array().unwrap() {
+        assert!(text.find(f["title"].as_str().unwrap()).unwrap() < appendix);
+    }
+
+    // A fit file whose predictions all fail (a soil that cannot carry the wheel): stated in the
+    // error table and in a note, not shown as dashes.
+    let mut bad: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&fit).unwrap()).unwrap();
+    for state in ["natural", "loose"] {
+        let soil = &mut bad["soils"][state];
+        soil["kc"] = 0.0.into();
+        soil["kphi"] = 1.0.into();
+        soil["n"] = 0.2.into();
+    }
+    let bad_path = tmp.path().join("bad.json");
+    std::fs::write(&bad_path, serde_json::to_string_pretty(&bad).unwrap()).unwrap();
+    let bad_out = tmp.path().join("bad-report");
+    let run = soilbin(&[
+        "report",
+        "--catalog",
+        cat,
+        "--fit",
+        bad_path.to_str().unwrap(),
+        "--out",
+        bad_out.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    assert!(run.stdout.contains("note: The fitted model's predictions all failed: its load balance converged for none of the 60 runs"), "{}", run.stdout);
+    let bad_summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(bad_out.join("summary.json")).unwrap())
+            .unwrap();
+    let bad_text = flat_text(&bad_out.join("report.pdf"));
+    for r in bad_summary["error_table"].as_array().unwrap() {
+        assert_eq!(r["corrected_solved"], 0, "{r}");
+        assert!(r["corrected_mean"].is_null() && r["classical_mean"].is_number());
+    }
+    let rows = bad_summary["error_table"].as_array().unwrap().len();
+    assert!(
+        bad_text.matches("none solved (0 of").count() >= rows,
+        "{bad_text}"
+    );
+}
+
+/// A dead weight whose load scatters from run to run (the published-like batch: 55-64 N) is one
+/// legend entry and one pair of curves per wheel, spanning the runs' slips (to 0.91).
+#[test]
+fn a_scattering_dead_weight_is_one_nominal_load() {
+    let tmp = tempfile::tempdir().unwrap();
+    let catalog = tmp.path().join("catalog");
+    let run = soilbin(&[
+        "ingest",
+        "datasets/published-like",
+        "--catalog",
+        catalog.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    let out = tmp.path().join("report");
+    let run = soilbin(&[
+        "report",
+        "--catalog",
+        catalog.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.ok, "{}", run.stderr);
+    let svg = std::fs::read_to_string(out.join("figures/slip-sc-natural.svg")).unwrap();
+    let measured: Vec<String> = svg_texts(&svg)
+        .into_iter()
+        .filter(|t| t.ends_with(" measured"))
+        .collect();
+    // The SC runs' loads in the batch file: one level from their least to their largest.
+    let table =
+        std::fs::read_to_string(root().join("datasets/published-like/steady-values.csv")).unwrap();
+    let loads: Vec<f64> = table
+        .lines()
+        .skip(1)
+        .filter(|l| l.split(',').nth(1) == Some("SC"))
+        .map(|l| l.split(',').nth(3).unwrap().parse().unwrap())
+        .collect();
+    let (lo, hi) = loads
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    assert_eq!(measured.len(), 1, "{measured:?}");
+    assert!(
+        measured[0].contains(&format!("({lo:.0}–{hi:.0} N)")),
+        "{measured:?}"
+    );
+    // 4 panels × (classical + corrected), each of at least 100 vertices (the efficiency panel's
+    // may be cut where it goes below 0).
+    let curves = svg_curves(&svg);
+    assert!(
+        curves.iter().filter(|c| c.len() >= 100).count() >= 6,
+        "{:?}",
+        curves.iter().map(Vec::len).collect::<Vec<_>>()
+    );
 }

@@ -1120,6 +1120,22 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let (catalog, fit) = example_fit(tmp.path());
         let input = input_with(&catalog, &fit);
+        // Every curve: at least 100 slips, from the least to the largest measured slip of its
+        // wheel × soil state, one per nominal load.
+        for c in &input.curves {
+            let slips: Vec<f64> = input
+                .runs
+                .iter()
+                .filter(|r| r.wheel == c.wheel && r.soil_state == c.soil_state)
+                .map(|r| r.slip)
+                .collect();
+            let lo = slips.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = slips.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            assert!(c.slip.len() >= 100, "{}", c.slip.len());
+            assert!(
+                (c.slip[0] - lo).abs() < 1e-12 && (c.slip[c.slip.len() - 1] - hi).abs() < 1e-12
+            );
+        }
         assert_eq!(input.slip_band.level, Some(BAND_LEVEL));
         assert!(
             input.slip_band.basis.contains("problem's covariance"),
