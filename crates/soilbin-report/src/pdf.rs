@@ -269,12 +269,11 @@ impl Layout {
                 }
             }
         }
-        // A header word fits once shrunk to 70 % (headers shrink, then wrap between words).
+        // A header fits on one line once shrunk to 70 % (headers are read as text: "Corrected
+        // mean / worst" stays whole).
         for (j, h) in t.header.iter().enumerate().take(n) {
-            for w in h.split(' ') {
-                let w = self.m.width(w, t.size * 0.92 * 0.7, true) + 2.0 * CELL_PAD + 0.5;
-                min[j] = min[j].max(w);
-            }
+            let w = self.m.width(h, t.size * 0.92 * 0.7, true) + 2.0 * CELL_PAD + 0.5;
+            min[j] = min[j].max(w);
         }
         for (p, m) in pref.iter_mut().zip(&min) {
             *p = p.max(*m);
