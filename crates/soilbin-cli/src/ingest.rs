@@ -14,7 +14,7 @@ use std::process::ExitCode;
 /// Flags of `soilbin ingest`.
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Examples:\n  soilbin ingest --catalog catalog/ datasets/2011-05-natural datasets/2011-06-loose\n  soilbin ingest --check datasets/2011-05-natural"
+    after_help = "Examples, from a soilbin checkout (its datasets/ holds the example batches):\n  soilbin ingest --catalog catalog/ datasets/2011-05-natural datasets/2011-06-loose\n  soilbin ingest --check datasets/2011-05-natural"
 )]
 pub struct IngestArgs {
     /// Batch folders (each with a batch.toml).
