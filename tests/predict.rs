@@ -944,3 +944,175 @@ fn a_level_outside_0_1_is_refused_and_nothing_written() {
     );
     assert!(!out.exists());
 }
+
+#[test]
+fn predicts_at_the_moons_gravity_as_the_library_does_and_refuses_a_bekker_soil_without_its_gravity()
+{
+    let dir = tempfile::tempdir().unwrap();
+    let model = root().join("datasets/predict/lunar-reece-model.json");
+    let points = root().join("datasets/predict/points.csv");
+    let run = |model: &Path, out: &Path, gravity: Option<&str>| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_soilbin"));
+        c.args(["predict", "--model"])
+            .arg(model)
+            .arg("--points")
+            .arg(&points)
+            .arg("--out")
+            .arg(out);
+        if let Some(g) = gravity {
+            c.args(["--gravity", g]);
+        }
+        let o = c.output().unwrap();
+        Run {
+            ok: o.status.success(),
+            stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
+        }
+    };
+    let (earth, moon) = (dir.path().join("earth.csv"), dir.path().join("moon.csv"));
+    let r = run(&model, &earth, None);
+    assert!(r.ok, "{}", r.stderr);
+    assert!(!r.stderr.contains("gravity:"), "{}", r.stderr);
+    let r = run(&model, &moon, Some("1.62"));
+    assert!(r.ok, "{}", r.stderr);
+    assert!(
+        r.stderr
+            .contains("gravity: 1.62 m/s² (the soil was measured at 9.81 m/s²)")
+            && r.stderr
+                .contains("natural soil (Reece's form): γ = ρ·g = 2592 N/m³"),
+        "{}",
+        r.stderr
+    );
+    // The written values are the library's at that gravity, row by row.
+    let file: soilbin_model::ModelFile =
+        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    let set = file.build_at_gravity(Some(1.62)).unwrap();
+    let (h, rows) = read_csv(&moon);
+    let (_, earth_rows) = read_csv(&earth);
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let f = |row: &[String], name: &str| row[col(name)].parse::<f64>().unwrap();
+    assert_eq!(rows.len(), 5);
+    for (row, e) in rows.iter().zip(&earth_rows) {
+        let state: soilbin_model::SoilState = row[col("soil_state")].parse().unwrap();
+        let wheel = if row[col("shape")] == "drum" {
+            soilbin_model::Wheel::new(
+                f(row, "radius_m"),
+                f(row, "width_m"),
+                soilbin_model::ShapeKind::Drum,
+                Some(f(row, "edge_radius_m")),
+                None,
+            )
+            .unwrap()
+        } else if f(row, "lug_count") > 0.0 {
+            soilbin_model::Wheel::new(
+                f(row, "radius_m"),
+                f(row, "width_m"),
+                soilbin_model::ShapeKind::Cylinder,
+                None,
+                Some(
+                    soilbin_model::Lugs::new(
+                        f(row, "lug_count") as u32,
+                        f(row, "lug_height_m"),
+                        0.0, // no lug_thickness_m column: 0
+                    )
+                    .unwrap(),
+                ),
+            )
+            .unwrap()
+        } else {
+            soilbin_model::Wheel::cylinder(f(row, "radius_m"), f(row, "width_m")).unwrap()
+        };
+        let p = soilbin_model::OperatingPoint::new(
+            f(row, "load_N"),
+            f(row, "slip"),
+            f(row, "speed_mm_s") / 1e3,
+        )
+        .unwrap();
+        let soilbin_model::Solve::Converged(pred) = set.get(state).unwrap().solve(&wheel, &p)
+        else {
+            panic!("library did not converge on {row:?}");
+        };
+        assert!(
+            (f(row, "sinkage_m") - pred.sinkage_m).abs() <= 1e-9 * pred.sinkage_m,
+            "{row:?}: {pred:?}"
+        );
+        assert!((f(row, "torque_Nm") - pred.torque_nm).abs() <= 1e-9 * pred.torque_nm.abs());
+        // A weaker soil weight under the same load in newtons: the wheel sinks deeper.
+        assert!(f(row, "sinkage_m") > f(e, "sinkage_m"), "{row:?} vs {e:?}");
+    }
+    // A Bekker soil whose file does not say at which gravity it was measured is refused, and
+    // nothing is written; with gravity_m_s2 given, it is converted and the output says how.
+    let bekker = root().join("datasets/predict/lunar-model.json");
+    let out = dir.path().join("bekker.csv");
+    let r = run(&bekker, &out, Some("1.62"));
+    assert!(!r.ok);
+    assert!(
+        r.stderr.contains("--gravity 1.62: soils.natural: a Bekker soil's kphi carries the gravity it was measured at"),
+        "{}",
+        r.stderr
+    );
+    assert!(!out.exists());
+    let text =
+        std::fs::read_to_string(&bekker)
+            .unwrap()
+            .replacen('{', "{\"gravity_m_s2\": 9.81, ", 1);
+    let with_g = dir.path().join("bekker-g.json");
+    std::fs::write(&with_g, text).unwrap();
+    let r = run(&with_g, &out, Some("1.62"));
+    assert!(r.ok, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("natural soil (Bekker's form) converted by assumption: kc held, kphi and bulldozing's unit weight scaled by g/g_measured = 0.1651"),
+        "{}",
+        r.stderr
+    );
+}
+
+#[test]
+fn the_readme_lunar_table_is_what_predict_writes() {
+    // The README's Earth/Moon table, row by row, against PRED.csv at 3 significant digits.
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let rows: Vec<Vec<String>> = readme
+        .lines()
+        .filter(|l| l.starts_with("| Earth (9.81") || l.starts_with("| Moon (1.62"))
+        .map(|l| l.split('|').map(|c| c.trim().to_string()).collect())
+        .collect();
+    assert_eq!(rows.len(), 3, "{rows:?}");
+    let dir = tempfile::tempdir().unwrap();
+    let predicted = |gravity: Option<&str>| {
+        let out = dir.path().join("pred.csv");
+        let mut c = Command::new(env!("CARGO_BIN_EXE_soilbin"));
+        c.args(["predict", "--model"])
+            .arg(root().join("datasets/predict/lunar-reece-model.json"))
+            .arg("--points")
+            .arg(root().join("datasets/predict/points-moon.csv"))
+            .arg("--out")
+            .arg(&out);
+        if let Some(g) = gravity {
+            c.args(["--gravity", g]);
+        }
+        assert!(c.output().unwrap().status.success());
+        read_csv(&out)
+    };
+    let sig3 = |v: f64| {
+        let d = 2 - v.abs().log10().floor() as i32;
+        let f = 10f64.powi(d);
+        (v * f).round() / f
+    };
+    let (h, earth) = predicted(None);
+    let (_, moon) = predicted(Some("1.62"));
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    for (shown, pred) in rows.iter().zip([&earth[0], &moon[1], &moon[0]]) {
+        assert_eq!(shown[2], pred[col("load_N")], "{shown:?}");
+        let cells = [
+            (3, pred[col("sinkage_m")].parse::<f64>().unwrap() * 1e3),
+            (4, pred[col("drawbar_N")].parse::<f64>().unwrap()),
+            (5, pred[col("torque_Nm")].parse::<f64>().unwrap()),
+        ];
+        for (i, v) in cells {
+            assert_eq!(
+                shown[i].parse::<f64>().unwrap(),
+                sig3(v),
+                "{shown:?} column {i}: {v}"
+            );
+        }
+    }
+}

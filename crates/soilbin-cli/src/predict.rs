@@ -38,6 +38,11 @@ pub struct Args {
     /// columns): between 0 and 1.
     #[arg(long, default_value_t = 0.95)]
     pub level: f64,
+    /// Gravity to predict at, m/s² (e.g. 1.62 for the Moon; default the model file's
+    /// gravity_m_s2, else 9.81). Reece soils take γ = ρ·g at it; a Bekker soil needs the
+    /// file's gravity_m_s2 and is converted (kc held, kphi scaled by g/g_measured).
+    #[arg(long)]
+    pub gravity: Option<f64>,
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
@@ -54,6 +59,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         points,
         out: args.out,
         level: args.level,
+        gravity_m_s2: args.gravity,
     };
     let run = run_predict(&settings)?;
     eprintln!(
@@ -63,6 +69,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
         if run.catalog { "runs" } else { "points" },
         settings.out.display()
     );
+    if let Some(g) = &run.gravity {
+        eprintln!("gravity: {g}");
+    }
     match &run.intervals {
         Some(basis) => eprintln!("intervals: {basis}"),
         None => eprintln!(

@@ -114,6 +114,8 @@ pub struct PredictSettings {
     pub out: PathBuf,
     /// Level of the prediction intervals (with a fit file), in (0, 1); 0.95 by default.
     pub level: f64,
+    /// Gravity to predict at, m/s² (None: the gravity the model file's soil was measured at).
+    pub gravity_m_s2: Option<f64>,
 }
 
 /// One row to predict.
@@ -138,6 +140,9 @@ pub struct PredictRun {
     /// What the intervals rest on, in words (None: the model file has no fit record, so no
     /// intervals were written).
     pub intervals: Option<String>,
+    /// At which gravity the predictions were made and on what assumption, in words (None:
+    /// the gravity the soil was measured at, no conversion).
+    pub gravity: Option<String>,
     /// Rows outside the operating points the fit's runs covered (`<source>: <row>: load 120 N
     /// outside the fit's 20 to 80 N`), from the fit record's `ranges`; empty without them.
     pub extrapolated: Vec<String>,
@@ -373,7 +378,19 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
             ),
         });
     }
-    let (file, models) = crate::model_file::read_model(&s.model)?;
+    let (file, mut models) = crate::model_file::read_model(&s.model)?;
+    let gravity = match s.gravity_m_s2 {
+        Some(g) => {
+            models = file
+                .build_at_gravity(Some(g))
+                .map_err(|e| WorkflowError::Invalid {
+                    path: s.model.clone(),
+                    what: format!("--gravity {g}: {e}"),
+                })?;
+            Some(gravity_words(&file, g))
+        }
+        None => None,
+    };
     // A soil that is valid but implausible (kphi in kN, K in mm, φ of 5°) is a mistake: every
     // point would come out infeasible or meaningless.
     for (state, soil) in &file.soils {
@@ -450,8 +467,36 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
         failed,
         catalog: matches!(s.points, PointsSource::Catalog { .. }),
         intervals: intervals.map(|i| i.basis),
+        gravity,
         extrapolated,
     })
+}
+
+/// What predicting at gravity `g` rests on, per soil form.
+fn gravity_words(file: &ModelFile, g: f64) -> String {
+    let measured = file
+        .measured_gravity_m_s2()
+        .unwrap_or(soilbin_model::EARTH_GRAVITY_M_S2);
+    let n = |x: f64| crate::table::short(x, 4);
+    let mut parts = Vec::new();
+    for (state, soil) in &file.soils {
+        parts.push(match soil {
+            soilbin_model::SoilSpec::Reece(r) => format!(
+                "{state} soil (Reece's form): γ = ρ·g = {} N/m³",
+                n(r.density_kg_m3 * g)
+            ),
+            soilbin_model::SoilSpec::Bekker(_) => format!(
+                "{state} soil (Bekker's form) converted by assumption: kc held, kphi and bulldozing's unit weight scaled by g/g_measured = {}",
+                n(g / measured)
+            ),
+        });
+    }
+    format!(
+        "{} m/s² (the soil was measured at {} m/s²); {}; load_sinkage's reference load scaled by the same ratio; correction factors, if any, as fitted",
+        n(g),
+        n(measured),
+        parts.join("; ")
+    )
 }
 
 /// Where a point lies outside the operating points of the fit's runs in its soil state, in

@@ -1241,6 +1241,7 @@ mod tests {
             points: PointsSource::File(csv_in),
             out: pred.clone(),
             level: BAND_LEVEL,
+            gravity_m_s2: None,
         })
         .unwrap();
         let mut r = csv::Reader::from_path(&pred).unwrap();
