@@ -174,6 +174,23 @@ fn fits_a_catalog_and_predict_reproduces_the_corrected_values() {
     let set = file.build().unwrap();
     let rec = file.fit.as_ref().unwrap();
     assert_eq!(rec.batches, ["fit-e2e"]);
+    // The gravity the runs were taken at (batch.toml's, read back through the catalog), so
+    // that predict can take the fitted Bekker soils to the Moon.
+    let data = soilbin_ingest::catalog::CatalogReader::open(&cat)
+        .unwrap()
+        .load(&[])
+        .unwrap();
+    assert_eq!(file.gravity_m_s2, Some(data.trials[0].gravity_m_s2));
+    let moon = file.build_at_gravity(Some(1.62)).unwrap();
+    let g0 = data.trials[0].gravity_m_s2;
+    for state in SoilState::ALL {
+        let (earth, there) = (
+            set.get(state).unwrap().soil(),
+            moon.get(state).unwrap().soil(),
+        );
+        assert_eq!(there.kc(), earth.kc());
+        assert!((there.kphi() - earth.kphi() * 1.62 / g0).abs() <= 1e-9 * earth.kphi());
+    }
     assert_eq!(rec.bootstrap_samples, Some(5));
     for state in SoilState::ALL {
         let so = rec.soils.iter().find(|s| s.soil_state == state).unwrap();

@@ -36,6 +36,8 @@ pub struct DiscoverRun {
     /// Batch names.
     pub batches: Vec<String>,
     pub seed: u64,
+    /// The gravity the runs were taken at, when they share one (written into model.json).
+    pub gravity_m_s2: Option<f64>,
     /// Files written.
     pub written: Vec<PathBuf>,
 }
@@ -91,6 +93,7 @@ pub fn run(s: &DiscoverSettings, progress: &(dyn Fn(Tick) + Sync)) -> Result<Dis
         warnings,
         batches: data.batches.iter().map(|b| b.name.clone()).collect(),
         seed: s.seed,
+        gravity_m_s2: crate::runs::measured_gravity(&data),
         written: Vec::new(),
     };
     run.written = write_outputs(&s.out, &run)?;
@@ -144,6 +147,7 @@ pub fn model_file(run: &DiscoverRun) -> Result<ModelFile> {
         d.runs,
         run.seed
     ));
+    file.gravity_m_s2 = run.gravity_m_s2;
     Ok(file)
 }
 

@@ -75,6 +75,15 @@ pub fn fit_data(
     if let Some(rec) = outcome.model_file.fit.as_mut() {
         rec.inputs = crate::runs::inputs_of(data);
     }
+    // The gravity the soil was measured at, so that `predict --gravity` can convert it.
+    outcome.model_file.gravity_m_s2 = crate::runs::measured_gravity(data);
+    if outcome.model_file.gravity_m_s2.is_none()
+        && let Some(rec) = outcome.model_file.fit.as_mut()
+    {
+        rec.warnings.push(
+            "the batches were taken at different gravities (gravity_m_s2 in batch.toml): the fit file gives none, and predict --gravity refuses its Bekker soils".into(),
+        );
+    }
     outcome
         .model_file
         .build()

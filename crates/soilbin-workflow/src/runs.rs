@@ -128,6 +128,16 @@ pub fn from_catalog(data: &CatalogData) -> CatalogRuns {
     }
 }
 
+/// The gravity the selected runs were taken at (batch.toml's `gravity_m_s2`), when they all
+/// share one: what a fit or discovery file records as the gravity its soil was measured at.
+pub fn measured_gravity(data: &CatalogData) -> Option<f64> {
+    let first = data.trials.first()?.gravity_m_s2;
+    data.trials
+        .iter()
+        .all(|t| (t.gravity_m_s2 - first).abs() <= 1e-9 * first.abs())
+        .then_some(first)
+}
+
 /// Every file of the selected batches, with its SHA-256 (sorted): what a fit or a discovery
 /// records it was made from.
 pub fn inputs_of(data: &CatalogData) -> Vec<InputFile> {
