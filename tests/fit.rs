@@ -191,6 +191,50 @@ fn fits_a_catalog_and_predict_reproduces_the_corrected_values() {
         assert_eq!(there.kc(), earth.kc());
         assert!((there.kphi() - earth.kphi() * 1.62 / g0).abs() <= 1e-9 * earth.kphi());
     }
+    // predict at the Moon's gravity: a load that presses as hard as the fit's middle load
+    // does on Earth is inside the fit's data (no extrapolation warning), the Earth load itself
+    // is not; the intervals say they are the fit's, not rescaled.
+    let range = &rec.ranges[0];
+    let mid = |r: [f64; 2]| 0.5 * (r[0] + r[1]);
+    let (load, slip, speed) = (
+        mid(range.load_N),
+        mid(range.slip),
+        mid(range.speed_m_s) * 1e3,
+    );
+    let points = dir.path().join("moon-points.csv");
+    std::fs::write(
+        &points,
+        format!(
+            "radius_m,width_m,shape,edge_radius_m,lug_count,lug_height_m,soil_state,load_N,slip,speed_mm_s\n0.15,0.11,cylinder,0.15,0,0,{state},{},{slip},{speed}\n0.15,0.11,cylinder,0.15,0,0,{state},{load},{slip},{speed}\n",
+            load * 1.62 / g0,
+            state = range.soil_state
+        ),
+    )
+    .unwrap();
+    let r = soilbin(&[
+        "predict",
+        "--model",
+        fit.to_str().unwrap(),
+        "--points",
+        points.to_str().unwrap(),
+        "--out",
+        dir.path().join("moon-pred.csv").to_str().unwrap(),
+        "--gravity",
+        "1.62",
+    ]);
+    assert!(r.ok, "{}", r.stderr);
+    assert!(r.stderr.contains("converted by assumption"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("not rescaled to --gravity"),
+        "{}",
+        r.stderr
+    );
+    assert!(!r.stderr.contains("line 2:"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("line 3: load at the fit's gravity"),
+        "{}",
+        r.stderr
+    );
     assert_eq!(rec.bootstrap_samples, Some(5));
     for state in SoilState::ALL {
         let so = rec.soils.iter().find(|s| s.soil_state == state).unwrap();

@@ -263,17 +263,29 @@ impl SoilSpec {
                     k: r.k,
                 };
                 as_bekker.implausible().or_else(|| {
-                    (!(500.0..=3000.0).contains(&r.density_kg_m3)).then(|| {
-                        format!(
-                            "density_kg_m3 = {}: expected 500 to 3000 kg/m³ for a granular soil{}",
-                            r.density_kg_m3,
-                            if (500.0..=3000.0).contains(&(r.density_kg_m3 * 1000.0)) {
-                                "; was it given in g/cm³?"
+                    if !(0.0..=1000.0).contains(&r.kc_prime) {
+                        Some(format!(
+                            "kc_prime = {}: expected 0 to 1000 (dimensionless) for a granular soil; was a Bekker kc given as kc_prime?",
+                            r.kc_prime
+                        ))
+                    } else if !(1.0..=1.0e5).contains(&r.kphi_prime) {
+                        Some(format!(
+                            "kphi_prime = {}: expected 1 to 100000 (dimensionless) for a granular soil{}",
+                            r.kphi_prime,
+                            if r.kphi_prime > 1.0e5 {
+                                "; was a Bekker kphi given as kphi_prime?"
                             } else {
                                 ""
                             }
-                        )
-                    })
+                        ))
+                    } else if !(500.0..=3000.0).contains(&r.density_kg_m3) {
+                        Some(format!(
+                            "density_kg_m3 = {}: expected 500 to 3000 kg/m³ for a granular soil",
+                            r.density_kg_m3
+                        ))
+                    } else {
+                        None
+                    }
                 })
             }
         }
@@ -441,7 +453,7 @@ impl Soil {
             "density_kg_m3",
             p.density_kg_m3,
             |v| Self::DENSITY.contains(v),
-            "100 < density_kg_m3 <= 5000",
+            "100 < density_kg_m3 <= 5000 (kg/m^3, not g/cm^3)",
         )?;
         let gravity_m_s2 = check(
             "gravity_m_s2",

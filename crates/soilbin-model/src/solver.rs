@@ -2,7 +2,7 @@
 //! vertical balance that gives the sinkage.
 
 use crate::bekker;
-use crate::effects::{Bulldozing, Effect, Effects, LoadSinkage};
+use crate::effects::{Effect, Effects, LoadSinkage};
 use crate::error::ModelError;
 use crate::quad::ClusteredRule;
 use crate::soil::{Soil, Stress};
@@ -353,10 +353,9 @@ impl Model {
             self.effects
                 .iter()
                 .map(|e| match e {
-                    Effect::Bulldozing(b) if !soil.is_reece() => {
-                        Bulldozing::new(b.coefficient(), b.unit_weight_n_m3() * ratio)
-                            .map(Effect::Bulldozing)
-                    }
+                    Effect::Bulldozing(b) if !soil.is_reece() => b
+                        .at_unit_weight(b.unit_weight_n_m3() * ratio)
+                        .map(Effect::Bulldozing),
                     Effect::LoadSinkage(l) => {
                         LoadSinkage::new(l.beta(), l.w_ref_n() * ratio).map(Effect::LoadSinkage)
                     }

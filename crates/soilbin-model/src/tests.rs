@@ -1564,6 +1564,33 @@ mod reece {
         assert!(m.at_gravity(0.0, G0).is_err(), "no gravity is refused");
     }
 
+    /// The plate pressure of a Reece soil at exponents other than 1, against Reece's formula
+    /// written out here: p = (c·k′c + ρ·g·b·k′φ)·(z/b)ⁿ.
+    #[test]
+    fn reece_pressure_is_reeces_formula_at_any_exponent() {
+        for n in [0.6, 1.0, 1.3, 2.0] {
+            let r = reece_params(9.0, 170.0, n);
+            for g in [1.62, G0] {
+                let soil = Soil::reece(r, g).unwrap();
+                for (b, z) in [(0.05, 0.01), (0.11, 0.03), (0.3, 0.002)] {
+                    let direct = (r.c * r.kc_prime + r.density_kg_m3 * g * b * r.kphi_prime)
+                        * (z / b).powf(n);
+                    close(soil.bekker_pressure_pa(b, z), direct, 1e-12, "p(z)");
+                }
+            }
+        }
+    }
+
+    /// A Bekker soil with bulldozing goes to any gravity the soil allows: the wedge's derived
+    /// unit weight is not held to the file setting's terrestrial range.
+    #[test]
+    fn a_bekker_model_with_bulldozing_goes_to_a_small_gravity() {
+        let m = Model::new(lunar(), stress(0.4, 0.2), all_effects(1600.0)).unwrap();
+        let there = m.at_gravity(0.4, G0).unwrap();
+        let b = there.effects().bulldozing.unwrap();
+        close(b.unit_weight_n_m3(), 1600.0 * 0.4, 1e-12, "γ at 0.4 m/s²");
+    }
+
     /// Reece soils validate their moduli and density, and a parameter vector names k′c, k′φ.
     #[test]
     fn reece_soils_are_validated_and_export_their_moduli() {

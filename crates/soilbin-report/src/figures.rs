@@ -261,12 +261,17 @@ pub fn rmse_r2(pairs: &[(f64, f64)]) -> Option<(f64, Option<f64>)> {
     Some(((ss_res / n).sqrt(), r2))
 }
 
-/// A number to 3 significant figures, plainly ("0.0123", "1.23", "123", "1230").
+/// A number to 3 significant figures, plainly ("0.0123", "1.23", "123", "1230"): digits left
+/// of the point beyond the third are zeros.
 pub fn sig3(v: f64) -> String {
     if v == 0.0 || !v.is_finite() {
         return format!("{v}");
     }
     let mag = v.abs().log10().floor() as i32;
+    if mag > 2 {
+        let q = 10f64.powi(mag - 2);
+        return format!("{:.0}", (v / q).round() * q);
+    }
     let d = (2 - mag).max(0) as usize;
     let s = format!("{v:.d$}");
     match s.parse::<f64>() {
@@ -277,13 +282,18 @@ pub fn sig3(v: f64) -> String {
 
 /// The lines a parity panel prints: "RMSE = 1.23 mm", "R² = 0.954 (n = 60)".
 pub fn parity_note(pairs: &[(f64, f64)], unit: &str) -> Vec<String> {
+    // n counts the pairs RMSE and R² are computed from (both values finite).
+    let n = pairs
+        .iter()
+        .filter(|(m, p)| m.is_finite() && p.is_finite())
+        .count();
     match rmse_r2(pairs) {
         None => Vec::new(),
         Some((rmse, r2)) => vec![
             format!("RMSE = {} {unit}", sig3(rmse)),
             match r2 {
-                Some(r2) => format!("R² = {r2:.3} (n = {})", pairs.len()),
-                None => format!("R² undefined (n = {})", pairs.len()),
+                Some(r2) => format!("R² = {r2:.3} (n = {n})"),
+                None => format!("R² undefined (n = {n})"),
             },
         ],
     }

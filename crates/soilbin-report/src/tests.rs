@@ -875,3 +875,13 @@ fn the_pdf_puts_results_first_and_provenance_with_whole_hashes_and_names_in_an_a
         "per-file counts"
     );
 }
+
+#[test]
+fn three_significant_figures_zero_the_digits_beyond_the_third() {
+    use crate::figures::sig3;
+    assert_eq!(sig3(1234.0), "1230");
+    assert_eq!(sig3(-98765.0), "-98800");
+    assert_eq!(sig3(0.0123456), "0.0123");
+    assert_eq!(sig3(123.4), "123");
+    assert_eq!(sig3(9.996), "10.0");
+}

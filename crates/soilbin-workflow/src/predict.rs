@@ -451,12 +451,22 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
             (None, Ok(_)) => {}
         }
     }
+    // Under another gravity a point's load is compared with the fit's loads as the load that
+    // presses as hard at the gravity the fit was made at (W·g_measured/g).
+    let load_factor = match s.gravity_m_s2 {
+        Some(g) => {
+            file.measured_gravity_m_s2()
+                .unwrap_or(soilbin_model::EARTH_GRAVITY_M_S2)
+                / g
+        }
+        None => 1.0,
+    };
     let extrapolated = match &file.fit {
         Some(rec) => rows
             .iter()
             .filter_map(|r| {
                 let (state, _, p) = r.point.as_ref().ok()?;
-                let why = extrapolation(rec, *state, p)?;
+                let why = extrapolation(rec, *state, p, load_factor)?;
                 Some(format!("{}: {}: {why}", source.display(), r.label))
             })
             .collect(),
@@ -466,7 +476,14 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
         rows: rows.len(),
         failed,
         catalog: matches!(s.points, PointsSource::Catalog { .. }),
-        intervals: intervals.map(|i| i.basis),
+        intervals: intervals.map(|i| match s.gravity_m_s2 {
+            // The fit's covariance and scatter were measured at its own gravity.
+            Some(_) => format!(
+                "{} (the fit's, at the gravity its runs were taken at: not rescaled to --gravity)",
+                i.basis
+            ),
+            None => i.basis,
+        }),
         gravity,
         extrapolated,
     })
@@ -503,14 +520,19 @@ fn gravity_words(file: &ModelFile, g: f64) -> String {
 /// words (None: inside, or the record has no ranges). A state the fit had no runs in is
 /// outside by itself. A speed outside the data under a fitted speed effect says so: the rate
 /// law is then extrapolated.
-fn extrapolation(rec: &FitRecord, state: SoilState, p: &OperatingPoint) -> Option<String> {
+fn extrapolation(
+    rec: &FitRecord,
+    state: SoilState,
+    p: &OperatingPoint,
+    load_factor: f64,
+) -> Option<String> {
     if rec.ranges.is_empty() {
         return None;
     }
     let Some(range) = rec.ranges.iter().find(|r| r.soil_state == state) else {
         return Some(format!("the fit has no runs in {state} soil"));
     };
-    let out = range.outside(p.load_n(), p.slip(), p.speed_m_s());
+    let out = range.outside(p.load_n() * load_factor, p.slip(), p.speed_m_s());
     if out.is_empty() {
         return None;
     }
@@ -519,6 +541,7 @@ fn extrapolation(rec: &FitRecord, state: SoilState, p: &OperatingPoint) -> Optio
         .iter()
         .map(|&(name, v, [lo, hi])| {
             let (what, f, unit) = match name {
+                "load_N" if load_factor != 1.0 => ("load at the fit's gravity", 1.0, " N"),
                 "load_N" => ("load", 1.0, " N"),
                 "speed_m_s" => ("speed", 1e3, " mm/s"),
                 _ => ("slip", 1.0, ""),

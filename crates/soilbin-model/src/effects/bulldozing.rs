@@ -57,6 +57,21 @@ impl Bulldozing {
             unit_weight_n_m3,
         })
     }
+    /// The same effect with the unit weight `gamma_n_m3` derived from another gravity
+    /// ([`crate::Model::at_gravity`]): the file-setting bounds of `unit_weight_N_m3` (a
+    /// terrestrial simulant's) do not apply to it; it must be positive and finite.
+    pub fn at_unit_weight(&self, gamma_n_m3: f64) -> Result<Self, ModelError> {
+        let unit_weight_n_m3 = check(
+            "bulldozing unit weight at the requested gravity (N/m^3)",
+            gamma_n_m3,
+            |v| v > 0.0,
+            "a positive unit weight",
+        )?;
+        Ok(Bulldozing {
+            unit_weight_n_m3,
+            ..*self
+        })
+    }
     /// κ.
     pub fn coefficient(&self) -> f64 {
         self.coefficient
@@ -140,10 +155,10 @@ impl EffectLaw for Bulldozing {
         }
     }
 
-    /// [`Bulldozing::per_width`] with the soil's c and φ.
+    /// [`Bulldozing::per_width`] with the soil's c and φ. A soil that knows its unit weight
+    /// (Reece's form: ρ·g at the gravity of the prediction) gives γ; a Bekker soil's does not,
+    /// and the effect's own `unit_weight_N_m3` is used.
     #[inline]
-    /// A soil that knows its unit weight (Reece's form: ρ·g at the gravity of the prediction)
-    /// gives γ; a Bekker soil's does not, and the effect's own `unit_weight_N_m3` is used.
     fn resistance_per_width(&self, soil: &Soil) -> (f64, f64) {
         let b = match soil.unit_weight_n_m3() {
             Some(gamma) => Bulldozing {
