@@ -323,6 +323,22 @@ fn refuses_a_model_file_without_a_fit_record_and_a_bad_range() {
     ]);
     let e = text(&o.stderr);
     assert!(e.contains("--slips") && e.contains("0.5..0.2"), "{e}");
+    // A soil in Reece's form is named: the planner's parameters are a Bekker fit's.
+    let reece = datasets().join("predict/lunar-reece-model.json");
+    let o = soilbin(&[
+        &"plan",
+        &"--catalog",
+        &cat,
+        &"--fit",
+        &reece,
+        &"--budget",
+        &"3",
+        &"--out",
+        &plan,
+    ]);
+    assert!(!o.status.success());
+    let e = text(&o.stderr);
+    assert!(e.contains("soils.loose is in Reece's form"), "{e}");
     assert!(!plan.exists());
 }
 

@@ -726,6 +726,19 @@ fn report_draws_prediction_bands_with_a_fit_record_and_says_when_there_are_none(
     let (stdout, slip_figures) = report(&fit, &with);
     assert!(!stdout.contains("No prediction bands"), "{stdout}");
     let text = flat_text(&with.join("report.pdf"));
+    // The gravity the predictions were made at: batch.toml's, as the catalog recorded it.
+    let g = soilbin_ingest::catalog::CatalogReader::open(&tmp.path().join("catalog"))
+        .unwrap()
+        .load(&[])
+        .unwrap()
+        .trials[0]
+        .gravity_m_s2;
+    assert!(
+        text.contains(&format!(
+            "Predictions at {g} m/s², the gravity the runs were taken at"
+        )),
+        "{text}"
+    );
     // Each slip figure's caption, and the section's opening paragraph with what Σ is.
     assert_eq!(text.matches(band).count(), slip_figures + 1, "{text}");
     assert!(

@@ -148,3 +148,39 @@ fn no_help_text_points_at_the_repository_schemas_folder() {
         assert!(!text.contains("schemas/"), "soilbin {c} --help: {text}");
     }
 }
+
+#[test]
+fn a_soil_is_one_of_the_two_forms_in_the_schema_as_in_the_reader() {
+    let schema: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../schemas/model.schema.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let defs = &schema["$defs"];
+    let one_of: Vec<&str> = defs["SoilSpec"]["oneOf"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["$ref"].as_str().unwrap().trim_start_matches("#/$defs/"))
+        .collect();
+    assert_eq!(one_of.len(), 2);
+    let required = |def: &str| -> Vec<String> {
+        defs[def]["required"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap().to_string())
+            .collect()
+    };
+    let (bekker, reece) = (required(one_of[0]), required(one_of[1]));
+    assert!(bekker.contains(&"kc".to_string()) && !bekker.contains(&"form".to_string()));
+    assert!(reece.contains(&"form".to_string()) && reece.contains(&"density_kg_m3".to_string()));
+    for def in one_of {
+        assert_eq!(defs[def]["additionalProperties"], serde_json::json!(false));
+    }
+    // The reader refuses the mix the schema refuses.
+    let mixed = r#"{"soils": {"natural": {"kc": 1400, "kphi_prime": 52, "n": 1.0, "c": 170, "phi_deg": 35, "K": 0.018}}, "stress": {"a0": 0.4, "a1": 0.3}}"#;
+    assert!(serde_json::from_str::<soilbin_model::ModelFile>(mixed).is_err());
+}

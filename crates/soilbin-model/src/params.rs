@@ -50,6 +50,15 @@ impl Bounds {
             max_open: false,
         }
     }
+    /// (min, max).
+    pub const fn open_open(min: f64, max: f64) -> Self {
+        Bounds {
+            min,
+            max,
+            min_open: true,
+            max_open: true,
+        }
+    }
     /// (min, max].
     pub const fn open_closed(min: f64, max: f64) -> Self {
         Bounds {

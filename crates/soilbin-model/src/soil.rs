@@ -97,15 +97,91 @@ pub struct ReeceParams {
 
 /// A soil of a model file in either pressure–sinkage form: Bekker's (the default; no `form`
 /// key, or `"form": "bekker"`) or Reece's (`"form": "reece"`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "SoilFile", into = "SoilFile")]
 pub enum SoilSpec {
     Bekker(SoilParams),
     Reece(ReeceParams),
 }
 
+/// The schema is one of the two forms, each with its own required keys (what the reader
+/// accepts), rather than [`SoilFile`]'s union of optional keys.
+impl JsonSchema for SoilSpec {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "SoilSpec".into()
+    }
+    fn json_schema(g: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        let bekker = g.subschema_for::<BekkerSoilSchema>();
+        let reece = g.subschema_for::<ReeceSoilSchema>();
+        schemars::json_schema!({ "oneOf": [bekker, reece] })
+    }
+}
+
+/// `bekker`, the only value of a Bekker soil's optional `form`.
+#[derive(JsonSchema)]
+#[serde(rename_all = "lowercase")]
+#[allow(dead_code)] // schema only
+enum BekkerTag {
+    Bekker,
+}
+
+/// `reece`, the required `form` of a Reece soil.
+#[derive(JsonSchema)]
+#[serde(rename_all = "lowercase")]
+#[allow(dead_code)] // schema only
+enum ReeceTag {
+    Reece,
+}
+
+/// A soil in Bekker's form as a file writes it (schema only).
+#[derive(JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[allow(dead_code)] // schema only
+struct BekkerSoilSchema {
+    /// Optional: `bekker` is the default form.
+    #[serde(default)]
+    form: Option<BekkerTag>,
+    /// kc, N/m^(n+1).
+    kc: f64,
+    /// kphi, N/m^(n+2).
+    kphi: f64,
+    /// Sinkage exponent n.
+    n: f64,
+    /// Cohesion, Pa.
+    c: f64,
+    /// Friction angle, degrees.
+    phi_deg: f64,
+    /// Shear deformation modulus, m.
+    #[serde(rename = "K")]
+    k: f64,
+}
+
+/// A soil in Reece's form as a file writes it (schema only).
+#[derive(JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[allow(dead_code)] // schema only
+struct ReeceSoilSchema {
+    /// `reece`.
+    form: ReeceTag,
+    /// k′c (dimensionless).
+    kc_prime: f64,
+    /// k′φ (dimensionless).
+    kphi_prime: f64,
+    /// Sinkage exponent n (of z/b).
+    n: f64,
+    /// Cohesion, Pa.
+    c: f64,
+    /// Friction angle, degrees.
+    phi_deg: f64,
+    /// Shear deformation modulus, m.
+    #[serde(rename = "K")]
+    k: f64,
+    /// Bulk density ρ, kg/m³.
+    density_kg_m3: f64,
+}
+
 /// Which pressure–sinkage law a soil of a file uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SoilForm {
     /// p = (kc/b + kphi)·zⁿ.
@@ -115,7 +191,7 @@ pub enum SoilForm {
 }
 
 /// The file form of a [`SoilSpec`]: the keys of both forms, each form's own required.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SoilFile {
     /// `bekker` (default) or `reece`.
@@ -430,12 +506,13 @@ impl Soil {
     pub const KPHI_PRIME: Bounds = Bounds::above(0.0);
     /// Bounds of ρ, kg/m³: 100 < ρ ≤ 5000.
     pub const DENSITY: Bounds = Bounds::open_closed(100.0, 5000.0);
-    /// Bounds of a gravity, m/s²: 0 < g ≤ 30.
-    pub const GRAVITY: Bounds = Bounds::open_closed(0.0, 30.0);
+    /// Bounds of a gravity, m/s²: 0 < g < 100 (ingest's range for batch.toml's
+    /// `gravity_m_s2`, so that every fit's gravity can be predicted at).
+    pub const GRAVITY: Bounds = Bounds::open_open(0.0, 100.0);
 
     /// Validate a soil in Reece's form under gravity `gravity_m_s2` (γ = ρ·g). The shear
     /// parameters and n have [`Soil::new`]'s ranges; k′c ≥ 0, k′φ > 0, 100 < ρ ≤ 5000 kg/m³,
-    /// 0 < g ≤ 30 m/s².
+    /// 0 < g < 100 m/s².
     pub fn reece(p: ReeceParams, gravity_m_s2: f64) -> Result<Self, ModelError> {
         let kc_prime = check(
             "kc_prime",
@@ -459,7 +536,7 @@ impl Soil {
             "gravity_m_s2",
             gravity_m_s2,
             |v| Self::GRAVITY.contains(v),
-            "0 < gravity <= 30 m/s^2",
+            "0 < gravity < 100 m/s^2",
         )?;
         // The shear part and n through the one Bekker validation (kc, kphi are placeholders
         // that it accepts; a Reece soil never reads them).
@@ -536,13 +613,13 @@ impl Soil {
             "gravity_m_s2",
             to_m_s2,
             |v| Self::GRAVITY.contains(v),
-            "0 < gravity <= 30 m/s^2",
+            "0 < gravity < 100 m/s^2",
         )?;
         let from = check(
             "measured gravity_m_s2",
             measured_m_s2,
             |v| Self::GRAVITY.contains(v),
-            "0 < gravity <= 30 m/s^2",
+            "0 < gravity < 100 m/s^2",
         )?;
         match self.reece {
             Some(r) => {

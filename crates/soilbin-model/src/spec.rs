@@ -295,6 +295,19 @@ impl ModelFile {
     }
 
     fn build_measured(&self) -> Result<ModelSet, SpecError> {
+        if let Some(g) = self.gravity_m_s2 {
+            check(
+                "gravity_m_s2",
+                g,
+                |v| Soil::GRAVITY.contains(v),
+                "0 < gravity_m_s2 < 100 m/s^2",
+            )
+            .map_err(|source| SpecError {
+                soil: None,
+                place: None,
+                source,
+            })?;
+        }
         let general = |source| SpecError {
             soil: None,
             place: None,

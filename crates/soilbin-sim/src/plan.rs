@@ -615,7 +615,7 @@ impl Campaign {
                 .iter()
                 .map(|(st, soil)| (st.as_str().to_string(), soil.spec()))
                 .collect(),
-            gravity_m_s2: None,
+            gravity_m_s2: Some(self.gravity_m_s2),
             stress: self.stress,
             effects: self.effects,
             states: Default::default(),

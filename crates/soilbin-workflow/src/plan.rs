@@ -205,6 +205,19 @@ fn levels(lo: f64, hi: f64, k: usize, floor: f64, step: f64) -> Vec<f64> {
 pub fn run(s: &PlanSettings) -> Result<PlanRun> {
     check(s)?;
     let (file, set) = crate::model_file::read_model(&s.fit)?;
+    // The planner's information is in the fit's parameters, which are Bekker's.
+    if let Some((state, _)) = file
+        .soils
+        .iter()
+        .find(|(_, soil)| matches!(soil, soilbin_model::SoilSpec::Reece(_)))
+    {
+        return Err(WorkflowError::Invalid {
+            path: s.fit.clone(),
+            what: format!(
+                "soils.{state} is in Reece's form: plan takes a fit file from soilbin fit, whose soils are in Bekker's"
+            ),
+        });
+    }
     let Some(record) = file.fit.as_ref() else {
         return Err(WorkflowError::Invalid {
             path: s.fit.clone(),

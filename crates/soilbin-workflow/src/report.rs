@@ -348,6 +348,13 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
     let data = &s.data;
     let runs = &s.runs.input.runs;
     let mut notes = s.notes.clone();
+    notes.push(match crate::runs::measured_gravity(&s.data) {
+        Some(g) => format!(
+            "Predictions at {} m/s², the gravity the runs were taken at (batch.toml's gravity_m_s2); soilbin predict --gravity predicts at another.",
+            crate::table::short(g, 4)
+        ),
+        None => "Predictions at each run's own gravity: the batches were taken at different gravities (batch.toml's gravity_m_s2).".to_string(),
+    });
     for k in &s.runs.skipped {
         notes.push(format!("Run {k}."));
     }
