@@ -181,6 +181,26 @@ fn fits_a_catalog_and_predict_reproduces_the_corrected_values() {
         .load(&[])
         .unwrap();
     assert_eq!(file.gravity_m_s2, Some(data.trials[0].gravity_m_s2));
+    // Tractive efficiency per wheel × state, over the runs with a measured drawbar pull and a
+    // positive measured torque (counted here from the catalog), printed in efficiency points.
+    assert!(!rec.efficiency_errors.is_empty());
+    for row in &rec.efficiency_errors {
+        let n = data
+            .trials
+            .iter()
+            .filter(|t| t.wheel == row.wheel && t.soil_state == row.soil_state)
+            .filter(|t| t.drawbar_n.is_some() && t.torque_nm.is_some_and(|t| t > 0.0))
+            .filter(|t| t.slip.is_some() && t.speed_m_s.is_some())
+            .count();
+        assert_eq!(row.runs, n, "{row:?}");
+        assert!(row.classical_mean.unwrap() <= row.classical_worst.unwrap());
+    }
+    assert!(
+        r.stdout
+            .contains("tractive efficiency: mean / worst absolute error in efficiency points"),
+        "{}",
+        r.stdout
+    );
     let moon = file.build_at_gravity(Some(1.62)).unwrap();
     let g0 = data.trials[0].gravity_m_s2;
     for state in SoilState::ALL {

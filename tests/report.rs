@@ -739,6 +739,27 @@ fn report_draws_prediction_bands_with_a_fit_record_and_says_when_there_are_none(
         )),
         "{text}"
     );
+    // Tractive efficiency: the report's table is the fit file's, row for row, and the PDF
+    // has it in efficiency points.
+    assert!(text.contains("Tractive efficiency") && text.contains("efficiency points"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(with.join("summary.json")).unwrap()).unwrap();
+    let file: soilbin_model::ModelFile =
+        serde_json::from_str(&std::fs::read_to_string(&fit).unwrap()).unwrap();
+    let rec = file.fit.unwrap();
+    let shown = summary["efficiency_table"].as_array().unwrap();
+    assert_eq!(shown.len(), rec.efficiency_errors.len());
+    assert!(!shown.is_empty());
+    for (s, r) in shown.iter().zip(&rec.efficiency_errors) {
+        assert_eq!(s["wheel"], r.wheel.as_str());
+        assert_eq!(s["runs"], r.runs);
+        let close = |a: &serde_json::Value, b: Option<f64>| match b {
+            Some(b) => assert!((a.as_f64().unwrap() - b).abs() <= 1e-12, "{a} {b}"),
+            None => assert!(a.is_null(), "{a}"),
+        };
+        close(&s["classical_mean"], r.classical_mean);
+        close(&s["corrected_worst"], r.corrected_worst);
+    }
     // Each slip figure's caption, and the section's opening paragraph with what Σ is.
     assert_eq!(text.matches(band).count(), slip_figures + 1, "{text}");
     assert!(

@@ -767,6 +767,12 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
         corr.as_deref(),
     );
     warn_worse_cells(&error_tables, &mut warnings);
+    let efficiency_errors = tables::efficiency_table(
+        &input.runs,
+        &classical_solves,
+        effects_fit.as_ref().map(|_| model_solves.as_slice()),
+        corr.as_deref(),
+    );
     let free_parameters = effects_fit
         .as_ref()
         .map_or(calibration.estimates.len(), |f| f.estimates.len())
@@ -874,6 +880,7 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
                 r.point.speed_m_s(),
             )
         })),
+        efficiency_errors,
         inputs: Vec::new(),
     });
     Ok(FitOutcome {

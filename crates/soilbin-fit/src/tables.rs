@@ -9,8 +9,8 @@
 //! means nothing). A quantity no run measures has no row: it is not measured, not zero.
 
 use crate::wheel::RunData;
-use soilbin_model::fit_record::ErrorRow;
-use soilbin_model::{Corrections, Quantity, Solve};
+use soilbin_model::fit_record::{EfficiencyRow, ErrorRow};
+use soilbin_model::{Corrections, Quantity, Solve, tractive_efficiency};
 use std::collections::BTreeMap;
 
 /// Below this fraction of the load a measured force counts as near zero.
@@ -132,6 +132,76 @@ pub fn error_table(
         .collect()
 }
 
+/// The efficiency table: one row per wheel × soil state with a measured efficiency (a
+/// measured drawbar pull and a positive measured torque), in wheel and state order. Errors are
+/// absolute, |η_pred − η_meas|: efficiency is near zero at low slip, where a ratio to it means
+/// nothing. A prediction whose torque is not positive has no efficiency and is not counted.
+pub fn efficiency_table(
+    runs: &[RunData],
+    classical: &[Solve],
+    model: Option<&[Solve]>,
+    corr: Option<&[Option<Quad>]>,
+) -> Vec<EfficiencyRow> {
+    #[derive(Default)]
+    struct E {
+        n: usize,
+        sum: [f64; 3],
+        worst: [f64; 3],
+        count: [usize; 3],
+    }
+    let mut acc: BTreeMap<(String, soilbin_model::SoilState), E> = BTreeMap::new();
+    for (i, r) in runs.iter().enumerate() {
+        let (radius, slip) = (r.wheel.radius_m(), r.point.slip());
+        let Some(measured) = r
+            .drawbar_n
+            .zip(r.torque_nm)
+            .and_then(|(dp, t)| tractive_efficiency(dp, t, radius, slip))
+        else {
+            continue;
+        };
+        let preds = [
+            predicted(&classical[i]),
+            model.and_then(|m| predicted(&m[i])),
+            corr.and_then(|c| c[i]),
+        ];
+        let a = acc.entry((r.wheel_id.clone(), r.state)).or_default();
+        a.n += 1;
+        for (k, p) in preds.iter().enumerate() {
+            let eta = p.and_then(|p| {
+                tractive_efficiency(
+                    p[Quantity::Drawbar.index()],
+                    p[Quantity::Torque.index()],
+                    radius,
+                    slip,
+                )
+            });
+            if let Some(eta) = eta {
+                let e = (eta - measured).abs();
+                a.sum[k] += e;
+                a.worst[k] = a.worst[k].max(e);
+                a.count[k] += 1;
+            }
+        }
+    }
+    acc.into_iter()
+        .map(|((wheel, state), a)| {
+            let mean = |k: usize| (a.count[k] > 0).then(|| a.sum[k] / a.count[k] as f64);
+            let worst = |k: usize| (a.count[k] > 0).then_some(a.worst[k]);
+            EfficiencyRow {
+                wheel,
+                soil_state: state,
+                runs: a.n,
+                classical_mean: mean(0),
+                classical_worst: worst(0),
+                model_mean: model.and(mean(1)),
+                model_worst: model.and(worst(1)),
+                corrected_mean: mean(2),
+                corrected_worst: worst(2),
+            }
+        })
+        .collect()
+}
+
 /// Mean relative error of one quantity over runs (for comparisons, e.g. held-out data).
 pub fn mean_error(runs: &[RunData], preds: &[Option<Quad>], q: Quantity) -> f64 {
     let mut s = 0.0;
@@ -236,6 +306,42 @@ mod tests {
             theta_v_in_contact: true,
             evaluations: 4,
         })
+    }
+
+    #[test]
+    fn efficiency_errors_are_absolute_and_skip_undriven_runs() {
+        // η = DP·r(1 − s)/T with r = 0.15 m. Run 0: measured 10 N, 2 N·m at s = 0.2 → 0.6;
+        // classical 8 N, 2 N·m → 0.48 (error 0.12), model exact. Run 1: measured 5 N, 3 N·m
+        // at s = 0.5 → 0.125; classical 5 N, 1.5 N·m → 0.25 (0.125), model's torque -1 N·m:
+        // no efficiency, not counted. Run 2: measured torque 0: no measured efficiency.
+        let runs = [
+            run(0, 0.2, 0.01, 10.0, 2.0),
+            run(1, 0.5, 0.01, 5.0, 3.0),
+            run(2, 0.1, 0.01, -1.0, 0.0),
+        ];
+        let classical = [
+            solve(0.01, 8.0, 2.0),
+            solve(0.01, 5.0, 1.5),
+            solve(0.01, 1.0, 1.0),
+        ];
+        let model = [
+            solve(0.01, 10.0, 2.0),
+            solve(0.01, 5.0, -1.0),
+            solve(0.01, 1.0, 1.0),
+        ];
+        let t = efficiency_table(&runs, &classical, Some(&model), None);
+        assert_eq!(t.len(), 1);
+        let row = &t[0];
+        assert_eq!(row.runs, 2);
+        let close = |a: Option<f64>, b: f64| assert!((a.unwrap() - b).abs() < 1e-12, "{a:?} {b}");
+        close(row.classical_mean, 0.5 * (0.12 + 0.125));
+        close(row.classical_worst, 0.125);
+        close(row.model_mean, 0.0);
+        close(row.model_worst, 0.0);
+        assert_eq!(row.corrected_mean, None);
+        // Without a model, no model column.
+        let t = efficiency_table(&runs, &classical, None, None);
+        assert_eq!(t[0].model_mean, None);
     }
 
     #[test]

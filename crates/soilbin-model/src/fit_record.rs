@@ -71,10 +71,37 @@ pub struct FitRecord {
     /// predict` warns of points outside it (extrapolation).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub ranges: Vec<RangeRecord>,
+    /// Tractive efficiency per wheel × soil state: mean and worst absolute error in efficiency
+    /// (a fraction; ×100 for efficiency points), classical, model and corrected. Absolute,
+    /// because efficiency is near zero at low slip, where a relative error means nothing.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub efficiency_errors: Vec<EfficiencyRow>,
     /// Every file of the batches the fit read, with its SHA-256 as the catalog recorded it:
     /// `soilbin report` refuses a fit whose files are not the selection's.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub inputs: Vec<InputFile>,
+}
+
+/// The tractive-efficiency errors of one wheel × soil state: |η_predicted − η_measured| with
+/// η = DP·r·(1 − s)/T over the runs with a measured drawbar pull and a positive measured torque
+/// (and, per model, a positive predicted torque).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EfficiencyRow {
+    pub wheel: String,
+    pub soil_state: SoilState,
+    /// Runs with a measured efficiency.
+    pub runs: usize,
+    pub classical_mean: Option<f64>,
+    pub classical_worst: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_mean: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_worst: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrected_mean: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrected_worst: Option<f64>,
 }
 
 /// One raw file a fit or a discovery was made from.

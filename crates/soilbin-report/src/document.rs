@@ -173,6 +173,7 @@ pub fn blocks(input: &ReportInput, figures: &[Figure]) -> Vec<Block> {
         ],
         size: 8.0,
     }));
+    let efficiency = &input.efficiency_table;
     let none_solved = errors.iter().any(|e| {
         [
             (e.classical_mean, Some(e.classical_solved)),
@@ -200,6 +201,49 @@ pub fn blocks(input: &ReportInput, figures: &[Figure]) -> Vec<Block> {
             ""
         }
     )));
+    if !efficiency.is_empty() {
+        b.push(Block::Heading("Tractive efficiency".into()));
+        let points = |m: Option<f64>, w: Option<f64>| match (m, w) {
+            (Some(m), Some(w)) => format!("{:.1} / {:.1}", 100.0 * m, 100.0 * w),
+            _ => "–".to_string(),
+        };
+        b.push(Block::Table(Table {
+            header: ["Wheel", "Soil", "Runs", "Classical", "Model", "Corrected"]
+                .map(String::from)
+                .to_vec(),
+            rows: efficiency
+                .iter()
+                .map(|e| {
+                    vec![
+                        e.wheel.clone(),
+                        e.soil_state.clone(),
+                        e.runs.to_string(),
+                        points(e.classical_mean, e.classical_worst),
+                        points(e.model_mean, e.model_worst),
+                        points(e.corrected_mean, e.corrected_worst),
+                    ]
+                })
+                .collect(),
+            widths: vec![0.5, 0.65, 0.45, 1.5, 1.5, 1.5],
+            align: vec![
+                Align::Left,
+                Align::Left,
+                Align::Right,
+                Align::Right,
+                Align::Right,
+                Align::Right,
+            ],
+            size: 8.0,
+        }));
+        b.push(Block::Note(
+            "Mean / worst absolute error of the tractive efficiency η = DP·r(1 − s)/T, in \
+             efficiency points (|η_predicted − η_measured| × 100), over the runs with a measured \
+             drawbar pull and a positive measured torque; a prediction with no positive torque \
+             has no efficiency and is not counted. Absolute, not relative: η is near zero at low \
+             slip, where a ratio to it means nothing."
+                .into(),
+        ));
+    }
 
     b.push(Block::Heading("Fit".into()));
     if input.fits.is_empty() && input.coefficients.is_empty() {

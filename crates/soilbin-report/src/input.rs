@@ -27,6 +27,10 @@ pub struct ReportInput {
     /// Mean and worst relative error per wheel × soil state × quantity (computed by the caller
     /// with the fit's one error-table rule).
     pub error_table: Vec<ErrorRow>,
+    /// Tractive efficiency per wheel × soil state: mean and worst absolute error (computed by
+    /// the caller with the fit's one rule, `soilbin_fit::tables::efficiency_table`).
+    #[serde(default)]
+    pub efficiency_table: Vec<EfficiencyError>,
     /// Predicted quantities against slip, per wheel × soil state × load.
     pub curves: Vec<SlipCurve>,
     /// What the prediction bands around the corrected curves against slip are, or why the
@@ -102,6 +106,22 @@ pub struct ErrorRow {
     /// Runs whose corrected prediction exists; None without corrections.
     #[serde(default)]
     pub corrected_solved: Option<usize>,
+}
+
+/// Absolute errors of tractive efficiency η = DP·r(1 − s)/T at one wheel × soil state: mean
+/// and worst |η_predicted − η_measured| (fractions; ×100 for efficiency points) over the runs
+/// with a measured drawbar pull and a positive measured torque.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct EfficiencyError {
+    pub wheel: String,
+    pub soil_state: String,
+    pub runs: usize,
+    pub classical_mean: Option<f64>,
+    pub classical_worst: Option<f64>,
+    pub model_mean: Option<f64>,
+    pub model_worst: Option<f64>,
+    pub corrected_mean: Option<f64>,
+    pub corrected_worst: Option<f64>,
 }
 
 /// How a fit's solver ended (the fit record's statuses).

@@ -181,6 +181,17 @@ pub fn sample_input() -> ReportInput {
             corrected_solved: Some(12),
         }],
         wheels,
+        efficiency_table: vec![EfficiencyError {
+            wheel: "SC".into(),
+            soil_state: "natural".into(),
+            runs: 12,
+            classical_mean: Some(0.0412),
+            classical_worst: Some(0.0987),
+            model_mean: None,
+            model_worst: None,
+            corrected_mean: Some(0.0123),
+            corrected_worst: Some(0.0301),
+        }],
         batches: vec![BatchProvenance {
             name: "b".into(),
             source_dir: "datasets/b".into(),

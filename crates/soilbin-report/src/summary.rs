@@ -45,6 +45,9 @@ pub struct Summary {
     /// What "classical" means in the error table.
     pub classical: ClassicalInfo,
     pub error_table: Vec<ErrorRow>,
+    /// Tractive efficiency: absolute errors per wheel × soil state.
+    #[serde(default)]
+    pub efficiency_table: Vec<crate::input::EfficiencyError>,
     pub fit: Vec<FitSummary>,
     pub coefficients: Vec<CoefficientRow>,
     /// Empty when no discovery was given.
@@ -84,6 +87,7 @@ pub(crate) fn summary(
         runs: input.runs.len(),
         classical: input.classical.clone(),
         error_table: input.error_table.clone(),
+        efficiency_table: input.efficiency_table.clone(),
         fit: input.fits.clone(),
         coefficients: input.coefficients.clone(),
         discovery_steps: input

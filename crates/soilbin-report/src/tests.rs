@@ -885,3 +885,22 @@ fn three_significant_figures_zero_the_digits_beyond_the_third() {
     assert_eq!(sig3(123.4), "123");
     assert_eq!(sig3(9.996), "10.0");
 }
+
+#[test]
+fn the_efficiency_table_is_in_efficiency_points_with_its_note() {
+    let input = sample::sample_input();
+    let blocks = document::blocks(&input, &[]);
+    let at = blocks
+        .iter()
+        .position(|b| matches!(b, document::Block::Heading(h) if h == "Tractive efficiency"))
+        .unwrap();
+    let document::Block::Table(t) = &blocks[at + 1] else {
+        panic!("no table after the heading");
+    };
+    // 0.0412 / 0.0987 → 4.1 / 9.9 points; no model → –.
+    assert_eq!(
+        t.rows[0],
+        ["SC", "natural", "12", "4.1 / 9.9", "–", "1.2 / 3.0"]
+    );
+    assert!(matches!(&blocks[at + 2], document::Block::Note(n) if n.contains("efficiency points")));
+}

@@ -127,6 +127,33 @@ pub fn write_fit(out: &Path, file: &ModelFile) -> Result<()> {
     Ok(())
 }
 
+/// The tractive-efficiency table of a fit record as text (efficiency points).
+pub fn efficiency_table_text(rec: &FitRecord) -> String {
+    let mut t = Table::new(&[
+        ("wheel", Align::Left),
+        ("state", Align::Left),
+        ("runs", Align::Right),
+        ("classical", Align::Right),
+        ("model", Align::Right),
+        ("corrected", Align::Right),
+    ]);
+    let cell = |m: Option<f64>, w: Option<f64>| match (m, w) {
+        (Some(m), Some(w)) => format!("{:.1} / {:.1}", 100.0 * m, 100.0 * w),
+        _ => "-".to_string(),
+    };
+    for r in &rec.efficiency_errors {
+        t.row(vec![
+            r.wheel.clone(),
+            r.soil_state.to_string(),
+            r.runs.to_string(),
+            cell(r.classical_mean, r.classical_worst),
+            cell(r.model_mean, r.model_worst),
+            cell(r.corrected_mean, r.corrected_worst),
+        ]);
+    }
+    t.render()
+}
+
 /// The error table of a fit record as text (the one table `fit` prints and the report shows).
 pub fn error_table_text(rec: &FitRecord) -> String {
     let mut t = Table::new(&[
@@ -244,6 +271,12 @@ pub fn summary(run: &FitRun) -> String {
         "\nerror table: mean / worst relative error (|pred - meas| / |meas|; drawbar pull and rolling resistance relative to the load where |meas| < 5 % of the load)\n",
     );
     out.push_str(&error_table_text(rec));
+    if !rec.efficiency_errors.is_empty() {
+        out.push_str(
+            "\ntractive efficiency: mean / worst absolute error in efficiency points (|eta_pred - eta_meas| x 100, eta = DP r (1 - s) / T; absolute, since eta is near zero at low slip)\n",
+        );
+        out.push_str(&efficiency_table_text(rec));
+    }
     if !rec.sensitivity.is_empty() {
         out.push_str("\nsensitivity to soil-test error (kc, kphi, n; 90 % relative change):\n");
         let mut t = Table::new(&[

@@ -389,6 +389,25 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
         model_solves.as_deref().filter(|_| has_effects),
         corrected_quads.as_deref(),
     );
+    let efficiency_table = tables::efficiency_table(
+        runs,
+        &classical_solves,
+        model_solves.as_deref().filter(|_| has_effects),
+        corrected_quads.as_deref(),
+    )
+    .into_iter()
+    .map(|e| soilbin_report::EfficiencyError {
+        wheel: e.wheel,
+        soil_state: e.soil_state.to_string(),
+        runs: e.runs,
+        classical_mean: e.classical_mean,
+        classical_worst: e.classical_worst,
+        model_mean: e.model_mean,
+        model_worst: e.model_worst,
+        corrected_mean: e.corrected_mean,
+        corrected_worst: e.corrected_worst,
+    })
+    .collect();
     if let (Some(m), Some(f)) = (&model_solves, &s.fit)
         && !runs.is_empty()
         && m.iter().all(|x| x.converged().is_none())
@@ -595,6 +614,7 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
         batches,
         runs: rows,
         error_table,
+        efficiency_table,
         curves,
         slip_band,
         stress,
