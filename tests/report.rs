@@ -1119,6 +1119,41 @@ fn report_figures_and_pdf_show_what_they_claim() {
     );
     assert!(r2_text.ends_with("(n = 60)"), "{r2_text}");
 
+    // The efficiency parity panel: measured η against the corrected η = DP·r(1 − s)/T from
+    // predict's corrected drawbar pull and torque, runs with a negative value on either side
+    // left out; the caption counts the negative measured ones.
+    let eff_pairs: Vec<(f64, f64)> = trials
+        .iter()
+        .zip(&preds)
+        .filter_map(|(t, p)| {
+            let m = num(t, "efficiency")?;
+            let dp = cell(&ph, p, "drawbar_corrected_N").parse::<f64>().ok()?;
+            let tq = cell(&ph, p, "torque_corrected_Nm").parse::<f64>().ok()?;
+            let (r, s) = (num(t, "radius_m")?, num(t, "slip")?);
+            let e = (tq > 0.0).then(|| dp * r * (1.0 - s) / tq)?;
+            (m >= 0.0 && e >= 0.0).then_some((m, e))
+        })
+        .collect();
+    let en = eff_pairs.len() as f64;
+    let eff_rmse = (eff_pairs.iter().map(|(m, p)| (p - m).powi(2)).sum::<f64>() / en).sqrt();
+    let texts = svg_texts(&svg("parity-efficiency"));
+    let shown: Vec<&String> = texts.iter().filter(|t| t.starts_with("RMSE = ")).collect();
+    assert_eq!(shown.len(), 2, "{texts:?}");
+    let printed = value(shown[1], "RMSE = ");
+    assert!(
+        (printed - eff_rmse).abs() <= 0.006 * eff_rmse,
+        "efficiency RMSE {printed} vs {eff_rmse}"
+    );
+    let r2_eff = texts
+        .iter()
+        .filter(|t| t.starts_with("R² = "))
+        .nth(1)
+        .unwrap();
+    assert!(
+        r2_eff.ends_with(&format!("(n = {})", eff_pairs.len())),
+        "{r2_eff}"
+    );
+
     // Tractive efficiency from 0: the caption counts the runs with negative efficiency that
     // its panel leaves out.
     let text = flat_text(&out.join("report.pdf"));

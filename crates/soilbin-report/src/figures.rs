@@ -62,7 +62,13 @@ pub enum Q {
 }
 
 impl Q {
-    pub const PARITY: [Q; 4] = [Q::Sinkage, Q::Drawbar, Q::Torque, Q::RollingResistance];
+    pub const PARITY: [Q; 5] = [
+        Q::Sinkage,
+        Q::Drawbar,
+        Q::Torque,
+        Q::RollingResistance,
+        Q::Efficiency,
+    ];
     pub fn id(self) -> &'static str {
         match self {
             Q::Sinkage => "sinkage",
@@ -423,14 +429,26 @@ fn empty_text(input: &ReportInput, q: Q, kind: ModelKind) -> String {
 
 fn parity(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {
     let title = format!("Measured and predicted {}", q.name());
+    // A negative efficiency (drawbar pull below zero: the wheel does no useful work) is not
+    // an efficiency to compare: such runs are left out of the efficiency panels and counted.
+    let shown = |v: &Quantities| q.shown(v).filter(|x| q != Q::Efficiency || *x >= 0.0);
+    let negative = if q == Q::Efficiency {
+        input
+            .runs
+            .iter()
+            .filter(|r| q.shown(&r.measured).is_some() && shown(&r.measured).is_none())
+            .count()
+    } else {
+        0
+    };
     let mut panels = Vec::new();
     // Both panels share one square range, so the two models compare at a glance.
     let mut all: Vec<f64> = Vec::new();
     for r in &input.runs {
-        if let Some(m) = q.shown(&r.measured) {
+        if let Some(m) = shown(&r.measured) {
             all.push(m);
             for k in [ModelKind::Classical, ModelKind::Corrected] {
-                if let Some(p) = prediction(r, k).and_then(|p| q.shown(p)) {
+                if let Some(p) = prediction(r, k).and_then(shown) {
                     all.push(p);
                 }
             }
@@ -452,10 +470,8 @@ fn parity(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {
         p.layers.push(Layer::Diagonal);
         let mut groups: BTreeMap<(usize, String), Vec<(f64, f64)>> = BTreeMap::new();
         for r in &input.runs {
-            let (Some(m), Some(pr)) = (
-                q.shown(&r.measured),
-                prediction(r, kind).and_then(|p| q.shown(p)),
-            ) else {
+            let (Some(m), Some(pr)) = (shown(&r.measured), prediction(r, kind).and_then(shown))
+            else {
                 continue;
             };
             let wi = input
@@ -510,7 +526,16 @@ fn parity(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {
              RMSE and R² = 1 − Σ(predicted − measured)²/Σ(measured − mean measured)² of its runs.",
             q.name(),
             input.classical.short()
-        ),
+        ) + &if negative > 0 {
+            format!(
+                " {negative} runs with a negative measured efficiency (drawbar pull below zero) are left out, as are predictions below zero."
+            )
+        } else if q == Q::Efficiency {
+            " Efficiency is DP·r(1 − s)/T, dimensionless; predictions below zero are left out."
+                .to_string()
+        } else {
+            String::new()
+        },
         title,
         section: Section::Parity,
         svg,

@@ -27,10 +27,10 @@ pub fn parse_svg(svg: &str) -> usvg::Tree {
 fn every_figure_parses_and_names_its_title_and_axes() {
     let input = sample_input();
     let figs = figures(&input).expect("figures");
-    // 4 parity + 4 wheel×state + 3 residuals + 2 stress + sensitivity + time series + gap + 1 effect.
+    // 5 parity + 4 wheel×state + 3 residuals + 2 stress + sensitivity + time series + gap + 1 effect.
     assert_eq!(
         figs.len(),
-        4 + 4 + 3 + 2 + 1 + 1 + 1 + 1,
+        5 + 4 + 3 + 2 + 1 + 1 + 1 + 1,
         "{:?}",
         figs.iter().map(|f| &f.id).collect::<Vec<_>>()
     );
@@ -62,6 +62,13 @@ fn every_figure_parses_and_names_its_title_and_axes() {
             &[
                 "measured driving torque (N·m)",
                 "predicted driving torque (N·m)",
+            ][..],
+        ),
+        (
+            "parity-efficiency",
+            &[
+                "measured tractive efficiency (-)",
+                "predicted tractive efficiency (-)",
             ][..],
         ),
         (
