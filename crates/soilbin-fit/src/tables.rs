@@ -142,14 +142,8 @@ pub fn efficiency_table(
     model: Option<&[Solve]>,
     corr: Option<&[Option<Quad>]>,
 ) -> Vec<EfficiencyRow> {
-    #[derive(Default)]
-    struct E {
-        n: usize,
-        sum: [f64; 3],
-        worst: [f64; 3],
-        count: [usize; 3],
-    }
-    let mut acc: BTreeMap<(String, soilbin_model::SoilState), E> = BTreeMap::new();
+    // The error table's accumulator (its `to_load` is not used: efficiency errors are absolute).
+    let mut acc: BTreeMap<(String, soilbin_model::SoilState), Acc> = BTreeMap::new();
     for (i, r) in runs.iter().enumerate() {
         let (radius, slip) = (r.wheel.radius_m(), r.point.slip());
         let Some(measured) = r

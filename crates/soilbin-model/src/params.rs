@@ -374,6 +374,25 @@ mod tests {
                 _ => assert_eq!(unit, "", "{} is dimensionless", p.name),
             }
         }
+        // A Reece soil's moduli are dimensionless.
+        let reece = crate::Soil::reece(
+            crate::ReeceParams {
+                kc_prime: 8.0,
+                kphi_prime: 50.0,
+                n: 1.0,
+                c: 170.0,
+                phi_deg: 35.0,
+                k: 0.018,
+                density_kg_m3: 1600.0,
+            },
+            9.81,
+        )
+        .unwrap();
+        let r = Model::new(reece, *m.stress(), *m.effects()).unwrap();
+        let names: Vec<&str> = r.parameters().iter().map(|p| p.name).collect();
+        assert!(names.contains(&"kc_prime") && names.contains(&"kphi_prime"));
+        assert_eq!(unit_of("kc_prime"), "");
+        assert_eq!(unit_of("kphi_prime"), "");
         assert_eq!(unit_of("kphi[natural]"), unit_of("kphi"));
         assert_eq!(unit_of("n[loose]"), "");
     }

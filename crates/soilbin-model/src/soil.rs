@@ -366,14 +366,6 @@ impl SoilSpec {
             }
         }
     }
-
-    /// n, c, φ, K: the parts both forms share.
-    pub fn n(&self) -> f64 {
-        match self {
-            SoilSpec::Bekker(p) => p.n,
-            SoilSpec::Reece(r) => r.n,
-        }
-    }
 }
 
 /// Where the parameters of a granular soil (terrestrial sands and lunar simulants, natural or

@@ -792,7 +792,7 @@ mod sensitivities {
         Model::new(soil, stress, effects).unwrap()
     }
 
-    fn wheels() -> Vec<(&'static str, Wheel)> {
+    pub(super) fn wheels() -> Vec<(&'static str, Wheel)> {
         let lugs = Some(Lugs::new(16, 0.01, 0.003).unwrap());
         vec![
             ("smooth cylinder", Wheel::cylinder(0.15, 0.11).unwrap()),
@@ -1394,23 +1394,9 @@ mod reece {
 
     const G0: f64 = EARTH_GRAVITY_M_S2;
 
+    /// The four wheel kinds of the sensitivity checks.
     fn wheels() -> Vec<(&'static str, Wheel)> {
-        let lugs = Some(Lugs::new(16, 0.01, 0.003).unwrap());
-        vec![
-            ("smooth cylinder", Wheel::cylinder(0.15, 0.11).unwrap()),
-            (
-                "lugged cylinder",
-                Wheel::new(0.15, 0.11, ShapeKind::Cylinder, None, lugs).unwrap(),
-            ),
-            (
-                "smooth drum",
-                Wheel::new(0.15, 0.11, ShapeKind::Drum, Some(0.135), None).unwrap(),
-            ),
-            (
-                "lugged drum",
-                Wheel::new(0.15, 0.11, ShapeKind::Drum, Some(0.135), lugs).unwrap(),
-            ),
-        ]
+        super::sensitivities::wheels()
     }
 
     /// Every effect (bulldozing's own unit weight set to the soil's ρ·g0, so that the Bekker
