@@ -18,5 +18,6 @@ mod readme;
 mod report;
 mod schemas;
 mod simulate;
+mod soil_forms;
 mod soil_tests;
 mod trials;

@@ -1,4 +1,4 @@
-//! `soilbin discover --catalog DIR [--batch NAME...] [--seed N] --out DIR`: flags →
+//! `soilbin discover --catalog DIR [--batch NAME...] [--seed N] [--soil-form bekker|reece] --out DIR`: flags →
 //! `soilbin_workflow::discover::DiscoverSettings` → `soilbin_workflow::discover::run` (a
 //! progress bar on a terminal) → print its summary.
 
@@ -31,6 +31,9 @@ pub struct Args {
     /// Seed of the cross-validation folds.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Pressure–sinkage form of the plate fit, as `soilbin fit --soil-form`.
+    #[arg(long, value_enum, default_value_t = crate::fit::SoilFormArg::Bekker)]
+    pub soil_form: crate::fit::SoilFormArg,
     /// Output folder (created if missing).
     #[arg(long)]
     pub out: PathBuf,
@@ -42,6 +45,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         batches: args.batches,
         seed: args.seed,
         out: args.out,
+        soil_form: args.soil_form.into(),
     };
     let bar = if std::io::stderr().is_terminal() {
         let bar = ProgressBar::new(0);

@@ -1,5 +1,5 @@
 //! `soilbin fit --catalog DIR [--batch NAME...] [--effects none|all|ID,...] [--no-corrections]
-//! [--bootstrap N] [--seed N] [--soil-test-error FILE] --out FIT.json`: flags → `soilbin_workflow::fit::FitSettings` →
+//! [--bootstrap N] [--seed N] [--soil-test-error FILE] [--soil-form bekker|reece] --out FIT.json`: flags → `soilbin_workflow::fit::FitSettings` →
 //! `soilbin_workflow::fit::run` → print its summary.
 
 use anyhow::{Context, Result};
@@ -14,6 +14,22 @@ fn effects_help() -> String {
         "Effects to fit: `none`, `all` (every effect the design can identify) or a comma list of ids ({})",
         soilbin_model::EffectId::all_ids()
     )
+}
+
+/// `--soil-form`: which pressure–sinkage law the plate tests are fitted in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SoilFormArg {
+    Bekker,
+    Reece,
+}
+
+impl From<SoilFormArg> for soilbin_model::SoilForm {
+    fn from(a: SoilFormArg) -> Self {
+        match a {
+            SoilFormArg::Bekker => soilbin_model::SoilForm::Bekker,
+            SoilFormArg::Reece => soilbin_model::SoilForm::Reece,
+        }
+    }
 }
 
 /// Flags of `soilbin fit`.
@@ -50,6 +66,11 @@ pub struct Args {
     /// instead of from the plate fit's covariance.
     #[arg(long)]
     pub soil_test_error: Option<PathBuf>,
+    /// Pressure–sinkage form of the plate fit: `bekker` p = (kc/b + kphi)·zⁿ, or `reece`
+    /// p = (c·k′c + ρ·g·b·k′φ)·(z/b)ⁿ with c from the shear tests and ρ from batch.toml's
+    /// `[soil_state.<state>] density_kg_m3`.
+    #[arg(long, value_enum, default_value_t = SoilFormArg::Bekker)]
+    pub soil_form: SoilFormArg,
     /// Fit file to write (JSON, a model file: `soilbin schema model`).
     #[arg(long)]
     pub out: PathBuf,
@@ -72,6 +93,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             corrections: !args.no_corrections,
             bootstrap: args.bootstrap,
             seed: args.seed,
+            soil_form: args.soil_form.into(),
             ..default_options()
         },
         soil_test_error: args.soil_test_error.clone(),

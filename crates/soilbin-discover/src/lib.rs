@@ -197,6 +197,9 @@ pub struct SoilPrior {
     pub phi_sd_deg: f64,
     /// Whether the values come from soil tests of this batch (else they are given values).
     pub from_tests: bool,
+    /// The model parameter `kphi` stands for: `kphi` of a Bekker soil, `kphi_prime` (k′φ) of a
+    /// Reece soil (the prior on its logarithm is the same: a factor is a factor).
+    pub kphi_name: &'static str,
 }
 
 impl SoilPrior {
@@ -236,6 +239,7 @@ impl SoilPrior {
             phi_deg,
             phi_sd_deg: Self::GIVEN_PHI_SD_DEG,
             from_tests: false,
+            kphi_name: "kphi",
         }
     }
 
@@ -257,6 +261,25 @@ impl SoilPrior {
             phi_deg: phi_deg.0,
             phi_sd_deg: phi_deg.1.max(Self::TESTS_PHI_SD_FLOOR_DEG),
             from_tests: true,
+            kphi_name: "kphi",
+        }
+    }
+
+    /// The prior on a Reece soil: `kphi` is k′φ (`kphi_prime`).
+    pub fn in_reece_form(self) -> SoilPrior {
+        SoilPrior {
+            kphi_name: "kphi_prime",
+            ..self
+        }
+    }
+
+    /// A prior on the given values of a model's soil, in its form.
+    pub fn given_soil(state: SoilState, soil: &soilbin_model::Soil) -> SoilPrior {
+        match soil.reece_moduli() {
+            Some((_, kphi_prime, _)) => {
+                SoilPrior::given(state, soil.n(), kphi_prime, soil.phi_deg()).in_reece_form()
+            }
+            None => SoilPrior::given(state, soil.n(), soil.kphi(), soil.phi_deg()),
         }
     }
 }

@@ -154,6 +154,10 @@ pub struct SoilStateAdjustment {
     /// kphi the wheel runs imply.
     pub kphi: f64,
     pub kphi_ci95: Option<[f64; 2]>,
+    /// The parameter the `kphi` fields are: `kphi` (absent), or `kphi_prime` (k′φ,
+    /// dimensionless) for a soil in Reece's form.
+    #[serde(default = "kphi_name", skip_serializing_if = "is_kphi")]
+    pub kphi_parameter: String,
     /// φ the wheel runs imply, degrees (with [`crate::Options::nuisance_phi`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phi_deg: Option<f64>,
@@ -161,6 +165,14 @@ pub struct SoilStateAdjustment {
     pub phi_ci95_deg: Option<[f64; 2]>,
     /// In words.
     pub text: String,
+}
+
+fn kphi_name() -> String {
+    "kphi".into()
+}
+
+fn is_kphi(s: &str) -> bool {
+    s == "kphi"
 }
 
 /// The soil nuisance, adopted.

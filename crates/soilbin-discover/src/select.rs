@@ -200,7 +200,7 @@ impl Ctx<'_> {
                     log: false,
                 });
                 free.push(n);
-                let mut k = FreeParam::of_state(state, "kphi");
+                let mut k = FreeParam::of_state(state, p.kphi_name);
                 k.bounds = Some((
                     p.kphi / SoilPrior::KPHI_FACTOR,
                     p.kphi * SoilPrior::KPHI_FACTOR,
@@ -762,9 +762,7 @@ pub(crate) fn select(
                 .iter()
                 .find(|p| p.state == s)
                 .copied()
-                .unwrap_or_else(|| {
-                    SoilPrior::given(s, m.soil().n(), m.soil().kphi(), m.soil().phi_deg())
-                })
+                .unwrap_or_else(|| SoilPrior::given_soil(s, m.soil()))
         })
         .collect();
     let mut ctx = Ctx {
@@ -863,7 +861,7 @@ pub(crate) fn select(
                                 start: p.n,
                             },
                             CoefficientBounds {
-                                name: format!("kphi[{}]", p.state),
+                                name: format!("{}[{}]", p.kphi_name, p.state),
                                 min: p.kphi / SoilPrior::KPHI_FACTOR,
                                 max: p.kphi * SoilPrior::KPHI_FACTOR,
                                 start: p.kphi,
@@ -1458,7 +1456,7 @@ fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
         .iter()
         .filter_map(|p| {
             let n = est(format!("n[{}]", p.state))?;
-            let kphi = est(format!("kphi[{}]", p.state))?;
+            let kphi = est(format!("{}[{}]", p.kphi_name, p.state))?;
             let phi = est(format!("phi_deg[{}]", p.state));
             let src = if p.from_tests {
                 "soil tests"
@@ -1467,12 +1465,13 @@ fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
             };
             let ci = |e: &soilbin_fit::Estimate| interval_words(e, false);
             let text = format!(
-                "{} soil: the wheel runs imply n = {:.3}{} instead of the {src}' {:.3} (± {:.3}), and kphi = {:.4e}{} instead of {:.4e}{}",
+                "{} soil: the wheel runs imply n = {:.3}{} instead of the {src}' {:.3} (± {:.3}), and {} = {:.4e}{} instead of {:.4e}{}",
                 p.state,
                 n.value,
                 ci(n),
                 p.n,
                 p.n_sd,
+                p.kphi_name,
                 kphi.value,
                 interval_words(kphi, true),
                 p.kphi,
@@ -1492,6 +1491,7 @@ fn soil_adjustment(priors: &[SoilPrior], fit: &WheelFit) -> SoilAdjustment {
                 kphi_prior_log_sd: p.kphi_log_sd,
                 kphi: kphi.value,
                 kphi_ci95: kphi.ci95.map(|(a, b)| [a, b]),
+                kphi_parameter: p.kphi_name.to_string(),
                 phi_deg: phi.map(|e| e.value),
                 phi_ci95_deg: phi.and_then(|e| e.ci95.map(|(a, b)| [a, b])),
                 text,
@@ -1683,9 +1683,7 @@ pub(crate) fn outer_ctx<'a>(
                 .iter()
                 .find(|p| p.state == s)
                 .copied()
-                .unwrap_or_else(|| {
-                    SoilPrior::given(s, m.soil().n(), m.soil().kphi(), m.soil().phi_deg())
-                })
+                .unwrap_or_else(|| SoilPrior::given_soil(s, m.soil()))
         })
         .collect();
     Ctx {

@@ -76,6 +76,8 @@ fn a_hidden_speed_law_at_40_mm_s_is_named_with_nothing_left_and_fit_and_discover
             shear_tests: Vec::new(),
             given,
             batches: vec![c.campaign.clone()],
+            densities: Vec::new(),
+            gravity_m_s2: None,
         },
         &FitOptions {
             effects: EffectsChoice::List(vec![EffectId::Speed]),

@@ -141,6 +141,8 @@ fn input_168() -> FitInput {
             .collect(),
         given: Vec::new(),
         batches: vec![c.campaign.clone()],
+        densities: Vec::new(),
+        gravity_m_s2: None,
     }
 }
 

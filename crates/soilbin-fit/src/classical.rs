@@ -10,7 +10,7 @@ use crate::pipeline::FitInput;
 use crate::soil::{StateSoil, soils_of};
 use crate::wheel::{Scales, StateModels, WheelFit, fit_wheel_runs};
 use soilbin_model::fit_record::{ClassicalRecord, SolverStatus};
-use soilbin_model::{Effects, Model, Soil, Stress};
+use soilbin_model::{Effects, Model, SoilForm, Stress};
 use std::collections::BTreeMap;
 
 /// The classical model of a set of runs.
@@ -87,18 +87,19 @@ pub fn describe(a0: f64, a1: f64, runs: usize, soils: &[StateSoil]) -> String {
 /// rule and of the calibration (an iteration limit) are pushed onto `warnings`.
 pub fn classical(
     input: &FitInput,
+    form: SoilForm,
     lm: &LmOptions,
     warnings: &mut Vec<String>,
 ) -> Result<Classical, FitError> {
     if input.runs.is_empty() {
         return Err(FitError::NoRuns);
     }
-    let soils = soils_of(input, lm, warnings)?;
+    let soils = soils_of(input, form, lm, warnings)?;
     let mut base = BTreeMap::new();
     for s in &soils {
         base.insert(
             s.state,
-            Model::new(Soil::new(s.params)?, Stress::classical(), Effects::none())?,
+            Model::new(s.soil()?, Stress::classical(), Effects::none())?,
         );
     }
     let base = StateModels(base);

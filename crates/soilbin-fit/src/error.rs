@@ -31,6 +31,26 @@ pub enum FitError {
         "soil state '{state}': no shear tests and no given [soil_parameters.{state}]: c, phi and K are unknown"
     )]
     NoShearData { state: SoilState },
+    #[error(
+        "soil state '{state}': Reece's pressure-sinkage form needs the soil's bulk density: add [soil_state.{state}] density_kg_m3 = ... (kg/m^3) to batch.toml and ingest the batch again, or fit in Bekker's form (--soil-form bekker)"
+    )]
+    NoDensity { state: SoilState },
+    #[error(
+        "soil state '{state}': the batches give different densities ({first} and {other} kg/m^3 in [soil_state.{state}]); Reece's form takes one per state: fit the batches apart"
+    )]
+    DensitiesDiffer {
+        state: SoilState,
+        first: f64,
+        other: f64,
+    },
+    #[error(
+        "soil state '{state}': Reece's form is fitted to plate tests and there are none; the given [soil_parameters.{state}] are in Bekker's form (kc, kphi), which is Reece's only at n = 1: add plate tests or fit in Bekker's form (--soil-form bekker)"
+    )]
+    ReeceNeedsPlates { state: SoilState },
+    #[error(
+        "Reece's form needs the gravity the plate tests were made at, and the batches give different gravity_m_s2: fit batches of one gravity together"
+    )]
+    ReeceGravity,
     #[error("soil state '{state}': {what}")]
     SoilTest { state: SoilState, what: String },
     #[error(

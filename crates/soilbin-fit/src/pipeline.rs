@@ -19,8 +19,8 @@ use soilbin_model::fit_record::{
 };
 use soilbin_model::rng::Rng;
 use soilbin_model::{
-    Corrections, Design, EffectId, Effects, Model, ModelFile, Quantity, SoilParams, SoilState,
-    Solve,
+    Corrections, Design, EffectId, Effects, Model, ModelFile, Quantity, SoilForm, SoilParams,
+    SoilState, Solve,
 };
 use std::collections::BTreeMap;
 
@@ -34,6 +34,10 @@ pub struct FitInput {
     pub given: Vec<(SoilState, SoilParams)>,
     /// Batch names (for the record).
     pub batches: Vec<String>,
+    /// `[soil_state.<state>] density_kg_m3` of the batches: (state, bulk density kg/m³).
+    pub densities: Vec<(SoilState, f64)>,
+    /// The gravity the runs and soil tests were taken at, m/s², when the batches share one.
+    pub gravity_m_s2: Option<f64>,
 }
 
 /// Which effects to fit.
@@ -82,6 +86,8 @@ pub struct FitOptions {
     pub soil_test_error: Option<soilbin_model::fit_record::SoilTestError>,
     /// soilbin version for the record.
     pub version: Option<String>,
+    /// The pressure–sinkage form the plate tests are fitted in (Bekker's by default).
+    pub soil_form: SoilForm,
 }
 
 impl Default for FitOptions {
@@ -96,6 +102,7 @@ impl Default for FitOptions {
             sensitivity_samples: 200,
             soil_test_error: None,
             version: None,
+            soil_form: SoilForm::Bekker,
         }
     }
 }
@@ -311,13 +318,29 @@ fn propagate_soil(
             g[x][y] = -(0..k).map(|z| fit.covariance[x][z] * a[z][y]).sum::<f64>() / s2;
         }
     }
+    // Different soil-test problems are independent, but for Reece's k′c = A/c, which carries
+    // its state's c (see `soiltests::reece_c_covariance`).
+    let reece_link = |(fa, ea): (usize, usize), (fb, eb): (usize, usize)| -> f64 {
+        let (pa, pb) = (&soil_fits[fa], &soil_fits[fb]);
+        let (Some(sa), Some(sb)) = (
+            pa.problem.strip_prefix("plate."),
+            pb.problem.strip_prefix("shear."),
+        ) else {
+            return 0.0;
+        };
+        let (a, b) = (&pa.analysis.estimates[ea], &pb.analysis.estimates[eb]);
+        if sa != sb || a.name != "kc_prime" || b.name != "c" {
+            return 0.0;
+        }
+        crate::soiltests::reece_c_covariance(a.value, b.value, b.std_err.unwrap_or(0.0))
+    };
     let sigma = |u: usize, v: usize| -> f64 {
         let (fu, eu) = sigma_idx[u];
         let (fv, ev) = sigma_idx[v];
         if fu == fv {
             soil_fits[fu].analysis.covariance[eu][ev]
         } else {
-            0.0
+            reece_link((fu, eu), (fv, ev)) + reece_link((fv, ev), (fu, eu))
         }
     };
     let mut gs = vec![vec![0.0; q]; k];
@@ -563,7 +586,8 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
     let mut problems = Vec::new();
     // 1. Soil parameters per state (the one rule), 2. the stress calibration with the soil
     // held: together the one definition of "classical".
-    let classical_fit = crate::classical::classical(input, &opts.lm, &mut warnings)?;
+    let classical_fit =
+        crate::classical::classical(input, opts.soil_form, &opts.lm, &mut warnings)?;
     let mut conditions: Vec<&str> = input.runs.iter().map(|r| r.condition.as_str()).collect();
     conditions.sort_unstable();
     conditions.dedup();
@@ -639,7 +663,7 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
             soil_state: s.state,
             source: s.origin(),
             description: s.describe(),
-            used: s.params,
+            used: s.spec,
             given: s.given,
         });
     }

@@ -34,7 +34,9 @@ impl Default for SensitivityOptions {
     }
 }
 
-const NAMES: [&str; 3] = ["kc", "kphi", "n"];
+/// The pressure–sinkage parameters of a Bekker soil's plate fit, and of a Reece soil's.
+const BEKKER: [&str; 3] = ["kc", "kphi", "n"];
+const REECE: [&str; 3] = ["kc_prime", "kphi_prime", "n"];
 
 /// [sinkage, rolling resistance] of every point with `model`, None where a solve fails.
 fn predict(model: &Model, runs: &[&RunData]) -> Vec<Option<[f64; 2]>> {
@@ -70,7 +72,12 @@ pub fn soil_sensitivity(
     stated: Option<&SoilTestError>,
 ) -> Option<Vec<SensitivityRecord>> {
     let est = &plate.analysis.estimates;
-    let idx: Vec<usize> = NAMES
+    let names = if model.soil().is_reece() {
+        REECE
+    } else {
+        BEKKER
+    };
+    let idx: Vec<usize> = names
         .iter()
         .map(|n| est.iter().position(|e| e.name == *n))
         .collect::<Option<_>>()?;
@@ -90,10 +97,10 @@ pub fn soil_sensitivity(
     for j in 0..3 {
         let stated_sd = stated.and_then(|st| {
             let z = crate::stats::normal_quantile(0.5 + st.level / 2.0);
-            st.half_width(state, NAMES[j], mean[j]).map(|h| {
+            st.half_width(state, names[j], mean[j]).map(|h| {
                 (
                     h / z,
-                    format!("{} ± {}", NAMES[j], describe_half(st, state, NAMES[j], h)),
+                    format!("{} ± {}", names[j], describe_half(st, state, names[j], h)),
                 )
             })
         });
@@ -107,7 +114,7 @@ pub fn soil_sensitivity(
                 se[j] = Some(sd);
                 said.push(text);
             }
-            None => fitted.push(NAMES[j]),
+            None => fitted.push(names[j]),
         }
     }
     let se: Vec<f64> = se.into_iter().collect::<Option<_>>()?;
@@ -150,7 +157,11 @@ pub fn soil_sensitivity(
             })
             .collect();
         model
-            .with_parameters(&[("kc", vals[0]), ("kphi", vals[1]), ("n", vals[2])])
+            .with_parameters(&[
+                (names[0], vals[0]),
+                (names[1], vals[1]),
+                (names[2], vals[2]),
+            ])
             .ok()
     };
     // Draws (serially from one stream, so the result does not depend on threads).
@@ -208,7 +219,7 @@ pub fn soil_sensitivity(
             return None;
         }
         let total: f64 = oat.iter().map(|s| s[q]).sum();
-        let shares: BTreeMap<String, f64> = NAMES
+        let shares: BTreeMap<String, f64> = names
             .iter()
             .zip(&oat)
             .map(|(n, s)| (n.to_string(), if total > 0.0 { s[q] / total } else { 0.0 }))

@@ -239,6 +239,319 @@ pub fn fit_plate(
     Ok(fit)
 }
 
+/// What Reece's plate fit holds fixed: the state's cohesion c (from its shear tests, with
+/// their standard error, or given) and unit weight γ = ρ·g at the gravity the plates were
+/// pressed at.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReeceFixed {
+    /// Cohesion c, Pa.
+    pub c_pa: f64,
+    /// Standard error of c, Pa (0 for a given value).
+    pub c_std_err_pa: f64,
+    /// Bulk density ρ, kg/m³.
+    pub density_kg_m3: f64,
+    /// Gravity of the plate tests, m/s².
+    pub gravity_m_s2: f64,
+}
+
+/// k′c, k′φ, n of one soil state from its plate tests in Reece's form,
+/// p = (c·k′c + γ·b·k′φ)·(z/b)ⁿ, with c and γ = ρ·g held ([`ReeceFixed`]).
+///
+/// The plates measure A = c·k′c (Pa) and B = γ·k′φ (Pa/m), the intercept and slope of the
+/// modulus line A + B·b in the plate width: the fit is [`fit_plate`]'s with b in place of 1/b
+/// and ln(z/b) in place of ln z (log space, the same start, bounds, left-out points and
+/// two-stage intervals), then k′c = A/c and k′φ = B/γ. k′c's standard error also carries c's
+/// (k′c = A/c: var k′c = var A/c² + k′c²·var c/c²), so its interval is what k′c is known to;
+/// the plates' A itself is known better, and [`reece_c_covariance`] gives the negative
+/// covariance of k′c with c that keeps A's error A's when both are propagated. A soil with
+/// c = 0 has no cohesive term: A is held at 0, and k′c is 0 and not identifiable.
+pub fn fit_plate_reece(
+    state: SoilState,
+    tests: &[PlateData],
+    fixed: ReeceFixed,
+    opts: &LmOptions,
+) -> Result<ProblemFit, FitError> {
+    let tests: Vec<&PlateData> = tests.iter().filter(|t| t.state == state).collect();
+    if tests.is_empty() {
+        return Err(FitError::ReeceNeedsPlates { state });
+    }
+    for t in &tests {
+        if !(t.plate_width_m > 0.0 && t.plate_width_m.is_finite()) {
+            return Err(FitError::SoilTest {
+                state,
+                what: format!(
+                    "plate test {}: plate_width_m = {} is not positive",
+                    t.file, t.plate_width_m
+                ),
+            });
+        }
+    }
+    let gamma = fixed.density_kg_m3 * fixed.gravity_m_s2;
+    if !(gamma > 0.0 && gamma.is_finite()) {
+        return Err(FitError::SoilTest {
+            state,
+            what: format!(
+                "unit weight ρ·g = {} · {} N/m^3 is not positive",
+                fixed.density_kg_m3, fixed.gravity_m_s2
+            ),
+        });
+    }
+    let cohesive = fixed.c_pa > 0.0;
+    let widths = distinct(tests.iter().map(|t| t.plate_width_m));
+    if widths.len() < 2 {
+        return Err(FitError::OnePlateWidth {
+            state,
+            width_m: widths[0],
+        });
+    }
+    // (b, ln(z/b), ln p) of every usable point.
+    let mut pts: Vec<(f64, f64, f64)> = Vec::new();
+    let mut left_out = 0;
+    for t in &tests {
+        let b = t.plate_width_m;
+        for (&z, &p) in t.sinkage_m.iter().zip(&t.pressure_pa) {
+            if z > 0.0 && p > 0.0 && z.is_finite() && p.is_finite() {
+                pts.push((b, (z / b).ln(), p.ln()));
+            } else {
+                left_out += 1;
+            }
+        }
+    }
+    // Start: per width a log-log line; n the mean slope; K_b = A + B·b a line in b.
+    let mut slopes = Vec::new();
+    for &b in &widths {
+        let (lz, lp): (Vec<f64>, Vec<f64>) = pts
+            .iter()
+            .filter(|p| (p.0 - b).abs() <= 1e-9 * b)
+            .map(|p| (p.1, p.2))
+            .unzip();
+        if lz.len() < 2 {
+            return Err(FitError::SoilTest {
+                state,
+                what: format!("plate width {b} m has fewer than two usable points"),
+            });
+        }
+        slopes.push(line(&lz, &lp).1);
+    }
+    let n0 = (slopes.iter().sum::<f64>() / slopes.len() as f64).clamp(0.35, 2.45);
+    let kb: Vec<f64> = widths
+        .iter()
+        .map(|&b| {
+            let v: Vec<f64> = pts
+                .iter()
+                .filter(|p| (p.0 - b).abs() <= 1e-9 * b)
+                .map(|p| p.2 - n0 * p.1)
+                .collect();
+            (v.iter().sum::<f64>() / v.len() as f64).exp()
+        })
+        .collect();
+    let (mut a0, mut b0) = line(&widths, &kb);
+    if !cohesive || a0 < 0.0 || b0 <= 0.0 {
+        a0 = a0.max(0.0);
+        b0 = widths.iter().zip(&kb).map(|(b, k)| k / b).sum::<f64>() / widths.len() as f64;
+    }
+    if !cohesive {
+        a0 = 0.0;
+    }
+    // The fit in (A, B, n), or (B, n) with A = 0 held for a soil without cohesion.
+    let names: Vec<&str> = if cohesive {
+        vec!["kc_prime", "kphi_prime", "n"]
+    } else {
+        vec!["kphi_prime", "n"]
+    };
+    let bounds: Vec<VarBound> = names
+        .iter()
+        .map(|&name| match name {
+            "kc_prime" => bounds_of(name, Soil::KC_PRIME),
+            "kphi_prime" => bounds_of(name, Soil::KPHI_PRIME),
+            _ => bounds_of(name, Soil::N),
+        })
+        .collect();
+    let mut f = |x: &[f64], want: bool| -> lm::Eval {
+        let (a, b, n) = if cohesive {
+            (x[0], x[1], x[2])
+        } else {
+            (0.0, x[0], x[1])
+        };
+        let mut r = Vec::with_capacity(pts.len());
+        let mut j = want.then(|| Vec::with_capacity(pts.len()));
+        for &(w, lzb, lp) in &pts {
+            let k = a + b * w;
+            if k <= 0.0 {
+                return Err(format!("c·k'c + γ·b·k'φ = {k} is not positive"));
+            }
+            r.push(k.ln() + n * lzb - lp);
+            if let Some(j) = j.as_mut() {
+                if cohesive {
+                    j.push(vec![1.0 / k, w / k, lzb]);
+                } else {
+                    j.push(vec![w / k, lzb]);
+                }
+            }
+        }
+        Ok((r, j))
+    };
+    let start: Vec<f64> = if cohesive {
+        vec![a0, b0, n0]
+    } else {
+        vec![b0, n0]
+    };
+    let out = lm::minimize(&mut f, &start, &bounds, &[], opts)?;
+    let sst = stats::grouped_sst(
+        &pts.iter().map(|p| p.2).collect::<Vec<_>>(),
+        &vec![0; pts.len()],
+    );
+    let mut fit = finish(
+        format!("plate.{state}"),
+        &names,
+        &out,
+        bounds,
+        sst,
+        left_out,
+    )?;
+    // Stage one: each test alone, ln p = ln K + n ln(z/b) (K = A + B·b at this test's b).
+    if cohesive {
+        let per_test: Option<Vec<TestValues>> = tests
+            .iter()
+            .map(|t| {
+                let b = t.plate_width_m;
+                let (lz, lp): (Vec<f64>, Vec<f64>) = t
+                    .sinkage_m
+                    .iter()
+                    .zip(&t.pressure_pa)
+                    .filter(|(z, p)| **z > 0.0 && **p > 0.0 && z.is_finite() && p.is_finite())
+                    .map(|(z, p)| ((z / b).ln(), p.ln()))
+                    .unzip();
+                (lz.len() >= 3).then(|| {
+                    let (a, n) = line(&lz, &lp);
+                    TestValues {
+                        x: b,
+                        y: a.exp(),
+                        mean: n,
+                    }
+                })
+            })
+            .collect();
+        if let Some(per_test) = per_test {
+            // A the line's intercept, B its slope in b, n the mean.
+            let identity: fn(f64) -> f64 = |s| s;
+            let layout = Layout {
+                intercept: 0,
+                slope: 1,
+                mean: 2,
+            };
+            between_tests(&mut fit, &per_test, layout, (identity, identity));
+        }
+        rescale(&mut fit, 0, 1.0 / fixed.c_pa);
+        rescale(&mut fit, 1, 1.0 / gamma);
+        // c's own error in k′c = A/c.
+        let kcp = fit.analysis.estimates[0].value;
+        let add = (kcp * fixed.c_std_err_pa / fixed.c_pa).powi(2);
+        if add > 0.0 && fit.analysis.estimates[0].std_err.is_some() {
+            let var = fit.analysis.covariance[0][0] + add;
+            let dof = match fit.interval_method {
+                IntervalMethod::BetweenTests { dof, .. } => dof,
+                _ => fit
+                    .analysis
+                    .stats
+                    .points
+                    .saturating_sub(fit.analysis.stats.parameters),
+            };
+            set_variance(&mut fit, 0, var, stats::t975(dof));
+        }
+    } else {
+        rescale(&mut fit, 0, 1.0 / gamma);
+        hold_first(
+            &mut fit,
+            "kc_prime",
+            0.0,
+            bounds_of("kc_prime", Soil::KC_PRIME),
+        );
+    }
+    Ok(fit)
+}
+
+/// The covariance of k′c (a Reece plate fit's estimate) with the state's c (its shear fit's):
+/// −k′c·var c / c, so that A = c·k′c keeps the plates' error when both are propagated.
+pub fn reece_c_covariance(kc_prime: f64, c_pa: f64, c_std_err_pa: f64) -> f64 {
+    if c_pa > 0.0 {
+        -kc_prime * c_std_err_pa * c_std_err_pa / c_pa
+    } else {
+        0.0
+    }
+}
+
+/// Multiply estimate `j` of `fit` by `factor` > 0: value, standard error, interval, bounds and
+/// covariance (the correlation is unchanged).
+fn rescale(fit: &mut ProblemFit, j: usize, factor: f64) {
+    let e = &mut fit.analysis.estimates[j];
+    e.value *= factor;
+    e.std_err = e.std_err.map(|s| s * factor);
+    e.ci95 = e.ci95.map(|(a, b)| (a * factor, b * factor));
+    let b = &mut fit.bounds[j];
+    b.lower *= factor;
+    if b.upper.is_finite() {
+        b.upper *= factor;
+    }
+    let k = fit.analysis.covariance.len();
+    for i in 0..k {
+        fit.analysis.covariance[i][j] *= factor;
+        fit.analysis.covariance[j][i] *= factor;
+    }
+}
+
+/// Set estimate `j`'s variance (its interval widened about the value by `t`·se, kept inside
+/// its bounds; a one-sided interval keeps its bound end) and rescale its covariances and
+/// correlations to the new standard error.
+fn set_variance(fit: &mut ProblemFit, j: usize, var: f64, t: f64) {
+    let old = fit.analysis.covariance[j][j];
+    let se = var.max(0.0).sqrt();
+    let grow = if old > 0.0 { (var / old).sqrt() } else { 1.0 };
+    let k = fit.analysis.covariance.len();
+    for i in 0..k {
+        if i != j {
+            fit.analysis.covariance[i][j] *= grow;
+            fit.analysis.covariance[j][i] *= grow;
+        }
+    }
+    fit.analysis.covariance[j][j] = var;
+    let b = fit.bounds[j];
+    let e = &mut fit.analysis.estimates[j];
+    e.std_err = Some(se);
+    let (lo, hi) = (e.value - t * se, e.value + t * se);
+    e.ci95 = Some(match (&e.one_sided, e.ci95) {
+        (Some(soilbin_model::fit_record::OneSided::AtLowerBound), _) => (b.lower, hi.min(b.upper)),
+        (Some(soilbin_model::fit_record::OneSided::AtUpperBound), _) => (lo.max(b.lower), b.upper),
+        (_, Some((l, h))) => (l.min(lo).max(b.lower), h.max(hi).min(b.upper)),
+        (_, None) => (lo.max(b.lower), hi.min(b.upper)),
+    });
+}
+
+/// Put a held parameter `name` = `value` first among `fit`'s estimates: no standard error, not
+/// identifiable (the data cannot move it), its covariance row and column 0.
+fn hold_first(fit: &mut ProblemFit, name: &str, value: f64, bound: VarBound) {
+    fit.analysis.estimates.insert(
+        0,
+        stats::Estimate {
+            name: name.to_string(),
+            value,
+            std_err: None,
+            ci95: None,
+            at_bound: true,
+            identifiable: false,
+            one_sided: None,
+        },
+    );
+    fit.bounds.insert(0, bound);
+    for m in [&mut fit.analysis.covariance, &mut fit.analysis.correlation] {
+        for row in m.iter_mut() {
+            row.insert(0, 0.0);
+        }
+        let k = m.first().map_or(1, Vec::len);
+        m.insert(0, vec![0.0; k]);
+    }
+}
+
 /// One test's own values (stage one of [`between_tests`]): the covariate `x` of the line
 /// (1/b of a plate, σ of a shear test), the value `y` on it (k = kc/b + kphi; the strength
 /// c + σ·tan φ) and the value `mean` whose average is a parameter (n; K).
@@ -1007,5 +1320,213 @@ mod tests {
             e.to_string().contains("'loose'") && e.to_string().contains("2000 Pa"),
             "{e}"
         );
+    }
+
+    /// Reece's truth of the plate tests below: k′c, k′φ, n, c (Pa), ρ (kg/m³), g (m/s²). The
+    /// cohesive term c·k′c is a tenth of the modulus at b = 5 cm, so that k′c is measurable.
+    const REECE: (f64, f64, f64, f64, f64, f64) = (200.0, 420.0, 0.9, 170.0, 1650.0, 9.81);
+
+    /// Plate tests in Reece's form, p = (c·k′c + ρ·g·b·k′φ)·(z/b)ⁿ, two replicates per width,
+    /// each test's soil off by a log-normal factor (sd `soil`) and each reading by `noise`.
+    fn reece_plates(
+        seed: u64,
+        truth: (f64, f64, f64, f64, f64, f64),
+        noise: f64,
+        soil: f64,
+    ) -> Vec<PlateData> {
+        let (kcp, kphip, n, c, rho, g) = truth;
+        let widths = [0.03, 0.05, 0.08, 0.1];
+        let e = normals(seed, widths.len() * 2 * 41);
+        let mut out = Vec::new();
+        for (w, &b) in widths.iter().enumerate() {
+            for r in 0..2 {
+                let base = (w * 2 + r) * 41;
+                let factor = (soil * e[base]).exp();
+                let z: Vec<f64> = (0..40).map(|i| 0.0005 + 0.0295 * i as f64 / 39.0).collect();
+                let p = z
+                    .iter()
+                    .enumerate()
+                    .map(|(i, z)| {
+                        factor
+                            * (c * kcp + rho * g * b * kphip)
+                            * (z / b).powf(n)
+                            * (1.0 + noise * e[base + 1 + i])
+                    })
+                    .collect();
+                out.push(PlateData {
+                    file: format!("plate/natural-b{b}-r{r}.csv"),
+                    state: SoilState::Natural,
+                    plate_width_m: b,
+                    sinkage_m: z,
+                    pressure_pa: p,
+                });
+            }
+        }
+        out
+    }
+
+    fn fixed(c_std_err_pa: f64) -> ReeceFixed {
+        ReeceFixed {
+            c_pa: REECE.3,
+            c_std_err_pa,
+            density_kg_m3: REECE.4,
+            gravity_m_s2: REECE.5,
+        }
+    }
+
+    #[test]
+    fn reece_plates_recover_their_moduli() {
+        // Reading noise 2 %, no test-to-test spread: k′c within 10 %, k′φ within 2 %, n within
+        // 0.01 in every one of 10 batches.
+        for seed in 0..10 {
+            let fit = fit_plate_reece(
+                SoilState::Natural,
+                &reece_plates(seed, REECE, 0.02, 0.0),
+                fixed(0.0),
+                &LmOptions::default(),
+            )
+            .unwrap();
+            let v = |name: &str| fit.value(name).unwrap();
+            assert!(
+                (v("kc_prime") / REECE.0 - 1.0).abs() < 0.1,
+                "seed {seed}: k'c {}",
+                v("kc_prime")
+            );
+            assert!(
+                (v("kphi_prime") / REECE.1 - 1.0).abs() < 0.02,
+                "seed {seed}: k'phi {}",
+                v("kphi_prime")
+            );
+            assert!((v("n") - REECE.2).abs() < 0.01, "seed {seed}: n {}", v("n"));
+        }
+    }
+
+    #[test]
+    fn reece_intervals_cover_the_truth_between_tests() {
+        // 5 % test-to-test soil spread (what replicate plates show) dominates: the two-stage
+        // intervals (two replicates per width) cover k′c, k′φ and n in at least 24 of 30
+        // batches, and k′φ, n stay within 10 % and 0.03.
+        let mut covered = [0; 3];
+        let names = ["kc_prime", "kphi_prime", "n"];
+        let truth = [REECE.0, REECE.1, REECE.2];
+        for seed in 0..30 {
+            let fit = fit_plate_reece(
+                SoilState::Natural,
+                &reece_plates(seed, REECE, 0.02, 0.05),
+                fixed(0.0),
+                &LmOptions::default(),
+            )
+            .unwrap();
+            assert_eq!(fit.problem, "plate.natural");
+            assert!(matches!(
+                fit.interval_method,
+                IntervalMethod::BetweenTests { tests: 8, .. }
+            ));
+            let v = |name: &str| fit.value(name).unwrap();
+            assert!(
+                (v("kphi_prime") / REECE.1 - 1.0).abs() < 0.1,
+                "seed {seed}: k'phi {}",
+                v("kphi_prime")
+            );
+            assert!((v("n") - REECE.2).abs() < 0.03, "seed {seed}: n {}", v("n"));
+            for (k, (name, t)) in names.iter().zip(truth).enumerate() {
+                let e = fit
+                    .analysis
+                    .estimates
+                    .iter()
+                    .find(|e| e.name == *name)
+                    .unwrap();
+                let (lo, hi) = e.ci95.unwrap();
+                covered[k] += usize::from(lo <= t && t <= hi);
+            }
+        }
+        for (name, c) in names.iter().zip(covered) {
+            assert!(c >= 24, "{name} coverage {c}/30");
+        }
+    }
+
+    #[test]
+    fn reece_at_n_one_is_bekker_with_kc_c_kc_prime_and_kphi_rho_g_kphi_prime() {
+        // At n = 1 p = (c·k′c/b + ρ·g·k′φ)·z: Bekker's kc = c·k′c, kphi = ρ·g·k′φ.
+        let truth = (200.0, 420.0, 1.0, 170.0, 1650.0, 9.81);
+        let tests = reece_plates(3, truth, 0.0, 0.0);
+        let reece = fit_plate_reece(
+            SoilState::Natural,
+            &tests,
+            fixed(0.0),
+            &LmOptions::default(),
+        )
+        .unwrap();
+        let bekker = fit_plate(SoilState::Natural, &tests, &LmOptions::default()).unwrap();
+        let (r, b) = (
+            |n: &str| reece.value(n).unwrap(),
+            |n: &str| bekker.value(n).unwrap(),
+        );
+        let gamma = truth.4 * truth.5;
+        assert!(
+            (truth.3 * r("kc_prime") / b("kc") - 1.0).abs() < 1e-6,
+            "{} vs {}",
+            truth.3 * r("kc_prime"),
+            b("kc")
+        );
+        assert!((gamma * r("kphi_prime") / b("kphi") - 1.0).abs() < 1e-6);
+        assert!((r("n") - 1.0).abs() < 1e-7 && (b("n") - 1.0).abs() < 1e-7);
+        assert!((r("kc_prime") / truth.0 - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn reece_without_cohesion_holds_kc_prime_at_zero() {
+        let truth = (0.0, 420.0, 0.9, 0.0, 1650.0, 9.81);
+        let f = ReeceFixed {
+            c_pa: 0.0,
+            ..fixed(0.0)
+        };
+        let fit = fit_plate_reece(
+            SoilState::Natural,
+            &reece_plates(5, truth, 0.02, 0.0),
+            f,
+            &LmOptions::default(),
+        )
+        .unwrap();
+        let names: Vec<&str> = fit
+            .analysis
+            .estimates
+            .iter()
+            .map(|e| e.name.as_str())
+            .collect();
+        assert_eq!(names, ["kc_prime", "kphi_prime", "n"]);
+        let kc = &fit.analysis.estimates[0];
+        assert_eq!((kc.value, kc.std_err, kc.identifiable), (0.0, None, false));
+        assert_eq!(fit.analysis.covariance.len(), 3);
+        assert_eq!(fit.analysis.covariance[0], vec![0.0; 3]);
+        assert!((fit.value("kphi_prime").unwrap() / 420.0 - 1.0).abs() < 0.02);
+        assert!((fit.value("n").unwrap() - 0.9).abs() < 0.02);
+        assert!(fit.analysis.estimates[1].std_err.is_some_and(|s| s > 0.0));
+    }
+
+    #[test]
+    fn kc_prime_carries_the_error_of_c_and_its_product_keeps_the_plates() {
+        let tests = reece_plates(7, REECE, 0.02, 0.05);
+        let lm = LmOptions::default();
+        let sharp = fit_plate_reece(SoilState::Natural, &tests, fixed(0.0), &lm).unwrap();
+        let sc = 0.1 * REECE.3;
+        let blurred = fit_plate_reece(SoilState::Natural, &tests, fixed(sc), &lm).unwrap();
+        let se = |f: &ProblemFit, j: usize| f.analysis.estimates[j].std_err.unwrap();
+        let kcp = sharp.value("kc_prime").unwrap();
+        assert_eq!(kcp, blurred.value("kc_prime").unwrap());
+        // var k′c = var A/c² + k′c²·(sc/c)².
+        let want = (se(&sharp, 0).powi(2) + (kcp * sc / REECE.3).powi(2)).sqrt();
+        assert!((se(&blurred, 0) / want - 1.0).abs() < 1e-9);
+        assert_eq!(se(&sharp, 1), se(&blurred, 1));
+        let (lo, hi) = blurred.analysis.estimates[0].ci95.unwrap();
+        let (lo0, hi0) = sharp.analysis.estimates[0].ci95.unwrap();
+        assert!(lo <= lo0 && hi > hi0, "{lo0}..{hi0} widened to {lo}..{hi}");
+        // With the covariance of k′c and c, A = c·k′c has the plates' variance again:
+        // var A = k′c²·var c + c²·var k′c + 2·c·k′c·cov.
+        let cov = reece_c_covariance(kcp, REECE.3, sc);
+        let var_a = kcp * kcp * sc * sc
+            + REECE.3.powi(2) * se(&blurred, 0).powi(2)
+            + 2.0 * REECE.3 * kcp * cov;
+        assert!((var_a / (REECE.3 * se(&sharp, 0)).powi(2) - 1.0).abs() < 1e-9);
     }
 }

@@ -67,6 +67,8 @@ fn input(c: &Campaign, seed: u64) -> FitInput {
         shear_tests,
         given: Vec::new(),
         batches: vec![c.campaign.clone()],
+        densities: Vec::new(),
+        gravity_m_s2: None,
     }
 }
 

@@ -177,6 +177,8 @@ fn input(c: &Campaign, batch: &SimulatedBatch, noise: f64, seed: u64) -> FitInpu
         shear_tests,
         given: Vec::new(),
         batches: vec![c.campaign.clone()],
+        densities: Vec::new(),
+        gravity_m_s2: None,
     }
 }
 
@@ -527,7 +529,10 @@ fn given_soil_parameters_are_used_when_tests_are_missing_and_reported_beside_fit
     let rec = out.record().unwrap();
     let src = |s: SoilState| rec.soils.iter().find(|x| x.soil_state == s).unwrap();
     assert_eq!(src(SoilState::Loose).source, SoilOrigin::Given);
-    assert_eq!(src(SoilState::Loose).used, loose);
+    assert_eq!(
+        src(SoilState::Loose).used,
+        soilbin_model::SoilSpec::Bekker(loose)
+    );
     assert_eq!(
         src(SoilState::Natural).source,
         SoilOrigin::FittedBesideGiven
@@ -544,7 +549,7 @@ fn given_soil_parameters_are_used_when_tests_are_missing_and_reported_beside_fit
         "the fitted value is used: {}",
         n.value
     );
-    assert_eq!(src(SoilState::Natural).used.n, n.value);
+    assert_eq!(src(SoilState::Natural).used.n(), n.value);
     assert!(!rec.problems.iter().any(|p| p.problem == "plate.loose"));
     assert!(
         rec.warnings

@@ -753,6 +753,7 @@ pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
     check_batch_values(src, &manifest)?;
     let wheels = validate_wheels(src, &manifest)?;
     let soil_parameters = validate_soil_parameters(src, &manifest)?;
+    let soil_densities = validate_soil_states(src, &manifest)?;
     let trial_formats = check_entries(src, &manifest)?;
     let mut files = vec![mraw];
     let plate_tests = read_plate_tests(dir, src, &manifest, &mut files)?;
@@ -782,6 +783,7 @@ pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
         plate_tests,
         shear_tests,
         soil_parameters,
+        soil_densities,
     })
 }
 
@@ -883,6 +885,33 @@ fn validate_soil_parameters(
         soil_parameters.push((s, *p.get_ref()));
     }
     Ok(soil_parameters)
+}
+
+/// `[soil_state.<state>]`: a known state, and its density (when given) within the model's
+/// bounds ([`Soil::DENSITY`]): the (state, ρ kg/m³) pairs.
+fn validate_soil_states(
+    src: Source<'_>,
+    manifest: &Manifest,
+) -> Result<Vec<(SoilState, f64)>, IngestError> {
+    let mut out = Vec::new();
+    for (state, entry) in &manifest.soil_state {
+        let name = format!("[soil_state.{state}]");
+        let s = state
+            .parse::<SoilState>()
+            .map_err(|e| model_err(src.pos(entry.span()), &name, e))?;
+        if let Some(rho) = &entry.get_ref().density_kg_m3 {
+            let v = *rho.get_ref();
+            if !Soil::DENSITY.contains(v) {
+                return Err(manifest_err(
+                    src.pos(rho.span()),
+                    format!("{name} density_kg_m3 = {v}"),
+                    "expected a bulk density in kg/m^3 above 100 and at most 5000 (1.6 g/cm^3 is 1600 kg/m^3)",
+                ));
+            }
+            out.push((s, v));
+        }
+    }
+    Ok(out)
 }
 
 /// The formats of every entry and each file listed once, before any file is read; the log

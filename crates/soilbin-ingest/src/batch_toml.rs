@@ -36,6 +36,18 @@ pub struct Manifest {
     pub summary: Vec<Spanned<SummaryEntry>>,
     #[serde(default)]
     pub soil_parameters: BTreeMap<String, Spanned<SoilParams>>,
+    /// `[soil_state.<state>]`: measured properties of a prepared soil state.
+    #[serde(default)]
+    pub soil_state: BTreeMap<String, Spanned<SoilStateEntry>>,
+}
+
+/// `[soil_state.<state>]`: what was measured of one prepared soil state (optional).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SoilStateEntry {
+    /// Bulk density ρ of the prepared soil, kg/m³ (Reece's pressure–sinkage form needs it).
+    #[serde(default)]
+    pub density_kg_m3: Option<Spanned<f64>>,
 }
 
 /// `[[plate_test]]`.

@@ -215,6 +215,8 @@ pub struct IngestedBatch {
     pub shear_tests: Vec<ShearTest>,
     /// `[soil_parameters.*]` of batch.toml.
     pub soil_parameters: Vec<(SoilState, SoilParams)>,
+    /// `[soil_state.<state>] density_kg_m3` of batch.toml: (state, bulk density kg/m³).
+    pub soil_densities: Vec<(SoilState, f64)>,
 }
 
 /// The rated vertical load of the laboratory's rig, N. A run above it is accepted (other rigs

@@ -1277,6 +1277,29 @@ fn batch_toml_refusals_name_line_and_column() {
         e,
         "batch.toml:20:1: [soil_parameters.wet]: unknown soil state `wet`: expected `natural` or `loose`"
     );
+    // A density in g/cm^3 (1.6) is named with its line and column, in kg/m^3's terms.
+    let grams = format!("{MANIFEST}\n[soil_state.natural]\ndensity_kg_m3 = 1.6\n");
+    let e = refuse(&grams, files);
+    assert_eq!(
+        e,
+        "batch.toml:21:17: [soil_state.natural] density_kg_m3 = 1.6: expected a bulk density in kg/m^3 above 100 and at most 5000 (1.6 g/cm^3 is 1600 kg/m^3)"
+    );
+    let e = refuse(
+        &format!("{MANIFEST}\n[soil_state.wet]\ndensity_kg_m3 = 1600.0\n"),
+        files,
+    );
+    assert_eq!(
+        e,
+        "batch.toml:20:1: [soil_state.wet]: unknown soil state `wet`: expected `natural` or `loose`"
+    );
+    let e = refuse(
+        &format!("{MANIFEST}\n[soil_state.natural]\ndensity = 1600.0\n"),
+        files,
+    );
+    assert!(
+        e.starts_with("batch.toml:21:1") && e.contains("unknown field `density`"),
+        "{e}"
+    );
     // deny_unknown_fields still holds inside a spanned [[trial]].
     let e = refuse(
         &MANIFEST.replace("slip_set = 0.2", "slip_set = 0.2\nslip = 0.2"),

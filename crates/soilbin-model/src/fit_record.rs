@@ -345,8 +345,9 @@ pub struct SoilSource {
     /// In words: which parameters come from which tests or from batch.toml.
     #[serde(default)]
     pub description: String,
-    /// The values used by the model.
-    pub used: SoilParams,
+    /// The values used by the model, in the form fitted (Bekker's without a `form` key, or
+    /// Reece's with `"form": "reece"`).
+    pub used: crate::SoilSpec,
     /// The given values, when the batch has them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub given: Option<SoilParams>,
@@ -592,7 +593,8 @@ pub struct SoilTestError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StatedError {
-    /// `kc` (N/m^(n+1)), `kphi` (N/m^(n+2)) or `n`.
+    /// `kc` (N/m^(n+1)), `kphi` (N/m^(n+2)) or `n`; `kc_prime`, `kphi_prime` (dimensionless)
+    /// for a soil fitted in Reece's form.
     pub parameter: String,
     /// The soil state it applies to (absent: every state).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -607,7 +609,7 @@ pub struct StatedError {
 }
 
 /// The stated parameters of the sensitivity's soil-test error.
-pub const STATED_PARAMETERS: [&str; 3] = ["kc", "kphi", "n"];
+pub const STATED_PARAMETERS: [&str; 5] = ["kc", "kphi", "n", "kc_prime", "kphi_prime"];
 
 impl SoilTestError {
     /// Check the statement: a level in (0, 1), known parameters, exactly one positive finite
@@ -623,7 +625,7 @@ impl SoilTestError {
         for (i, e) in self.errors.iter().enumerate() {
             if !STATED_PARAMETERS.contains(&e.parameter.as_str()) {
                 return Err(format!(
-                    "errors[{i}].parameter = {:?}: expected one of kc, kphi, n",
+                    "errors[{i}].parameter = {:?}: expected one of kc, kphi, n (Bekker's form) or kc_prime, kphi_prime (Reece's)",
                     e.parameter
                 ));
             }

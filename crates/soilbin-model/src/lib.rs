@@ -59,7 +59,8 @@ pub use error::ModelError;
 pub use params::{Bounds, LinearConstraint, Param, unit_of};
 pub use sensitivity::{Sensitivity, SensitivityError};
 pub use soil::{
-    EARTH_GRAVITY_M_S2, ReeceParams, Soil, SoilParams, SoilSpec, SoilState, Stress, StressParams,
+    EARTH_GRAVITY_M_S2, ReeceParams, Soil, SoilForm, SoilParams, SoilSpec, SoilState, Stress,
+    StressParams,
 };
 pub use solver::{
     ARC_NODES, FINAL_STEP_BELOW, Forces, Job, LOAD_TOLERANCE, MAX_ITERATIONS, Model, Prediction,

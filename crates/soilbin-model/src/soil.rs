@@ -181,10 +181,11 @@ struct ReeceSoilSchema {
 }
 
 /// Which pressure–sinkage law a soil of a file uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SoilForm {
     /// p = (kc/b + kphi)·zⁿ.
+    #[default]
     Bekker,
     /// p = (c·k′c + ρ·g·b·k′φ)·(z/b)ⁿ.
     Reece,
@@ -221,6 +222,48 @@ pub struct SoilFile {
     /// Reece: bulk density ρ, kg/m³ (the unit weight is ρ·g).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub density_kg_m3: Option<f64>,
+}
+
+impl SoilForm {
+    /// `bekker` or `reece`, as files and flags write it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SoilForm::Bekker => "bekker",
+            SoilForm::Reece => "reece",
+        }
+    }
+}
+
+impl std::fmt::Display for SoilForm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl SoilSpec {
+    /// The spec's form.
+    pub fn form(&self) -> SoilForm {
+        match self {
+            SoilSpec::Bekker(_) => SoilForm::Bekker,
+            SoilSpec::Reece(_) => SoilForm::Reece,
+        }
+    }
+
+    /// (c Pa, φ degrees, K m), the shear part either form shares.
+    pub fn shear(&self) -> (f64, f64, f64) {
+        match self {
+            SoilSpec::Bekker(p) => (p.c, p.phi_deg, p.k),
+            SoilSpec::Reece(p) => (p.c, p.phi_deg, p.k),
+        }
+    }
+
+    /// The sinkage exponent n.
+    pub fn n(&self) -> f64 {
+        match self {
+            SoilSpec::Bekker(p) => p.n,
+            SoilSpec::Reece(p) => p.n,
+        }
+    }
 }
 
 impl TryFrom<SoilFile> for SoilSpec {

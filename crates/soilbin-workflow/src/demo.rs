@@ -148,6 +148,7 @@ pub fn run(s: &DemoSettings, stage: &dyn Fn(&str), say: &dyn Fn(String)) -> Resu
         batches: Vec::new(),
         seed: 0,
         out: s.out.join("discovery"),
+        soil_form: soilbin_model::SoilForm::Bekker,
     };
     let disc = crate::discover::run(&ds, &|_| {})?;
     say("4/5 discover:".to_string());

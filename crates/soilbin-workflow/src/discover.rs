@@ -8,7 +8,7 @@ use crate::table::{Align, Table, sig_se};
 use crate::{Result, WorkflowError, load_catalog, output, to_json};
 use soilbin_discover::{Discovered, Discovery, Gap, Options, SoilPrior, StateModels, Tick};
 use soilbin_fit::{StateSoil, soils_of};
-use soilbin_model::{Model, ModelFile, Soil, Stress};
+use soilbin_model::{Model, ModelFile, SoilForm, SoilSpec, Stress};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -22,6 +22,8 @@ pub struct DiscoverSettings {
     pub seed: u64,
     /// Output folder (created if missing).
     pub out: PathBuf,
+    /// The pressure–sinkage form the plate tests are fitted in (as `soilbin fit --soil-form`).
+    pub soil_form: SoilForm,
 }
 
 /// A discovery and what it ran on.
@@ -67,13 +69,14 @@ pub fn run(s: &DiscoverSettings, progress: &(dyn Fn(Tick) + Sync)) -> Result<Dis
     let mut warnings = Vec::new();
     let soils = soils_of(
         &runs.input,
+        s.soil_form,
         &soilbin_fit::LmOptions::default(),
         &mut warnings,
     )?;
     let mut models = BTreeMap::new();
     for so in &soils {
-        let soil = Soil::new(so.params).map_err(|source| WorkflowError::Model {
-            what: format!("soil state '{}': soil parameters {:?}", so.state, so.params),
+        let soil = so.soil().map_err(|source| WorkflowError::Model {
+            what: format!("soil state '{}': soil parameters {:?}", so.state, so.spec),
             source,
         })?;
         models.insert(so.state, Model::classical(soil, Stress::classical()));
@@ -112,18 +115,27 @@ pub fn soil_prior(s: &StateSoil) -> SoilPrior {
                 .map(|e| (e.value, e.std_err.unwrap_or(0.0)))
         })
     };
-    match (
+    let (kphi_name, kphi_value) = match s.spec {
+        SoilSpec::Bekker(p) => ("kphi", p.kphi),
+        SoilSpec::Reece(r) => ("kphi_prime", r.kphi_prime),
+    };
+    let (_, phi_deg, _) = s.spec.shear();
+    let prior = match (
         est(&s.plate_fit, "n"),
-        est(&s.plate_fit, "kphi"),
+        est(&s.plate_fit, kphi_name),
         est(&s.shear_fit, "phi_deg"),
     ) {
         (Some(n), Some(kphi), phi) => SoilPrior::tests(
             s.state,
             n,
             kphi,
-            phi.unwrap_or((s.params.phi_deg, SoilPrior::GIVEN_PHI_SD_DEG)),
+            phi.unwrap_or((phi_deg, SoilPrior::GIVEN_PHI_SD_DEG)),
         ),
-        _ => SoilPrior::given(s.state, s.params.n, s.params.kphi, s.params.phi_deg),
+        _ => SoilPrior::given(s.state, s.spec.n(), kphi_value, phi_deg),
+    };
+    match s.spec {
+        SoilSpec::Bekker(_) => prior,
+        SoilSpec::Reece(_) => prior.in_reece_form(),
     }
 }
 

@@ -278,7 +278,18 @@ pub fn summary(run: &FitRun) -> String {
         out.push_str(&efficiency_table_text(rec));
     }
     if !rec.sensitivity.is_empty() {
-        out.push_str("\nsensitivity to soil-test error (kc, kphi, n; 90 % relative change):\n");
+        let reece = rec
+            .soils
+            .iter()
+            .any(|s| s.used.form() == soilbin_model::SoilForm::Reece);
+        out.push_str(&format!(
+            "\nsensitivity to soil-test error ({}, n; 90 % relative change):\n",
+            if reece {
+                "kc_prime, kphi_prime"
+            } else {
+                "kc, kphi"
+            }
+        ));
         let mut t = Table::new(&[
             ("state", Align::Left),
             ("quantity", Align::Left),

@@ -17,7 +17,7 @@ use soilbin_ingest::catalog::{CatalogData, CatalogReader};
 use soilbin_model::fit_record::{FitRecord, SolverStatus};
 use soilbin_model::{
     Corrections, Job, Model, ModelFile, ModelSet, OperatingPoint, Prediction, Quantity, ShapeKind,
-    SoilState, Solve, Wheel, solve_batch, tractive_efficiency,
+    SoilForm, SoilState, Solve, Wheel, solve_batch, tractive_efficiency,
 };
 use soilbin_report::{
     BandInfo, BatchProvenance, ClassicalInfo, CoefficientRow, ErrorRow, FileRow, FitStatus,
@@ -359,8 +359,14 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
         notes.push(format!("Run {k}."));
     }
     let mut warnings = Vec::new();
+    // The classical model's soil in the form the fit was made in.
+    let form = match &s.fit {
+        Some(f) if f.file.soils.values().any(|p| p.form() == SoilForm::Reece) => SoilForm::Reece,
+        _ => SoilForm::Bekker,
+    };
     let classical: Classical = classical(
         &s.runs.input,
+        form,
         &soilbin_fit::LmOptions::default(),
         &mut warnings,
     )?;

@@ -122,6 +122,12 @@ pub fn from_catalog(data: &CatalogData) -> CatalogRuns {
                 .map(|(_, s, p)| (*s, *p))
                 .collect(),
             batches: data.batches.iter().map(|b| b.name.clone()).collect(),
+            densities: data
+                .densities
+                .iter()
+                .map(|(_, s, rho)| (*s, *rho))
+                .collect(),
+            gravity_m_s2: measured_gravity(data),
         },
         skipped,
         trial_index,
@@ -215,6 +221,7 @@ mod tests {
             plate_tests: batch.plate_tests,
             shear_tests: batch.shear_tests,
             soil_parameters: Vec::new(),
+            densities: Vec::new(),
             batches: Vec::new(),
         }
     }

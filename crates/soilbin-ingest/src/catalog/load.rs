@@ -24,6 +24,9 @@ pub struct CatalogData {
     pub shear_tests: Vec<ShearTest>,
     /// `[soil_parameters.<state>]` of each selected batch: (batch name, state, parameters).
     pub soil_parameters: Vec<(String, SoilState, SoilParams)>,
+    /// `[soil_state.<state>] density_kg_m3` of each selected batch: (batch name, state, bulk
+    /// density kg/m³).
+    pub densities: Vec<(String, SoilState, f64)>,
     /// The manifest entries of the selected batches, in name order.
     pub batches: Vec<BatchEntry>,
 }
@@ -385,6 +388,7 @@ impl CatalogReader {
             plate_tests: Vec::new(),
             shear_tests: Vec::new(),
             soil_parameters: Vec::new(),
+            densities: Vec::new(),
             batches: Vec::new(),
         };
         for b in self.select(batches)? {
@@ -403,6 +407,16 @@ impl CatalogReader {
                     ),
                 })?;
                 data.soil_parameters.push((b.name.clone(), s, *p));
+            }
+            for (state, rho) in &b.density_kg_m3 {
+                let s: SoilState = state.parse().map_err(|_| CatalogError::ManifestInvalid {
+                    path: self.root().join(super::MANIFEST_FILE),
+                    reason: format!(
+                        "batch {:?}: density_kg_m3 key {state:?} is not natural or loose",
+                        b.name
+                    ),
+                })?;
+                data.densities.push((b.name.clone(), s, *rho));
             }
             data.batches.push(b.clone());
         }

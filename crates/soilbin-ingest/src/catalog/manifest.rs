@@ -63,6 +63,10 @@ pub struct BatchEntry {
     pub counts: BatchCounts,
     /// `[soil_parameters.<state>]` of batch.toml, by soil state (`natural`, `loose`).
     pub soil_parameters: BTreeMap<String, SoilParams>,
+    /// `[soil_state.<state>] density_kg_m3` of batch.toml: bulk density, kg/m³, by soil state
+    /// (absent in catalogs written before it existed, and when no state gives one).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub density_kg_m3: BTreeMap<String, f64>,
 }
 
 /// One raw file of a batch (provenance).

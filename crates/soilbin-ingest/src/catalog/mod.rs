@@ -666,6 +666,11 @@ fn new_entry(batch: &IngestedBatch, files: Vec<ManifestFile>, tables: BatchTable
             .iter()
             .map(|(state, p)| (state.as_str().to_string(), *p))
             .collect(),
+        density_kg_m3: batch
+            .soil_densities
+            .iter()
+            .map(|(state, rho)| (state.as_str().to_string(), *rho))
+            .collect(),
     }
 }
 

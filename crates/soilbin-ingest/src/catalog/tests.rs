@@ -152,6 +152,7 @@ fn batch(name: &str, version: &str) -> IngestedBatch {
                 k: 0.018,
             },
         )],
+        soil_densities: vec![(SoilState::Natural, 1650.0)],
     }
 }
 
@@ -1031,6 +1032,12 @@ fn a_real_batch_loads_back_field_by_field() {
         .map(|(s, p)| (b.name.clone(), *s, *p))
         .collect();
     assert_eq!(data.soil_parameters, params);
+    let densities: Vec<(String, SoilState, f64)> = b
+        .soil_densities
+        .iter()
+        .map(|(s, rho)| (b.name.clone(), *s, *rho))
+        .collect();
+    assert_eq!(data.densities, densities);
 
     // Samples of three runs, asked for out of file order, come back in the order asked.
     let ids: Vec<String> = [40, 3, 17]
@@ -1094,6 +1101,12 @@ fn load_selects_batches_and_refuses_unknown_names_and_trials() {
             batch("b2", "v1").soil_parameters[0].1
         )]
     );
+    // [soil_state.natural] density_kg_m3 travels through the manifest to the fit's input.
+    assert_eq!(
+        one.densities,
+        vec![("b2".to_string(), SoilState::Natural, 1650.0)]
+    );
+    assert_eq!(one.batches[0].density_kg_m3.get("natural"), Some(&1650.0));
     let e = reader.load(&["b3".to_string()]).unwrap_err();
     assert_eq!(
         e.to_string(),
