@@ -419,6 +419,10 @@ pub struct Stage {
     /// Significant where-statements of its residuals, strongest first.
     #[serde(rename = "where")]
     pub where_statements: Vec<Statement>,
+    /// Significant efficiency statements of the same fit, strongest first (absolute error in
+    /// efficiency points; see `structure::efficiency_statements`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub efficiency_where: Vec<crate::structure::EfficiencyStatement>,
     /// Scaled residuals of every run (fit on all runs).
     pub residuals: Vec<RunResidual>,
     /// Each coefficient's value in every cross-validation fold.

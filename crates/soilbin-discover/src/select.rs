@@ -479,7 +479,12 @@ fn stable_share(ev: &Evaluated, prefix: &str) -> Option<f64> {
         .min_by(f64::total_cmp)
 }
 
-fn stage(ev: &Evaluated, statements: &[Statement]) -> Stage {
+fn stage(
+    ev: &Evaluated,
+    statements: &[Statement],
+    runs: &[RunData],
+    th: StructureThresholds,
+) -> Stage {
     Stage {
         effects: ev.structure.names(),
         gap: ev.gap,
@@ -487,6 +492,10 @@ fn stage(ev: &Evaluated, statements: &[Statement]) -> Stage {
         coefficients: coefficients(&ev.full),
         fit: summary(&ev.full),
         where_statements: structure::merge(statements)
+            .into_iter()
+            .filter(|s| s.significant)
+            .collect(),
+        efficiency_where: structure::efficiency_statements(runs, &ev.residuals, th)
             .into_iter()
             .filter(|s| s.significant)
             .collect(),
@@ -1375,7 +1384,11 @@ pub(crate) fn select(
         }
     }
 
-    let final_stage = stage(&current, &current_statements);
+    let where_th = StructureThresholds {
+        t: th.structure_t,
+        relative_error_pct: th.structure_min_error_pct,
+    };
+    let final_stage = stage(&current, &current_statements, runs, where_th);
     let unexplained = final_stage.where_statements.clone();
     let soil = current
         .structure
@@ -1404,7 +1417,7 @@ pub(crate) fn select(
             lug_counts: ctx.design.lug_counts,
         },
         candidates: candidates_info,
-        baseline: stage(&baseline, &baseline_statements),
+        baseline: stage(&baseline, &baseline_statements, runs, where_th),
         named_effects: current
             .structure
             .effects

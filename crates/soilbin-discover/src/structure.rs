@@ -18,6 +18,13 @@
 //! about 10 %, and these statements describe, they do not select) and the relative error of the
 //! region is at least the given percentage (an effect too small to matter is not reported
 //! however many runs show it).
+//!
+//! Tractive efficiency η = DP·r(1 − s)/T is judged the same way ([`efficiency_statements`]),
+//! on its absolute error η_pred − η_meas in efficiency points (×100): η is near zero at low
+//! slip, where a relative error means nothing. A region is significant when |t| passes the same
+//! threshold and its mean error is at least [`EFFICIENCY_POINTS`]. The statements describe the
+//! model's efficiency; they do not select effects (efficiency is a ratio of the drawbar pull and
+//! torque the selection already fits).
 
 use crate::RunData;
 use crate::stats::{mean, spearman, welch_t};
@@ -35,6 +42,9 @@ pub const MAX_LEVELS: usize = 8;
 pub const BINS: usize = 6;
 /// Fewest runs on each side of a split or in a level for a statement.
 pub const MIN_RUNS: usize = 3;
+
+/// Smallest mean efficiency error of a significant efficiency statement, in efficiency points.
+pub const EFFICIENCY_POINTS: f64 = 2.0;
 
 /// A measured quantity: the model crate's one [`soilbin_model::Quantity`] (residuals use its
 /// first three, [`Quantity::MEASURED`]).
@@ -532,4 +542,268 @@ pub fn merge(all: &[Statement]) -> Vec<Statement> {
     }
     out.sort_by(|a, b| b.t.abs().total_cmp(&a.t.abs()));
     out
+}
+
+/// Where the model's tractive efficiency fails: one region of one covariate, in points.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EfficiencyStatement {
+    /// The covariate along which it shows.
+    pub covariate: Covariate,
+    /// The region, e.g. "slip > 0.45", "wheel LD".
+    pub region: String,
+    /// Mean of η_pred − η_meas over the region's runs, efficiency points (×100): negative when
+    /// the model under-predicts.
+    pub error_points: f64,
+    /// Welch's t of the region's errors against the other runs'.
+    pub t: f64,
+    /// Runs in the region.
+    pub runs: usize,
+    /// Whether |t| and the error pass the thresholds.
+    pub significant: bool,
+    /// In plain words, e.g. "tractive efficiency over-predicted by 3.1 points above slip 0.45
+    /// (t = 4.2, 24 runs)".
+    pub text: String,
+    /// Indices of the region's runs.
+    #[serde(skip)]
+    pub members: Vec<usize>,
+}
+
+/// η_pred − η_meas of each run in efficiency points, None where either has no efficiency
+/// (torque not positive, drawbar pull or torque not measured or not predicted).
+pub fn efficiency_errors(runs: &[RunData], res: &[RunResidual]) -> Vec<Option<f64>> {
+    runs.iter()
+        .zip(res)
+        .map(|(r, e)| {
+            let (s, radius) = (r.point.slip(), r.wheel.radius_m());
+            let eta = |dp: Option<f64>, t: Option<f64>| {
+                soilbin_model::tractive_efficiency(dp?, t?, radius, s)
+            };
+            let meas = eta(r.measured(Quantity::Drawbar), r.measured(Quantity::Torque))?;
+            let pred = eta(
+                e.predicted[Quantity::Drawbar.index()],
+                e.predicted[Quantity::Torque.index()],
+            )?;
+            Some(100.0 * (pred - meas))
+        })
+        .collect()
+}
+
+/// The efficiency error against every covariate: per covariate the region (a split of a
+/// continuous covariate's levels, or one level of a categorical one, as for the quantities) with
+/// the largest |t|; of regions with the same runs the most physical covariate's; strongest
+/// first. `th.t` is the t threshold; the error threshold is [`EFFICIENCY_POINTS`].
+pub fn efficiency_statements(
+    runs: &[RunData],
+    res: &[RunResidual],
+    th: StructureThresholds,
+) -> Vec<EfficiencyStatement> {
+    let err = efficiency_errors(runs, res);
+    let idx: Vec<usize> = (0..runs.len()).filter(|&i| err[i].is_some()).collect();
+    let e = |i: usize| err[i].unwrap_or(0.0);
+    let mut out: Vec<EfficiencyStatement> = Vec::new();
+    for cov in PREFERENCE {
+        let lv = levels(cov, runs, &idx);
+        if lv.len() < 2 {
+            continue;
+        }
+        let mut regions: Vec<(String, Vec<usize>, Vec<usize>)> = Vec::new();
+        if cov.continuous() {
+            for k in 0..lv.len() - 1 {
+                let below: Vec<usize> = lv[..=k].iter().flat_map(|l| l.2.clone()).collect();
+                let above: Vec<usize> = lv[k + 1..].iter().flat_map(|l| l.2.clone()).collect();
+                let cut = number_text(cov, 0.5 * (lv[k].1 + lv[k + 1].1));
+                let unit = cov.unit();
+                regions.push((
+                    format!("{} > {cut}{unit}", cov.label()),
+                    above.clone(),
+                    below.clone(),
+                ));
+                regions.push((format!("{} < {cut}{unit}", cov.label()), below, above));
+            }
+        } else {
+            for (label, _, members) in &lv {
+                let rest: Vec<usize> = idx
+                    .iter()
+                    .copied()
+                    .filter(|i| !members.contains(i))
+                    .collect();
+                let region = match cov {
+                    Covariate::Wheel => format!("wheel {label}"),
+                    Covariate::SoilState => format!("{label} soil"),
+                    Covariate::Shape => format!("{label} wheels"),
+                    _ => label.clone(),
+                };
+                regions.push((region, members.clone(), rest));
+            }
+        }
+        let mut best: Option<(f64, String, Vec<usize>)> = None;
+        for (label, inside, outside) in regions {
+            if inside.len() < MIN_RUNS || outside.len() < MIN_RUNS {
+                continue;
+            }
+            let a: Vec<f64> = inside.iter().map(|&i| e(i)).collect();
+            let b: Vec<f64> = outside.iter().map(|&i| e(i)).collect();
+            if mean(&a).abs() < mean(&b).abs() {
+                continue;
+            }
+            let t = welch_t(&a, &b);
+            if best.as_ref().is_none_or(|bst| t.abs() > bst.0.abs()) {
+                best = Some((t, label, inside));
+            }
+        }
+        let Some((t, region, mut inside)) = best else {
+            continue;
+        };
+        inside.sort_unstable();
+        if out.iter().any(|o| o.members == inside) {
+            continue;
+        }
+        let m = mean(&inside.iter().map(|&i| e(i)).collect::<Vec<_>>());
+        let direction = if m < 0.0 { "under" } else { "over" };
+        let place = match region
+            .split_once(" > ")
+            .or_else(|| region.split_once(" < "))
+        {
+            Some((_, cut)) if cov.continuous() => format!(
+                "{} {} {cut}",
+                if region.contains(" > ") {
+                    "above"
+                } else {
+                    "below"
+                },
+                cov.label()
+            ),
+            _ if cov == Covariate::SoilState => format!("in {region}"),
+            _ if region == "smooth" => "on smooth wheels".to_string(),
+            _ if matches!(cov, Covariate::Wheel | Covariate::Shape) => format!("on {region}"),
+            _ => format!("on wheels with {region}"),
+        };
+        out.push(EfficiencyStatement {
+            covariate: cov,
+            text: format!(
+                "tractive efficiency {direction}-predicted by {:.1} points {place} (t = {t:.1}, {} runs)",
+                m.abs(),
+                inside.len()
+            ),
+            region,
+            error_points: m,
+            t,
+            runs: inside.len(),
+            significant: t.abs() >= th.t && m.abs() >= EFFICIENCY_POINTS,
+            members: inside,
+        });
+    }
+    out.sort_by(|a, b| b.t.abs().total_cmp(&a.t.abs()));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use soilbin_model::{OperatingPoint, SoilState, Wheel};
+
+    /// 8 slips × 3 replicates on one wheel: measured DP = 10·s N, T = 2 N·m; the prediction
+    /// matches below slip 0.35 and over-predicts the drawbar pull by 1 N above it.
+    fn case() -> (Vec<RunData>, Vec<RunResidual>) {
+        let slips = [0.05, 0.1, 0.15, 0.2, 0.4, 0.45, 0.5, 0.55];
+        let mut runs = Vec::new();
+        let mut res = Vec::new();
+        for (k, &s) in slips.iter().enumerate() {
+            for rep in 0..3 {
+                let dp = 10.0 * s + 0.01 * rep as f64;
+                runs.push(RunData {
+                    trial_id: format!("t{k}-{rep}"),
+                    condition: format!("c{k}"),
+                    wheel_id: "SC".into(),
+                    wheel: Wheel::cylinder(0.15, 0.11).unwrap(),
+                    state: SoilState::Natural,
+                    point: OperatingPoint::new(40.0, s, 0.01).unwrap(),
+                    sinkage_m: Some(0.01),
+                    drawbar_n: Some(dp),
+                    torque_nm: Some(2.0),
+                });
+                let extra = if s > 0.35 { 1.0 } else { 0.002 * rep as f64 };
+                res.push(RunResidual {
+                    trial_id: format!("t{k}-{rep}"),
+                    wheel: "SC".into(),
+                    soil_state: "natural".into(),
+                    slip: s,
+                    load_n: 40.0,
+                    speed_mm_s: 10.0,
+                    sinkage: Some(0.0),
+                    drawbar: Some(0.0),
+                    torque: Some(0.0),
+                    predicted: [Some(0.01), Some(dp + extra), Some(2.0)],
+                });
+            }
+        }
+        (runs, res)
+    }
+
+    const TH: StructureThresholds = StructureThresholds {
+        t: 3.0,
+        relative_error_pct: 5.0,
+    };
+
+    #[test]
+    fn efficiency_errors_are_points_of_the_one_definition() {
+        let (runs, res) = case();
+        let e = efficiency_errors(&runs, &res);
+        // Above 0.35: 1 N more drawbar pull at T = 2 N·m, r = 0.15: Δη = 0.15·(1 − s)/2.
+        for (i, r) in runs.iter().enumerate() {
+            let s = r.point.slip();
+            if s > 0.35 {
+                let want = 100.0 * 0.15 * (1.0 - s) / 2.0;
+                assert!((e[i].unwrap() - want).abs() < 1e-9, "{s}: {:?}", e[i]);
+            } else {
+                assert!(e[i].unwrap().abs() < 0.1);
+            }
+        }
+        // No torque measured: no efficiency.
+        let mut runs2 = runs.clone();
+        runs2[0].torque_nm = None;
+        assert_eq!(efficiency_errors(&runs2, &res)[0], None);
+    }
+
+    #[test]
+    fn the_strongest_efficiency_region_is_named_in_points() {
+        let (runs, res) = case();
+        let all = efficiency_statements(&runs, &res, TH);
+        let top = &all[0];
+        assert_eq!(top.covariate, Covariate::Slip);
+        assert_eq!(top.region, "slip > 0.30");
+        assert_eq!(top.runs, 12);
+        // The mean of 100·0.15·(1 − s)/2 over the four slips above.
+        let want = [0.4, 0.45, 0.5, 0.55]
+            .iter()
+            .map(|s| 100.0 * 0.15 * (1.0 - s) / 2.0)
+            .sum::<f64>()
+            / 4.0;
+        assert!((top.error_points - want).abs() < 1e-9);
+        assert!(top.significant && top.t > 3.0);
+        assert!(
+            top.text.starts_with(
+                "tractive efficiency over-predicted by 3.9 points above slip 0.30 (t = "
+            ),
+            "{}",
+            top.text
+        );
+        // One wheel, one state: those covariates have one level and say nothing.
+        assert!(all.iter().all(|s| s.covariate == Covariate::Slip));
+        // An error below 2 points is not significant however clear.
+        let (runs, mut res) = case();
+        for r in &mut res {
+            if let Some(dp) = r.predicted[1].as_mut() {
+                *dp = runs[0].drawbar_n.unwrap().max(*dp - 0.7);
+            }
+        }
+        let small = efficiency_statements(&runs, &res, TH);
+        assert!(
+            small
+                .iter()
+                .all(|s| !s.significant || s.error_points.abs() >= EFFICIENCY_POINTS)
+        );
+    }
 }

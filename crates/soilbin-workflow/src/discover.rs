@@ -381,6 +381,19 @@ pub fn summary(run: &DiscoverRun) -> String {
     for u in &d.unexplained {
         out.push_str(&format!("unexplained: {}\n", u.text));
     }
+    for e in &d.baseline.efficiency_where {
+        out.push_str(&format!("efficiency, classical model: {}\n", e.text));
+    }
+    if d.final_stage.efficiency_where.is_empty() {
+        out.push_str(&format!(
+            "efficiency: no region where the final model's tractive efficiency is off by {} points or more (|t| >= {})\n",
+            soilbin_discover::structure::EFFICIENCY_POINTS,
+            d.thresholds.structure_t
+        ));
+    }
+    for e in &d.final_stage.efficiency_where {
+        out.push_str(&format!("efficiency: {}\n", e.text));
+    }
     for p in &run.written {
         out.push_str(&format!("wrote {}\n", p.display()));
     }
