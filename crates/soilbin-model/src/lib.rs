@@ -17,6 +17,10 @@
 //!   ([`EffectId::start_effect`]: `speed`'s v_ref at their median speed).
 //! - [`Model`]: soil + stress + effects; [`Model::solve`] (or [`Model::solve_from`], warm
 //!   started) balances the vertical load and returns a [`Solve`] status with a [`Prediction`].
+//! - The θv analysis ([`theta_v`]): [`Model::drawbar_split`] splits the drawbar pull at
+//!   θv = acos(1 − s) into the part from the contact above θv (bulldozing) and below it
+//!   (traction), [`DrawbarSplit`]; [`Model::min_contact_margin`] finds the slip at which the
+//!   contact margin θ1 − θv of a model curve is smallest, [`MarginMinimum`].
 //! - The parameter-vector view for fits: [`Model::parameters`] (names, values and the bounds
 //!   the constructors enforce, [`Param`]), [`Model::constraints`] (linear rows such as
 //!   `0 <= a0 + a1 <= 1`, [`LinearConstraint`]), [`Model::with_parameters`] (values in →
@@ -45,6 +49,7 @@ pub mod sensitivity;
 mod soil;
 mod solver;
 pub mod spec;
+pub mod theta_v;
 mod wheel;
 
 pub use corrections::{
@@ -62,11 +67,12 @@ pub use soil::{
     EARTH_GRAVITY_M_S2, ReeceParams, Soil, SoilParams, SoilSpec, SoilState, Stress, StressParams,
 };
 pub use solver::{
-    ARC_NODES, FINAL_STEP_BELOW, Forces, Job, LOAD_TOLERANCE, MAX_ITERATIONS, Model, Prediction,
-    Profile, Solve, StaticSinkage, WIDTH_NODES, rolling_resistance_n, solve_batch,
+    ARC_NODES, DrawbarSplit, FINAL_STEP_BELOW, Forces, Job, LOAD_TOLERANCE, MAX_ITERATIONS, Model,
+    Prediction, Profile, Solve, StaticSinkage, WIDTH_NODES, rolling_resistance_n, solve_batch,
     tractive_efficiency,
 };
 pub use spec::{ModelFile, ModelSet, PointError, PointSpec, SpecError, StateSpec, WheelSpec};
+pub use theta_v::{MARGIN_SLIP_TOLERANCE, MarginError, MarginMinimum};
 pub use wheel::{Lugs, OperatingPoint, ShapeKind, Wheel};
 
 #[cfg(test)]

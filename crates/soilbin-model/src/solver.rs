@@ -76,6 +76,50 @@ pub struct Prediction {
     pub evaluations: u32,
 }
 
+/// The drawbar pull at one sinkage split at θv = acos(1 − s), the rim point whose absolute
+/// velocity points straight down ([`Model::drawbar_split`]).
+///
+/// In front of θv (θv..θ1) the rim moves forward relative to the soil and bulldozes it; behind
+/// it (θ2..θv) it moves backward and shears the soil into traction. Since 0 ≤ s < 1, θv lies in
+/// [0, π/2) and θ2 ≤ 0, so θv is never behind the contact: when θv is not in it, it lies beyond
+/// the entry angle, and the whole contact is below θv (`drawbar_above_n` is then the bulldozing
+/// wedge alone, 0 without the effect). A drum integrated across its crown is split strip by
+/// strip, each strip at its own θv (a smaller strip turns at the wheel's ω with a lower slip; at
+/// a slip at or below zero its θv is the bottom dead centre).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DrawbarSplit {
+    /// The centre-plane sinkage the split is taken at (clamped into [0, r]), m.
+    pub sinkage_m: f64,
+    /// θv = acos(1 − s) of the wheel (centre plane), rad.
+    pub theta_v_rad: f64,
+    /// Entry angle θ1 = acos(1 − z/r) at the centre plane, rad (the solver's geometry).
+    pub entry_angle_rad: f64,
+    /// Exit angle θ2 (≤ 0) at the centre plane, rad.
+    pub exit_angle_rad: f64,
+    /// Whether θv lies inside the contact arc [θ2, θ1].
+    pub theta_v_in_contact: bool,
+    /// Drawbar pull from the contact above θv (θv..θ1) plus the bulldozing wedge ahead of the
+    /// rim (`wedge_drawbar_n`), N: the bulldozing resistance (normally ≤ 0).
+    pub drawbar_above_n: f64,
+    /// Drawbar pull from the contact below θv (θ2..θv), N: the additional traction.
+    pub drawbar_below_n: f64,
+    /// The `bulldozing` effect's wedge ahead of the rim, N (≤ 0; part of `drawbar_above_n`; 0
+    /// without the effect).
+    pub wedge_drawbar_n: f64,
+}
+
+impl DrawbarSplit {
+    /// Above plus below: the drawbar pull at this sinkage, N.
+    pub fn drawbar_n(&self) -> f64 {
+        self.drawbar_above_n + self.drawbar_below_n
+    }
+
+    /// The contact margin θ1 − θv, rad: negative when θv lies beyond the entry angle.
+    pub fn margin_rad(&self) -> f64 {
+        self.entry_angle_rad - self.theta_v_rad
+    }
+}
+
 /// Outcome of a vertical-balance solve: a value the caller must look at.
 #[must_use]
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -224,9 +268,6 @@ struct StripForces {
     fz: f64,
     fx: f64,
     tq: f64,
-    theta1: f64,
-    theta_m: f64,
-    theta2: f64,
 }
 
 #[inline(always)]
@@ -279,14 +320,11 @@ impl Strip {
             tq += wr * tau_r;
         }
         // Bulldozing: horizontal, through the axle (see `Bulldozing`): drawbar pull only.
-        let bulldozing = (self.bull_lin + self.bull_quad * z) * z;
+        let bulldozing = self.wedge_per_width(z);
         StripForces {
             fz,
             fx: fx - bulldozing,
             tq: tq * self.r_s * self.r_s,
-            theta1,
-            theta_m,
-            theta2,
         }
     }
 
@@ -310,6 +348,14 @@ impl Strip {
         if theta > theta1 || theta < theta2 {
             return (0.0, 0.0);
         }
+        self.stress_in_contact(theta, theta1, theta_m, theta2)
+    }
+
+    /// σ and τ at an angle θ of the contact [θ2, θ1] with the angles (θ1, θm, θ2): the front
+    /// branch's σ in front of θm, behind it σ at the equivalent front angle (the mapping by
+    /// which [`Strip::forces`] gives a rear node its front node's σ).
+    #[inline]
+    fn stress_in_contact(&self, theta: f64, theta1: f64, theta_m: f64, theta2: f64) -> (f64, f64) {
         let (sin1, cos1) = theta1.sin_cos();
         let cos_eq = if theta >= theta_m {
             theta.cos()
@@ -319,6 +365,56 @@ impl Strip {
         };
         let sigma = self.sigma(cos_eq, cos1);
         (sigma, self.tau(theta, theta.sin(), sigma, theta1, sin1))
+    }
+
+    /// Drawbar pull per unit width from the contact of strip sinkage `z` (> 0) split at the
+    /// angle `theta_split` (clamped into [θ2, θ1]): (from θs to θ1, from θ2 to θs), without the
+    /// bulldozing wedge. The integrand is [`Strip::forces`]' r_s·τ·cos θ − r·σ·sin θ with the
+    /// stresses of [`Strip::stress_in_contact`]; each branch (front θm..θ1, rear θ2..θm) is
+    /// integrated piece by piece by `rule`, a front piece clustered at its upper end and a rear
+    /// piece at its lower end, as the whole branches are in [`Strip::forces`], so a piece ending
+    /// at θ1 or θ2 keeps the clustering its endpoint power law needs, and the two parts add up
+    /// to [`Strip::forces`]' drawbar pull to quadrature accuracy.
+    fn drawbar_split(&self, z: f64, theta_split: f64, rule: &ClusteredRule) -> (f64, f64) {
+        let (theta1, theta_m, theta2) = self.angles(z);
+        let ts = theta_split.clamp(theta2, theta1);
+        let integrand = |theta: f64| {
+            let (sigma, tau) = self.stress_in_contact(theta, theta1, theta_m, theta2);
+            let (sin, cos) = theta.sin_cos();
+            self.r_s * tau * cos - self.r * sigma * sin
+        };
+        // ∫ over [a, b] clustered at b (`at_upper`) or at a.
+        let piece = |a: f64, b: f64, at_upper: bool| -> f64 {
+            let h = b - a;
+            if h <= 0.0 {
+                return 0.0;
+            }
+            rule.frac
+                .iter()
+                .zip(&rule.weight)
+                .map(|(&g, &w)| {
+                    let theta = if at_upper { b - h * g } else { a + h * g };
+                    h * w * integrand(theta)
+                })
+                .sum()
+        };
+        if ts >= theta_m {
+            (
+                piece(ts, theta1, true),
+                piece(theta_m, ts, true) + piece(theta2, theta_m, false),
+            )
+        } else {
+            (
+                piece(theta_m, theta1, true) + piece(ts, theta_m, false),
+                piece(theta2, ts, false),
+            )
+        }
+    }
+
+    /// The bulldozing wedge's resistance per unit width at strip sinkage `z`, N/m (0 without
+    /// the effect): subtracted from the drawbar pull in [`Strip::forces`].
+    fn wedge_per_width(&self, z: f64) -> f64 {
+        (self.bull_lin + self.bull_quad * z) * z
     }
 }
 
@@ -517,19 +613,39 @@ impl Model {
                 exit_angle_rad: 0.0,
             };
         }
+        let (mut fz, mut fx, mut tq) = (0.0, 0.0, 0.0);
+        self.for_each_strip(wheel, point, &centre, z, |strip, zy, dy| {
+            let f = strip.forces(zy, arc);
+            fz += f.fz * dy;
+            fx += f.fx * dy;
+            tq += f.tq * dy;
+        });
+        let (theta1, theta_m, theta2) = centre.angles(z);
+        Forces {
+            load_n: fz,
+            drawbar_n: fx,
+            torque_nm: tq,
+            entry_angle_rad: theta1,
+            max_stress_angle_rad: theta_m,
+            exit_angle_rad: theta2,
+        }
+    }
+
+    /// Each rim strip in contact at centre-plane sinkage `z` (> 0, at most the radius), with
+    /// its own sinkage and the width it stands for: a cylinder (or a drum without
+    /// `wheel_shape`) is the one strip `centre` (the centre plane's) of the full width at `z`; a drum with `wheel_shape` is
+    /// integrated across its crown (see [`Model::forces`]), both halves at once.
+    fn for_each_strip(
+        &self,
+        wheel: &Wheel,
+        point: &OperatingPoint,
+        centre: &Strip,
+        z: f64,
+        mut f: impl FnMut(&Strip, f64, f64),
+    ) {
+        let big_r = wheel.radius_m();
         match self.crown_exponent(wheel) {
-            None => {
-                let f = centre.forces(z, arc);
-                let b = wheel.width_m();
-                Forces {
-                    load_n: f.fz * b,
-                    drawbar_n: f.fx * b,
-                    torque_nm: f.tq * b,
-                    entry_angle_rad: f.theta1,
-                    max_stress_angle_rad: f.theta_m,
-                    exit_angle_rad: f.theta2,
-                }
-            }
+            None => f(centre, z, wheel.width_m()),
             Some(crown) => {
                 let p = crown.exponent;
                 let half = 0.5 * wheel.width_m();
@@ -538,7 +654,6 @@ impl Model {
                 let reach = (half * (z / drop).powf(1.0 / p)).min(half);
                 let b_c = Self::contact_width(wheel, reach);
                 let rule = width_rule();
-                let (mut fz, mut fx, mut tq) = (0.0, 0.0, 0.0);
                 for (&g, &w) in rule.frac.iter().zip(&rule.weight) {
                     let y = reach * (1.0 - g);
                     let r = big_r - drop * (y / half).powf(p);
@@ -546,22 +661,60 @@ impl Model {
                     if zy <= 0.0 {
                         continue;
                     }
-                    let f = self.strip_of_width(wheel, point, r, b_c).forces(zy, arc);
-                    let dy = 2.0 * reach * w; // both halves
-                    fz += f.fz * dy;
-                    fx += f.fx * dy;
-                    tq += f.tq * dy;
-                }
-                let (theta1, theta_m, theta2) = centre.angles(z);
-                Forces {
-                    load_n: fz,
-                    drawbar_n: fx,
-                    torque_nm: tq,
-                    entry_angle_rad: theta1,
-                    max_stress_angle_rad: theta_m,
-                    exit_angle_rad: theta2,
+                    // Both halves.
+                    f(
+                        &self.strip_of_width(wheel, point, r, b_c),
+                        zy,
+                        2.0 * reach * w,
+                    );
                 }
             }
+        }
+    }
+
+    /// The drawbar pull at centre-plane sinkage `sinkage_m` split at θv: the part from the
+    /// contact above θv (θv..θ1, where the rim moves forward relative to the soil and bulldozes
+    /// it) and the part below it (θ2..θv, where it moves backward and adds traction). The same
+    /// stresses and arc rule as [`Model::forces`] (see [`DrawbarSplit`]); the two parts add up
+    /// to its drawbar pull to quadrature accuracy. Give a solved point's
+    /// [`Prediction::sinkage_m`] for a model curve, a run's measured sinkage for the split at
+    /// the run's geometry.
+    pub fn drawbar_split(
+        &self,
+        wheel: &Wheel,
+        point: &OperatingPoint,
+        sinkage_m: f64,
+    ) -> DrawbarSplit {
+        let z = sinkage_m.clamp(0.0, wheel.radius_m());
+        let theta_v = bekker::theta_v_rad(point.slip());
+        let centre = self.strip(wheel, point, wheel.radius_m());
+        let (theta1, _, theta2) = if z > 0.0 {
+            centre.angles(z)
+        } else {
+            (0.0, 0.0, 0.0)
+        };
+        let (mut above, mut below, mut wedge) = (0.0, 0.0, 0.0);
+        if z > 0.0 {
+            self.for_each_strip(wheel, point, &centre, z, |strip, zy, dy| {
+                // A strip's own θv: a drum's smaller strips turn at the wheel's ω, so their
+                // slip is lower (at or below zero: θv at the bottom dead centre).
+                let split = bekker::theta_v_rad(strip.s.max(0.0));
+                let (a, b) = strip.drawbar_split(zy, split, arc_rule());
+                let w = strip.wedge_per_width(zy);
+                above += (a - w) * dy;
+                below += b * dy;
+                wedge -= w * dy;
+            });
+        }
+        DrawbarSplit {
+            sinkage_m: z,
+            theta_v_rad: theta_v,
+            entry_angle_rad: theta1,
+            exit_angle_rad: theta2,
+            theta_v_in_contact: theta_v <= theta1 && theta_v >= theta2,
+            drawbar_above_n: above,
+            drawbar_below_n: below,
+            wedge_drawbar_n: wedge,
         }
     }
 
@@ -721,7 +874,7 @@ impl Model {
     ) -> Prediction {
         let r = wheel.radius_m();
         let s = point.slip();
-        let theta_v = (1.0 - s).acos();
+        let theta_v = bekker::theta_v_rad(s);
         Prediction {
             sinkage_m,
             entry_angle_rad: f.entry_angle_rad,
