@@ -28,6 +28,10 @@ pub struct MarginMinimum {
     /// still falls toward that end of the range, and the curve's minimum may lie beyond it.
     /// Not refined.
     pub at_range_end: bool,
+    /// The slip at which θv leaves the contact over the entry angle: where the margin first
+    /// crosses from ≥ 0 to < 0 along the grid, refined by bisection to
+    /// [`MARGIN_SLIP_TOLERANCE`]. None when the margin keeps one sign over the range.
+    pub exit_slip: Option<f64>,
     /// Slips of the grid whose solve did not converge (left out).
     pub unsolved: usize,
     /// Solves taken, grid and refinement.
@@ -134,8 +138,26 @@ impl Model {
                 }
             }
         }
+        // Where θv leaves the contact: the first sign change of the margin along the grid,
+        // bisected (the margin is continuous in slip).
+        let exit_slip = grid
+            .windows(2)
+            .find(|w| w[0].1.margin_rad() >= 0.0 && w[1].1.margin_rad() < 0.0)
+            .map(|w| {
+                let (mut a, mut b) = (w[0].0, w[1].0);
+                while b - a > MARGIN_SLIP_TOLERANCE {
+                    let mid = 0.5 * (a + b);
+                    match at(mid) {
+                        Some(c) if c.margin_rad() >= 0.0 => a = mid,
+                        Some(_) => b = mid,
+                        None => break,
+                    }
+                }
+                0.5 * (a + b)
+            });
         let (slip, c) = best;
         Ok(MarginMinimum {
+            exit_slip,
             slip,
             margin_rad: c.margin_rad(),
             theta_v_rad: c.theta_v_rad,
@@ -431,7 +453,7 @@ mod tests {
     #[test]
     fn the_smallest_margin_matches_a_dense_scan() {
         let wheel = smooth();
-        let mut interior = 0;
+        let (mut interior, mut exits) = (0, 0);
         for (model, lo, hi) in [
             (steep_slip_sinkage(), 0.02, 0.7),
             (Model::classical(lunar(), stress(0.4, 0.3, None)), 0.05, 0.6),
@@ -462,6 +484,21 @@ mod tests {
                     m.margin_rad
                 );
                 assert_eq!(m.unsolved, 0);
+                // θv leaves the contact where the scan's margin first turns negative.
+                let exit = scan.windows(2).find_map(|p| {
+                    let at = |s: f64| model.theta_v_at(&wheel, &point(w, s)).unwrap().margin_rad();
+                    (at(p[0]) >= 0.0 && at(p[1]) < 0.0).then_some(p[0])
+                });
+                match (m.exit_slip, exit) {
+                    (Some(a), Some(b)) => assert!((a - b).abs() <= step, "W {w}: {a} vs {b}"),
+                    (None, None) => {}
+                    other => panic!("W {w}: exit slip {other:?}"),
+                }
+                if let Some(x) = m.exit_slip {
+                    exits += 1;
+                    let c = model.theta_v_at(&wheel, &point(w, x)).unwrap();
+                    assert!(c.margin_rad().abs() < 1e-5, "{c:?}");
+                }
                 let end = s_best == lo || s_best == hi;
                 assert_eq!(m.at_range_end, end, "W {w}: {m:?}");
                 if !end {
@@ -477,6 +514,7 @@ mod tests {
             }
         }
         assert_eq!(interior, 2, "the steep model's minima are interior");
+        assert!(exits >= 2, "θv left the contact on {exits} curves");
     }
 
     #[test]
