@@ -132,6 +132,107 @@ fn check_report(dir: &Path) -> serde_json::Value {
     summary
 }
 
+/// The θv section of the example report: its three figures after the stress figures, its
+/// heading and table in the PDF, and summary.json's numbers consistent with one another and
+/// with the physics they claim.
+fn check_theta_v(dir: &Path, summary: &serde_json::Value) {
+    let t = &summary["theta_v"];
+    let runs = t["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 60, "every example run has a measured sinkage");
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k}: {v}"));
+    let (mut inside, mut outside) = (0, 0);
+    for r in runs {
+        let (theta_v, theta1) = (f(r, "theta_v_rad"), f(r, "entry_angle_rad"));
+        assert!((theta_v - (1.0 - f(r, "slip")).acos()).abs() < 1e-12, "{r}");
+        assert_eq!(r["theta_v_in_contact"], theta_v <= theta1, "{r}");
+        if theta_v <= theta1 {
+            inside += 1;
+        } else {
+            outside += 1;
+            // θv beyond the entry angle: no contact above it (the wedge alone, here ~0).
+            assert!(f(r, "drawbar_above_n").abs() < 1e-6, "{r}");
+        }
+    }
+    assert!(
+        inside > 0 && outside > 0,
+        "{inside} inside, {outside} outside"
+    );
+    let minima = t["minima"].as_array().unwrap();
+    // Natural soil: 4 wheels × 3 loads × 3 speeds; loose: 2 wheels × 2 loads × 2 speeds.
+    assert_eq!(minima.len(), 4 * 3 * 3 + 2 * 2 * 2);
+    assert_eq!(
+        minima
+            .iter()
+            .map(|m| m["runs"].as_u64().unwrap())
+            .sum::<u64>(),
+        60
+    );
+    for m in minima {
+        let (lo, hi, slip) = (f(m, "slip_lo"), f(m, "slip_hi"), f(m, "slip"));
+        assert!(lo <= slip && slip <= hi, "{m}");
+        let end = (slip - lo).abs() < 1e-12 || (slip - hi).abs() < 1e-12;
+        assert_eq!(m["at_range_end"], end, "{m}");
+        assert!(
+            (f(m, "margin_rad") - (f(m, "entry_angle_rad") - f(m, "theta_v_rad"))).abs() < 1e-12
+        );
+        if let Some(x) = m["exit_slip"].as_f64() {
+            assert!(lo < x && x < hi, "{m}");
+        }
+    }
+    // A heavier load sinks the wheel deeper, so θv leaves the contact at a larger slip: for
+    // every wheel, soil state and speed, the exit slip rises with the load.
+    let mut by: std::collections::BTreeMap<(String, String, i64), Vec<(f64, f64)>> =
+        std::collections::BTreeMap::new();
+    for m in minima {
+        if let Some(x) = m["exit_slip"].as_f64() {
+            by.entry((
+                m["wheel"].as_str().unwrap().to_string(),
+                m["soil_state"].as_str().unwrap().to_string(),
+                (f(m, "speed_m_s") * 1e4).round() as i64,
+            ))
+            .or_default()
+            .push((f(m, "load_n"), x));
+        }
+    }
+    assert!(by.values().any(|v| v.len() >= 2));
+    for (k, mut v) in by {
+        v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        assert!(v.windows(2).all(|w| w[1].1 > w[0].1), "{k:?}: {v:?}");
+    }
+    // The figures, in the section's order after the stress figures, and the section's text.
+    let ids: Vec<&str> = summary["figures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["id"].as_str().unwrap())
+        .collect();
+    let at = |id: &str| {
+        ids.iter()
+            .position(|i| *i == id)
+            .unwrap_or_else(|| panic!("{id}"))
+    };
+    assert!(at("stress-study") < at("theta-v-contact"));
+    assert!(
+        at("theta-v-contact") < at("theta-v-split") && at("theta-v-split") < at("theta-v-minimum")
+    );
+    assert!(at("theta-v-minimum") < at("sensitivity"));
+    let text = poppler(
+        "pdftotext",
+        &[dir.join("report.pdf").to_str().unwrap(), "-"],
+    );
+    for s in [
+        "θv analysis",
+        "Slip of smallest margin",
+        "θv leaves contact at slip",
+    ] {
+        assert!(text.contains(s), "PDF text lacks {s:?}");
+    }
+    // The contact figure draws a θ1 curve per load and θv in every panel (6 wheel × states).
+    let svg = std::fs::read_to_string(dir.join("figures/theta-v-contact.svg")).unwrap();
+    let curves = svg.matches("class=\"curve\"").count();
+    assert!(curves >= 6 + 6 * 2, "{curves} curves");
+}
+
 fn ingest(catalog: &Path) {
     let run = soilbin(&[
         "ingest",
@@ -197,6 +298,7 @@ fn report_of_the_example_batches_is_complete_and_the_committed_example_is_fresh(
         "{rows:?}"
     );
     assert_eq!(summary["discovery_included"], true);
+    check_theta_v(&out, &summary);
 
     // The committed example is what this code writes now, compared by meaning: the named
     // effects, the classical model, the error table to 3 significant figures, the figures' ids

@@ -381,6 +381,11 @@ pub fn blocks(input: &ReportInput, figures: &[Figure]) -> Vec<Block> {
             {
                 b.push(Block::Para(text));
             }
+            if f.section == Section::ThetaV
+                && let Some(t) = &input.theta_v
+            {
+                b.extend(crate::theta_v::blocks(t));
+            }
         }
         b.push(Block::Figure(i));
     }

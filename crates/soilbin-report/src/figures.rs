@@ -32,6 +32,7 @@ pub enum Section {
     Slip,
     Residuals,
     Stress,
+    ThetaV,
     Sensitivity,
     TimeSeries,
     Discovery,
@@ -44,6 +45,7 @@ impl Section {
             Section::Slip => "Quantities against slip",
             Section::Residuals => "Residuals",
             Section::Stress => "Stress distribution",
+            Section::ThetaV => "θv analysis",
             Section::Sensitivity => "Sensitivity",
             Section::TimeSeries => "A lugged run",
             Section::Discovery => "Discovery",
@@ -134,14 +136,14 @@ pub fn slug(s: &str) -> String {
         .collect()
 }
 
-fn wheel_colour(input: &ReportInput, wheel: &str) -> RGBColor {
+pub(crate) fn wheel_colour(input: &ReportInput, wheel: &str) -> RGBColor {
     match input.wheels.iter().position(|w| w.id == wheel) {
         Some(i) => WHEEL_COLOURS[i % WHEEL_COLOURS.len()],
         None => GREY,
     }
 }
 
-fn state_marker(state: &str) -> Marker {
+pub(crate) fn state_marker(state: &str) -> Marker {
     if state == "loose" {
         Marker::Triangle
     } else {
@@ -157,7 +159,7 @@ fn lighten(c: RGBColor, t: f64) -> RGBColor {
 }
 
 /// Mix a colour toward black by `t` in [0, 1]: darkening keeps a line readable on white.
-fn darken(c: RGBColor, t: f64) -> RGBColor {
+pub(crate) fn darken(c: RGBColor, t: f64) -> RGBColor {
     let f = |v: u8| (v as f64 * (1.0 - t)).round() as u8;
     RGBColor(f(c.0), f(c.1), f(c.2))
 }
@@ -312,7 +314,7 @@ fn states(input: &ReportInput) -> Vec<String> {
     s
 }
 
-fn wheel_legend(input: &ReportInput) -> Vec<LegendEntry> {
+pub(crate) fn wheel_legend(input: &ReportInput) -> Vec<LegendEntry> {
     let used: Vec<&str> = input.runs.iter().map(|r| r.wheel.as_str()).collect();
     input
         .wheels
@@ -329,7 +331,7 @@ fn wheel_legend(input: &ReportInput) -> Vec<LegendEntry> {
         .collect()
 }
 
-fn state_legend(input: &ReportInput) -> Vec<LegendEntry> {
+pub(crate) fn state_legend(input: &ReportInput) -> Vec<LegendEntry> {
     states(input)
         .into_iter()
         .map(|s| {
@@ -376,6 +378,9 @@ pub fn figures(input: &ReportInput) -> Result<Vec<Figure>, ReportError> {
         if !s.variations.is_empty() {
             out.push(stress_study(s)?);
         }
+    }
+    if let Some(t) = &input.theta_v {
+        out.extend(crate::theta_v::figures(input, t)?);
     }
     if !input.sensitivity.is_empty() {
         out.push(sensitivity(input)?);
@@ -577,7 +582,7 @@ fn replicate_points(runs: &[&RunRow], q: Q) -> Vec<(f64, f64, f64)> {
 
 /// The nominal loads of a wheel × soil state: its runs' loads (the curves' where it has no
 /// runs), by [`load_levels`].
-fn levels_of(input: &ReportInput, wheel: &str, state: &str) -> Vec<LoadLevel> {
+pub(crate) fn levels_of(input: &ReportInput, wheel: &str, state: &str) -> Vec<LoadLevel> {
     let runs: Vec<f64> = input
         .runs
         .iter()
@@ -907,7 +912,7 @@ fn residuals(input: &ReportInput, q: Q) -> Result<Figure, ReportError> {
     })
 }
 
-fn deg(v: f64) -> f64 {
+pub(crate) fn deg(v: f64) -> f64 {
     v.to_degrees()
 }
 

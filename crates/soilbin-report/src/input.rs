@@ -38,6 +38,10 @@ pub struct ReportInput {
     pub slip_band: BandInfo,
     /// The stress-distribution study under a smooth cylindrical wheel.
     pub stress: Option<StressStudy>,
+    /// The θv analysis: θv against the contact, the drawbar pull split at θv, the slip of the
+    /// smallest contact margin θ1 − θv.
+    #[serde(default)]
+    pub theta_v: Option<ThetaVStudy>,
     /// Sensitivities of sinkage and rolling resistance to soil parameters.
     pub sensitivity: Vec<SensitivityRow>,
     /// Operating point the sensitivities were computed at, in words.
@@ -323,6 +327,101 @@ pub struct StressStudy {
     pub description: String,
     pub base: StressProfile,
     pub variations: Vec<StressVariation>,
+}
+
+/// The θv analysis, computed by the caller with the model crate's one solver: θv = acos(1 − s),
+/// the rim point whose absolute velocity points straight down, against the entry angle θ1 and
+/// the exit angle θ2; the drawbar pull split into the part from the contact above θv
+/// (bulldozing resistance, with the bulldozing wedge ahead of the rim where the model has one)
+/// and below it (additional traction); the slip at which the contact margin θ1 − θv is
+/// smallest per wheel × soil state × load × speed.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct ThetaVStudy {
+    /// The model the numbers come from, in words.
+    pub model: String,
+    /// How the smallest margin was found, in words.
+    pub method: String,
+    /// One row per run with a measured sinkage, at that sinkage.
+    pub runs: Vec<ThetaVRun>,
+    /// Model curves against slip, per wheel × soil state × nominal load (at the median speed
+    /// of its runs, over the measured slip range: the curves against slip' rule).
+    pub curves: Vec<ThetaVCurve>,
+    /// The smallest margin per wheel × soil state × nominal load × nominal speed.
+    pub minima: Vec<MarginMinimumRow>,
+}
+
+/// One run at its measured sinkage, load and slip: θ1 = acos(1 − z/r) of the measured sinkage
+/// (the centre plane's radius for a drum, as the solver takes it), and the model's drawbar
+/// pull at that sinkage split at θv.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct ThetaVRun {
+    pub trial_id: String,
+    pub wheel: String,
+    pub soil_state: String,
+    pub load_n: f64,
+    pub speed_m_s: f64,
+    /// Measured slip.
+    pub slip: f64,
+    /// Measured sinkage, m.
+    pub sinkage_m: f64,
+    pub theta_v_rad: f64,
+    pub entry_angle_rad: f64,
+    pub exit_angle_rad: f64,
+    /// Whether θv lies inside the contact [θ2, θ1].
+    pub theta_v_in_contact: bool,
+    /// The model's drawbar pull at the measured sinkage from the contact above θv (with the
+    /// bulldozing wedge), N.
+    pub drawbar_above_n: f64,
+    /// ... and from below θv, N.
+    pub drawbar_below_n: f64,
+}
+
+/// θv, θ1, θ2 and the drawbar pull split along one model curve; each Vec as long as `slip`,
+/// None where the solve did not converge.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct ThetaVCurve {
+    pub wheel: String,
+    pub soil_state: String,
+    pub load_n: f64,
+    pub speed_m_s: f64,
+    pub slip: Vec<f64>,
+    pub theta_v_rad: Vec<f64>,
+    pub entry_angle_rad: Vec<Option<f64>>,
+    pub exit_angle_rad: Vec<Option<f64>>,
+    pub drawbar_above_n: Vec<Option<f64>>,
+    pub drawbar_below_n: Vec<Option<f64>>,
+    /// Above plus below: the model's drawbar pull, N.
+    pub drawbar_n: Vec<Option<f64>>,
+}
+
+/// The slip of the smallest contact margin θ1 − θv along the model curve of one wheel × soil
+/// state × nominal load × nominal speed, searched over the measured slip range of the wheel ×
+/// soil state.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct MarginMinimumRow {
+    pub wheel: String,
+    pub soil_state: String,
+    /// Nominal load (median of the level's runs), N.
+    pub load_n: f64,
+    /// Nominal speed (median of the level's runs), m/s.
+    pub speed_m_s: f64,
+    /// Runs of this wheel, state, load and speed.
+    pub runs: usize,
+    /// The slip range searched.
+    pub slip_lo: f64,
+    pub slip_hi: f64,
+    /// Slip at the smallest margin; None when no slip of the range solved.
+    pub slip: Option<f64>,
+    /// The smallest margin θ1 − θv, rad (negative: θv beyond the entry angle).
+    pub margin_rad: Option<f64>,
+    pub theta_v_rad: Option<f64>,
+    pub entry_angle_rad: Option<f64>,
+    /// The smallest margin is at an end of the range: the margin still falls toward it, and
+    /// the curve's minimum may lie beyond the measured slips.
+    pub at_range_end: bool,
+    /// The slip at which θv leaves the contact over the entry angle (the margin crosses zero);
+    /// None when θv stays on one side of θ1 over the range.
+    pub exit_slip: Option<f64>,
 }
 
 /// Elasticities ∂ln y/∂ln p of sinkage and rolling resistance to one parameter.

@@ -14,6 +14,7 @@ mod plot;
 #[cfg(test)]
 mod sample;
 pub mod summary;
+mod theta_v;
 
 pub use figures::{Figure, LoadLevel, Section, figures, level_of, load_levels, rmse_r2};
 pub use input::*;

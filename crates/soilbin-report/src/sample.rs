@@ -154,6 +154,7 @@ pub fn sample_input() -> ReportInput {
     })
     .collect();
     let time_s: Vec<f64> = (0..400).map(|i| i as f64 * 0.05).collect();
+    let theta_v = theta_v_study(&runs, &curves);
     ReportInput {
         title: "Unit-test report".into(),
         notes: vec!["A hand-made input.".into()],
@@ -214,6 +215,7 @@ pub fn sample_input() -> ReportInput {
             level: Some(0.95),
             basis: "the `effects` problem's covariance".into(),
         },
+        theta_v: Some(theta_v),
         stress: Some(StressStudy {
             description: "SC, natural, 60 N, slip 0.2".into(),
             base: profile("base", 1.0),
@@ -304,5 +306,98 @@ pub fn sample_input() -> ReportInput {
                 after: vec![0.1, -0.1, 0.05],
             }],
         }),
+    }
+}
+
+/// A θv study over the sample's runs and curves: θ1 = acos(1 − z/r) of their sinkage (r =
+/// 0.15 m), θ2 = −0.1·θ1, the parts of the drawbar pull by a made-up share, one minimum per
+/// wheel × state × load × speed (the last at the end of its range, with no exit).
+fn theta_v_study(runs: &[RunRow], curves: &[SlipCurve]) -> ThetaVStudy {
+    let theta1 = |z: f64| (1.0 - z / 0.15).acos();
+    let share = |s: f64| (0.5 - s).max(0.0);
+    let runs_out = runs
+        .iter()
+        .map(|r| {
+            let z = r.measured.sinkage_m.unwrap_or(0.01);
+            let dp = r.measured.drawbar_n.unwrap_or(0.0);
+            ThetaVRun {
+                trial_id: r.trial_id.clone(),
+                wheel: r.wheel.clone(),
+                soil_state: r.soil_state.clone(),
+                load_n: r.load_n,
+                speed_m_s: r.speed_m_s,
+                slip: r.slip,
+                sinkage_m: z,
+                theta_v_rad: (1.0 - r.slip).acos(),
+                entry_angle_rad: theta1(z),
+                exit_angle_rad: -0.1 * theta1(z),
+                theta_v_in_contact: (1.0 - r.slip).acos() <= theta1(z),
+                drawbar_above_n: -share(r.slip) * r.load_n * 0.1,
+                drawbar_below_n: dp + share(r.slip) * r.load_n * 0.1,
+            }
+        })
+        .collect();
+    let out_curves = curves
+        .iter()
+        .filter(|c| c.model == ModelKind::Corrected)
+        .map(|c| {
+            let z: Vec<Option<f64>> = c.values.iter().map(|v| v.sinkage_m).collect();
+            let above: Vec<Option<f64>> = c
+                .slip
+                .iter()
+                .map(|&s| Some(-share(s) * c.load_n * 0.1))
+                .collect();
+            let total: Vec<Option<f64>> = c.values.iter().map(|v| v.drawbar_n).collect();
+            ThetaVCurve {
+                wheel: c.wheel.clone(),
+                soil_state: c.soil_state.clone(),
+                load_n: c.load_n,
+                speed_m_s: c.speed_m_s,
+                slip: c.slip.clone(),
+                theta_v_rad: c.slip.iter().map(|s| (1.0 - s).acos()).collect(),
+                entry_angle_rad: z.iter().map(|z| z.map(theta1)).collect(),
+                exit_angle_rad: z.iter().map(|z| z.map(|z| -0.1 * theta1(z))).collect(),
+                drawbar_below_n: total
+                    .iter()
+                    .zip(&above)
+                    .map(|(t, a)| Some((*t)? - (*a)?))
+                    .collect(),
+                drawbar_above_n: above,
+                drawbar_n: total,
+            }
+        })
+        .collect();
+    let mut minima = Vec::new();
+    for w in ["SC", "LC"] {
+        for state in ["natural", "loose"] {
+            for load in [30.0, 60.0] {
+                for (j, speed) in [0.01, 0.03, 0.05].iter().enumerate() {
+                    let end = j == 2;
+                    let slip = if end { 0.62 } else { 0.2 + 0.0005 * load };
+                    minima.push(MarginMinimumRow {
+                        wheel: w.into(),
+                        soil_state: state.into(),
+                        load_n: load,
+                        speed_m_s: *speed,
+                        runs: 2,
+                        slip_lo: 0.05,
+                        slip_hi: 0.62,
+                        slip: Some(slip),
+                        margin_rad: Some(-0.2 - 0.001 * load),
+                        theta_v_rad: Some((1.0 - slip).acos()),
+                        entry_angle_rad: Some((1.0 - slip).acos() - 0.2 - 0.001 * load),
+                        at_range_end: end,
+                        exit_slip: (!end).then_some(0.1 + 0.001 * load),
+                    });
+                }
+            }
+        }
+    }
+    ThetaVStudy {
+        model: "the sample's made-up model".into(),
+        method: "a made-up search".into(),
+        runs: runs_out,
+        curves: out_curves,
+        minima,
     }
 }

@@ -7,7 +7,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::figures::Figure;
 use crate::input::{
-    ClassicalInfo, CoefficientRow, DiscoveryStep, ErrorRow, FitSummary, ReportInput,
+    ClassicalInfo, CoefficientRow, DiscoveryStep, ErrorRow, FitSummary, MarginMinimumRow,
+    ReportInput, ThetaVRun,
 };
 
 /// One batch in the summary.
@@ -50,12 +51,25 @@ pub struct Summary {
     pub efficiency_table: Vec<crate::input::EfficiencyError>,
     pub fit: Vec<FitSummary>,
     pub coefficients: Vec<CoefficientRow>,
+    /// The θv analysis's numbers (the figures' curves left out); None without it.
+    #[serde(default)]
+    pub theta_v: Option<ThetaVSummary>,
     /// Empty when no discovery was given.
     pub discovery_steps: Vec<DiscoveryStep>,
     pub discovery_included: bool,
     pub figures: Vec<FigureEntry>,
     /// Pages of report.pdf.
     pub pages: usize,
+}
+
+/// The θv analysis in the summary: every run at its measured sinkage and the smallest contact
+/// margin per wheel × soil state × load × speed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ThetaVSummary {
+    pub model: String,
+    pub method: String,
+    pub runs: Vec<ThetaVRun>,
+    pub minima: Vec<MarginMinimumRow>,
 }
 
 pub(crate) fn summary(
@@ -90,6 +104,12 @@ pub(crate) fn summary(
         efficiency_table: input.efficiency_table.clone(),
         fit: input.fits.clone(),
         coefficients: input.coefficients.clone(),
+        theta_v: input.theta_v.as_ref().map(|t| ThetaVSummary {
+            model: t.model.clone(),
+            method: t.method.clone(),
+            runs: t.runs.clone(),
+            minima: t.minima.clone(),
+        }),
         discovery_steps: input
             .discovery
             .as_ref()

@@ -27,10 +27,11 @@ pub fn parse_svg(svg: &str) -> usvg::Tree {
 fn every_figure_parses_and_names_its_title_and_axes() {
     let input = sample_input();
     let figs = figures(&input).expect("figures");
-    // 5 parity + 4 wheel×state + 3 residuals + 2 stress + sensitivity + time series + gap + 1 effect.
+    // 5 parity + 4 wheel×state + 3 residuals + 2 stress + 3 θv + sensitivity + time series +
+    // gap + 1 effect.
     assert_eq!(
         figs.len(),
-        5 + 4 + 3 + 2 + 1 + 1 + 1 + 1,
+        5 + 4 + 3 + 2 + 3 + 1 + 1 + 1 + 1,
         "{:?}",
         figs.iter().map(|f| &f.id).collect::<Vec<_>>()
     );
@@ -102,6 +103,34 @@ fn every_figure_parses_and_names_its_title_and_axes() {
         (
             "stress-study",
             &["varying kphi (kPa/m^n)", "varying φ (deg)", "n high"][..],
+        ),
+        (
+            "theta-v-contact",
+            &[
+                "slip (-)",
+                "angle from bottom dead centre (deg)",
+                "θv = acos(1 − s)",
+                "θ2 (model)",
+                "wheel LC, loose soil",
+            ][..],
+        ),
+        (
+            "theta-v-split",
+            &[
+                "drawbar pull (N)",
+                "above θv: bulldozing",
+                "below θv: traction",
+            ][..],
+        ),
+        (
+            "theta-v-minimum",
+            &[
+                "load (N)",
+                "speed (mm/s)",
+                "smallest margin against load",
+                "θv leaving the contact against speed",
+                "8 of 24 at the end of the slip range",
+            ][..],
         ),
         ("sensitivity", &["elasticity ∂ln z/∂ln p (-)", "kphi"][..]),
         (

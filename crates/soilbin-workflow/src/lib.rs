@@ -27,6 +27,7 @@ pub mod predict;
 pub mod report;
 pub mod runs;
 pub mod table;
+mod theta_v;
 
 pub use output::{OutputError, write_atomic};
 pub use runs::{CatalogRuns, Skipped, from_catalog};

@@ -232,10 +232,43 @@ pub fn summary(out: &Path, report: &Report, elapsed: std::time::Duration) -> Str
         elapsed.as_secs_f64(),
         out.join("report.pdf").display()
     );
+    if let Some(t) = &report.summary.theta_v {
+        s.push_str(&format!("  {}\n", theta_v_line(t)));
+    }
     for n in &report.summary.notes {
         s.push_str(&format!("  note: {n}\n"));
     }
     s
+}
+
+/// The θv analysis in one line: how many runs have θv in the contact, where the smallest
+/// margins are and where θv leaves the contact.
+fn theta_v_line(t: &soilbin_report::summary::ThetaVSummary) -> String {
+    let inside = t.runs.iter().filter(|r| r.theta_v_in_contact).count();
+    let range = |v: Vec<f64>| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if v.is_empty() {
+            "none".to_string()
+        } else if hi - lo < 5e-4 {
+            format!("{lo:.3}")
+        } else {
+            format!("{lo:.3}–{hi:.3}")
+        }
+    };
+    let slips: Vec<f64> = t.minima.iter().filter_map(|m| m.slip).collect();
+    let exits: Vec<f64> = t.minima.iter().filter_map(|m| m.exit_slip).collect();
+    let at_end = t.minima.iter().filter(|m| m.at_range_end).count();
+    format!(
+        "θv: in the contact in {inside} of {} runs at their measured sinkage; the margin θ1 − θv \
+         is smallest at slip {} ({at_end} of {} wheel × soil × load × speed at the end of the \
+         measured range); θv leaves the contact in {} of them, at slip {}",
+        t.runs.len(),
+        range(slips),
+        t.minima.len(),
+        exits.len(),
+        range(exits),
+    )
 }
 
 fn quantities(p: &Prediction) -> Quantities {
@@ -527,6 +560,20 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
     };
     let (stress, sensitivity, sensitivity_point) =
         stress_and_sensitivity(runs, &classical.models().0, &info, &mut notes);
+    // The θv analysis splits the model's stresses: the fitted model's (its effects; the
+    // correction factors scale totals and split nothing), or the classical one without a fit.
+    let theta_v = match (&fitted, &s.fit) {
+        (Some(m), Some(f)) => crate::theta_v::study(
+            runs,
+            &m.0,
+            format!(
+                "{}: its soil, stress distribution and effects, without the correction factors \
+                 (they scale the totals and split nothing)",
+                f.from
+            ),
+        ),
+        _ => crate::theta_v::study(runs, &classical.models().0, info.short()),
+    };
     let time_series = lug_time_series(&s.catalog, &s.reader, data)?;
     if time_series.is_none() {
         notes.push(
@@ -618,6 +665,7 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
         curves,
         slip_band,
         stress,
+        theta_v,
         sensitivity,
         sensitivity_point,
         time_series,
@@ -670,14 +718,14 @@ fn display_dir(dir: &str) -> String {
 }
 
 /// Slips per curve against slip: enough that a curve is smooth at the figures' size.
-const CURVE_SLIPS: usize = 101;
+pub(crate) const CURVE_SLIPS: usize = 101;
 
 /// The level of the prediction bands around the corrected curves against slip.
 pub const BAND_LEVEL: f64 = 0.95;
 
 /// The slips a wheel × soil state's curves are drawn at: `CURVE_SLIPS` from the smallest to
 /// the largest measured slip of its runs (±0.05 around a single slip).
-fn curve_slips(runs: &[&RunData]) -> Vec<f64> {
+pub(crate) fn curve_slips(runs: &[&RunData]) -> Vec<f64> {
     let (mut lo, mut hi) = runs
         .iter()
         .map(|r| r.point.slip())
@@ -693,6 +741,30 @@ fn curve_slips(runs: &[&RunData]) -> Vec<f64> {
     }
     (0..CURVE_SLIPS)
         .map(|i| lo + (hi - lo) * i as f64 / (CURVE_SLIPS - 1) as f64)
+        .collect()
+}
+
+/// The runs of one wheel × soil state by nominal load (`soilbin_report::load_levels`, the
+/// figures' one rule), each level with the median measured speed of its runs: (level, speed
+/// m/s, runs), the levels in increasing load.
+pub(crate) fn load_groups<'a>(
+    rs: &[&'a RunData],
+) -> Vec<(soilbin_report::LoadLevel, f64, Vec<&'a RunData>)> {
+    let levels = soilbin_report::load_levels(rs.iter().map(|r| r.point.load_n()));
+    levels
+        .iter()
+        .enumerate()
+        .filter_map(|(li, level)| {
+            let members: Vec<&RunData> = rs
+                .iter()
+                .copied()
+                .filter(|r| soilbin_report::level_of(&levels, r.point.load_n()) == Some(li))
+                .collect();
+            let mut speeds: Vec<f64> = members.iter().map(|r| r.point.speed_m_s()).collect();
+            speeds.sort_by(f64::total_cmp);
+            let speed = *speeds.get(speeds.len() / 2)?;
+            Some((*level, speed, members))
+        })
         .collect()
 }
 
@@ -728,19 +800,10 @@ fn slip_curves(
     let mut specs: Vec<Spec> = Vec::new();
     for ((wheel, state), rs) in &groups {
         let slips = curve_slips(rs);
-        let levels = soilbin_report::load_levels(rs.iter().map(|r| r.point.load_n()));
-        for (li, level) in levels.iter().enumerate() {
-            let members: Vec<&RunData> = rs
-                .iter()
-                .copied()
-                .filter(|r| soilbin_report::level_of(&levels, r.point.load_n()) == Some(li))
-                .collect();
+        for (level, speed, members) in load_groups(rs) {
             let Some(r0) = members.first().copied() else {
                 continue;
             };
-            let mut speeds: Vec<f64> = members.iter().map(|r| r.point.speed_m_s()).collect();
-            speeds.sort_by(f64::total_cmp);
-            let speed = speeds[speeds.len() / 2];
             for kind in [ModelKind::Classical, ModelKind::Corrected] {
                 let model = match kind {
                     ModelKind::Classical => classical.get(state),
@@ -1142,6 +1205,115 @@ mod tests {
         })
         .unwrap();
         build_input(&sources, "t").unwrap()
+    }
+
+    /// The θv analysis of the example fit, held against the fitted model through other paths:
+    /// every run's row is the split at its measured sinkage (θ1 = acos(1 − z/r) of the centre
+    /// plane); along every curve the parts add up to the drawbar pull `Model::solve` predicts;
+    /// and every minimum, one per wheel × soil state × load × speed of the runs, agrees with a
+    /// brute-force scan of 2,001 slips of `Model::solve`'s θ1 − θv over its range (slip to the
+    /// scan's spacing, margin no larger than the scan's smallest; at a range end exactly when
+    /// the scan's minimum is; θv leaving the contact where the scan's margin changes sign).
+    #[test]
+    fn theta_v_minima_agree_with_a_brute_force_scan_of_the_fitted_model() {
+        let tmp = tempfile::tempdir().unwrap();
+        let (catalog, fit) = example_fit(tmp.path());
+        let input = input_with(&catalog, &fit);
+        let t = input.theta_v.as_ref().unwrap();
+        let (_, models) = read_model(&fit).unwrap();
+        let (_, data) = load_catalog(&catalog, &[]).unwrap();
+        let runs = from_catalog(&data).input.runs;
+        assert!(
+            t.model.contains("without the correction factors"),
+            "{}",
+            t.model
+        );
+
+        let measured = runs.iter().filter(|r| r.sinkage_m.is_some()).count();
+        assert_eq!(t.runs.len(), measured);
+        for row in &t.runs {
+            let r = runs.iter().find(|r| r.trial_id == row.trial_id).unwrap();
+            let z = r.sinkage_m.unwrap();
+            let theta1 = (1.0 - z / r.wheel.radius_m()).acos();
+            assert!(
+                (row.entry_angle_rad - theta1).abs() < 1e-12,
+                "{}",
+                row.trial_id
+            );
+            assert_eq!(row.theta_v_rad, (1.0 - r.point.slip()).acos());
+            assert_eq!(row.theta_v_in_contact, row.theta_v_rad <= theta1);
+            let m = models.get(r.state).unwrap();
+            let f = m.forces(&r.wheel, &r.point, z);
+            let sum = row.drawbar_above_n + row.drawbar_below_n;
+            assert!(
+                (sum - f.drawbar_n).abs() < 1e-6 * r.point.load_n(),
+                "{}",
+                row.trial_id
+            );
+        }
+        assert!(t.runs.iter().any(|r| r.theta_v_in_contact));
+        assert!(t.runs.iter().any(|r| !r.theta_v_in_contact));
+
+        let wheel_of = |id: &str| runs.iter().find(|r| r.wheel_id == id).unwrap().wheel;
+        let state_of = |s: &str| s.parse::<SoilState>().unwrap();
+        for c in &t.curves {
+            let m = models.get(state_of(&c.soil_state)).unwrap();
+            for (i, &s) in c.slip.iter().enumerate() {
+                let p = OperatingPoint::new(c.load_n, s, c.speed_m_s).unwrap();
+                let pred = *m.solve(&wheel_of(&c.wheel), &p).converged().unwrap();
+                assert_eq!(c.theta_v_rad[i], (1.0 - s).acos());
+                // The prediction's angle may come from its last, extrapolated secant step.
+                let theta1 = c.entry_angle_rad[i].unwrap();
+                assert!(
+                    (theta1 - pred.entry_angle_rad).abs() < 1e-9,
+                    "{theta1} vs {pred:?}"
+                );
+                let dp = c.drawbar_n[i].unwrap();
+                assert!(
+                    (dp - pred.drawbar_n).abs() < 1e-6 * c.load_n,
+                    "{dp} vs {pred:?}"
+                );
+            }
+        }
+
+        // One minimum per wheel × state × load level × speed level of the runs: the runs add up.
+        assert_eq!(t.minima.iter().map(|m| m.runs).sum::<usize>(), runs.len());
+        let mut ends = 0;
+        for row in &t.minima {
+            let m = models.get(state_of(&row.soil_state)).unwrap();
+            let wheel = wheel_of(&row.wheel);
+            let n = 2001;
+            let scan: Vec<(f64, f64)> = (0..n)
+                .map(|i| {
+                    let s = row.slip_lo + (row.slip_hi - row.slip_lo) * i as f64 / (n - 1) as f64;
+                    let p = OperatingPoint::new(row.load_n, s, row.speed_m_s).unwrap();
+                    let pred = *m.solve(&wheel, &p).converged().unwrap();
+                    (s, pred.entry_angle_rad - pred.theta_v_rad)
+                })
+                .collect();
+            let (s_min, m_min) = scan
+                .iter()
+                .copied()
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap();
+            let step = (row.slip_hi - row.slip_lo) / (n - 1) as f64;
+            let (slip, margin) = (row.slip.unwrap(), row.margin_rad.unwrap());
+            assert!((slip - s_min).abs() <= step, "{row:?}: scan {s_min}");
+            assert!(margin <= m_min + 1e-9, "{row:?}: scan {m_min}");
+            let at_end = s_min == scan[0].0 || s_min == scan[n - 1].0;
+            assert_eq!(row.at_range_end, at_end, "{row:?}");
+            ends += usize::from(at_end);
+            let exit = scan
+                .windows(2)
+                .find(|w| w[0].1 >= 0.0 && w[1].1 < 0.0)
+                .map(|w| w[0].0);
+            match (row.exit_slip, exit) {
+                (Some(a), Some(b)) => assert!((a - b).abs() <= step, "{row:?}: scan {b}"),
+                (None, None) => {}
+                other => panic!("{row:?}: exit {other:?}"),
+            }
+        }
+        assert!(ends > 0 && !t.minima.is_empty());
     }
 
     /// The band of every corrected curve lies around it and is what `soilbin predict` writes
