@@ -245,30 +245,41 @@ pub fn summary(out: &Path, report: &Report, elapsed: std::time::Duration) -> Str
 /// margins are and where θv leaves the contact.
 fn theta_v_line(t: &soilbin_report::summary::ThetaVSummary) -> String {
     let inside = t.runs.iter().filter(|r| r.theta_v_in_contact).count();
-    let range = |v: Vec<f64>| {
+    let range = |v: &[f64]| {
         let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        if v.is_empty() {
-            "none".to_string()
-        } else if hi - lo < 5e-4 {
+        if hi - lo < 5e-4 {
             format!("{lo:.3}")
         } else {
             format!("{lo:.3}–{hi:.3}")
         }
     };
+    let mut line = format!(
+        "θv: in the contact in {inside} of {} runs at their measured sinkage",
+        t.runs.len()
+    );
     let slips: Vec<f64> = t.minima.iter().filter_map(|m| m.slip).collect();
+    if slips.is_empty() {
+        return line;
+    }
     let exits: Vec<f64> = t.minima.iter().filter_map(|m| m.exit_slip).collect();
     let at_end = t.minima.iter().filter(|m| m.at_range_end).count();
-    format!(
-        "θv: in the contact in {inside} of {} runs at their measured sinkage; the margin θ1 − θv \
-         is smallest at slip {} ({at_end} of {} wheel × soil × load × speed at the end of the \
-         measured range); θv leaves the contact in {} of them, at slip {}",
-        t.runs.len(),
-        range(slips),
+    line.push_str(&format!(
+        "; the margin θ1 − θv is smallest at slip {} ({at_end} of {} wheel × soil × load × speed \
+         at the end of the measured range); ",
+        range(&slips),
         t.minima.len(),
-        exits.len(),
-        range(exits),
-    )
+    ));
+    if exits.is_empty() {
+        line.push_str("θv stays on one side of θ1 over every range");
+    } else {
+        line.push_str(&format!(
+            "θv leaves the contact in {} of them, at slip {}",
+            exits.len(),
+            range(&exits)
+        ));
+    }
+    line
 }
 
 fn quantities(p: &Prediction) -> Quantities {
@@ -1205,6 +1216,51 @@ mod tests {
         })
         .unwrap();
         build_input(&sources, "t").unwrap()
+    }
+
+    /// The line `soilbin report` prints about the θv analysis counts and ranges what the
+    /// summary holds, and says so when θv never leaves the contact or nothing was searched.
+    #[test]
+    fn the_theta_v_line_counts_what_the_summary_holds() {
+        use soilbin_report::summary::ThetaVSummary;
+        use soilbin_report::{MarginMinimumRow, ThetaVRun};
+        let run = |inside: bool| ThetaVRun {
+            theta_v_in_contact: inside,
+            ..Default::default()
+        };
+        let min = |slip: f64, end: bool, exit: Option<f64>| MarginMinimumRow {
+            slip: Some(slip),
+            at_range_end: end,
+            exit_slip: exit,
+            ..Default::default()
+        };
+        let mut t = ThetaVSummary {
+            model: String::new(),
+            method: String::new(),
+            runs: vec![run(true), run(false), run(false)],
+            minima: vec![
+                min(0.25, false, Some(0.1)),
+                min(0.6, true, None),
+                min(0.6, true, Some(0.31)),
+            ],
+        };
+        assert_eq!(
+            theta_v_line(&t),
+            "θv: in the contact in 1 of 3 runs at their measured sinkage; the margin θ1 − θv is \
+             smallest at slip 0.250–0.600 (2 of 3 wheel × soil × load × speed at the end of the \
+             measured range); θv leaves the contact in 2 of them, at slip 0.100–0.310"
+        );
+        t.minima.iter_mut().for_each(|m| m.exit_slip = None);
+        assert!(
+            theta_v_line(&t).ends_with("θv stays on one side of θ1 over every range"),
+            "{}",
+            theta_v_line(&t)
+        );
+        t.minima.clear();
+        assert_eq!(
+            theta_v_line(&t),
+            "θv: in the contact in 1 of 3 runs at their measured sinkage"
+        );
     }
 
     /// The θv analysis of the example fit, held against the fitted model through other paths:
