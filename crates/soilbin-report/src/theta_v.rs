@@ -230,15 +230,17 @@ fn split(input: &ReportInput, t: &ThetaVStudy) -> Result<Figure, ReportError> {
             .filter(|c| c.wheel == wheel && c.soil_state == state)
         {
             let i = level_of(&levels, c.load_n).unwrap_or(0);
-            for (v, colour) in [
-                (&c.drawbar_n, TOTAL),
-                (&c.drawbar_above_n, ABOVE),
-                (&c.drawbar_below_n, BELOW),
+            // The total last and dashed: where θv is beyond θ1 it equals the part below, and
+            // both stay visible.
+            for (v, colour, dashed) in [
+                (&c.drawbar_above_n, ABOVE, false),
+                (&c.drawbar_below_n, BELOW, false),
+                (&c.drawbar_n, TOTAL, true),
             ] {
                 p.layers.push(Layer::Line {
                     points: series(&c.slip, v, 1.0),
                     colour: part_shade(colour, i, n),
-                    dashed: false,
+                    dashed,
                 });
             }
         }
@@ -283,7 +285,7 @@ fn split(input: &ReportInput, t: &ThetaVStudy) -> Result<Figure, ReportError> {
             "total",
             Glyph::Line {
                 colour: TOTAL,
-                dashed: false,
+                dashed: true,
             },
         ),
         LegendEntry::new(
@@ -329,8 +331,8 @@ fn split(input: &ReportInput, t: &ThetaVStudy) -> Result<Figure, ReportError> {
              contact above θv (θv..θ1, where the rim moves forward relative to the soil and \
              bulldozes it, with the bulldozing wedge ahead of the rim where the model has one) \
              and the part below it (θ2..θv, where the rim moves backward and shears the soil \
-             into traction); they add up to the total. Lines: {} at the solved sinkage per \
-             nominal load, darker for heavier loads; points: the same model's stresses at each \
+             into traction); they add up to the total (dashed). Lines: {} at the solved sinkage \
+             per nominal load, darker for heavier loads; points: the same model's stresses at each \
              run's measured sinkage. Where θv lies beyond θ1 the whole contact is below it and \
              the part above is 0 (a drum is split strip by strip across its crown, each strip \
              at its own θv).",
