@@ -289,8 +289,16 @@ fn the_example_batches_lack_lug_slip_sinkage_and_wheel_shape() {
     // somewhere (smooth against lugged wheels), and each statement printed is one of the JSON's
     // and passes its thresholds; the final model's statements, if any, are printed too.
     assert!(!d.baseline.efficiency_where.is_empty(), "{stdout}");
-    for e in d.baseline.efficiency_where.iter().chain(&d.final_stage.efficiency_where) {
-        assert!(e.significant && e.t.abs() >= 3.0 && e.error_points.abs() >= 2.0, "{e:?}");
+    for e in d
+        .baseline
+        .efficiency_where
+        .iter()
+        .chain(&d.final_stage.efficiency_where)
+    {
+        assert!(
+            e.significant && e.t.abs() >= 3.0 && e.error_points.abs() >= 2.0,
+            "{e:?}"
+        );
         assert!(stdout.contains(&e.text), "{}\n{stdout}", e.text);
     }
     let worst = |v: &[soilbin_discover::structure::EfficiencyStatement]| {

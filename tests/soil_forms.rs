@@ -210,3 +210,173 @@ fn reece_without_a_density_is_refused_and_nothing_written() {
         "{err}"
     );
 }
+
+/// The value of column `name` in row `row` of a CSV text.
+fn csv_value(text: &str, row: usize, name: &str) -> f64 {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == name).unwrap();
+    lines
+        .nth(row)
+        .unwrap()
+        .split(',')
+        .nth(col)
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+#[test]
+fn report_at_the_moons_gravity_draws_both_and_agrees_with_predict() {
+    let dir = tempfile::tempdir().unwrap();
+    let cat = dir.path().join("cat");
+    ok(&soilbin(&[
+        &"ingest",
+        &natural(),
+        &loose(),
+        &"--catalog",
+        &cat,
+    ]));
+    let fit = dir.path().join("fit.json");
+    ok(&soilbin(&[
+        &"fit",
+        &"--catalog",
+        &cat,
+        &"--effects",
+        &"slip_sinkage",
+        &"--out",
+        &fit,
+    ]));
+    // A gravity the soils cannot be taken to is refused before anything is written.
+    let bad = dir.path().join("bad");
+    let o = soilbin(&[
+        &"report",
+        &"--catalog",
+        &cat,
+        &"--fit",
+        &fit,
+        &"--gravity",
+        &"0",
+        &"--out",
+        &bad,
+    ]);
+    let err = text(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--gravity 0") && err.contains("gravity"),
+        "{err}"
+    );
+    assert!(!bad.exists());
+
+    let out = dir.path().join("rep");
+    let stdout = ok(&soilbin(&[
+        &"report",
+        &"--catalog",
+        &cat,
+        &"--fit",
+        &fit,
+        &"--gravity",
+        &"1.62",
+        &"--out",
+        &out,
+    ]));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let g = &summary["gravity"];
+    assert_eq!(g["measured_m_s2"], 9.81);
+    assert_eq!(g["target_m_s2"], 1.62);
+    assert!(
+        g["basis"]
+            .as_str()
+            .unwrap()
+            .contains("kc held, kphi and bulldozing's unit weight scaled"),
+        "{g}"
+    );
+    // Each wheel × soil state of the runs has its side-by-side figure.
+    for (w, s) in [
+        ("SC", "natural"),
+        ("LC", "natural"),
+        ("SD", "natural"),
+        ("LD", "natural"),
+        ("SC", "loose"),
+        ("LD", "loose"),
+    ] {
+        let id = format!("gravity-{}-{s}", w.to_lowercase());
+        assert!(
+            out.join("figures").join(format!("{id}.svg")).exists(),
+            "{id}\n{stdout}"
+        );
+    }
+    // Against soilbin predict, at the middle slip of every SC curve: the same mass at 9.81 and
+    // at 1.62 m/s² (load · 1.62/9.81), corrected values as predict writes them.
+    let mut checked = 0;
+    for c in g["curves"].as_array().unwrap() {
+        if c["wheel"] != "SC" {
+            continue;
+        }
+        let k = c["slip"].as_array().unwrap().len() / 2;
+        let slip = c["slip"][k].as_f64().unwrap();
+        let (load, load_there) = (
+            c["load_N"].as_f64().unwrap(),
+            c["load_at_target_N"].as_f64().unwrap(),
+        );
+        assert!((load_there / load - 1.62 / 9.81).abs() < 1e-12);
+        let speed = 1000.0 * c["speed_m_s"].as_f64().unwrap();
+        let state = c["soil_state"].as_str().unwrap();
+        for (side, load, gravity) in [
+            ("measured", load, None),
+            ("target", load_there, Some("1.62")),
+        ] {
+            let pts = dir.path().join(format!("pts-{state}-{side}-{checked}.csv"));
+            std::fs::write(
+                &pts,
+                format!("radius_m,width_m,shape,edge_radius_m,lug_count,lug_height_m,soil_state,load_N,slip,speed_mm_s\n0.15,0.11,cylinder,0.15,0,0,{state},{load:.17},{slip:.17},{speed:.17}\n"),
+            )
+            .unwrap();
+            let pred = dir
+                .path()
+                .join(format!("pred-{state}-{side}-{checked}.csv"));
+            let mut args: Vec<&dyn AsRef<std::ffi::OsStr>> = vec![
+                &"predict",
+                &"--model",
+                &fit,
+                &"--points",
+                &pts,
+                &"--out",
+                &pred,
+            ];
+            if let Some(g) = &gravity {
+                args.push(&"--gravity");
+                args.push(g);
+            }
+            ok(&soilbin(&args));
+            let p = std::fs::read_to_string(&pred).unwrap();
+            for (col, key) in [
+                ("sinkage_corrected_m", "sinkage_m"),
+                ("drawbar_corrected_N", "drawbar_n"),
+                ("torque_corrected_Nm", "torque_nm"),
+            ] {
+                let want = csv_value(&p, 0, col);
+                let got = c[side][k][key].as_f64().unwrap();
+                assert!(
+                    (got / want - 1.0).abs() < 1e-9,
+                    "{state} {side} {key}: {got} vs predict {want}"
+                );
+            }
+        }
+        checked += 1;
+    }
+    assert!(checked >= 3, "{checked} SC curves");
+    // The same mass pulls less on the Moon (its weight, and the soil's frictional strength with
+    // it, are a sixth).
+    let sc = g["curves"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["wheel"] == "SC")
+        .unwrap();
+    let k = sc["slip"].as_array().unwrap().len() / 2;
+    assert!(
+        sc["target"][k]["drawbar_n"].as_f64().unwrap()
+            < sc["measured"][k]["drawbar_n"].as_f64().unwrap()
+    );
+}

@@ -1,4 +1,4 @@
-//! `soilbin report --catalog DIR [--batch NAME...] [--fit FIT.json] [--discovery DIR] --out DIR`:
+//! `soilbin report --catalog DIR [--batch NAME...] [--fit FIT.json] [--discovery DIR] [--gravity G] --out DIR`:
 //! flags → `soilbin_workflow::report::ReportSettings` → `soilbin_workflow::report::run` → print.
 
 use anyhow::Result;
@@ -33,6 +33,11 @@ pub struct Args {
     /// Discovery folder holding discovery.json (from `soilbin discover`).
     #[arg(long)]
     pub discovery: Option<PathBuf>,
+    /// Also draw the fitted model's curves at this gravity (m/s², e.g. 1.62 for the Moon)
+    /// beside those at the gravity the runs were taken at, for the same mass; the soils are
+    /// converted as `soilbin predict --gravity` converts them.
+    #[arg(long, value_name = "G")]
+    pub gravity: Option<f64>,
     /// Output folder: report.pdf, report.html, summary.json, figures/*.svg.
     #[arg(long)]
     pub out: PathBuf,
@@ -49,6 +54,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         fit: args.fit,
         discovery: args.discovery,
         out: args.out,
+        gravity_m_s2: args.gravity,
     };
     soilbin_workflow::report::check(&settings)?;
     if settings.fit.is_none() && !args.quiet {

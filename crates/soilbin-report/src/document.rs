@@ -386,6 +386,11 @@ pub fn blocks(input: &ReportInput, figures: &[Figure]) -> Vec<Block> {
             {
                 b.extend(crate::theta_v::blocks(t));
             }
+            if f.section == Section::Gravity
+                && let Some(g) = &input.gravity
+            {
+                b.push(Block::Para(crate::gravity::intro(g)));
+            }
         }
         b.push(Block::Figure(i));
     }

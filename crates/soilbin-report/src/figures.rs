@@ -33,6 +33,7 @@ pub enum Section {
     Residuals,
     Stress,
     ThetaV,
+    Gravity,
     Sensitivity,
     TimeSeries,
     Discovery,
@@ -46,6 +47,7 @@ impl Section {
             Section::Residuals => "Residuals",
             Section::Stress => "Stress distribution",
             Section::ThetaV => "θv analysis",
+            Section::Gravity => "At another gravity",
             Section::Sensitivity => "Sensitivity",
             Section::TimeSeries => "A lugged run",
             Section::Discovery => "Discovery",
@@ -115,10 +117,10 @@ impl Q {
         }
         .filter(|v| v.is_finite())
     }
-    fn shown(self, q: &Quantities) -> Option<f64> {
+    pub(crate) fn shown(self, q: &Quantities) -> Option<f64> {
         self.get(q).map(|v| v * self.scale())
     }
-    fn label(self) -> String {
+    pub(crate) fn label(self) -> String {
         format!("{} ({})", self.name(), self.unit())
     }
 }
@@ -381,6 +383,9 @@ pub fn figures(input: &ReportInput) -> Result<Vec<Figure>, ReportError> {
     }
     if let Some(t) = &input.theta_v {
         out.extend(crate::theta_v::figures(input, t)?);
+    }
+    if let Some(g) = &input.gravity {
+        out.extend(crate::gravity::figures(input, g)?);
     }
     if !input.sensitivity.is_empty() {
         out.push(sensitivity(input)?);

@@ -42,6 +42,10 @@ pub struct ReportInput {
     /// smallest contact margin θ1 − θv.
     #[serde(default)]
     pub theta_v: Option<ThetaVStudy>,
+    /// The fitted model's curves at the gravity the runs were taken at and at another
+    /// (`soilbin report --gravity`), side by side per wheel.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<GravityStudy>,
     /// Sensitivities of sinkage and rolling resistance to soil parameters.
     pub sensitivity: Vec<SensitivityRow>,
     /// Operating point the sensitivities were computed at, in words.
@@ -554,4 +558,42 @@ pub struct EffectResiduals {
     pub x: Vec<f64>,
     pub before: Vec<f64>,
     pub after: Vec<f64>,
+}
+
+/// Predictions at the gravity the runs were taken at and at another, computed by the caller.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GravityStudy {
+    /// The gravity the runs and soil tests were taken at, m/s².
+    pub measured_m_s2: f64,
+    /// The gravity asked for, m/s².
+    pub target_m_s2: f64,
+    /// What the prediction at `target_m_s2` rests on, in words (the soil's form and the
+    /// conversion, as `soilbin predict --gravity` says it).
+    pub basis: String,
+    /// Which model the curves are, in words.
+    pub model: String,
+    /// Per wheel × soil state × nominal load.
+    pub curves: Vec<GravityCurve>,
+}
+
+/// One wheel × soil state × nominal load at both gravities: the same mass, so the load at
+/// `target_m_s2` is `load_N` · target / measured.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GravityCurve {
+    pub wheel: String,
+    pub soil_state: String,
+    /// The nominal load at the measured gravity, N.
+    #[serde(rename = "load_N")]
+    pub load_n: f64,
+    /// The same mass's load at the target gravity, N.
+    #[serde(rename = "load_at_target_N")]
+    pub load_at_target_n: f64,
+    pub speed_m_s: f64,
+    pub slip: Vec<f64>,
+    /// At the measured gravity (same length as `slip`; a quantity None where the solve failed).
+    pub measured: Vec<Quantities>,
+    /// At the target gravity.
+    pub target: Vec<Quantities>,
 }

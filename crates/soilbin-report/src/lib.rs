@@ -7,6 +7,7 @@
 
 pub mod document;
 pub mod figures;
+mod gravity;
 mod html;
 pub mod input;
 pub mod pdf;

@@ -216,6 +216,7 @@ pub fn sample_input() -> ReportInput {
             basis: "the `effects` problem's covariance".into(),
         },
         theta_v: Some(theta_v),
+        gravity: None,
         stress: Some(StressStudy {
             description: "SC, natural, 60 N, slip 0.2".into(),
             base: profile("base", 1.0),
@@ -399,5 +400,38 @@ fn theta_v_study(runs: &[RunRow], curves: &[SlipCurve]) -> ThetaVStudy {
         runs: runs_out,
         curves: out_curves,
         minima,
+    }
+}
+
+/// A `--gravity 1.62` study on the sample's corrected curves: at the target the sinkage is
+/// 1.1 times and the forces 0.2 times the measured gravity's (made-up factors).
+pub fn gravity_study(input: &ReportInput) -> GravityStudy {
+    let scale = |q: &Quantities, z: f64, f: f64| Quantities {
+        sinkage_m: q.sinkage_m.map(|v| v * z),
+        drawbar_n: q.drawbar_n.map(|v| v * f),
+        torque_nm: q.torque_nm.map(|v| v * f),
+        rolling_resistance_n: q.rolling_resistance_n.map(|v| v * f),
+        efficiency: q.efficiency,
+    };
+    GravityStudy {
+        measured_m_s2: 9.81,
+        target_m_s2: 1.62,
+        basis: "Prediction at 1.62 m/s² (made up).".into(),
+        model: "corrected predictions of the sample fit".into(),
+        curves: input
+            .curves
+            .iter()
+            .filter(|c| c.model == ModelKind::Corrected)
+            .map(|c| GravityCurve {
+                wheel: c.wheel.clone(),
+                soil_state: c.soil_state.clone(),
+                load_n: c.load_n,
+                load_at_target_n: c.load_n * 1.62 / 9.81,
+                speed_m_s: c.speed_m_s,
+                slip: c.slip.clone(),
+                measured: c.values.clone(),
+                target: c.values.iter().map(|q| scale(q, 1.1, 0.2)).collect(),
+            })
+            .collect(),
     }
 }

@@ -54,6 +54,9 @@ pub struct Summary {
     /// The θv analysis's numbers (the figures' curves left out); None without it.
     #[serde(default)]
     pub theta_v: Option<ThetaVSummary>,
+    /// The curves at another gravity (`soilbin report --gravity`), absent without it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<crate::input::GravityStudy>,
     /// Empty when no discovery was given.
     pub discovery_steps: Vec<DiscoveryStep>,
     pub discovery_included: bool,
@@ -110,6 +113,7 @@ pub(crate) fn summary(
             runs: t.runs.clone(),
             minima: t.minima.clone(),
         }),
+        gravity: input.gravity.clone(),
         discovery_steps: input
             .discovery
             .as_ref()

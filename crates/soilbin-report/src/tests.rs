@@ -940,3 +940,80 @@ fn the_efficiency_table_is_in_efficiency_points_with_its_note() {
     );
     assert!(matches!(&blocks[at + 2], document::Block::Note(n) if n.contains("efficiency points")));
 }
+
+#[test]
+fn gravity_figures_put_both_gravities_side_by_side_on_one_scale_per_row() {
+    let mut input = sample_input();
+    assert!(
+        !figures(&input)
+            .unwrap()
+            .iter()
+            .any(|f| f.section == figures::Section::Gravity)
+    );
+    input.gravity = Some(crate::sample::gravity_study(&input));
+    let figs = figures(&input).unwrap();
+    let gravity: Vec<&figures::Figure> = figs
+        .iter()
+        .filter(|f| f.section == figures::Section::Gravity)
+        .collect();
+    // One figure per wheel × soil state with curves (the sample's four).
+    let ids: Vec<&str> = gravity.iter().map(|f| f.id.as_str()).collect();
+    assert_eq!(ids.len(), 4, "{ids:?}");
+    assert!(ids.contains(&"gravity-sc-natural"), "{ids:?}");
+    for f in &gravity {
+        parse_svg(&f.svg);
+        let texts = svg_texts(&f.svg);
+        for panel in [
+            "sinkage at 9.81 m/s²",
+            "sinkage at 1.62 m/s²",
+            "driving torque at 1.62 m/s²",
+        ] {
+            assert!(
+                texts.iter().any(|t| t == panel),
+                "{}: no panel {panel}: {texts:?}",
+                f.id
+            );
+        }
+        assert!(
+            f.caption.contains("the same mass") && f.caption.contains("(made up)"),
+            "{}",
+            f.caption
+        );
+        // The legend gives each curve's load at both gravities.
+        assert!(texts.iter().any(|t| t.ends_with(" N there")), "{texts:?}");
+    }
+    // One y scale per row: the two panels of each row have the same tick labels, although the
+    // target's forces are a fifth of the measured gravity's.
+    let texts = svg_texts(&gravity[0].svg);
+    let at = |t: &str| texts.iter().position(|x| x == t).unwrap();
+    let ticks = |a: usize, b: usize| -> Vec<&String> {
+        texts[a..b]
+            .iter()
+            .filter(|t| t.parse::<f64>().is_ok())
+            .collect()
+    };
+    for (left, right, next) in [
+        (
+            "sinkage at 9.81 m/s²",
+            "sinkage at 1.62 m/s²",
+            "drawbar pull at 9.81 m/s²",
+        ),
+        (
+            "drawbar pull at 9.81 m/s²",
+            "drawbar pull at 1.62 m/s²",
+            "driving torque at 9.81 m/s²",
+        ),
+    ] {
+        let (l, r, n) = (at(left), at(right), at(next));
+        assert!(!ticks(l, r).is_empty());
+        assert_eq!(ticks(l, r), ticks(r, n), "{left} and {right}");
+    }
+    // The section opens with what the conversion rests on, and summary.json carries the curves.
+    let doc = document::blocks(&input, &figs);
+    let intro = doc.iter().any(|b| matches!(b, document::Block::Para(p) if p.contains("for the same mass: a load W here is W · 1.62 m/s² / 9.81 m/s² there")));
+    assert!(intro);
+    let sum = summary::summary(&input, &figs, &vec![1; figs.len()], 1);
+    let g = sum.gravity.unwrap();
+    assert_eq!(g.curves.len(), input.gravity.as_ref().unwrap().curves.len());
+    assert_eq!(g.target_m_s2, 1.62);
+}

@@ -183,6 +183,7 @@ pub fn run(s: &DemoSettings, stage: &dyn Fn(&str), say: &dyn Fn(String)) -> Resu
             source,
             s.out.join("truth.json").display()
         )],
+        gravity: None,
     };
     let input = build_input(&sources, &format!("soilbin demo: {}", campaign.campaign))?;
     let report = soilbin_report::render(&input)?;

@@ -19,6 +19,7 @@ pub mod demo;
 pub mod discover;
 pub mod figures;
 pub mod fit;
+mod gravity;
 pub mod ingest;
 pub mod model_file;
 pub mod output;

@@ -490,7 +490,7 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
 }
 
 /// What predicting at gravity `g` rests on, per soil form.
-fn gravity_words(file: &ModelFile, g: f64) -> String {
+pub(crate) fn gravity_words(file: &ModelFile, g: f64) -> String {
     let measured = file
         .measured_gravity_m_s2()
         .unwrap_or(soilbin_model::EARTH_GRAVITY_M_S2);

@@ -39,6 +39,9 @@ pub struct ReportSettings {
     pub discovery: Option<PathBuf>,
     /// Output folder.
     pub out: PathBuf,
+    /// Also draw the fitted model's curves at this gravity, m/s², beside those at the gravity
+    /// the runs were taken at (`--gravity`).
+    pub gravity_m_s2: Option<f64>,
 }
 
 /// The fitted model file a report shows and where it came from.
@@ -61,6 +64,8 @@ pub struct Sources {
     pub fit: Option<FitSource>,
     pub discovery: Option<Discovery>,
     pub notes: Vec<String>,
+    /// The gravity asked for, with the fit's models under it (`--gravity`).
+    pub gravity: Option<(f64, ModelSet)>,
 }
 
 /// Checks before anything slow: writing inside the catalog could replace its files.
@@ -127,6 +132,21 @@ pub fn resolve(s: &ReportSettings) -> Result<Sources> {
             })
         }
     };
+    // --gravity: the fit's models under it, refused here (before the slow part) when the fit's
+    // soils cannot be converted.
+    let gravity = match (s.gravity_m_s2, &fit) {
+        (Some(g), Some(f)) => {
+            let set = f
+                .file
+                .build_at_gravity(Some(g))
+                .map_err(|source| WorkflowError::Spec {
+                    what: format!("--gravity {g}: {}", f.from),
+                    source,
+                })?;
+            Some((g, set))
+        }
+        _ => None,
+    };
     Ok(Sources {
         catalog: s.catalog.clone(),
         reader,
@@ -135,6 +155,7 @@ pub fn resolve(s: &ReportSettings) -> Result<Sources> {
         fit,
         discovery,
         notes,
+        gravity,
     })
 }
 
@@ -282,7 +303,7 @@ fn theta_v_line(t: &soilbin_report::summary::ThetaVSummary) -> String {
     line
 }
 
-fn quantities(p: &Prediction) -> Quantities {
+pub(crate) fn quantities(p: &Prediction) -> Quantities {
     Quantities {
         sinkage_m: Some(p.sinkage_m),
         drawbar_n: Some(p.drawbar_n),
@@ -292,7 +313,7 @@ fn quantities(p: &Prediction) -> Quantities {
     }
 }
 
-fn corrected_quantities(
+pub(crate) fn corrected_quantities(
     c: &Corrections,
     state: SoilState,
     wheel: &Wheel,
@@ -591,6 +612,12 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
         ),
         _ => crate::theta_v::study(runs, &classical.models().0, info.short()),
     };
+    let gravity = match (&s.gravity, &s.fit) {
+        (Some((g, set)), Some(f)) => Some(crate::gravity::study(
+            runs, &f.file, &f.models, set, *g, &f.from,
+        )),
+        _ => None,
+    };
     let time_series = lug_time_series(&s.catalog, &s.reader, data)?;
     if time_series.is_none() {
         notes.push(
@@ -683,6 +710,7 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
         slip_band,
         stress,
         theta_v,
+        gravity,
         sensitivity,
         sensitivity_point,
         time_series,
@@ -1219,6 +1247,7 @@ mod tests {
             fit: Some(fit.to_path_buf()),
             discovery: None,
             out: catalog.with_file_name("report"),
+            gravity_m_s2: None,
         })
         .unwrap();
         build_input(&sources, "t").unwrap()
