@@ -169,6 +169,29 @@ fn reece_fit_of_the_examples_matches_their_plates_and_bekkers_fit() {
         1600.0 * 1.62
     );
     assert!(text(&o.stderr).contains(&want), "{}", text(&o.stderr));
+    // The report of the Reece fit: its classical model uses the same form, and at the Moon's
+    // gravity the conversion needs no assumption.
+    let rep = dir.path().join("rep");
+    ok(&soilbin(&[
+        &"report",
+        &"--catalog",
+        &cat,
+        &"--fit",
+        &reece_path,
+        &"--gravity",
+        &"1.62",
+        &"--out",
+        &rep,
+    ]));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(rep.join("summary.json")).unwrap()).unwrap();
+    let classical = summary["classical"]["description"].as_str().unwrap();
+    assert!(classical.contains("Reece's k'c, k'phi, n"), "{classical}");
+    let basis = summary["gravity"]["basis"].as_str().unwrap();
+    assert!(
+        basis.contains("(Reece's form): γ = ρ·g") && !basis.contains("assumption"),
+        "{basis}"
+    );
 }
 
 #[test]
