@@ -4,7 +4,8 @@
 //! column; the row → wheel and operating point rule is `soilbin_model::PointSpec::resolve`, the
 //! one ingest and the simulator use.
 
-use crate::{Result, WorkflowError, load_catalog, output};
+use crate::{OutputError, Result, WorkflowError, load_catalog, output};
+use rayon::prelude::*;
 use soilbin_model::fit_record::{FitRecord, IntervalMethod};
 use soilbin_model::{
     Corrected, Job, Model, ModelFile, ModelSet, OperatingPoint, PointSpec, Prediction, Quantity,
@@ -118,14 +119,88 @@ pub struct PredictSettings {
     pub gravity_m_s2: Option<f64>,
 }
 
-/// One row to predict.
-#[derive(Debug, Clone)]
-pub struct Row {
-    /// Where the row is, for warnings: `line 3` or `batch "x" trial "y"`.
-    pub label: String,
-    pub cells: Vec<String>,
-    /// The point to solve, or why there is none (a catalog run without a valid point).
-    pub point: std::result::Result<(SoilState, Wheel, OperatingPoint), String>,
+/// Where a row is, for messages: `line 3` or `batch "x" trial "y"`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Place {
+    Line(usize),
+    Run { batch: String, trial: String },
+}
+
+impl std::fmt::Display for Place {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Place::Line(line) => write!(f, "line {line}"),
+            Place::Run { batch, trial } => write!(f, "batch {batch:?} trial {trial:?}"),
+        }
+    }
+}
+
+/// The point to solve of a row, or why there is none (a catalog run without a valid point).
+type RowPoint = std::result::Result<(SoilState, Wheel, OperatingPoint), String>;
+
+/// Rows to predict: a piece of the input, its cells stored back to back in one string (no
+/// allocation per row), the rows of a points file in file order.
+#[derive(Debug, Clone, Default)]
+pub struct Rows {
+    /// Every cell of every row, back to back.
+    cells: String,
+    /// The end of each cell in `cells`, `width` per row.
+    ends: Vec<usize>,
+    /// Cells per row.
+    width: usize,
+    places: Vec<Place>,
+    points: Vec<RowPoint>,
+}
+
+impl Rows {
+    fn new(width: usize) -> Rows {
+        Rows {
+            width,
+            ..Rows::default()
+        }
+    }
+
+    /// Rows held.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// The resolved points, in row order (rows without one left out).
+    pub fn points(&self) -> impl Iterator<Item = &(SoilState, Wheel, OperatingPoint)> {
+        self.points.iter().filter_map(|p| p.as_ref().ok())
+    }
+
+    fn push<'a>(
+        &mut self,
+        cells: impl IntoIterator<Item = &'a str>,
+        place: Place,
+        point: RowPoint,
+    ) {
+        for c in cells {
+            self.cells.push_str(c);
+            self.ends.push(self.cells.len());
+        }
+        self.places.push(place);
+        self.points.push(point);
+    }
+
+    /// The cells of row `i`.
+    fn cells(&self, i: usize) -> impl Iterator<Item = &str> {
+        let first = i * self.width;
+        let mut start = if first == 0 { 0 } else { self.ends[first - 1] };
+        self.ends[first..first + self.width]
+            .iter()
+            .map(move |&end| {
+                let c = &self.cells[start..end];
+                start = end;
+                c
+            })
+    }
 }
 
 /// What a prediction did.
@@ -412,43 +487,32 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
             (h, r, dir.clone())
         }
     };
-    let jobs: Vec<Job> = rows
-        .iter()
-        .filter_map(|r| r.point.as_ref().ok())
-        .filter_map(|(state, wheel, point)| {
-            models.get(*state).map(|model| Job {
-                model,
-                wheel: *wheel,
-                point: *point,
-            })
-        })
-        .collect();
-    let mut solved = solve_batch(&jobs).into_iter();
-    let solves: Vec<Option<Solve>> = rows
-        .iter()
+    // Each piece of rows solved (`solve_batch`, across cores) and formatted, pieces in
+    // parallel too, so no core waits for another piece's formatting.
+    let done: Vec<(Vec<Option<Solve>>, Formatted)> = rows
+        .par_iter()
         .map(|r| {
-            r.point
-                .as_ref()
-                .ok()
-                .filter(|(state, _, _)| models.get(*state).is_some())
-                .and_then(|_| solved.next())
+            let solves = solve_rows(r, &models);
+            let text = format_rows(r, &solves, &models, intervals.as_ref());
+            (solves, text)
         })
         .collect();
-    write_predictions(
-        &s.out,
-        &models,
-        intervals.as_ref(),
-        &headers,
-        &rows,
-        &solves,
-    )?;
+    let mut per_rows = Vec::with_capacity(done.len());
+    let mut pieces = Vec::with_capacity(done.len());
+    for (solves, text) in done {
+        per_rows.push(solves);
+        pieces.push(text);
+    }
+    write_predictions(&s.out, &models, intervals.as_ref(), &headers, pieces)?;
     let mut failed = Vec::new();
-    for (r, solve) in rows.iter().zip(&solves) {
-        match (solve, &r.point) {
-            (Some(Solve::Converged(_)), _) => {}
-            (Some(st), _) => failed.push(format!("{}: {}: {st}", source.display(), r.label)),
-            (None, Err(why)) => failed.push(format!("{}: {}: {why}", source.display(), r.label)),
-            (None, Ok(_)) => {}
+    for (r, solves) in rows.iter().zip(&per_rows) {
+        for ((place, point), solve) in r.places.iter().zip(&r.points).zip(solves) {
+            match (solve, point) {
+                (Some(Solve::Converged(_)), _) => {}
+                (Some(st), _) => failed.push(format!("{}: {place}: {st}", source.display())),
+                (None, Err(why)) => failed.push(format!("{}: {place}: {why}", source.display())),
+                (None, Ok(_)) => {}
+            }
         }
     }
     // Under another gravity a point's load is compared with the fit's loads as the load that
@@ -464,16 +528,17 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
     let extrapolated = match &file.fit {
         Some(rec) => rows
             .iter()
-            .filter_map(|r| {
-                let (state, _, p) = r.point.as_ref().ok()?;
+            .flat_map(|r| r.places.iter().zip(&r.points))
+            .filter_map(|(place, point)| {
+                let (state, _, p) = point.as_ref().ok()?;
                 let why = extrapolation(rec, *state, p, load_factor)?;
-                Some(format!("{}: {}: {why}", source.display(), r.label))
+                Some(format!("{}: {place}: {why}", source.display()))
             })
             .collect(),
         None => Vec::new(),
     };
     Ok(PredictRun {
-        rows: rows.len(),
+        rows: rows.iter().map(Rows::len).sum(),
         failed,
         catalog: matches!(s.points, PointsSource::Catalog { .. }),
         intervals: intervals.map(|i| match s.gravity_m_s2 {
@@ -622,15 +687,44 @@ fn csv_error(path: &Path, e: &csv::Error) -> WorkflowError {
     }
 }
 
-/// Read and validate a points file.
-pub fn read_points(path: &Path, models: &ModelSet) -> Result<(Vec<String>, Vec<Row>)> {
-    let file = std::fs::File::open(path).map_err(|source| WorkflowError::Read {
+/// What every row of a points file is read against: the columns found in its header.
+struct Columns<'a> {
+    path: &'a Path,
+    models: &'a ModelSet,
+    /// The column of each of [`POINT_COLUMNS`].
+    index: [usize; POINT_COLUMNS.len()],
+    /// The column of `lug_thickness_m`, if any.
+    thickness: Option<usize>,
+    /// Cells per row (the header's).
+    width: usize,
+}
+
+/// Bytes of a points file's body per piece read in parallel.
+const CHUNK_BYTES: usize = 64 * 1024;
+
+/// Read and validate a points file: the header first, then the rows in pieces of whole lines
+/// in parallel (one piece when a quoted cell could hold a line break), each cell trimmed as
+/// `csv::Trim::All` trims it; the first refusal in file order is the one returned.
+pub fn read_points(path: &Path, models: &ModelSet) -> Result<(Vec<String>, Vec<Rows>)> {
+    read_points_in(path, models, CHUNK_BYTES)
+}
+
+/// [`read_points`] in pieces of about `chunk_bytes` (0: the header's reader reads on, one piece).
+fn read_points_in(
+    path: &Path,
+    models: &ModelSet,
+    chunk_bytes: usize,
+) -> Result<(Vec<String>, Vec<Rows>)> {
+    let mut file = std::fs::File::open(path).map_err(|source| WorkflowError::Read {
         path: path.into(),
         source,
     })?;
+    let mut bytes = Vec::new();
+    std::io::Read::read_to_end(&mut file, &mut bytes)
+        .map_err(|e| csv_error(path, &csv::Error::from(e)))?;
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
-        .from_reader(file);
+        .from_reader(&bytes[..]);
     let headers = reader.headers().map_err(|e| csv_error(path, &e))?.clone();
     let line_err = |line: usize, what: String| WorkflowError::Line {
         path: path.into(),
@@ -696,121 +790,46 @@ pub fn read_points(path: &Path, models: &ModelSet) -> Result<(Vec<String>, Vec<R
             format!("column {p} is an output of predict; remove it from the points"),
         ));
     }
-    let mut rows = Vec::new();
-    for record in reader.records() {
-        let record = record.map_err(|e| csv_error(path, &e))?;
-        let line = record.position().map_or(0, |p| p.line() as usize);
-        let cell = |k: usize| -> &str { record.get(index[k]).unwrap_or("") };
-        let at = |k: usize, what: String| WorkflowError::Cell {
-            path: path.into(),
-            line,
-            column: index[k] + 1,
-            name: POINT_COLUMNS[k].to_string(),
-            what,
-        };
-        let number = |k: usize| -> Result<f64> {
-            let text = cell(k);
-            match text.parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(at(k, format!("expected a number, found {text:?}"))),
+    let c = Columns {
+        path,
+        models,
+        index,
+        thickness,
+        width: headers.len(),
+    };
+    // Where the header's reader stands: where it would start reading the first row.
+    let body_start = usize::try_from(reader.position().byte())
+        .unwrap_or(bytes.len())
+        .min(bytes.len());
+    let body = &bytes[body_start..];
+    let chunks = (chunk_bytes > 0)
+        .then(|| body_chunks(body, chunk_bytes))
+        .flatten();
+    let rows: Vec<Rows> = match chunks {
+        Some(chunks) => {
+            let before = newlines(&bytes[..body_start]);
+            let mut lines = Vec::with_capacity(chunks.len());
+            let mut n = before;
+            for chunk in &chunks {
+                lines.push(n);
+                n += newlines(chunk);
             }
-        };
-        let optional = |k: usize| -> Result<Option<f64>> {
-            if cell(k).is_empty() {
-                Ok(None)
-            } else {
-                number(k).map(Some)
-            }
-        };
-        let shape: ShapeKind = cell(2).parse().map_err(|e| at(2, format!("{e}")))?;
-        let lug_count_text = cell(4);
-        let lug_count: u32 = if lug_count_text.is_empty() {
-            0
-        } else {
-            lug_count_text.parse().map_err(|_| {
-                at(
-                    4,
-                    format!(
-                        "expected a whole number of lugs (0 for a smooth wheel), found {lug_count_text:?}"
-                    ),
-                )
-            })?
-        };
-        // Empty cells mean "none" only where none is valid: a drum needs its edge radius, a
-        // lugged wheel its lug height.
-        let edge = optional(3)?;
-        if shape == ShapeKind::Drum && edge.is_none() {
-            return Err(at(
-                3,
-                "expected the edge radius of a drum (m, less than radius_m), found an empty cell"
-                    .into(),
-            ));
+            let parsed: Vec<Result<Rows>> = chunks
+                .par_iter()
+                .zip(lines.par_iter())
+                .map(|(chunk, &offset)| {
+                    let mut r = csv::ReaderBuilder::new()
+                        .has_headers(false)
+                        .flexible(true)
+                        .from_reader(*chunk);
+                    read_rows(&mut r, offset, &c)
+                })
+                .collect();
+            parsed.into_iter().collect::<Result<_>>()?
         }
-        let lug_height = optional(5)?;
-        if lug_count > 0 && lug_height.is_none() {
-            return Err(at(
-                5,
-                format!(
-                    "expected the lug height of a wheel with lug_count {lug_count} (m), found an empty cell"
-                ),
-            ));
-        }
-        let thickness_cell = |what: String| WorkflowError::Cell {
-            path: path.into(),
-            line,
-            column: thickness.unwrap_or(0) + 1,
-            name: OPTIONAL_POINT_COLUMNS[0].to_string(),
-            what,
-        };
-        let lug_thickness_m = match thickness.map(|i| record.get(i).unwrap_or("")) {
-            None | Some("") => 0.0,
-            Some(text) => match text.parse::<f64>() {
-                Ok(v) if v.is_finite() => v,
-                _ => return Err(thickness_cell(format!("expected a number, found {text:?}"))),
-            },
-        };
-        let radius_m = number(0)?;
-        let width_m = number(1)?;
-        let (load_n, slip, speed_mm_s) = (number(7)?, number(8)?, number(9)?);
-        if speed_mm_s < 0.0 {
-            return Err(at(
-                9,
-                format!("speed_mm_s = {speed_mm_s} is out of range: expected speed_mm_s >= 0"),
-            ));
-        }
-        let spec = PointSpec {
-            wheel: WheelSpec {
-                id: String::new(),
-                name: None,
-                shape,
-                radius_m,
-                width_m,
-                edge_radius_m: edge,
-                lug_count,
-                lug_height_m: lug_height.unwrap_or(0.0),
-                lug_thickness_m,
-            },
-            soil_state: cell(6).to_string(),
-            load_n,
-            slip,
-            speed_m_s: speed_mm_s / 1000.0,
-        };
-        let (state, wheel, point) = spec.resolve().map_err(|e| {
-            if e.field == "lug_thickness_m" && thickness.is_some() {
-                return thickness_cell(e.source.to_string());
-            }
-            at(column_of_field(e.field), e.source.to_string())
-        })?;
-        if models.get(state).is_none() {
-            return Err(at(6, state_missing(models, state)));
-        }
-        rows.push(Row {
-            label: format!("line {line}"),
-            cells: record.iter().map(String::from).collect(),
-            point: Ok((state, wheel, point)),
-        });
-    }
-    if rows.is_empty() {
+        None => vec![read_rows(&mut reader, 0, &c)?],
+    };
+    if rows.iter().all(Rows::is_empty) {
         return Err(WorkflowError::Invalid {
             path: path.into(),
             what: "no points: expected at least one row after the header".into(),
@@ -819,12 +838,236 @@ pub fn read_points(path: &Path, models: &ModelSet) -> Result<(Vec<String>, Vec<R
     Ok((headers.iter().map(String::from).collect(), rows))
 }
 
+/// Newlines in `bytes` (csv counts lines by them).
+fn newlines(bytes: &[u8]) -> usize {
+    bytes.iter().filter(|&&b| b == b'\n').count()
+}
+
+/// `body` in pieces of about `size` bytes, or None when a piece could not be read on its own
+/// as it reads in the whole file: a quote (a quoted cell may hold a line break) or a piece
+/// starting with a byte-order mark, which a CSV reader skips only at the start of its input.
+///
+/// Each piece ends where a CSV reader of the whole file stands after a row, so a reader of the
+/// piece after it numbers lines as that reader would (csv numbers a row by the line where its
+/// read starts, which is before blank lines ahead of it and, after a CRLF row, before its LF):
+/// after the LF of a non-blank line, or before it when a CR precedes it.
+fn body_chunks(body: &[u8], size: usize) -> Option<Vec<&[u8]>> {
+    if body.contains(&b'"') {
+        return None;
+    }
+    let blank = |b: u8| b == b'\r' || b == b'\n';
+    let mut chunks = Vec::with_capacity(body.len() / size.max(1) + 1);
+    let mut start = 0;
+    let mut from = size.max(1);
+    while from < body.len() {
+        let Some(i) = body[from..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map(|i| from + i)
+        else {
+            break;
+        };
+        from = i + 1;
+        let cut = match i.checked_sub(1).map(|j| body[j]) {
+            Some(b'\r') if i >= 2 && !blank(body[i - 2]) => i,
+            Some(b) if !blank(b) => i + 1,
+            _ => continue,
+        };
+        if cut <= start {
+            continue;
+        }
+        chunks.push(&body[start..cut]);
+        start = cut;
+        from = cut + size.max(1);
+    }
+    chunks.push(&body[start..]);
+    if chunks
+        .iter()
+        .skip(1)
+        .any(|c| c.starts_with(b"\xEF\xBB\xBF"))
+        || body.starts_with(b"\xEF\xBB\xBF")
+    {
+        return None;
+    }
+    Some(chunks)
+}
+
+/// Every record `reader` gives, each resolved into a point; `offset` is the number of lines
+/// before the reader's input (its line numbers start at 1).
+fn read_rows<R: std::io::Read>(
+    reader: &mut csv::Reader<R>,
+    offset: usize,
+    c: &Columns<'_>,
+) -> Result<Rows> {
+    let mut rows = Rows::new(c.width);
+    let mut bytes = csv::ByteRecord::new();
+    let mut state_text = String::new();
+    loop {
+        let more = reader
+            .read_byte_record(&mut bytes)
+            .map_err(|e| csv_error(c.path, &e))?;
+        if !more {
+            break;
+        }
+        let line = bytes.position().map_or(0, |p| p.line() as usize) + offset;
+        if bytes.len() != c.width {
+            return Err(WorkflowError::Line {
+                path: c.path.into(),
+                line,
+                what: format!(
+                    "expected {} cells as in the header, found {}",
+                    c.width,
+                    bytes.len()
+                ),
+            });
+        }
+        let record = match csv::StringRecord::from_byte_record(bytes) {
+            Ok(r) => r,
+            Err(e) => {
+                return Err(WorkflowError::Line {
+                    path: c.path.into(),
+                    line,
+                    what: format!("invalid UTF-8 in field {}", e.utf8_error().field() + 1),
+                });
+            }
+        };
+        let raw = |i: usize| -> &str { record.get(i).unwrap_or("").trim() };
+        let point = resolve_row(line, &raw, c, &mut state_text)?;
+        rows.push(record.iter().map(str::trim), Place::Line(line), Ok(point));
+        bytes = record.into_byte_record();
+    }
+    Ok(rows)
+}
+
+/// One row of a points file to (SoilState, Wheel, OperatingPoint); `raw(i)` is the trimmed
+/// cell of column `i` ("" past the row's end).
+fn resolve_row<'r>(
+    line: usize,
+    raw: &dyn Fn(usize) -> &'r str,
+    c: &Columns<'_>,
+    state_text: &mut String,
+) -> Result<(SoilState, Wheel, OperatingPoint)> {
+    let cell = |k: usize| -> &str { raw(c.index[k]) };
+    let at = |k: usize, what: String| WorkflowError::Cell {
+        path: c.path.into(),
+        line,
+        column: c.index[k] + 1,
+        name: POINT_COLUMNS[k].to_string(),
+        what,
+    };
+    let number = |k: usize| -> Result<f64> {
+        let text = cell(k);
+        match text.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(at(k, format!("expected a number, found {text:?}"))),
+        }
+    };
+    let optional = |k: usize| -> Result<Option<f64>> {
+        if cell(k).is_empty() {
+            Ok(None)
+        } else {
+            number(k).map(Some)
+        }
+    };
+    let shape: ShapeKind = cell(2).parse().map_err(|e| at(2, format!("{e}")))?;
+    let lug_count_text = cell(4);
+    let lug_count: u32 = if lug_count_text.is_empty() {
+        0
+    } else {
+        lug_count_text.parse().map_err(|_| {
+            at(
+                4,
+                format!(
+                    "expected a whole number of lugs (0 for a smooth wheel), found {lug_count_text:?}"
+                ),
+            )
+        })?
+    };
+    // Empty cells mean "none" only where none is valid: a drum needs its edge radius, a
+    // lugged wheel its lug height.
+    let edge = optional(3)?;
+    if shape == ShapeKind::Drum && edge.is_none() {
+        return Err(at(
+            3,
+            "expected the edge radius of a drum (m, less than radius_m), found an empty cell"
+                .into(),
+        ));
+    }
+    let lug_height = optional(5)?;
+    if lug_count > 0 && lug_height.is_none() {
+        return Err(at(
+            5,
+            format!(
+                "expected the lug height of a wheel with lug_count {lug_count} (m), found an empty cell"
+            ),
+        ));
+    }
+    let thickness_cell = |what: String| WorkflowError::Cell {
+        path: c.path.into(),
+        line,
+        column: c.thickness.unwrap_or(0) + 1,
+        name: OPTIONAL_POINT_COLUMNS[0].to_string(),
+        what,
+    };
+    let lug_thickness_m = match c.thickness.map(raw) {
+        None | Some("") => 0.0,
+        Some(text) => match text.parse::<f64>() {
+            Ok(v) if v.is_finite() => v,
+            _ => return Err(thickness_cell(format!("expected a number, found {text:?}"))),
+        },
+    };
+    let radius_m = number(0)?;
+    let width_m = number(1)?;
+    let (load_n, slip, speed_mm_s) = (number(7)?, number(8)?, number(9)?);
+    if speed_mm_s < 0.0 {
+        return Err(at(
+            9,
+            format!("speed_mm_s = {speed_mm_s} is out of range: expected speed_mm_s >= 0"),
+        ));
+    }
+    let spec = PointSpec {
+        wheel: WheelSpec {
+            id: String::new(),
+            name: None,
+            shape,
+            radius_m,
+            width_m,
+            edge_radius_m: edge,
+            lug_count,
+            lug_height_m: lug_height.unwrap_or(0.0),
+            lug_thickness_m,
+        },
+        // The caller's buffer, so a row costs no allocation.
+        soil_state: {
+            let mut t = std::mem::take(state_text);
+            t.clear();
+            t.push_str(cell(6));
+            t
+        },
+        load_n,
+        slip,
+        speed_m_s: speed_mm_s / 1000.0,
+    };
+    let resolved = spec.resolve();
+    *state_text = spec.soil_state;
+    let (state, wheel, point) = resolved.map_err(|e| {
+        if e.field == "lug_thickness_m" && c.thickness.is_some() {
+            return thickness_cell(e.source.to_string());
+        }
+        at(column_of_field(e.field), e.source.to_string())
+    })?;
+    if c.models.get(state).is_none() {
+        return Err(at(6, state_missing(c.models, state)));
+    }
+    Ok((state, wheel, point))
+}
+
 /// Every run of the selected batches, at its measured load, slip and speed.
 pub fn read_catalog(
     catalog: &Path,
     batches: &[String],
     models: &ModelSet,
-) -> Result<(Vec<String>, Vec<Row>)> {
+) -> Result<(Vec<String>, Vec<Rows>)> {
     let (reader, data) = load_catalog(catalog, batches)?;
     drop(reader);
     if data.trials.is_empty() {
@@ -852,145 +1095,349 @@ pub fn read_catalog(
     }
     let num = |v: f64| v.to_string();
     let opt = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
-    let rows = data
-        .trials
-        .iter()
-        .map(|t| {
-            let point = match t.point_spec() {
-                None => Err("no measured slip or speed: no operating point".to_string()),
-                Some(spec) => spec
-                    .resolve()
-                    .map_err(|e| format!("not an operating point of the model: {e}")),
-            };
-            let cells = vec![
-                t.trial_id.clone(),
-                t.batch.clone(),
-                t.wheel.clone(),
-                t.shape.as_str().to_string(),
-                num(t.radius_m),
-                num(t.width_m),
-                num(t.edge_radius_m),
-                t.lug_count.to_string(),
-                num(t.lug_height_m),
-                num(t.lug_thickness_m),
-                t.soil_state.as_str().to_string(),
-                num(t.load_n),
-                opt(t.slip),
-                opt(t.speed_m_s.map(|v| v * 1e3)),
-                opt(t.sinkage_m),
-                opt(t.drawbar_n),
-                opt(t.torque_nm),
-                opt(t.rolling_resistance_n),
-                t.file.clone(),
-            ];
-            Row {
-                label: format!("batch {:?} trial {:?}", t.batch, t.trial_id),
-                cells,
-                point,
-            }
-        })
-        .collect();
+    let mut rows = Rows::new(CATALOG_COLUMNS.len());
+    for t in &data.trials {
+        let point = match t.point_spec() {
+            None => Err("no measured slip or speed: no operating point".to_string()),
+            Some(spec) => spec
+                .resolve()
+                .map_err(|e| format!("not an operating point of the model: {e}")),
+        };
+        let cells = [
+            t.trial_id.clone(),
+            t.batch.clone(),
+            t.wheel.clone(),
+            t.shape.as_str().to_string(),
+            num(t.radius_m),
+            num(t.width_m),
+            num(t.edge_radius_m),
+            t.lug_count.to_string(),
+            num(t.lug_height_m),
+            num(t.lug_thickness_m),
+            t.soil_state.as_str().to_string(),
+            num(t.load_n),
+            opt(t.slip),
+            opt(t.speed_m_s.map(|v| v * 1e3)),
+            opt(t.sinkage_m),
+            opt(t.drawbar_n),
+            opt(t.torque_nm),
+            opt(t.rolling_resistance_n),
+            t.file.clone(),
+        ];
+        rows.push(
+            cells.iter().map(String::as_str),
+            Place::Run {
+                batch: t.batch.clone(),
+                trial: t.trial_id.clone(),
+            },
+            point,
+        );
+    }
     Ok((
         CATALOG_COLUMNS.iter().map(|c| c.to_string()).collect(),
-        rows,
+        vec![rows],
     ))
 }
 
+/// The PRED.csv text of a piece of rows, or the writer's error.
+type Formatted = std::result::Result<Vec<u8>, csv::Error>;
+
+/// The solves of `rows` in row order (`solve_batch` across cores): none for a row without a
+/// point or without a model of its state.
+fn solve_rows(rows: &Rows, models: &ModelSet) -> Vec<Option<Solve>> {
+    let jobs: Vec<Job> = rows
+        .points
+        .iter()
+        .filter_map(|p| p.as_ref().ok())
+        .filter_map(|(state, wheel, point)| {
+            models.get(*state).map(|model| Job {
+                model,
+                wheel: *wheel,
+                point: *point,
+            })
+        })
+        .collect();
+    let mut solved = solve_batch(&jobs).into_iter();
+    rows.points
+        .iter()
+        .map(|p| match p {
+            Ok((state, _, _)) if models.get(*state).is_some() => solved.next(),
+            _ => None,
+        })
+        .collect()
+}
+
+/// PRED.csv: the header, then every piece of rows as [`format_rows`] formatted it, in order,
+/// written once, atomically.
 fn write_predictions(
     out: &Path,
     models: &ModelSet,
     intervals: Option<&Intervals>,
     headers: &[String],
-    rows: &[Row],
-    solves: &[Option<Solve>],
+    pieces: Vec<Formatted>,
 ) -> Result<()> {
     let corrections = models.corrections();
     let values = PREDICTION_COLUMNS.len() - 1;
-    let empty = |n: usize| std::iter::repeat_n(String::new(), n);
-    let cell = |b: Option<(f64, f64)>| -> [String; 2] {
-        b.map_or([String::new(), String::new()], |(lo, hi)| {
-            [lo.to_string(), hi.to_string()]
+    let mut header: Vec<&str> = headers.iter().map(String::as_str).collect();
+    header.extend(&PREDICTION_COLUMNS[..values]);
+    if corrections.is_some() {
+        header.extend(CORRECTED_COLUMNS);
+    }
+    if intervals.is_some() {
+        header.extend(INTERVAL_COLUMNS);
+        if corrections.is_some() {
+            header.extend(CORRECTED_INTERVAL_COLUMNS);
+        }
+    }
+    header.push("status");
+    let fail = |e: csv::Error| {
+        WorkflowError::Output(OutputError::Write {
+            path: out.to_path_buf(),
+            source: Box::new(e),
         })
     };
+    let mut head = csv::Writer::from_writer(Vec::new());
+    head.write_record(&header).map_err(fail)?;
+    let head = head
+        .into_inner()
+        .map_err(|e| fail(csv::Error::from(e.into_error())))?;
+    let pieces: Vec<Vec<u8>> = pieces
+        .into_iter()
+        .collect::<std::result::Result<_, _>>()
+        .map_err(fail)?;
     output::write_atomic(out, |w| {
-        let mut w = csv::Writer::from_writer(w);
-        let mut header: Vec<&str> = headers.iter().map(String::as_str).collect();
-        header.extend(&PREDICTION_COLUMNS[..values]);
-        if corrections.is_some() {
-            header.extend(CORRECTED_COLUMNS);
+        w.write_all(&head)?;
+        for p in &pieces {
+            w.write_all(p)?;
         }
-        if intervals.is_some() {
-            header.extend(INTERVAL_COLUMNS);
-            if corrections.is_some() {
-                header.extend(CORRECTED_INTERVAL_COLUMNS);
-            }
-        }
-        header.push("status");
-        w.write_record(&header)?;
-        for (row, solve) in rows.iter().zip(solves) {
-            let mut rec = row.cells.clone();
-            let status = match solve {
-                Some(s) => s.status().to_string(),
-                None => String::from("no_point"),
-            };
-            match (solve, &row.point) {
-                (Some(Solve::Converged(p)), Ok((state, wheel, point))) => {
-                    for v in [p.sinkage_m, p.drawbar_n, p.torque_nm] {
-                        rec.push(v.to_string());
-                    }
-                    rec.push(p.efficiency.map(|e| e.to_string()).unwrap_or_default());
-                    for v in [p.rolling_resistance_n, p.entry_angle_rad, p.theta_v_rad] {
-                        rec.push(v.to_string());
-                    }
-                    let corrected = corrections.map(|c| c.apply(*state, wheel, point, p));
-                    if let Some(k) = &corrected {
-                        for v in [
-                            k.sinkage_m,
-                            k.torque_nm,
-                            k.rolling_resistance_n,
-                            k.drawbar_n,
-                        ] {
-                            rec.push(v.to_string());
-                        }
-                    }
-                    if let Some(iv) = intervals {
-                        let b = models
-                            .get(*state)
-                            .map(|m| iv.at(m, wheel, point, p, corrected.as_ref()));
-                        // Columns: the model's in index order, the corrected ones in the
-                        // order of CORRECTED_COLUMNS.
-                        for q in Quantity::ALL {
-                            rec.extend(cell(b.and_then(|b| b.model[q.index()])));
-                        }
-                        if corrected.is_some() {
-                            for q in [
-                                Quantity::Sinkage,
-                                Quantity::Torque,
-                                Quantity::RollingResistance,
-                                Quantity::Drawbar,
-                            ] {
-                                let c = b.and_then(|b| b.corrected).and_then(|c| c[q.index()]);
-                                rec.extend(cell(c));
-                            }
-                        }
-                    }
-                }
-                _ => {
-                    let mut n = values + corrections.map_or(0, |_| CORRECTED_COLUMNS.len());
-                    if intervals.is_some() {
-                        n += INTERVAL_COLUMNS.len();
-                        if corrections.is_some() {
-                            n += CORRECTED_INTERVAL_COLUMNS.len();
-                        }
-                    }
-                    rec.extend(empty(n));
-                }
-            }
-            rec.push(status);
-            w.write_record(&rec)?;
-        }
-        w.flush()?;
         Ok(())
     })?;
     Ok(())
+}
+
+/// The PRED.csv records of `rows` (with their `solves`), header excluded, through a csv writer
+/// of their own (quoting as one writer of the whole file would quote), with one buffer for
+/// every number's text: a row costs no allocation.
+fn format_rows(
+    rows: &Rows,
+    solves: &[Option<Solve>],
+    models: &ModelSet,
+    intervals: Option<&Intervals>,
+) -> Formatted {
+    use std::fmt::Write as _;
+    let corrections = models.corrections();
+    let values = PREDICTION_COLUMNS.len() - 1;
+    let mut w = csv::Writer::from_writer(Vec::with_capacity(rows.cells.len() * 4));
+    let mut text = String::new();
+    let mut num = |w: &mut csv::Writer<Vec<u8>>, v: &dyn std::fmt::Display| {
+        text.clear();
+        let _ = write!(text, "{v}");
+        w.write_field(&text)
+    };
+    let mut blank = 0;
+    for (i, (point, solve)) in rows.points.iter().zip(solves).enumerate() {
+        for c in rows.cells(i) {
+            w.write_field(c)?;
+        }
+        match (solve, point) {
+            (Some(Solve::Converged(p)), Ok((state, wheel, point))) => {
+                for v in [p.sinkage_m, p.drawbar_n, p.torque_nm] {
+                    num(&mut w, &v)?;
+                }
+                match p.efficiency {
+                    Some(e) => num(&mut w, &e)?,
+                    None => w.write_field("")?,
+                }
+                for v in [p.rolling_resistance_n, p.entry_angle_rad, p.theta_v_rad] {
+                    num(&mut w, &v)?;
+                }
+                let corrected = corrections.map(|c| c.apply(*state, wheel, point, p));
+                if let Some(k) = &corrected {
+                    for v in [
+                        k.sinkage_m,
+                        k.torque_nm,
+                        k.rolling_resistance_n,
+                        k.drawbar_n,
+                    ] {
+                        num(&mut w, &v)?;
+                    }
+                }
+                if let Some(iv) = intervals {
+                    let b = models
+                        .get(*state)
+                        .map(|m| iv.at(m, wheel, point, p, corrected.as_ref()));
+                    let mut cell = |w: &mut csv::Writer<Vec<u8>>, b: Option<(f64, f64)>| match b {
+                        Some((lo, hi)) => {
+                            num(w, &lo)?;
+                            num(w, &hi)
+                        }
+                        None => {
+                            w.write_field("")?;
+                            w.write_field("")
+                        }
+                    };
+                    // Columns: the model's in index order, the corrected ones in the
+                    // order of CORRECTED_COLUMNS.
+                    for q in Quantity::ALL {
+                        cell(&mut w, b.and_then(|b| b.model[q.index()]))?;
+                    }
+                    if corrected.is_some() {
+                        for q in [
+                            Quantity::Sinkage,
+                            Quantity::Torque,
+                            Quantity::RollingResistance,
+                            Quantity::Drawbar,
+                        ] {
+                            let c = b.and_then(|b| b.corrected).and_then(|c| c[q.index()]);
+                            cell(&mut w, c)?;
+                        }
+                    }
+                }
+            }
+            _ => {
+                if blank == 0 {
+                    blank = values + corrections.map_or(0, |_| CORRECTED_COLUMNS.len());
+                    if intervals.is_some() {
+                        blank += INTERVAL_COLUMNS.len();
+                        if corrections.is_some() {
+                            blank += CORRECTED_INTERVAL_COLUMNS.len();
+                        }
+                    }
+                }
+                for _ in 0..blank {
+                    w.write_field("")?;
+                }
+            }
+        }
+        match solve {
+            Some(s) => num(&mut w, &s.status())?,
+            None => w.write_field("no_point")?,
+        }
+        w.write_record(None::<&[u8]>)?;
+    }
+    w.into_inner().map_err(|e| csv::Error::from(e.into_error()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn models() -> ModelSet {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/predict/lunar-model.json");
+        crate::model_file::read_model(&path).unwrap().1
+    }
+
+    /// Every row's cells, place and point, pieces joined.
+    fn flat(rows: &[Rows]) -> Vec<(Vec<String>, Place, RowPoint)> {
+        rows.iter()
+            .flat_map(|r| {
+                (0..r.len()).map(move |i| {
+                    (
+                        r.cells(i).map(String::from).collect(),
+                        r.places[i].clone(),
+                        r.points[i].clone(),
+                    )
+                })
+            })
+            .collect()
+    }
+
+    fn read(
+        text: &str,
+        chunk: usize,
+    ) -> std::result::Result<Vec<(Vec<String>, Place, RowPoint)>, String> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("points.csv");
+        std::fs::write(&path, text).unwrap();
+        read_points_in(&path, &models(), chunk)
+            .map(|(_, rows)| flat(&rows))
+            .map_err(|e| e.to_string().replace(&path.display().to_string(), "P"))
+    }
+
+    const HEADER: &str = "radius_m,width_m,shape,edge_radius_m,lug_count,lug_height_m,soil_state,load_N,slip,speed_mm_s,note";
+
+    fn body(n: usize, eol: &str) -> String {
+        let mut s = String::new();
+        for i in 0..n {
+            let state = if i % 2 == 0 { "natural" } else { " loose " };
+            s.push_str(&format!(
+                "0.15, 0.11,cylinder,,0,,{state},{},0.{},20,n{i}{eol}",
+                20 + i,
+                1 + i % 8
+            ));
+            if i % 7 == 3 {
+                s.push_str(eol); // a blank line, which the reader skips but counts
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn pieces_read_as_the_whole_file_reads() {
+        for eol in ["\n", "\r\n"] {
+            let text = format!("\u{feff}{HEADER}{eol}{}", body(300, eol));
+            let whole = read(&text, 0).unwrap();
+            assert_eq!(whole.len(), 300);
+            for chunk in [1, 50, 333, 4096, usize::MAX] {
+                let got = read(&text, chunk).unwrap();
+                let diff = got.iter().zip(&whole).position(|(a, b)| a != b);
+                assert!(
+                    got.len() == whole.len() && diff.is_none(),
+                    "chunk {chunk}, eol {eol:?}: {:?}",
+                    diff.map(|i| (&got[i].1, &whole[i].1))
+                );
+            }
+            // Lines are csv's, as they always were here: a row after a blank line has the
+            // blank line's number, and after a CRLF row the line before (csv counts the LF
+            // when it reads the next row).
+            if eol == "\r\n" {
+                assert_eq!(whole[0].1, Place::Line(1));
+                continue;
+            }
+            assert_eq!(whole[0].1, Place::Line(2));
+            assert_eq!(whole[3].1, Place::Line(5));
+            assert_eq!(whole[4].1, Place::Line(6));
+            assert_eq!(whole[5].1, Place::Line(8));
+            assert_eq!(whole[0].0[1], "0.11", "cells trimmed");
+        }
+    }
+
+    #[test]
+    fn the_first_refusal_in_file_order_wins_whatever_the_pieces() {
+        let mut text = format!("{HEADER}\n{}", body(200, "\n"));
+        // Two bad rows: a number and a row too short, the number first.
+        text.push_str("0.15,0.11,cylinder,,0,,natural,heavy,0.2,20,x\n");
+        text.push_str(&body(100, "\n"));
+        text.push_str("0.15,0.11,cylinder\n");
+        let whole = read(&text, usize::MAX).unwrap_err();
+        assert!(
+            whole.contains("load_N") && whole.contains("heavy"),
+            "{whole}"
+        );
+        for chunk in [1, 64, 1000] {
+            assert_eq!(read(&text, chunk).unwrap_err(), whole, "chunk {chunk}");
+        }
+        let short = format!("{HEADER}\n{}0.15,0.11,cylinder\n", body(50, "\n"));
+        let whole = read(&short, 0).unwrap_err();
+        assert!(
+            whole.contains("expected 11 cells as in the header, found 3"),
+            "{whole}"
+        );
+        assert_eq!(read(&short, 64).unwrap_err(), whole);
+    }
+
+    #[test]
+    fn a_quoted_cell_with_a_line_break_is_read_in_one_piece() {
+        let text = format!(
+            "{HEADER}\n{}0.15,0.11,cylinder,,0,,natural,30,0.1,20,\"two\nlines\"\n{}",
+            body(40, "\n"),
+            body(40, "\n")
+        );
+        assert!(body_chunks(text.as_bytes(), 64).is_none());
+        let rows = read(&text, 64).unwrap();
+        assert_eq!(rows.len(), 81);
+        assert_eq!(rows[40].0[10], "two\nlines");
+        assert_eq!(rows[41].1, Place::Line(2 + 40 + 6 + 2), "{:?}", rows[41].1);
+    }
 }
