@@ -12,6 +12,7 @@ use crate::soiltests::{PlateData, ProblemFit, ShearData};
 use crate::stats::{Analysis, Estimate, FitStats};
 use crate::tables;
 use crate::wheel::{RunData, Scales, StateModels, WheelFit, fit_wheel_runs, predict_runs};
+use rayon::prelude::*;
 use soilbin_model::fit_record::OneSided;
 use soilbin_model::fit_record::{
     ConfoundedRecord, ErrorRow, EstimateRecord, FitRecord, IntervalMethod, NotFitted,
@@ -931,39 +932,57 @@ fn bootstrap(
         .map(|f| f.estimates.iter().map(|e| e.name.clone()).collect())
         .unwrap_or_default();
     let free_eff: Vec<&str> = free_eff.iter().map(String::as_str).collect();
-    for _ in 0..opts.bootstrap {
-        let runs: Vec<RunData> = (0..conditions.len())
-            .flat_map(|_| {
-                let c = conditions[rng.index(conditions.len())];
-                by_cond[c].iter().map(|r| (*r).clone()).collect::<Vec<_>>()
-            })
-            .collect();
-        let mut push = |problem: &str, est: &[Estimate]| {
+    // The resamples are drawn in order from the one generator, then refitted in parallel
+    // (each from the same fitted values), their estimates gathered in resample order: the
+    // same samples, in the same order, as one resample after another.
+    let resamples: Vec<Vec<RunData>> = (0..opts.bootstrap)
+        .map(|_| {
+            (0..conditions.len())
+                .flat_map(|_| {
+                    let c = conditions[rng.index(conditions.len())];
+                    by_cond[c].iter().map(|r| (*r).clone()).collect::<Vec<_>>()
+                })
+                .collect()
+        })
+        .collect();
+    type Refit = (Vec<(String, Vec<Estimate>)>, usize);
+    let refits: Vec<Refit> = resamples
+        .par_iter()
+        .map(|runs| {
+            let mut found: Vec<(String, Vec<Estimate>)> = Vec::new();
+            let mut failed = 0;
+            match fit_wheel_runs(runs, classical, &free_calib, scales, &lm) {
+                Ok(f) => found.push(("calibration".to_string(), f.estimates)),
+                Err(_) => failed += 1,
+            }
+            if effects_fit.is_some() {
+                match fit_wheel_runs(runs, fitted, &free_eff, scales, &lm) {
+                    Ok(f) => found.push(("effects".to_string(), f.estimates)),
+                    Err(_) => failed += 1,
+                }
+            }
+            if opts.corrections {
+                let solves = predict_runs(runs, fitted);
+                if let Ok((_, fits, _)) = fit_corrections(runs, &solves, &opts.correction) {
+                    for f in fits {
+                        found.push((f.fit.problem.clone(), f.fit.analysis.estimates.clone()));
+                    }
+                } else {
+                    failed += 1;
+                }
+            }
+            (found, failed)
+        })
+        .collect();
+    drop(resamples);
+    for (found, failed) in refits {
+        failures += failed;
+        for (problem, est) in found {
             for e in est {
                 samples
-                    .entry((problem.to_string(), e.name.clone()))
+                    .entry((problem.clone(), e.name.clone()))
                     .or_default()
                     .push(e.value);
-            }
-        };
-        match fit_wheel_runs(&runs, classical, &free_calib, scales, &lm) {
-            Ok(f) => push("calibration", &f.estimates),
-            Err(_) => failures += 1,
-        }
-        if effects_fit.is_some() {
-            match fit_wheel_runs(&runs, fitted, &free_eff, scales, &lm) {
-                Ok(f) => push("effects", &f.estimates),
-                Err(_) => failures += 1,
-            }
-        }
-        if opts.corrections {
-            let solves = predict_runs(&runs, fitted);
-            if let Ok((_, fits, _)) = fit_corrections(&runs, &solves, &opts.correction) {
-                for f in fits {
-                    push(&f.fit.problem, &f.fit.analysis.estimates);
-                }
-            } else {
-                failures += 1;
             }
         }
     }
