@@ -364,29 +364,29 @@ impl CatalogWriter {
     ) -> Result<BatchEntry, CatalogError> {
         let id = self.fresh_id(partition);
         let staging = self.root.join(STAGING_DIR).join(&id);
-        let frames = tables::batch_frames(batch).map_err(CatalogError::table("build", &staging))?;
 
-        // 1. Write every file aside and make it durable.
-        let stage =
-            |table: &str, mut df: DataFrame| -> Result<(PathBuf, TablePart), CatalogError> {
-                let dir = staging.join(table);
-                fs::create_dir_all(&dir).map_err(CatalogError::io("create folder", &dir))?;
-                let staged = dir.join(format!("part-{id}.parquet"));
-                let size_bytes = write_parquet(&mut df, &staged)?;
-                let part = TablePart {
-                    path: format!("{table}/{partition}/part-{id}.parquet"),
-                    rows: df.height() as u64,
-                    size_bytes,
-                };
-                Ok((staged, part))
+        // 1. Build every table and write it aside, durable: the four tables in parallel (the
+        // samples take longest), each encoded once; the first error in table order wins.
+        let stage = |i: usize| -> Result<(PathBuf, TablePart), CatalogError> {
+            let table = TABLES[i];
+            let mut df =
+                tables::batch_frame(batch, i).map_err(CatalogError::table("build", &staging))?;
+            let dir = staging.join(table);
+            fs::create_dir_all(&dir).map_err(CatalogError::io("create folder", &dir))?;
+            let staged = dir.join(format!("part-{id}.parquet"));
+            let size_bytes = write_parquet(&mut df, &staged)?;
+            let part = TablePart {
+                path: format!("{table}/{partition}/part-{id}.parquet"),
+                rows: df.height() as u64,
+                size_bytes,
             };
-        let [trials, samples, plate, shear] = frames;
-        let parts = [
-            stage(TABLES[0], trials)?,
-            stage(TABLES[1], samples)?,
-            stage(TABLES[2], plate)?,
-            stage(TABLES[3], shear)?,
-        ];
+            Ok((staged, part))
+        };
+        let ((trials, samples), (plate, shear)) = rayon::join(
+            || rayon::join(|| stage(0), || stage(1)),
+            || rayon::join(|| stage(2), || stage(3)),
+        );
+        let parts = [trials?, samples?, plate?, shear?];
         for table in TABLES {
             sync_dir(&staging.join(table))?;
         }

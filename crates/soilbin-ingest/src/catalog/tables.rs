@@ -330,6 +330,16 @@ pub fn shear_frame(tests: &[ShearTest]) -> PolarsResult<DataFrame> {
 }
 
 /// The four tables of a batch, in the order of [`crate::catalog::TABLES`].
+/// Table `i` of a batch, in the order of [`batch_frames`] (trials, samples, plate, shear).
+pub fn batch_frame(batch: &IngestedBatch, i: usize) -> PolarsResult<DataFrame> {
+    match i {
+        0 => trials_frame(&batch.trials),
+        1 => samples_frame(&batch.samples),
+        2 => plate_frame(&batch.plate_tests),
+        _ => shear_frame(&batch.shear_tests),
+    }
+}
+
 pub fn batch_frames(batch: &IngestedBatch) -> PolarsResult<[DataFrame; 4]> {
     Ok([
         trials_frame(&batch.trials)?,
