@@ -235,6 +235,14 @@ fn refuses_bad_points_naming_file_line_and_column() {
             format!("{HEADER}0.15,0.11,cylinder,0.15,0,0,natural,60,1.2,15\n"),
             "points.csv:2:9 (column slip): slip = 1.2 is out of range: expected 0 <= slip < 1",
         ),
+        // A spreadsheet's CRLF export with a blank line: the bad row is on line 4 of the file.
+        (
+            format!(
+                "{}0.15,0.11,cylinder,0.15,0,0,natural,60,0.2,15\r\n\r\n0.15,0.11,cylinder,0.15,0,0,natural,60,1.2,15\r\n",
+                HEADER.replace('\n', "\r\n")
+            ),
+            "points.csv:4:9 (column slip): slip = 1.2 is out of range",
+        ),
         (
             format!("{HEADER}0,0.11,cylinder,,0,0,natural,60,0.2,15\n"),
             "points.csv:2:1 (column radius_m): radius_m = 0 is out of range",

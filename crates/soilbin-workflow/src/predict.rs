@@ -822,12 +822,12 @@ fn read_points_in(
                         .has_headers(false)
                         .flexible(true)
                         .from_reader(*chunk);
-                    read_rows(&mut r, offset, &c)
+                    read_rows(&mut r, chunk, offset, &c)
                 })
                 .collect();
             parsed.into_iter().collect::<Result<_>>()?
         }
-        None => vec![read_rows(&mut reader, 0, &c)?],
+        None => vec![read_rows(&mut reader, &bytes, 0, &c)?],
     };
     if rows.iter().all(Rows::is_empty) {
         return Err(WorkflowError::Invalid {
@@ -847,10 +847,10 @@ fn newlines(bytes: &[u8]) -> usize {
 /// as it reads in the whole file: a quote (a quoted cell may hold a line break) or a piece
 /// starting with a byte-order mark, which a CSV reader skips only at the start of its input.
 ///
-/// Each piece ends where a CSV reader of the whole file stands after a row, so a reader of the
-/// piece after it numbers lines as that reader would (csv numbers a row by the line where its
-/// read starts, which is before blank lines ahead of it and, after a CRLF row, before its LF):
-/// after the LF of a non-blank line, or before it when a CR precedes it.
+/// Each piece ends where a CSV reader of the whole file stands after a row, so that a reader of
+/// the piece after it reads the same records: after the LF of a non-blank line, or before it
+/// when a CR precedes it (csv stops a CRLF row at its CR). Lines are counted from the bytes
+/// ([`LineCounter`]).
 fn body_chunks(body: &[u8], size: usize) -> Option<Vec<&[u8]>> {
     if body.contains(&b'"') {
         return None;
@@ -892,16 +892,52 @@ fn body_chunks(body: &[u8], size: usize) -> Option<Vec<&[u8]>> {
     Some(chunks)
 }
 
-/// Every record `reader` gives, each resolved into a point; `offset` is the number of lines
-/// before the reader's input (its line numbers start at 1).
+/// The line of each record, counted from the bytes: csv's own line number is where its read
+/// starts, which is before the blank lines ahead of a record and, after a CRLF row, before its
+/// LF, so it names the line above. `src` is the reader's input and `offset` the lines before
+/// it; records come in increasing byte order, so the count runs on from the last one.
+struct LineCounter<'a> {
+    src: &'a [u8],
+    offset: usize,
+    at: usize,
+    newlines: usize,
+}
+
+impl LineCounter<'_> {
+    /// The 1-based line of the record whose read starts at byte `start` of `src`: the first
+    /// byte at or after it that is not a line break.
+    fn line(&mut self, start: usize) -> usize {
+        let mut first = start.min(self.src.len());
+        while first < self.src.len() && matches!(self.src[first], b'\r' | b'\n') {
+            first += 1;
+        }
+        if first >= self.at {
+            self.newlines += newlines(&self.src[self.at..first]);
+        } else {
+            self.newlines = newlines(&self.src[..first]);
+        }
+        self.at = first;
+        self.offset + self.newlines + 1
+    }
+}
+
+/// Every record `reader` gives, each resolved into a point; `src` is the reader's input (the
+/// whole file, or one piece of its body) and `offset` the number of lines before it.
 fn read_rows<R: std::io::Read>(
     reader: &mut csv::Reader<R>,
+    src: &[u8],
     offset: usize,
     c: &Columns<'_>,
 ) -> Result<Rows> {
     let mut rows = Rows::new(c.width);
     let mut bytes = csv::ByteRecord::new();
     let mut state_text = String::new();
+    let mut lines = LineCounter {
+        src,
+        offset,
+        at: 0,
+        newlines: 0,
+    };
     loop {
         let more = reader
             .read_byte_record(&mut bytes)
@@ -909,7 +945,10 @@ fn read_rows<R: std::io::Read>(
         if !more {
             break;
         }
-        let line = bytes.position().map_or(0, |p| p.line() as usize) + offset;
+        let start = bytes
+            .position()
+            .map_or(0, |p| usize::try_from(p.byte()).unwrap_or(usize::MAX));
+        let line = lines.line(start);
         if bytes.len() != c.width {
             return Err(WorkflowError::Line {
                 path: c.path.into(),
@@ -1388,17 +1427,13 @@ mod tests {
                     diff.map(|i| (&got[i].1, &whole[i].1))
                 );
             }
-            // Lines are csv's, as they always were here: a row after a blank line has the
-            // blank line's number, and after a CRLF row the line before (csv counts the LF
-            // when it reads the next row).
-            if eol == "\r\n" {
-                assert_eq!(whole[0].1, Place::Line(1));
-                continue;
-            }
-            assert_eq!(whole[0].1, Place::Line(2));
-            assert_eq!(whole[3].1, Place::Line(5));
-            assert_eq!(whole[4].1, Place::Line(6));
-            assert_eq!(whole[5].1, Place::Line(8));
+            // Each row's own line, with either line ending: the header is line 1, row 3 is
+            // followed by a blank line (line 6), so row 4 is on line 7.
+            assert_eq!(whole[0].1, Place::Line(2), "eol {eol:?}");
+            assert_eq!(whole[3].1, Place::Line(5), "eol {eol:?}");
+            assert_eq!(whole[4].1, Place::Line(7), "eol {eol:?}");
+            assert_eq!(whole[5].1, Place::Line(8), "eol {eol:?}");
+            assert_eq!(whole[299].1, Place::Line(2 + 299 + 43), "eol {eol:?}");
             assert_eq!(whole[0].0[1], "0.11", "cells trimmed");
         }
     }
