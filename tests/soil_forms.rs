@@ -187,6 +187,15 @@ fn reece_fit_of_the_examples_matches_their_plates_and_bekkers_fit() {
         serde_json::from_str(&std::fs::read_to_string(rep.join("summary.json")).unwrap()).unwrap();
     let classical = summary["classical"]["description"].as_str().unwrap();
     assert!(classical.contains("Reece's k'c, k'phi, n"), "{classical}");
+    // Its stress study and sensitivities take Reece's k′φ (and k′c): no part fails for want of
+    // Bekker's kphi.
+    let notes = summary["notes"].to_string();
+    assert!(!notes.contains("Sensitivities at"), "{notes}");
+    let svg = std::fs::read_to_string(rep.join("figures/sensitivity.svg")).unwrap();
+    assert!(
+        svg.contains("kphi_prime") && svg.contains("kc_prime"),
+        "sensitivity figure"
+    );
     let basis = summary["gravity"]["basis"].as_str().unwrap();
     assert!(
         basis.contains("(Reece's form): γ = ρ·g") && !basis.contains("assumption"),

@@ -792,18 +792,17 @@ mod tests {
         );
         // One wheel, one state: those covariates have one level and say nothing.
         assert!(all.iter().all(|s| s.covariate == Covariate::Slip));
-        // An error below 2 points is not significant however clear.
+        // An error below 2 points is not significant however clear: 0.2 N more drawbar pull
+        // above slip 0.35 is at most 0.9 points, with |t| far above 3.
         let (runs, mut res) = case();
-        for r in &mut res {
-            if let Some(dp) = r.predicted[1].as_mut() {
-                *dp = runs[0].drawbar_n.unwrap().max(*dp - 0.7);
-            }
+        for (r, e) in runs.iter().zip(&mut res) {
+            let dp = r.drawbar_n.unwrap();
+            e.predicted[1] = Some(if r.point.slip() > 0.35 { dp + 0.2 } else { dp });
         }
         let small = efficiency_statements(&runs, &res, TH);
-        assert!(
-            small
-                .iter()
-                .all(|s| !s.significant || s.error_points.abs() >= EFFICIENCY_POINTS)
-        );
+        let top = &small[0];
+        assert_eq!(top.region, "slip > 0.30");
+        assert!(top.t.abs() > 3.0 && top.error_points.abs() < 1.0, "{top:?}");
+        assert!(small.iter().all(|s| !s.significant), "{small:?}");
     }
 }

@@ -320,7 +320,7 @@ fn propagate_soil(
         }
     }
     // Different soil-test problems are independent, but for Reece's k′c = A/c, which carries
-    // its state's c (see `soiltests::reece_c_covariance`).
+    // its state's c and with it c's covariances with φ and K (`soiltests::reece_c_covariance`).
     let reece_link = |(fa, ea): (usize, usize), (fb, eb): (usize, usize)| -> f64 {
         let (pa, pb) = (&soil_fits[fa], &soil_fits[fb]);
         let (Some(sa), Some(sb)) = (
@@ -329,11 +329,15 @@ fn propagate_soil(
         ) else {
             return 0.0;
         };
-        let (a, b) = (&pa.analysis.estimates[ea], &pb.analysis.estimates[eb]);
-        if sa != sb || a.name != "kc_prime" || b.name != "c" {
+        let a = &pa.analysis.estimates[ea];
+        let Some(ci) = pb.analysis.estimates.iter().position(|e| e.name == "c") else {
+            return 0.0;
+        };
+        if sa != sb || a.name != "kc_prime" {
             return 0.0;
         }
-        crate::soiltests::reece_c_covariance(a.value, b.value, b.std_err.unwrap_or(0.0))
+        let c = pb.analysis.estimates[ci].value;
+        crate::soiltests::reece_c_covariance(a.value, c, pb.analysis.covariance[ci][eb])
     };
     let sigma = |u: usize, v: usize| -> f64 {
         let (fu, eu) = sigma_idx[u];

@@ -262,9 +262,10 @@ pub struct ReeceFixed {
 /// and ln(z/b) in place of ln z (log space, the same start, bounds, left-out points and
 /// two-stage intervals), then k′c = A/c and k′φ = B/γ. k′c's standard error also carries c's
 /// (k′c = A/c: var k′c = var A/c² + k′c²·var c/c²), so its interval is what k′c is known to;
-/// the plates' A itself is known better, and [`reece_c_covariance`] gives the negative
-/// covariance of k′c with c that keeps A's error A's when both are propagated. A soil with
-/// c = 0 has no cohesive term: A is held at 0, and k′c is 0 and not identifiable.
+/// the plates' A itself is known better, and [`reece_c_covariance`] gives k′c's covariance with
+/// the shear parameters (through c) that keeps A's error A's when both are propagated. A soil
+/// with c = 0 has no cohesive term: A is held at 0 (the stage-two line through the origin), and
+/// k′c is 0 with no standard error.
 pub fn fit_plate_reece(
     state: SoilState,
     tests: &[PlateData],
@@ -410,40 +411,44 @@ pub fn fit_plate_reece(
         left_out,
     )?;
     // Stage one: each test alone, ln p = ln K + n ln(z/b) (K = A + B·b at this test's b).
-    if cohesive {
-        let per_test: Option<Vec<TestValues>> = tests
-            .iter()
-            .map(|t| {
-                let b = t.plate_width_m;
-                let (lz, lp): (Vec<f64>, Vec<f64>) = t
-                    .sinkage_m
-                    .iter()
-                    .zip(&t.pressure_pa)
-                    .filter(|(z, p)| **z > 0.0 && **p > 0.0 && z.is_finite() && p.is_finite())
-                    .map(|(z, p)| ((z / b).ln(), p.ln()))
-                    .unzip();
-                (lz.len() >= 3).then(|| {
-                    let (a, n) = line(&lz, &lp);
-                    TestValues {
-                        x: b,
-                        y: a.exp(),
-                        mean: n,
-                    }
-                })
+    let per_test: Option<Vec<TestValues>> = tests
+        .iter()
+        .map(|t| {
+            let b = t.plate_width_m;
+            let (lz, lp): (Vec<f64>, Vec<f64>) = t
+                .sinkage_m
+                .iter()
+                .zip(&t.pressure_pa)
+                .filter(|(z, p)| **z > 0.0 && **p > 0.0 && z.is_finite() && p.is_finite())
+                .map(|(z, p)| ((z / b).ln(), p.ln()))
+                .unzip();
+            (lz.len() >= 3).then(|| {
+                let (a, n) = line(&lz, &lp);
+                TestValues {
+                    x: b,
+                    y: a.exp(),
+                    mean: n,
+                }
             })
-            .collect();
-        if let Some(per_test) = per_test {
-            // A the line's intercept, B its slope in b, n the mean.
-            let identity: fn(f64) -> f64 = |s| s;
-            let layout = Layout {
-                intercept: 0,
-                slope: 1,
-                mean: 2,
-            };
-            between_tests(&mut fit, &per_test, layout, (identity, identity));
-        }
+        })
+        .collect();
+    if !cohesive {
+        // A = 0 held: the line of stage two goes through the origin.
+        hold_first(&mut fit, "kc_prime", 0.0, VarBound::closed(0.0, 0.0));
+    }
+    if let Some(per_test) = per_test {
+        // A the line's intercept, B its slope in b, n the mean.
+        let identity: fn(f64) -> f64 = |s| s;
+        let layout = Layout {
+            intercept: 0,
+            slope: 1,
+            mean: 2,
+        };
+        between_tests(&mut fit, &per_test, layout, (identity, identity));
+    }
+    rescale(&mut fit, 1, 1.0 / gamma);
+    if cohesive {
         rescale(&mut fit, 0, 1.0 / fixed.c_pa);
-        rescale(&mut fit, 1, 1.0 / gamma);
         // c's own error in k′c = A/c.
         let kcp = fit.analysis.estimates[0].value;
         let add = (kcp * fixed.c_std_err_pa / fixed.c_pa).powi(2);
@@ -460,22 +465,23 @@ pub fn fit_plate_reece(
             set_variance(&mut fit, 0, var, stats::t975(dof));
         }
     } else {
-        rescale(&mut fit, 0, 1.0 / gamma);
-        hold_first(
-            &mut fit,
-            "kc_prime",
-            0.0,
-            bounds_of("kc_prime", Soil::KC_PRIME),
-        );
+        // Held by construction, not by the data: neither at a bound nor unidentifiable.
+        let e = &mut fit.analysis.estimates[0];
+        e.value = 0.0;
+        e.at_bound = false;
+        e.identifiable = true;
+        e.std_err = None;
+        e.ci95 = None;
     }
     Ok(fit)
 }
 
-/// The covariance of k′c (a Reece plate fit's estimate) with the state's c (its shear fit's):
-/// −k′c·var c / c, so that A = c·k′c keeps the plates' error when both are propagated.
-pub fn reece_c_covariance(kc_prime: f64, c_pa: f64, c_std_err_pa: f64) -> f64 {
+/// The covariance of k′c (a Reece plate fit's estimate) with a shear parameter θ of the same
+/// state, through k′c = A/c with A independent of the shear tests: −k′c·cov(c, θ)/c (for θ = c,
+/// −k′c·var c/c), so that A = c·k′c keeps the plates' error when both are propagated.
+pub fn reece_c_covariance(kc_prime: f64, c_pa: f64, cov_c_theta: f64) -> f64 {
     if c_pa > 0.0 {
-        -kc_prime * c_std_err_pa * c_std_err_pa / c_pa
+        -kc_prime * cov_c_theta / c_pa
     } else {
         0.0
     }
@@ -500,18 +506,20 @@ fn rescale(fit: &mut ProblemFit, j: usize, factor: f64) {
     }
 }
 
-/// Set estimate `j`'s variance (its interval widened about the value by `t`·se, kept inside
-/// its bounds; a one-sided interval keeps its bound end) and rescale its covariances and
-/// correlations to the new standard error.
+/// Add an independent error to estimate `j`: its variance becomes `var` (its interval widened
+/// about the value by `t`·se, kept inside its bounds; a one-sided interval keeps its bound
+/// end), its covariances stay and its correlations shrink accordingly.
 fn set_variance(fit: &mut ProblemFit, j: usize, var: f64, t: f64) {
     let old = fit.analysis.covariance[j][j];
     let se = var.max(0.0).sqrt();
     let grow = if old > 0.0 { (var / old).sqrt() } else { 1.0 };
-    let k = fit.analysis.covariance.len();
+    // The added error is independent of the problem's other parameters: their covariances with
+    // j stay, so j's correlations shrink as its standard error grows.
+    let k = fit.analysis.correlation.len();
     for i in 0..k {
         if i != j {
-            fit.analysis.covariance[i][j] *= grow;
-            fit.analysis.covariance[j][i] *= grow;
+            fit.analysis.correlation[i][j] /= grow;
+            fit.analysis.correlation[j][i] /= grow;
         }
     }
     fit.analysis.covariance[j][j] = var;
@@ -1495,8 +1503,18 @@ mod tests {
             .map(|e| e.name.as_str())
             .collect();
         assert_eq!(names, ["kc_prime", "kphi_prime", "n"]);
+        // Held by construction: no standard error, and no "at a bound" or "not identifiable"
+        // warning for it; the replicate plates give the two-stage intervals through the origin.
         let kc = &fit.analysis.estimates[0];
-        assert_eq!((kc.value, kc.std_err, kc.identifiable), (0.0, None, false));
+        assert_eq!((kc.value, kc.std_err, kc.at_bound), (0.0, None, false));
+        assert!(
+            matches!(
+                fit.interval_method,
+                IntervalMethod::BetweenTests { tests: 8, .. }
+            ),
+            "{:?}",
+            fit.interval_method
+        );
         assert_eq!(fit.analysis.covariance.len(), 3);
         assert_eq!(fit.analysis.covariance[0], vec![0.0; 3]);
         assert!((fit.value("kphi_prime").unwrap() / 420.0 - 1.0).abs() < 0.02);
@@ -1518,12 +1536,44 @@ mod tests {
         let want = (se(&sharp, 0).powi(2) + (kcp * sc / REECE.3).powi(2)).sqrt();
         assert!((se(&blurred, 0) / want - 1.0).abs() < 1e-9);
         assert_eq!(se(&sharp, 1), se(&blurred, 1));
+        // The added error is independent of the plates: k′c's covariances with k′φ and n stay,
+        // its correlations shrink by the growth of its standard error.
+        let grow = se(&blurred, 0) / se(&sharp, 0);
+        for j in [1, 2] {
+            assert_eq!(
+                blurred.analysis.covariance[0][j],
+                sharp.analysis.covariance[0][j]
+            );
+            let (a, b) = (
+                blurred.analysis.correlation[0][j],
+                sharp.analysis.correlation[0][j],
+            );
+            assert!((a * grow - b).abs() < 1e-12, "{a} {b} {grow}");
+        }
+        // The joint covariance of (k′c, c, φ), with a shear fit whose c and φ correlate by
+        // −0.95, is positive semi-definite: its leading minors are not negative.
+        let (sphi, rho) = (1.5, -0.95);
+        let shear = [[sc * sc, rho * sc * sphi], [rho * sc * sphi, sphi * sphi]];
+        let v = se(&blurred, 0).powi(2);
+        let k_c = reece_c_covariance(kcp, REECE.3, shear[0][0]);
+        let k_phi = reece_c_covariance(kcp, REECE.3, shear[0][1]);
+        let m = [
+            [v, k_c, k_phi],
+            [k_c, shear[0][0], shear[0][1]],
+            [k_phi, shear[1][0], shear[1][1]],
+        ];
+        let d2 = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+        let d3 = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+        let scale = m[0][0] * m[1][1] * m[2][2];
+        assert!(d2 >= 0.0 && d3 >= -1e-12 * scale, "minors {d2} {d3}");
         let (lo, hi) = blurred.analysis.estimates[0].ci95.unwrap();
         let (lo0, hi0) = sharp.analysis.estimates[0].ci95.unwrap();
         assert!(lo <= lo0 && hi > hi0, "{lo0}..{hi0} widened to {lo}..{hi}");
         // With the covariance of k′c and c, A = c·k′c has the plates' variance again:
         // var A = k′c²·var c + c²·var k′c + 2·c·k′c·cov.
-        let cov = reece_c_covariance(kcp, REECE.3, sc);
+        let cov = reece_c_covariance(kcp, REECE.3, sc * sc);
         let var_a = kcp * kcp * sc * sc
             + REECE.3.powi(2) * se(&blurred, 0).powi(2)
             + 2.0 * REECE.3 * kcp * cov;

@@ -697,8 +697,13 @@ impl Model {
         if z > 0.0 {
             self.for_each_strip(wheel, point, &centre, z, |strip, zy, dy| {
                 // A strip's own θv: a drum's smaller strips turn at the wheel's ω, so their
-                // slip is lower (at or below zero: θv at the bottom dead centre).
-                let split = bekker::theta_v_rad(strip.s.max(0.0));
+                // slip is lower. Below zero no rim point moves straight down: every point moves
+                // forward relative to the soil and the whole strip is above (split at θ2).
+                let split = if strip.s < 0.0 {
+                    f64::NEG_INFINITY
+                } else {
+                    bekker::theta_v_rad(strip.s)
+                };
                 let (a, b) = strip.drawbar_split(zy, split, arc_rule());
                 let w = strip.wedge_per_width(zy);
                 above += (a - w) * dy;

@@ -30,7 +30,8 @@ pub struct MarginMinimum {
     pub at_range_end: bool,
     /// The slip at which θv leaves the contact over the entry angle: where the margin first
     /// crosses from ≥ 0 to < 0 along the grid, refined by bisection to
-    /// [`MARGIN_SLIP_TOLERANCE`]. None when the margin keeps one sign over the range.
+    /// [`MARGIN_SLIP_TOLERANCE`]. None when it never crosses that way over the range (the
+    /// slips are taken in increasing order).
     pub exit_slip: Option<f64>,
     /// Slips of the grid whose solve did not converge (left out).
     pub unsolved: usize,

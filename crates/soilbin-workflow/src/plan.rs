@@ -205,7 +205,7 @@ fn levels(lo: f64, hi: f64, k: usize, floor: f64, step: f64) -> Vec<f64> {
 pub fn run(s: &PlanSettings) -> Result<PlanRun> {
     check(s)?;
     let (file, set) = crate::model_file::read_model(&s.fit)?;
-    // The planner's information is in the fit's parameters, which are Bekker's.
+    // The planner's information is in the fit's parameters, Bekker's kc, kphi, n.
     if let Some((state, _)) = file
         .soils
         .iter()
@@ -214,7 +214,7 @@ pub fn run(s: &PlanSettings) -> Result<PlanRun> {
         return Err(WorkflowError::Invalid {
             path: s.fit.clone(),
             what: format!(
-                "soils.{state} is in Reece's form: plan takes a fit file from soilbin fit, whose soils are in Bekker's"
+                "soils.{state} is in Reece's form: plan works on Bekker soils (its information is in kc, kphi, n); give it a fit made without --soil-form reece"
             ),
         });
     }

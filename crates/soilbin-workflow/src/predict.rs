@@ -722,8 +722,11 @@ fn read_points_in(
     let mut bytes = Vec::new();
     std::io::Read::read_to_end(&mut file, &mut bytes)
         .map_err(|e| csv_error(path, &csv::Error::from(e)))?;
+    // Flexible, as the pieces' readers are: a row of the wrong width is refused by
+    // `read_rows` with its own line, not by csv with csv's.
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
+        .flexible(true)
         .from_reader(&bytes[..]);
     let headers = reader.headers().map_err(|e| csv_error(path, &e))?.clone();
     let line_err = |line: usize, what: String| WorkflowError::Line {
@@ -1435,6 +1438,24 @@ mod tests {
             assert_eq!(whole[5].1, Place::Line(8), "eol {eol:?}");
             assert_eq!(whole[299].1, Place::Line(2 + 299 + 43), "eol {eol:?}");
             assert_eq!(whole[0].0[1], "0.11", "cells trimmed");
+        }
+    }
+
+    #[test]
+    fn a_short_row_after_a_crlf_blank_line_is_named_on_its_line_in_every_path() {
+        // Row 3 of the body (line 5, after a blank line 4) is one cell short; with a quote in
+        // the file the whole-file reader reads the rows.
+        for quote in ["", "\"n\""] {
+            let text = format!(
+                "{HEADER}\r\n0.15,0.11,cylinder,,0,,natural,20,0.2,20,{quote}\r\n0.15,0.11,cylinder,,0,,natural,20,0.2,20,x\r\n\r\n0.15,0.11,cylinder,,0,,natural,20,0.2,20\r\n"
+            );
+            for chunk in [0, 1, 4096] {
+                let e = read(&text, chunk).unwrap_err();
+                assert!(
+                    e.starts_with("P:5: expected 11 cells as in the header, found 10"),
+                    "quote {quote:?}, chunk {chunk}: {e}"
+                );
+            }
         }
     }
 

@@ -1023,9 +1023,15 @@ fn stress_and_sensitivity(
     let params = model.parameters();
     let value = |name: &str| params.iter().find(|p| p.name == name).map(|p| p.value);
     let mut variations = Vec::new();
+    // The frictional modulus in the soil's form: Bekker's kphi or Reece's k′φ.
+    let reece = model.soil().is_reece();
     let soil_study: [(&str, &str, f64, [f64; 3]); 4] = [
         ("n", "n", 1.0, [0.8, 1.0, 1.2]),
-        ("kphi", "kphi (kN/m^(n+2))", 1e-3, [0.6, 1.0, 1.4]),
+        if reece {
+            ("kphi_prime", "k′φ (-)", 1.0, [0.6, 1.0, 1.4])
+        } else {
+            ("kphi", "kphi (kN/m^(n+2))", 1e-3, [0.6, 1.0, 1.4])
+        },
         ("c", "c (kPa)", 1e-3, [0.0, 1.0, 2.0]),
         ("phi_deg", "φ (deg)", 1.0, [0.85, 1.0, 1.15]),
     ];
@@ -1089,7 +1095,11 @@ fn stress_and_sensitivity(
             "The stress-study base case ({where_}) did not converge."
         ));
     }
-    let names = ["n", "kc", "kphi"];
+    let names = if reece {
+        ["n", "kc_prime", "kphi_prime"]
+    } else {
+        ["n", "kc", "kphi"]
+    };
     let sensitivity = match model.sensitivities(&wheel, &point, &names) {
         Ok(sens) => {
             let b = sens.base;
