@@ -1454,6 +1454,35 @@ mod tests {
     }
 
     #[test]
+    fn kc_prime_intervals_cover_the_truth_when_c_itself_is_off() {
+        // The shear tests give c with a 10 % error: each batch's plates are fitted with its
+        // own drawn c (sd 17 Pa, stated as the standard error). k′c = A/c then moves with c,
+        // and only its interval with c's error added covers the truth in at least 24 of 30
+        // batches; without it far fewer.
+        let normal = normals(99, 30);
+        let (mut with_c, mut without_c) = (0, 0);
+        for (seed, e) in (0..30).zip(&normal) {
+            let tests = reece_plates(seed, REECE, 0.02, 0.0);
+            let c_drawn = REECE.3 * (1.0 + 0.1 * e);
+            let at = |sd: f64| {
+                let f = ReeceFixed {
+                    c_pa: c_drawn,
+                    c_std_err_pa: sd,
+                    ..fixed(0.0)
+                };
+                let fit =
+                    fit_plate_reece(SoilState::Natural, &tests, f, &LmOptions::default()).unwrap();
+                let (lo, hi) = fit.analysis.estimates[0].ci95.unwrap();
+                usize::from(lo <= REECE.0 && REECE.0 <= hi)
+            };
+            with_c += at(0.1 * REECE.3);
+            without_c += at(0.0);
+        }
+        assert!(with_c >= 24, "with c's error: {with_c}/30");
+        assert!(without_c < with_c, "without: {without_c}, with: {with_c}");
+    }
+
+    #[test]
     fn reece_at_n_one_is_bekker_with_kc_c_kc_prime_and_kphi_rho_g_kphi_prime() {
         // At n = 1 p = (c·k′c/b + ρ·g·k′φ)·z: Bekker's kc = c·k′c, kphi = ρ·g·k′φ.
         let truth = (200.0, 420.0, 1.0, 170.0, 1650.0, 9.81);

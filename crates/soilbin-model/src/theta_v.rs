@@ -31,7 +31,7 @@ pub struct MarginMinimum {
     /// The slip at which θv leaves the contact over the entry angle: where the margin first
     /// crosses from ≥ 0 to < 0 along the grid, refined by bisection to
     /// [`MARGIN_SLIP_TOLERANCE`]. None when it never crosses that way over the range (the
-    /// slips are taken in increasing order).
+    /// slips are taken in increasing order, whatever order they are given in).
     pub exit_slip: Option<f64>,
     /// Slips of the grid whose solve did not converge (left out).
     pub unsolved: usize,
@@ -93,7 +93,11 @@ impl Model {
             solves += 1;
             self.theta_v_at(wheel, &point)
         };
-        let grid: Vec<(f64, DrawbarSplit)> = slips
+        // In increasing slip (the bracket and the exit search walk the grid in order), NaNs
+        // left out like any slip that is not one.
+        let mut ordered: Vec<f64> = slips.iter().copied().filter(|s| !s.is_nan()).collect();
+        ordered.sort_by(f64::total_cmp);
+        let grid: Vec<(f64, DrawbarSplit)> = ordered
             .iter()
             .filter_map(|&s| at(s).map(|c| (s, c)))
             .collect();
@@ -463,6 +467,10 @@ mod tests {
                 let m = model
                     .min_contact_margin(&wheel, w, 0.015, &grid(lo, hi, 101))
                     .unwrap();
+                // The order the slips are given in does not matter.
+                let mut reversed = grid(lo, hi, 101);
+                reversed.reverse();
+                assert_eq!(model.min_contact_margin(&wheel, w, 0.015, &reversed), Ok(m));
                 let scan = grid(lo, hi, 20_001);
                 let (s_best, m_best) = scan
                     .iter()
