@@ -333,57 +333,7 @@ pub fn test(
         return None;
     }
     let r = |i: usize| res[i].get(q).unwrap_or(0.0);
-    // Candidate regions: (label, runs in, runs out).
-    let mut regions: Vec<(String, Vec<usize>, Vec<usize>)> = Vec::new();
-    if cov.continuous() {
-        for k in 0..lv.len() - 1 {
-            let below: Vec<usize> = lv[..=k].iter().flat_map(|l| l.2.clone()).collect();
-            let above: Vec<usize> = lv[k + 1..].iter().flat_map(|l| l.2.clone()).collect();
-            let cut = number_text(cov, 0.5 * (lv[k].1 + lv[k + 1].1));
-            regions.push((
-                format!("{} > {cut}{}", cov.label(), cov.unit()),
-                above.clone(),
-                below.clone(),
-            ));
-            regions.push((
-                format!("{} < {cut}{}", cov.label(), cov.unit()),
-                below,
-                above,
-            ));
-        }
-    } else {
-        for (label, _, members) in &lv {
-            let rest: Vec<usize> = idx
-                .iter()
-                .copied()
-                .filter(|i| !members.contains(i))
-                .collect();
-            let region = match cov {
-                Covariate::Wheel => format!("wheel {label}"),
-                Covariate::SoilState => format!("{label} soil"),
-                Covariate::Shape => format!("{label} wheels"),
-                _ => label.clone(),
-            };
-            regions.push((region, members.clone(), rest));
-        }
-    }
-    let mut best: Option<(f64, String, Vec<usize>, Vec<usize>)> = None;
-    for (label, inside, outside) in regions {
-        if inside.len() < MIN_RUNS || outside.len() < MIN_RUNS {
-            continue;
-        }
-        let a: Vec<f64> = inside.iter().map(|&i| r(i)).collect();
-        let b: Vec<f64> = outside.iter().map(|&i| r(i)).collect();
-        // The region must be the side with the larger mean residual in size.
-        if mean(&a).abs() < mean(&b).abs() {
-            continue;
-        }
-        let t = welch_t(&a, &b);
-        if best.as_ref().is_none_or(|bst| t.abs() > bst.0.abs()) {
-            best = Some((t, label, inside, outside));
-        }
-    }
-    let (t, region, inside, _) = best?;
+    let (t, region, inside) = strongest_region(cov, &lv, &idx, &r)?;
     let a: Vec<f64> = inside.iter().map(|&i| r(i)).collect();
     let m = mean(&a);
     let (dev, size): (f64, f64) = inside.iter().fold((0.0, 0.0), |(d, s), &i| {
@@ -434,21 +384,7 @@ pub fn test(
     };
     let significant = t.abs() >= th.t && pct.abs() >= th.relative_error_pct;
     let direction = if pct < 0.0 { "under" } else { "over" };
-    let place = match cov {
-        Covariate::Slip | Covariate::Load | Covariate::Speed => {
-            let (side, cut) = region
-                .split_once(" > ")
-                .map(|(_, c)| ("above", c))
-                .or_else(|| region.split_once(" < ").map(|(_, c)| ("below", c)))
-                .unwrap_or(("at", region.as_str()));
-            format!("{side} {} {cut}", cov.label())
-        }
-        Covariate::SoilState => format!("in {region}"),
-        Covariate::Shape => format!("on {region}"),
-        Covariate::Wheel => format!("on {region}"),
-        _ if region == "smooth" => "on smooth wheels".to_string(),
-        _ => format!("on wheels with {region}"),
-    };
+    let place = place_words(cov, &region);
     let mut text = format!(
         "{} {direction}-predicted by {:.0} % {place} (t = {t:.1}, {} runs",
         q.label(),
@@ -489,6 +425,87 @@ pub fn test(
             m
         },
     })
+}
+
+/// The candidate regions of a covariate's levels over the runs `idx`, each tried against the
+/// rest by Welch's t on `r`: for a continuous covariate every split between neighbouring levels
+/// (either side), for a categorical one every level. The one with the largest |t| among those
+/// with [`MIN_RUNS`] on each side whose mean is the larger in size: (t, region, its runs).
+fn strongest_region(
+    cov: Covariate,
+    lv: &[(String, f64, Vec<usize>)],
+    idx: &[usize],
+    r: &dyn Fn(usize) -> f64,
+) -> Option<(f64, String, Vec<usize>)> {
+    let mut regions: Vec<(String, Vec<usize>, Vec<usize>)> = Vec::new();
+    if cov.continuous() {
+        for k in 0..lv.len().saturating_sub(1) {
+            let below: Vec<usize> = lv[..=k].iter().flat_map(|l| l.2.clone()).collect();
+            let above: Vec<usize> = lv[k + 1..].iter().flat_map(|l| l.2.clone()).collect();
+            let cut = number_text(cov, 0.5 * (lv[k].1 + lv[k + 1].1));
+            regions.push((
+                format!("{} > {cut}{}", cov.label(), cov.unit()),
+                above.clone(),
+                below.clone(),
+            ));
+            regions.push((
+                format!("{} < {cut}{}", cov.label(), cov.unit()),
+                below,
+                above,
+            ));
+        }
+    } else {
+        for (label, _, members) in lv {
+            let rest: Vec<usize> = idx
+                .iter()
+                .copied()
+                .filter(|i| !members.contains(i))
+                .collect();
+            let region = match cov {
+                Covariate::Wheel => format!("wheel {label}"),
+                Covariate::SoilState => format!("{label} soil"),
+                Covariate::Shape => format!("{label} wheels"),
+                _ => label.clone(),
+            };
+            regions.push((region, members.clone(), rest));
+        }
+    }
+    let mut best: Option<(f64, String, Vec<usize>)> = None;
+    for (label, inside, outside) in regions {
+        if inside.len() < MIN_RUNS || outside.len() < MIN_RUNS {
+            continue;
+        }
+        let a: Vec<f64> = inside.iter().map(|&i| r(i)).collect();
+        let b: Vec<f64> = outside.iter().map(|&i| r(i)).collect();
+        // The region must be the side with the larger mean residual in size.
+        if mean(&a).abs() < mean(&b).abs() {
+            continue;
+        }
+        let t = welch_t(&a, &b);
+        if best.as_ref().is_none_or(|bst| t.abs() > bst.0.abs()) {
+            best = Some((t, label, inside));
+        }
+    }
+    best
+}
+
+/// Where a region is, in words: "above slip 0.45", "in loose soil", "on wheel LD".
+fn place_words(cov: Covariate, region: &str) -> String {
+    match cov {
+        Covariate::Slip | Covariate::Load | Covariate::Speed => {
+            let (side, cut) = region
+                .split_once(" > ")
+                .map(|(_, c)| ("above", c))
+                .or_else(|| region.split_once(" < ").map(|(_, c)| ("below", c)))
+                .unwrap_or(("at", region));
+            format!("{side} {} {cut}", cov.label())
+        }
+        Covariate::SoilState => format!("in {region}"),
+        Covariate::Shape => format!("on {region}"),
+        Covariate::Wheel => format!("on {region}"),
+        _ if region == "smooth" => "on smooth wheels".to_string(),
+        _ => format!("on wheels with {region}"),
+    }
 }
 
 /// Order of preference when several covariates single out the same runs (a lugged wheel is
@@ -607,52 +624,7 @@ pub fn efficiency_statements(
         if lv.len() < 2 {
             continue;
         }
-        let mut regions: Vec<(String, Vec<usize>, Vec<usize>)> = Vec::new();
-        if cov.continuous() {
-            for k in 0..lv.len() - 1 {
-                let below: Vec<usize> = lv[..=k].iter().flat_map(|l| l.2.clone()).collect();
-                let above: Vec<usize> = lv[k + 1..].iter().flat_map(|l| l.2.clone()).collect();
-                let cut = number_text(cov, 0.5 * (lv[k].1 + lv[k + 1].1));
-                let unit = cov.unit();
-                regions.push((
-                    format!("{} > {cut}{unit}", cov.label()),
-                    above.clone(),
-                    below.clone(),
-                ));
-                regions.push((format!("{} < {cut}{unit}", cov.label()), below, above));
-            }
-        } else {
-            for (label, _, members) in &lv {
-                let rest: Vec<usize> = idx
-                    .iter()
-                    .copied()
-                    .filter(|i| !members.contains(i))
-                    .collect();
-                let region = match cov {
-                    Covariate::Wheel => format!("wheel {label}"),
-                    Covariate::SoilState => format!("{label} soil"),
-                    Covariate::Shape => format!("{label} wheels"),
-                    _ => label.clone(),
-                };
-                regions.push((region, members.clone(), rest));
-            }
-        }
-        let mut best: Option<(f64, String, Vec<usize>)> = None;
-        for (label, inside, outside) in regions {
-            if inside.len() < MIN_RUNS || outside.len() < MIN_RUNS {
-                continue;
-            }
-            let a: Vec<f64> = inside.iter().map(|&i| e(i)).collect();
-            let b: Vec<f64> = outside.iter().map(|&i| e(i)).collect();
-            if mean(&a).abs() < mean(&b).abs() {
-                continue;
-            }
-            let t = welch_t(&a, &b);
-            if best.as_ref().is_none_or(|bst| t.abs() > bst.0.abs()) {
-                best = Some((t, label, inside));
-            }
-        }
-        let Some((t, region, mut inside)) = best else {
+        let Some((t, region, mut inside)) = strongest_region(cov, &lv, &idx, &e) else {
             continue;
         };
         inside.sort_unstable();
@@ -661,24 +633,7 @@ pub fn efficiency_statements(
         }
         let m = mean(&inside.iter().map(|&i| e(i)).collect::<Vec<_>>());
         let direction = if m < 0.0 { "under" } else { "over" };
-        let place = match region
-            .split_once(" > ")
-            .or_else(|| region.split_once(" < "))
-        {
-            Some((_, cut)) if cov.continuous() => format!(
-                "{} {} {cut}",
-                if region.contains(" > ") {
-                    "above"
-                } else {
-                    "below"
-                },
-                cov.label()
-            ),
-            _ if cov == Covariate::SoilState => format!("in {region}"),
-            _ if region == "smooth" => "on smooth wheels".to_string(),
-            _ if matches!(cov, Covariate::Wheel | Covariate::Shape) => format!("on {region}"),
-            _ => format!("on wheels with {region}"),
-        };
+        let place = place_words(cov, &region);
         out.push(EfficiencyStatement {
             covariate: cov,
             text: format!(

@@ -206,26 +206,7 @@ pub fn fit_plate(
         left_out,
     )?;
     // Stage one: each test alone, ln p = ln k + n ln z (k = kc/b + kphi at this test's b).
-    let per_test: Option<Vec<TestValues>> = tests
-        .iter()
-        .map(|t| {
-            let (lz, lp): (Vec<f64>, Vec<f64>) = t
-                .sinkage_m
-                .iter()
-                .zip(&t.pressure_pa)
-                .filter(|(z, p)| **z > 0.0 && **p > 0.0 && z.is_finite() && p.is_finite())
-                .map(|(z, p)| (z.ln(), p.ln()))
-                .unzip();
-            (lz.len() >= 3).then(|| {
-                let (a, n) = line(&lz, &lp);
-                TestValues {
-                    x: 1.0 / t.plate_width_m,
-                    y: a.exp(),
-                    mean: n,
-                }
-            })
-        })
-        .collect();
+    let per_test = plate_stage_one(&tests, |b| 1.0 / b, |_| 1.0);
     if let Some(per_test) = per_test {
         // kc the line's slope in 1/b, kphi its intercept, n the mean.
         let identity: fn(f64) -> f64 = |s| s;
@@ -411,27 +392,7 @@ pub fn fit_plate_reece(
         left_out,
     )?;
     // Stage one: each test alone, ln p = ln K + n ln(z/b) (K = A + B·b at this test's b).
-    let per_test: Option<Vec<TestValues>> = tests
-        .iter()
-        .map(|t| {
-            let b = t.plate_width_m;
-            let (lz, lp): (Vec<f64>, Vec<f64>) = t
-                .sinkage_m
-                .iter()
-                .zip(&t.pressure_pa)
-                .filter(|(z, p)| **z > 0.0 && **p > 0.0 && z.is_finite() && p.is_finite())
-                .map(|(z, p)| ((z / b).ln(), p.ln()))
-                .unzip();
-            (lz.len() >= 3).then(|| {
-                let (a, n) = line(&lz, &lp);
-                TestValues {
-                    x: b,
-                    y: a.exp(),
-                    mean: n,
-                }
-            })
-        })
-        .collect();
+    let per_test = plate_stage_one(&tests, |b| b, |b| b);
     if !cohesive {
         // A = 0 held: the line of stage two goes through the origin.
         hold_first(&mut fit, "kc_prime", 0.0, VarBound::closed(0.0, 0.0));
@@ -558,6 +519,37 @@ fn hold_first(fit: &mut ProblemFit, name: &str, value: f64, bound: VarBound) {
         let k = m.first().map_or(1, Vec::len);
         m.insert(0, vec![0.0; k]);
     }
+}
+
+/// Stage one of the plate fits: each test alone, ln p = ln y + n·ln(z/`unit`(b)), with the
+/// line's covariate `x`(b) (1/b for Bekker's k = kc/b + kphi, b for Reece's A + B·b with z/b);
+/// None when a test has fewer than three usable points.
+fn plate_stage_one(
+    tests: &[&PlateData],
+    x: fn(f64) -> f64,
+    unit: fn(f64) -> f64,
+) -> Option<Vec<TestValues>> {
+    tests
+        .iter()
+        .map(|t| {
+            let (b, u) = (t.plate_width_m, unit(t.plate_width_m));
+            let (lz, lp): (Vec<f64>, Vec<f64>) = t
+                .sinkage_m
+                .iter()
+                .zip(&t.pressure_pa)
+                .filter(|(z, p)| **z > 0.0 && **p > 0.0 && z.is_finite() && p.is_finite())
+                .map(|(z, p)| ((z / u).ln(), p.ln()))
+                .unzip();
+            (lz.len() >= 3).then(|| {
+                let (a, n) = line(&lz, &lp);
+                TestValues {
+                    x: x(b),
+                    y: a.exp(),
+                    mean: n,
+                }
+            })
+        })
+        .collect()
 }
 
 /// One test's own values (stage one of [`between_tests`]): the covariate `x` of the line
