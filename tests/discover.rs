@@ -431,3 +431,24 @@ fn a_rerun_removes_the_figures_an_earlier_run_left_and_nothing_else() {
     assert!(out.join("discovery-gap.svg").exists());
     assert!(out.join("discovery.json").exists());
 }
+
+#[test]
+fn a_batch_without_torque_says_its_efficiency_was_not_judged() {
+    // The published-like batch: a summary table without torque, a dead weight, given soil.
+    let dir = tempfile::tempdir().unwrap();
+    let cat = dir.path().join("catalog");
+    ok(&bin()
+        .arg("ingest")
+        .arg(root().join("datasets/published-like"))
+        .arg("--catalog")
+        .arg(&cat)
+        .output()
+        .unwrap());
+    let out = dir.path().join("discovery");
+    let stdout = ok(&discover(&cat, &out, &["--seed", "1"]));
+    assert!(
+        stdout.contains("efficiency: not judged: no run measures both drawbar pull and torque"),
+        "{stdout}"
+    );
+    assert!(!stdout.contains("efficiency: no region"), "{stdout}");
+}

@@ -384,7 +384,15 @@ pub fn summary(run: &DiscoverRun) -> String {
     for e in &d.baseline.efficiency_where {
         out.push_str(&format!("efficiency, classical model: {}\n", e.text));
     }
-    if d.final_stage.efficiency_where.is_empty() {
+    let judged = [
+        soilbin_discover::Quantity::Drawbar,
+        soilbin_discover::Quantity::Torque,
+    ]
+    .iter()
+    .all(|q| d.measured.contains(q));
+    if !judged {
+        out.push_str("efficiency: not judged: no run measures both drawbar pull and torque\n");
+    } else if d.final_stage.efficiency_where.is_empty() {
         out.push_str(&format!(
             "efficiency: no region where the final model's tractive efficiency is off by {} points or more (|t| >= {})\n",
             soilbin_discover::structure::EFFICIENCY_POINTS,
