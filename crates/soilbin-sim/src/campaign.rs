@@ -82,6 +82,11 @@ pub struct SoilStateSpec {
     /// Shear tests (none when absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shear_tests: Option<ShearTests>,
+    /// This state's own effects, in place of the campaign's `[effects]` for its runs: a truth
+    /// whose effect coefficients differ between soil states (written to the truth model file's
+    /// `states.<state>.effects`). Absent: the campaign's effects.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effects: Option<EffectsSpec>,
 }
 
 /// Plate tests of one soil state: one loading run per plate width.
@@ -556,7 +561,8 @@ pub(crate) struct Plan {
     /// Nominal soils per state, validated.
     pub soils: BTreeMap<SoilState, Soil>,
     pub stress: Stress,
-    pub effects: soilbin_model::Effects,
+    /// Each state's effects (the campaign's, or the state's own `effects`).
+    pub effects: BTreeMap<SoilState, soilbin_model::Effects>,
     pub runs: Vec<PlannedRun>,
     /// The truth model file (nominal soils of the states in the campaign).
     pub model_file: ModelFile,
@@ -595,8 +601,9 @@ impl Campaign {
     /// (validated by `ModelFile::build`), its description too when it has one; the campaign's
     /// truth forms are dropped (the model file is the whole truth); wheels, design, soil tests,
     /// variability and signal stay the campaign's. Every soil state of the campaign must be in
-    /// the file (states only the file has are not simulated); a state whose own stress or
-    /// effects differ from the shared ones is refused, since a simulated truth has one of each.
+    /// the file (states only the file has are not simulated); a state's own effects
+    /// (`states.<state>.effects`) become that soil state's `effects`; a state whose own stress
+    /// differs from the shared one is refused, since a simulated truth has one stress.
     /// The file's correction factors and fit record are not part of the physics and are not
     /// used.
     pub fn with_model(&self, file: &ModelFile) -> Result<Campaign, SimError> {
@@ -610,15 +617,14 @@ impl Campaign {
                     part: "stress",
                 }));
             }
-            if own.effects.is_some_and(|e| e != file.effects) {
-                return Err(refuse(crate::error::TruthModelError::StateOverride {
-                    state: state.clone(),
-                    part: "effects",
-                }));
-            }
         }
         let mut c = self.clone();
         for (state, spec) in &mut c.soil_states {
+            spec.effects = file
+                .states
+                .get(state)
+                .and_then(|own| own.effects)
+                .filter(|e| *e != file.effects);
             let Some(p) = file.soils.get(state) else {
                 return Err(refuse(crate::error::TruthModelError::MissingSoil {
                     state: state.clone(),

@@ -100,7 +100,7 @@ pub enum TruthModelError {
     StateOverride {
         /// The soil state.
         state: String,
-        /// `stress` or `effects`.
+        /// `stress`.
         part: &'static str,
     },
 }

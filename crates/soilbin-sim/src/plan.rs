@@ -16,7 +16,7 @@ impl Campaign {
     pub(crate) fn plan(&self) -> Result<Plan, SimError> {
         let (stress, effects) = self.check_header()?;
         let wheels = self.plan_wheels()?;
-        let soils = self.plan_soils(stress, effects)?;
+        let (soils, effects) = self.plan_soils(stress, effects)?;
         let states = self.design_states(&soils)?;
         let wheel_order = self.design_wheels(&wheels)?;
         self.check_design()?;
@@ -107,12 +107,15 @@ impl Campaign {
     }
 
     /// The nominal soil of every state, with its plate and shear test designs checked.
+    /// Every soil state's soil and effects (the campaign's, or the state's own `effects`).
+    #[allow(clippy::type_complexity)]
     fn plan_soils(
         &self,
         stress: Stress,
-        effects: Effects,
-    ) -> Result<BTreeMap<SoilState, Soil>, SimError> {
+        shared: Effects,
+    ) -> Result<(BTreeMap<SoilState, Soil>, BTreeMap<SoilState, Effects>), SimError> {
         let mut soils = BTreeMap::new();
+        let mut state_effects = BTreeMap::new();
         for (name, spec) in &self.soil_states {
             let key = format!("soil_states.{name}");
             let state: SoilState = name.parse().map_err(|source| SimError::Model {
@@ -123,10 +126,18 @@ impl Campaign {
                 key: format!("{key}.parameters"),
                 source,
             })?;
+            let effects = match &spec.effects {
+                None => shared,
+                Some(own) => own.build().map_err(|source| SimError::Model {
+                    key: format!("{key}.effects"),
+                    source,
+                })?,
+            };
             soilbin_model::Model::new(soil, stress, effects).map_err(|source| SimError::Model {
                 key: format!("{key}.parameters"),
                 source,
             })?;
+            state_effects.insert(state, effects);
             if let Some(p) = &spec.plate_tests {
                 let k = format!("{key}.plate_tests");
                 for (i, b) in p.widths_m.iter().enumerate() {
@@ -219,7 +230,7 @@ impl Campaign {
                 "at least one soil state is needed",
             ));
         }
-        Ok(soils)
+        Ok((soils, state_effects))
     }
 
     /// The soil states the design runs, in order (all of them by default).
@@ -597,13 +608,16 @@ impl Campaign {
     fn check_truth_forms(&self, soils: &BTreeMap<SoilState, Soil>) -> Result<(), SimError> {
         let n0: Vec<f64> = soils.values().map(Soil::n).collect();
         let speeds_m_s: Vec<f64> = self.all_speeds_mm_s().map(|v| v / 1000.0).collect();
-        self.truth_forms
-            .check(&self.effects, &n0, &speeds_m_s)
-            .map_err(|(key, value, expected)| SimError::OutOfRange {
-                key,
-                value,
-                expected,
-            })?;
+        let own = self.soil_states.values().filter_map(|s| s.effects.as_ref());
+        for effects in std::iter::once(&self.effects).chain(own) {
+            self.truth_forms
+                .check(effects, &n0, &speeds_m_s)
+                .map_err(|(key, value, expected)| SimError::OutOfRange {
+                    key,
+                    value,
+                    expected,
+                })?;
+        }
         Ok(())
     }
 
@@ -618,7 +632,21 @@ impl Campaign {
             gravity_m_s2: Some(self.gravity_m_s2),
             stress: self.stress,
             effects: self.effects,
-            states: Default::default(),
+            states: self
+                .soil_states
+                .iter()
+                .filter(|(name, _)| soils.keys().any(|s| s.as_str() == name.as_str()))
+                .filter_map(|(name, spec)| {
+                    let own = spec.effects.filter(|e| *e != self.effects)?;
+                    Some((
+                        name.clone(),
+                        soilbin_model::spec::StateSpec {
+                            effects: Some(own),
+                            ..Default::default()
+                        },
+                    ))
+                })
+                .collect(),
             corrections: None,
             fit: None,
         }

@@ -38,6 +38,11 @@ pub(crate) fn simulate_run(
         .get(&run.state)
         .ok_or_else(|| fail(RunFailure::NoSoilState(run.state)))?
         .params();
+    let effects = plan
+        .effects
+        .get(&run.state)
+        .copied()
+        .ok_or_else(|| fail(RunFailure::NoSoilState(run.state)))?;
 
     // Draws of the set-up: soil, actual slip and speed.
     let mut setup = Domain::RunSetup.stream(seed, run.index);
@@ -65,7 +70,7 @@ pub(crate) fn simulate_run(
     let formed = crate::forms::apply(
         &c.truth_forms,
         soil_params,
-        plan.effects,
+        effects,
         wheel,
         slip,
         speed_mm_s / 1000.0,
@@ -86,7 +91,7 @@ pub(crate) fn simulate_run(
     let still = crate::forms::apply(
         &c.truth_forms,
         soil_params,
-        plan.effects,
+        effects,
         wheel,
         0.0,
         speed_mm_s / 1000.0,

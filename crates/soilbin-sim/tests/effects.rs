@@ -157,3 +157,41 @@ fn truth_records_the_effects_and_each_runs_steady_values() {
     assert_eq!(r.wheel, "SC");
     assert_eq!((pred.sinkage_m, pred.drawbar_n), (r.sinkage_m, r.drawbar_n));
 }
+
+/// A soil state's own `effects` replace the campaign's for that state's runs only: its runs are
+/// those of a campaign with the state's effects everywhere, the other state's runs those of the
+/// campaign's own; the truth model file says so in `states.<state>.effects`, and simulating
+/// from that file (`--model`) gives the same batch.
+#[test]
+fn a_soil_states_own_effects_apply_to_its_runs_only() {
+    let mut both = base();
+    both.design.soil_states = None;
+    let mut off = both.clone();
+    off.effects = EffectsSpec::default();
+    let mut on = both.clone();
+    on.effects.slip_sinkage = Some(SlipSinkageSpec { n1: 0.6 });
+    // The campaign's effects: none; loose soil's own: n1 = 0.6.
+    let mut split = off.clone();
+    split.soil_states.get_mut("loose").unwrap().effects = Some(on.effects);
+    let [a, b, s] = [&off, &on, &split].map(|c| simulate(c, SEED).unwrap());
+    for id in ["N-SC-040-60-25-r1", "N-LD-040-60-25-r1"] {
+        assert!(same_log(&s, &a, id), "{id}: natural keeps the campaign's effects");
+        assert!(!same_log(&s, &b, id), "{id}");
+    }
+    for id in ["L-SC-040-60-25-r1", "L-LD-040-60-25-r1"] {
+        assert!(same_log(&s, &b, id), "{id}: loose takes its own effects");
+        assert!(!same_log(&s, &a, id), "{id}");
+    }
+    let truth = &s.truth().model;
+    assert!(truth.effects.slip_sinkage.is_none());
+    assert_eq!(
+        truth.states["loose"].effects.unwrap().slip_sinkage,
+        Some(SlipSinkageSpec { n1: 0.6 })
+    );
+    assert!(!truth.states.contains_key("natural"));
+    // Round trip through the truth model file.
+    let again = simulate(&off.with_model(truth).unwrap(), SEED).unwrap();
+    for r in &s.truth().runs {
+        assert_eq!(again.file(&r.file), s.file(&r.file), "{}", r.trial_id);
+    }
+}
