@@ -15,6 +15,10 @@
 //!    the wheel runs, held to the soil tests' estimate (or the given values) by a prior. It
 //!    stands for parameter error, the largest misfit of many real batches, and is reported as
 //!    what the wheel runs imply, never as a physical effect.
+//!    Beside them, once an effect is named and two or more soil states each identify it on their
+//!    own runs, the candidate "its coefficients differ between soil states"
+//!    ([`Candidate::Split`]): the same effect with every coefficient fitted per state, judged
+//!    by the same held-out tests against the model with one coefficient for all states.
 //! 4. **Select**: forward selection; every candidate not yet in the model is refitted (a0, a1,
 //!    the model's coefficients and the candidate's free) and scored on held-out test conditions
 //!    (leave-one-condition-out when the conditions are few, grouped K-fold otherwise). The best
@@ -154,28 +158,38 @@ impl Thresholds {
     }
 }
 
-/// A candidate of the selection: a physical effect of the model crate, or the soil nuisance.
+/// A candidate of the selection: a physical effect of the model crate, an effect already in
+/// the model with its coefficients per soil state, or the soil nuisance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Candidate {
     /// A physical effect.
     Effect(EffectId),
+    /// "This effect's coefficients differ between soil states": the effect, once named, with
+    /// every coefficient fitted per soil state instead of once for all. A candidate only where
+    /// two or more soil states each identify the effect on their own runs.
+    Split(EffectId),
     /// Parameter error: per soil state n, kphi and φ refitted from the wheel runs.
     Soil,
 }
 
+/// How a per-state candidate is written: `<effect id> per soil state`.
+pub const PER_STATE: &str = " per soil state";
+
 impl Candidate {
-    /// The id as written in discovery.json (`soil` for the nuisance).
-    pub fn as_str(self) -> &'static str {
+    /// The id as written in discovery.json (`soil` for the nuisance, `<effect> per soil state`
+    /// for a split).
+    pub fn as_str(self) -> std::borrow::Cow<'static, str> {
         match self {
-            Candidate::Effect(id) => id.as_str(),
-            Candidate::Soil => "soil",
+            Candidate::Effect(id) => id.as_str().into(),
+            Candidate::Split(id) => format!("{}{PER_STATE}", id.as_str()).into(),
+            Candidate::Soil => "soil".into(),
         }
     }
 }
 
 impl std::fmt::Display for Candidate {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
+        f.write_str(&self.as_str())
     }
 }
 

@@ -18,6 +18,12 @@ fn final_structure(d: &Discovered) -> Structure {
             .iter()
             .filter_map(|e| e.parse::<EffectId>().ok())
             .collect(),
+        split: d
+            .report
+            .per_state_effects
+            .iter()
+            .filter_map(|e| e.parse::<EffectId>().ok())
+            .collect(),
         soil: d.report.soil.is_some(),
     }
 }

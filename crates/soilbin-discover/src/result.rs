@@ -31,6 +31,11 @@ pub struct Discovery {
     pub baseline: Stage,
     /// The effect ids added, in the order added (`[]` when nothing is missing).
     pub named_effects: Vec<String>,
+    /// The named effects whose coefficients the selection fitted per soil state (the
+    /// candidate `<effect> per soil state` passed); their per-state values are in the final
+    /// stage's coefficients (`<effect>.<coefficient>[<state>]`) and in model.json's `states`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub per_state_effects: Vec<String>,
     /// One entry per added effect.
     pub steps: Vec<Step>,
     /// Every round of the forward selection, including the last one that added nothing.

@@ -13,10 +13,13 @@ use soilbin_fit::{FitError, FreeParam, Prior, WheelProblem, fit_wheel, predict_r
 use soilbin_model::{Design, EffectId, Model, SoilState};
 use std::collections::BTreeMap;
 
-/// A model structure: the effects in it, and whether the soil nuisance is.
+/// A model structure: the effects in it, those of them whose coefficients are per soil state,
+/// and whether the soil nuisance is.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub(crate) struct Structure {
     pub effects: Vec<EffectId>,
+    /// Effects of `effects` fitted per soil state.
+    pub split: Vec<EffectId>,
     pub soil: bool,
 }
 
@@ -25,6 +28,7 @@ impl Structure {
         let mut s = self.clone();
         match c {
             Candidate::Effect(id) => s.effects.push(id),
+            Candidate::Split(id) => s.split.push(id),
             Candidate::Soil => s.soil = true,
         }
         s
@@ -33,17 +37,30 @@ impl Structure {
     fn contains(&self, c: Candidate) -> bool {
         match c {
             Candidate::Effect(id) => self.effects.contains(&id),
+            Candidate::Split(id) => self.split.contains(&id),
             Candidate::Soil => self.soil,
         }
     }
 
-    /// The ids in order of addition (`soil` last when present).
+    /// Whether candidate `c` can be added to this structure: not in it yet, and for a split
+    /// its effect in it.
+    fn open_to(&self, c: Candidate) -> bool {
+        !self.contains(c)
+            && match c {
+                Candidate::Split(id) => self.effects.contains(&id),
+                _ => true,
+            }
+    }
+
+    /// The ids in order of addition (per-state effects after the effects, `soil` last when
+    /// present).
     pub(crate) fn names(&self) -> Vec<String> {
         let mut v: Vec<String> = self
             .effects
             .iter()
             .map(|e| e.as_str().to_string())
             .collect();
+        v.extend(self.split.iter().map(|&e| Candidate::Split(e).as_str().into_owned()));
         if self.soil {
             v.push("soil".into());
         }
@@ -102,6 +119,7 @@ pub(crate) fn with_candidate(
     design: &Design,
     strength: f64,
 ) -> Result<StateModels, FitError> {
+    // A split starts each state at the shared value; the nuisance at the current soil.
     let Candidate::Effect(id) = c else {
         return Ok(models.clone());
     };
@@ -181,7 +199,17 @@ impl Ctx<'_> {
         let mut free = vec![FreeParam::shared("a0"), FreeParam::shared("a1")];
         if let Some(m) = models.0.values().next() {
             for &id in &s.effects {
-                free.extend(effect_params(m, id).into_iter().map(FreeParam::shared));
+                if s.split.contains(&id) {
+                    for &state in models.0.keys() {
+                        free.extend(
+                            effect_params(m, id)
+                                .into_iter()
+                                .map(|n| FreeParam::of_state(state, n)),
+                        );
+                    }
+                } else {
+                    free.extend(effect_params(m, id).into_iter().map(FreeParam::shared));
+                }
             }
         }
         let mut priors = Vec::new();
@@ -464,6 +492,51 @@ fn fold_coefficients(ev: &Evaluated) -> Vec<FoldCoefficients> {
             }
         })
         .collect()
+}
+
+/// What a candidate stands for, in words, and the quantities it acts on.
+fn explain(c: Candidate, measured: &[Quantity]) -> (String, Vec<Quantity>) {
+    match c {
+        Candidate::Effect(id) => (id.explanation().to_string(), id.acts_on().to_vec()),
+        Candidate::Split(id) => (
+            format!(
+                "{id}'s coefficients differ between soil states: each state's own, fitted from its runs, instead of one for all (the same law; the soil state changes how strongly it acts)"
+            ),
+            id.acts_on().to_vec(),
+        ),
+        Candidate::Soil => (SOIL_EXPLANATION.to_string(), measured.to_vec()),
+    }
+}
+
+/// Why "`id`'s coefficients differ between soil states" cannot be tested on these runs (None
+/// when it can): the effect must act on a measured quantity, and every soil state must
+/// identify it on its own runs with at least [`MIN_CONDITIONS`] test conditions.
+fn split_why(
+    runs: &[RunData],
+    states: &[SoilState],
+    id: EffectId,
+    measured: &[Quantity],
+) -> Option<String> {
+    if !id.acts_on().iter().any(|q| measured.contains(q)) {
+        return Some("it acts on quantities no run measures".into());
+    }
+    let mut why = Vec::new();
+    for &st in states {
+        let mine: Vec<&RunData> = runs.iter().filter(|r| r.state == st).collect();
+        let mut conditions: Vec<&str> = mine.iter().map(|r| r.condition.as_str()).collect();
+        conditions.sort_unstable();
+        conditions.dedup();
+        if conditions.len() < MIN_CONDITIONS {
+            why.push(format!(
+                "{st} soil has {} test conditions, fewer than {MIN_CONDITIONS}: run at least {} more in {st} soil",
+                conditions.len(),
+                MIN_CONDITIONS - conditions.len()
+            ));
+        } else if let Err(w) = id.identifiable(&Design::of(mine.iter().map(|r| (&r.wheel, &r.point)))) {
+            why.push(format!("in {st} soil {w}"));
+        }
+    }
+    (!why.is_empty()).then(|| why.join("; and "))
 }
 
 /// The smallest stable share among `names`' coefficients (None when there are none).
@@ -807,6 +880,15 @@ pub(crate) fn select(
         .iter()
         .map(|&id| Candidate::Effect(id))
         .collect();
+    let states: Vec<SoilState> = {
+        let mut v: Vec<SoilState> = runs.iter().map(|r| r.state).collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    };
+    if states.len() >= 2 {
+        library.extend(opts.candidates.iter().map(|&id| Candidate::Split(id)));
+    }
     if opts.nuisance {
         library.push(Candidate::Soil);
     }
@@ -856,6 +938,30 @@ pub(crate) fn select(
                     _ => Vec::new(),
                 };
                 (why, coefs, sig)
+            }
+            Candidate::Split(id) => {
+                let why = split_why(runs, &states, id, &measured);
+                let with = with_candidate(&baseline.full.models, Candidate::Effect(id), &ctx.design, 1.0).ok();
+                let coefs: Vec<CoefficientBounds> = with
+                    .as_ref()
+                    .and_then(|m| m.0.values().next().map(|m| m.parameters()))
+                    .unwrap_or_default()
+                    .into_iter()
+                    .filter(|p| {
+                        p.name
+                            .strip_prefix(id.as_str())
+                            .is_some_and(|r| r.starts_with('.'))
+                    })
+                    .flat_map(|p| {
+                        states.iter().map(move |st| CoefficientBounds {
+                            name: format!("{}[{st}]", p.name),
+                            min: p.min,
+                            max: p.max,
+                            start: p.value,
+                        })
+                    })
+                    .collect();
+                (why, coefs, Vec::new())
             }
             Candidate::Soil => {
                 let coefs = ctx
@@ -907,10 +1013,7 @@ pub(crate) fn select(
                 );
             }
         }
-        let (explanation, acts_on) = match c {
-            Candidate::Effect(id) => (id.explanation().to_string(), id.acts_on().to_vec()),
-            Candidate::Soil => (SOIL_EXPLANATION.to_string(), measured.clone()),
-        };
+        let (explanation, acts_on) = explain(c, &measured);
         candidates_info.push(CandidateInfo {
             effect: c.as_str().into(),
             explanation,
@@ -954,7 +1057,7 @@ pub(crate) fn select(
         let pool: Vec<Candidate> = applicable
             .iter()
             .copied()
-            .filter(|c| !current.structure.contains(*c) && !excluded.contains(c))
+            .filter(|c| current.structure.open_to(*c) && !excluded.contains(c))
             .collect();
         let mut not_tried: Vec<NotTried> = verdicts
             .iter()
@@ -1008,7 +1111,9 @@ pub(crate) fn select(
                     let (rel, in_se, d_aicc) = compare(runs, &current, ev);
                     let tests_pass = th.pass(rel, in_se, d_aicc);
                     let (stable_share, at_bound) = match c {
-                        Candidate::Effect(id) => (stable_share(ev, id.as_str()), pinned(ev, *id)),
+                        Candidate::Effect(id) | Candidate::Split(id) => {
+                            (stable_share(ev, id.as_str()), pinned(ev, *id))
+                        }
                         Candidate::Soil => (None, false),
                     };
                     let sc = Score {
@@ -1067,7 +1172,7 @@ pub(crate) fn select(
                 };
                 pool.iter()
                     .copied()
-                    .find(|e| e.as_str() == other && passes(*e) && !excluded.contains(e))
+                    .find(|e| e.as_str() == other.as_str() && passes(*e) && !excluded.contains(e))
             });
             match partner {
                 // A physical effect the design cannot tell from parameter error does not beat
@@ -1177,7 +1282,7 @@ pub(crate) fn select(
             let physical: Vec<Candidate> = pool
                 .iter()
                 .copied()
-                .filter(|c| *c != Candidate::Soil && !excluded.contains(c))
+                .filter(|c| matches!(c, Candidate::Effect(_)) && !excluded.contains(c))
                 .filter(|c| {
                     // Not when the design cannot tell it from the nuisance.
                     !round_pairs.iter().any(|p| {
@@ -1279,10 +1384,7 @@ pub(crate) fn select(
                     None => (None, None),
                 };
             let (drop, se) = cv::paired_drop(runs, &current.cv_residuals, &ev.cv_residuals);
-            let (explanation, acts_on) = match c {
-                Candidate::Effect(id) => (id.explanation().to_string(), id.acts_on().to_vec()),
-                Candidate::Soil => (SOIL_EXPLANATION.to_string(), measured.clone()),
-            };
+            let (explanation, acts_on) = explain(c, &measured);
             let rel = 1.0 - ev.gap.combined / current.gap.combined;
             steps.push(Step {
                 effect: c.as_str().into(),
@@ -1323,6 +1425,17 @@ pub(crate) fn select(
                         with: None,
                         decide: None,
                     },
+                    Candidate::Split(id) => Verdict {
+                        outcome: Outcome::Named,
+                        reason: format!(
+                            "{id}'s coefficients differ between soil states: each state's own lower the held-out gap by {:.1} %, {:.1} standard errors, ΔAICc {:.1}, against one for all; stable in the folds",
+                            100.0 * rel,
+                            if se > 0.0 { drop / se } else { f64::INFINITY },
+                            ev.full.stats.aicc - current.full.stats.aicc,
+                        ),
+                        with: None,
+                        decide: None,
+                    },
                     Candidate::Soil => Verdict {
                         outcome: Outcome::Adopted,
                         reason: if together {
@@ -1351,6 +1464,14 @@ pub(crate) fn select(
             continue;
         }
         let v = match last_score.get(&c) {
+            None if matches!(c, Candidate::Split(id) if !current.structure.effects.contains(&id)) => {
+                Verdict {
+                    outcome: Outcome::NotSupported,
+                    reason: "not tried: the effect was not named, so it has no coefficient to split between soil states".into(),
+                    with: None,
+                    decide: None,
+                }
+            }
             Some(Ok(sc)) => {
                 let (outcome, reason, decide) = verdict_of(sc, g, &th);
                 Verdict {
@@ -1421,6 +1542,12 @@ pub(crate) fn select(
         named_effects: current
             .structure
             .effects
+            .iter()
+            .map(|e| e.as_str().to_string())
+            .collect(),
+        per_state_effects: current
+            .structure
+            .split
             .iter()
             .map(|e| e.as_str().to_string())
             .collect(),

@@ -527,3 +527,62 @@ fn too_few_conditions_say_so_instead_of_naming_nothing() {
         }
     }
 }
+
+/// Soil state changes how strongly an effect acts: with slip_sinkage's n1 = 0.15 in natural and
+/// 0.55 in loose soil, the selection names slip_sinkage, then "slip_sinkage per soil state",
+/// and each state's n1 comes back within 0.1 of its truth; with one n1 (0.35) for both states
+/// the split is tested and not supported. Six seeds each (on 12 seeds tried while building it:
+/// split named with n1 within 0.05 of the truth in all 12; with one n1 never split, the best
+/// drop 4 % at 1.2 standard errors).
+#[test]
+fn a_coefficient_that_differs_between_soil_states_is_split_and_only_then() {
+    let truth = [("natural", 0.15), ("loose", 0.55)];
+    let mut split = small(&["SC", "LC"], &[25.0]);
+    for (state, n1) in truth {
+        split.soil_states.get_mut(state).unwrap().effects =
+            Some(soilbin_model::spec::EffectsSpec {
+                slip_sinkage: Some(SlipSinkageSpec { n1 }),
+                ..Default::default()
+            });
+    }
+    let mut shared = small(&["SC", "LC"], &[25.0]);
+    shared.effects.slip_sinkage = Some(SlipSinkageSpec { n1: 0.35 });
+    let verdict = |d: &Discovery| {
+        d.candidates
+            .iter()
+            .find(|c| c.effect == "slip_sinkage per soil state")
+            .cloned()
+            .unwrap()
+    };
+    let runs: Vec<(u64, Discovery, Discovery)> = (1..=6u64)
+        .into_par_iter()
+        .map(|seed| (seed, run(&split, seed), run(&shared, seed)))
+        .collect();
+    for (seed, d_split, d_shared) in &runs {
+        let d = d_split;
+        assert_eq!(d.named_effects, ["slip_sinkage"], "{seed}: {}", rounds(d));
+        assert_eq!(d.per_state_effects, ["slip_sinkage"], "{seed}: {}", rounds(d));
+        for (state, n1) in truth {
+            let got = coefficient(d, &format!("slip_sinkage.n1[{state}]"));
+            assert!((got - n1).abs() < 0.1, "{seed} {state}: n1 {got} against {n1}");
+        }
+        let c = verdict(d);
+        assert_eq!(c.outcome, soilbin_discover::Outcome::Named, "{}", c.reason);
+        assert!(c.reason.contains("differ between soil states"), "{}", c.reason);
+
+        let d = d_shared;
+        assert_eq!(d.named_effects, ["slip_sinkage"], "{seed}: {}", rounds(d));
+        assert!(d.per_state_effects.is_empty(), "{seed}: {}", rounds(d));
+        let c = verdict(d);
+        assert!(
+            matches!(
+                c.outcome,
+                soilbin_discover::Outcome::NotSupported | soilbin_discover::Outcome::InsufficientData
+            ),
+            "{seed}: {:?} {}",
+            c.outcome,
+            c.reason
+        );
+        assert!((coefficient(d, "slip_sinkage.n1") - 0.35).abs() < 0.1);
+    }
+}

@@ -149,12 +149,20 @@ pub fn model_file(run: &DiscoverRun) -> Result<ModelFile> {
             batches: run.batches.clone(),
         })?;
     file.description = Some(format!(
-        "soilbin discover on {}: classical model{} refitted on all {} runs (seed {})",
+        "soilbin discover on {}: classical model{}{} refitted on all {} runs (seed {})",
         run.batches.join(", "),
         if d.named_effects.is_empty() {
             String::new()
         } else {
             format!(" + {}", d.named_effects.join(" + "))
+        },
+        if d.per_state_effects.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " ({} per soil state, in `states`)",
+                d.per_state_effects.join(", ")
+            )
         },
         d.runs,
         run.seed
@@ -235,6 +243,54 @@ fn gap_text(g: &Gap) -> String {
     )
 }
 
+/// The per-soil-state lines of the summary: each split effect's coefficients per state, or
+/// that no split is supported (nothing when no split was a candidate: one soil state).
+fn per_state_text(d: &Discovery) -> String {
+    let splits: Vec<&soilbin_discover::CandidateInfo> = d
+        .candidates
+        .iter()
+        .filter(|c| c.effect.ends_with(soilbin_discover::PER_STATE))
+        .collect();
+    if splits.is_empty() {
+        return String::new();
+    }
+    if d.per_state_effects.is_empty() {
+        let tried: Vec<String> = splits
+            .iter()
+            .filter(|c| c.applicable && !c.reason.starts_with("not tried"))
+            .map(|c| format!("{} ({})", c.effect, c.outcome.as_str().replace('_', " ")))
+            .collect();
+        return if tried.is_empty() {
+            "per soil state: no split tested (no named effect that every soil state identifies)\n"
+                .into()
+        } else {
+            format!(
+                "per soil state: no split is supported: one coefficient for all soil states ({})\n",
+                tried.join(", ")
+            )
+        };
+    }
+    let mut out = String::new();
+    for id in &d.per_state_effects {
+        let values: Vec<String> = d
+            .final_stage
+            .coefficients
+            .iter()
+            .filter(|c| {
+                c.name
+                    .strip_prefix(id.as_str())
+                    .is_some_and(|r| r.starts_with('.') && r.ends_with(']'))
+            })
+            .map(|c| format!("{} = {:.3}", c.name, c.value))
+            .collect();
+        out.push_str(&format!(
+            "per soil state: {id}'s coefficients differ between soil states: {}\n",
+            values.join(", ")
+        ));
+    }
+    out
+}
+
 /// What `soilbin discover` prints.
 pub fn summary(run: &DiscoverRun) -> String {
     let d: &Discovery = &run.outcome.report;
@@ -303,6 +359,7 @@ pub fn summary(run: &DiscoverRun) -> String {
         d.cv.method.replace('_', " "),
         d.cv.conditions
     ));
+    out.push_str(&per_state_text(d));
     if let Some(n) = &d.nested {
         out.push_str(&format!(
             "nested cross-validation ({} outer folds, the whole selection redone without each): classical {:.3} -> final {:.3} (-{:.0} %); the inner figure that selected the effects: -{:.0} %\n",
