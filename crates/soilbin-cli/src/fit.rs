@@ -1,5 +1,6 @@
 //! `soilbin fit --catalog DIR [--batch NAME...] [--effects none|all|ID,...] [--no-corrections]
-//! [--bootstrap N] [--seed N] [--soil-test-error FILE] [--soil-form bekker|reece] --out FIT.json`: flags → `soilbin_workflow::fit::FitSettings` →
+//! [--bootstrap N] [--seed N] [--soil-test-error FILE] [--soil-form bekker|reece]
+//! [--per-state auto|shared] --out FIT.json`: flags → `soilbin_workflow::fit::FitSettings` →
 //! `soilbin_workflow::fit::run` → print its summary.
 
 use anyhow::{Context, Result};
@@ -28,6 +29,22 @@ impl From<SoilFormArg> for soilbin_model::SoilForm {
         match a {
             SoilFormArg::Bekker => soilbin_model::SoilForm::Bekker,
             SoilFormArg::Reece => soilbin_model::SoilForm::Reece,
+        }
+    }
+}
+
+/// `--per-state`: whether a0, a1 and the effects may be fitted per soil state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PerStateArg {
+    Auto,
+    Shared,
+}
+
+impl From<PerStateArg> for soilbin_fit::per_state::PerStateChoice {
+    fn from(a: PerStateArg) -> Self {
+        match a {
+            PerStateArg::Auto => soilbin_fit::per_state::PerStateChoice::Auto,
+            PerStateArg::Shared => soilbin_fit::per_state::PerStateChoice::Shared,
         }
     }
 }
@@ -71,6 +88,12 @@ pub struct Args {
     /// `[soil_state.<state>] density_kg_m3`.
     #[arg(long, value_enum, default_value_t = SoilFormArg::Bekker)]
     pub soil_form: SoilFormArg,
+    /// Per soil state: `auto` fits a0, a1 and each effect's coefficients per soil state where
+    /// every state has at least 6 test conditions and 3 per coefficient, identifies the effect
+    /// on its own runs, and the states' values differ (Wald's test, p < 0.001); `shared`
+    /// fits everything once for all states.
+    #[arg(long, value_enum, default_value_t = PerStateArg::Auto)]
+    pub per_state: PerStateArg,
     /// Fit file to write (JSON, a model file: `soilbin schema model`).
     #[arg(long)]
     pub out: PathBuf,
@@ -94,6 +117,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             bootstrap: args.bootstrap,
             seed: args.seed,
             soil_form: args.soil_form.into(),
+            per_state: args.per_state.into(),
             ..default_options()
         },
         soil_test_error: args.soil_test_error.clone(),

@@ -60,7 +60,11 @@ impl Structure {
             .iter()
             .map(|e| e.as_str().to_string())
             .collect();
-        v.extend(self.split.iter().map(|&e| Candidate::Split(e).as_str().into_owned()));
+        v.extend(
+            self.split
+                .iter()
+                .map(|&e| Candidate::Split(e).as_str().into_owned()),
+        );
         if self.soil {
             v.push("soil".into());
         }
@@ -532,7 +536,9 @@ fn split_why(
                 conditions.len(),
                 MIN_CONDITIONS - conditions.len()
             ));
-        } else if let Err(w) = id.identifiable(&Design::of(mine.iter().map(|r| (&r.wheel, &r.point)))) {
+        } else if let Err(w) =
+            id.identifiable(&Design::of(mine.iter().map(|r| (&r.wheel, &r.point))))
+        {
             why.push(format!("in {st} soil {w}"));
         }
     }
@@ -941,7 +947,13 @@ pub(crate) fn select(
             }
             Candidate::Split(id) => {
                 let why = split_why(runs, &states, id, &measured);
-                let with = with_candidate(&baseline.full.models, Candidate::Effect(id), &ctx.design, 1.0).ok();
+                let with = with_candidate(
+                    &baseline.full.models,
+                    Candidate::Effect(id),
+                    &ctx.design,
+                    1.0,
+                )
+                .ok();
                 let coefs: Vec<CoefficientBounds> = with
                     .as_ref()
                     .and_then(|m| m.0.values().next().map(|m| m.parameters()))

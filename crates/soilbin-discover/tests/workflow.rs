@@ -561,14 +561,26 @@ fn a_coefficient_that_differs_between_soil_states_is_split_and_only_then() {
     for (seed, d_split, d_shared) in &runs {
         let d = d_split;
         assert_eq!(d.named_effects, ["slip_sinkage"], "{seed}: {}", rounds(d));
-        assert_eq!(d.per_state_effects, ["slip_sinkage"], "{seed}: {}", rounds(d));
+        assert_eq!(
+            d.per_state_effects,
+            ["slip_sinkage"],
+            "{seed}: {}",
+            rounds(d)
+        );
         for (state, n1) in truth {
             let got = coefficient(d, &format!("slip_sinkage.n1[{state}]"));
-            assert!((got - n1).abs() < 0.1, "{seed} {state}: n1 {got} against {n1}");
+            assert!(
+                (got - n1).abs() < 0.1,
+                "{seed} {state}: n1 {got} against {n1}"
+            );
         }
         let c = verdict(d);
         assert_eq!(c.outcome, soilbin_discover::Outcome::Named, "{}", c.reason);
-        assert!(c.reason.contains("differ between soil states"), "{}", c.reason);
+        assert!(
+            c.reason.contains("differ between soil states"),
+            "{}",
+            c.reason
+        );
 
         let d = d_shared;
         assert_eq!(d.named_effects, ["slip_sinkage"], "{seed}: {}", rounds(d));
@@ -577,7 +589,8 @@ fn a_coefficient_that_differs_between_soil_states_is_split_and_only_then() {
         assert!(
             matches!(
                 c.outcome,
-                soilbin_discover::Outcome::NotSupported | soilbin_discover::Outcome::InsufficientData
+                soilbin_discover::Outcome::NotSupported
+                    | soilbin_discover::Outcome::InsufficientData
             ),
             "{seed}: {:?} {}",
             c.outcome,

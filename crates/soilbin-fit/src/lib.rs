@@ -8,6 +8,7 @@ pub mod corrections;
 mod error;
 pub mod linalg;
 pub mod lm;
+pub mod per_state;
 pub mod pipeline;
 pub mod plan;
 pub mod qp;
@@ -32,5 +33,5 @@ pub use soiltests::{PlateData, ProblemFit, ShearData, fit_plate, fit_shear};
 pub use stats::{Estimate, FitStats};
 pub use wheel::{
     FreeParam, Prior, RunData, Scales, StateModels, WheelFit, WheelProblem, fit_wheel,
-    fit_wheel_runs, predict_runs,
+    fit_wheel_runs, labels_for_state, predict_runs, split_label,
 };

@@ -89,6 +89,9 @@ pub struct FitOptions {
     pub version: Option<String>,
     /// The pressure–sinkage form the plate tests are fitted in (Bekker's by default).
     pub soil_form: SoilForm,
+    /// Whether a0, a1 and the effects' coefficients may be fitted per soil state
+    /// ([`crate::per_state`]: the rule).
+    pub per_state: crate::per_state::PerStateChoice,
 }
 
 impl Default for FitOptions {
@@ -104,6 +107,7 @@ impl Default for FitOptions {
             soil_test_error: None,
             version: None,
             soil_form: SoilForm::Bekker,
+            per_state: crate::per_state::PerStateChoice::Auto,
         }
     }
 }
@@ -297,7 +301,7 @@ fn propagate_soil(
     let free: Vec<(Option<SoilState>, &str)> = fit
         .estimates
         .iter()
-        .map(|e| (None, e.name.as_str()))
+        .map(|e| crate::wheel::split_label(&e.name))
         .collect();
     let j = crate::wheel::residual_jacobian(runs, &fit.models, &free, scales)?;
     let js = crate::wheel::residual_jacobian(runs, &fit.models, &cols, scales)?;
@@ -686,8 +690,9 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
     problems.push(wheel_record("calibration", &calibration, prop));
     let classical = calibration.models.clone();
 
-    // 3. Effect coefficients (a0, a1 free too).
+    // 3. Effect coefficients (a0, a1 free too), per soil state where the rule says so.
     let effects = choose_effects(&opts.effects, &input.runs)?;
+    let mut per_state = Vec::new();
     let (fitted, effects_fit) = if effects.is_empty() {
         (classical.clone(), None)
     } else {
@@ -706,11 +711,25 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
         let first = start.0.values().next().ok_or(FitError::NoRuns)?;
         let mut free: Vec<&str> = vec!["a0", "a1"];
         free.extend(effect_params(first, &effects));
-        let mut fit = fit_wheel_runs(&input.runs, &start, &free, &scales, &opts.lm)?;
+        let fit = fit_wheel_runs(&input.runs, &start, &free, &scales, &opts.lm)?;
+        check_wheel_status("effects", &fit, &mut warnings)?;
+        let propagate = |f: &mut WheelFit| propagate_soil(f, &input.runs, &soil_fits, &scales);
+        let decision = crate::per_state::decide(
+            opts.per_state,
+            &input.runs,
+            fit,
+            &free,
+            &effects,
+            &scales,
+            &opts.lm,
+            &propagate,
+        )?;
+        per_state = decision.groups;
+        let mut fit = decision.fit;
         check_wheel_status("effects", &fit, &mut warnings)?;
         warn_dof(
             "effects",
-            free.len(),
+            fit.estimates.len(),
             conditions,
             "test conditions",
             &mut warnings,
@@ -910,6 +929,7 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
             )
         })),
         efficiency_errors,
+        per_state,
         inputs: Vec::new(),
     });
     Ok(FitOutcome {
@@ -956,10 +976,19 @@ fn bootstrap(
         ..opts.lm
     };
     let free_calib = ["a0", "a1"];
-    let free_eff: Vec<String> = effects_fit
-        .map(|f| f.estimates.iter().map(|e| e.name.clone()).collect())
-        .unwrap_or_default();
-    let free_eff: Vec<&str> = free_eff.iter().map(String::as_str).collect();
+    // The effects problem as fitted: shared and per-state parameters by their estimates' names.
+    let free_eff = crate::wheel::WheelProblem {
+        free: effects_fit
+            .map(|f| {
+                f.estimates
+                    .iter()
+                    .map(|e| crate::FreeParam::from_label(&e.name))
+                    .collect()
+            })
+            .unwrap_or_default(),
+        priors: Vec::new(),
+        noise: 1.0,
+    };
     // The resamples are drawn in order from the one generator, then refitted in parallel
     // (each from the same fitted values), their estimates gathered in resample order: the
     // same samples, in the same order, as one resample after another.
@@ -984,7 +1013,7 @@ fn bootstrap(
                 Err(_) => failed += 1,
             }
             if effects_fit.is_some() {
-                match fit_wheel_runs(runs, fitted, &free_eff, scales, &lm) {
+                match crate::wheel::fit_wheel(runs, fitted, &free_eff, scales, &lm) {
                     Ok(f) => found.push(("effects".to_string(), f.estimates)),
                     Err(_) => failed += 1,
                 }

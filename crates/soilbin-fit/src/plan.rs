@@ -363,7 +363,8 @@ fn planned_names(
         .collect();
     let mut out: Vec<(String, bool)> = Vec::new();
     for f in fitted {
-        if present.contains(&f.as_str()) && !out.iter().any(|(n, _)| n == f) {
+        let base = crate::wheel::split_label(f).1;
+        if present.contains(&base) && !out.iter().any(|(n, _)| n == f) {
             out.push((f.clone(), false));
         }
     }
@@ -388,7 +389,7 @@ fn prior(models: &StateModels, names: &[&str]) -> Mat {
     for (j, n) in names.iter().enumerate() {
         let sd = params
             .iter()
-            .find(|p| p.name == *n)
+            .find(|p| p.name == crate::wheel::split_label(n).1)
             .map(|p| {
                 let b = crate::wheel::fit_bounds(p);
                 let w = b.upper - b.lower;
@@ -477,12 +478,19 @@ fn raw(
 ) -> Option<Raw> {
     let model: &Model = models.get(state)?;
     // A parameter a state's model does not have (none today: every state has the same
-    // parameters) has zero sensitivity there.
+    // parameters), or another state's own (`a0[loose]` on a natural run), has zero
+    // sensitivity there.
     let have: Vec<&'static str> = model.parameters().into_iter().map(|p| p.name).collect();
-    let idx: Vec<usize> = (0..names.len())
-        .filter(|&j| have.contains(&names[j]))
-        .collect();
-    let mine: Vec<&str> = idx.iter().map(|&j| names[j]).collect();
+    let (idx, mine): (Vec<usize>, Vec<&str>) = names
+        .iter()
+        .enumerate()
+        .filter_map(|(j, n)| match crate::wheel::split_label(n) {
+            (Some(s), base) if s == state => Some((j, base)),
+            (None, base) => Some((j, base)),
+            _ => None,
+        })
+        .filter(|(_, base)| have.contains(base))
+        .unzip();
     let s = model.sensitivities(wheel, point, &mine).ok()?;
     let spread = |d: &[f64]| {
         let mut row = vec![0.0; names.len()];

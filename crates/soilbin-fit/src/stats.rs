@@ -221,6 +221,77 @@ pub fn normal_quantile(p: f64) -> f64 {
     }
 }
 
+/// ln Γ(x) for x > 0 (Lanczos, g = 7, nine terms: relative error below 1e-13).
+pub fn ln_gamma(x: f64) -> f64 {
+    const G: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        // Reflection: Γ(x)Γ(1 − x) = π / sin(πx).
+        return (std::f64::consts::PI / (std::f64::consts::PI * x).sin()).ln() - ln_gamma(1.0 - x);
+    }
+    let x = x - 1.0;
+    let t = x + 7.5;
+    let sum: f64 = G[0] + (1..9).map(|i| G[i] / (x + i as f64)).sum::<f64>();
+    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + sum.ln()
+}
+
+/// P(χ²_dof > x): the regularized upper incomplete gamma Q(dof/2, x/2), by its series below
+/// a + 1 and Lentz's continued fraction above (Numerical Recipes §6.2); 1 at x ≤ 0.
+pub fn chi2_sf(x: f64, dof: usize) -> f64 {
+    if x.is_nan() || x <= 0.0 || dof == 0 {
+        return 1.0;
+    }
+    let a = dof as f64 / 2.0;
+    let x = x / 2.0;
+    let lead = -x + a * x.ln() - ln_gamma(a);
+    if x < a + 1.0 {
+        let (mut term, mut sum, mut ap) = (1.0 / a, 1.0 / a, a);
+        for _ in 0..500 {
+            ap += 1.0;
+            term *= x / ap;
+            sum += term;
+            if term.abs() < sum.abs() * 1e-15 {
+                break;
+            }
+        }
+        (1.0 - sum * lead.exp()).clamp(0.0, 1.0)
+    } else {
+        let tiny = 1e-300;
+        let mut b = x + 1.0 - a;
+        let mut c = 1.0 / tiny;
+        let mut d = 1.0 / b;
+        let mut h = d;
+        for i in 1..500 {
+            let an = -(i as f64) * (i as f64 - a);
+            b += 2.0;
+            d = an * d + b;
+            if d.abs() < tiny {
+                d = tiny;
+            }
+            c = b + an / c;
+            if c.abs() < tiny {
+                c = tiny;
+            }
+            d = 1.0 / d;
+            let del = d * c;
+            h *= del;
+            if (del - 1.0).abs() < 1e-15 {
+                break;
+            }
+        }
+        (lead.exp() * h).clamp(0.0, 1.0)
+    }
+}
+
 /// The interval value ± t·se, cut to the parameter's bounds (a value outside them is not a
 /// model the constructors accept).
 pub fn interval(value: f64, se: f64, t: f64, b: &VarBound) -> (f64, f64) {
@@ -717,5 +788,31 @@ mod tests {
         let b = VarBound::closed(0.0, 1.0);
         assert_eq!(interval(0.05, 0.1, 2.0, &b), (0.0, 0.25));
         assert_eq!(interval(0.95, 0.1, 2.0, &b).1, 1.0);
+    }
+
+    #[test]
+    fn chi2_tail_matches_published_critical_values() {
+        // (x, dof, P(χ² > x)) from standard tables; dof 2 has the closed form exp(−x/2).
+        for (x, dof, p) in [
+            (3.841_458_8, 1, 0.05),
+            (10.827_566, 1, 0.001),
+            (5.991_464_5, 2, 0.05),
+            (13.815_511, 2, 0.001),
+            (7.814_727_9, 3, 0.05),
+            (18.307_038, 10, 0.05),
+            (0.454_936_4, 1, 0.5),
+        ] {
+            let got = chi2_sf(x, dof);
+            assert!(
+                (got - p).abs() < 1e-6 * p.max(1e-3),
+                "χ²({dof}) > {x}: {got} vs {p}"
+            );
+        }
+        for x in [0.1, 1.0, 4.0, 30.0] {
+            assert!((chi2_sf(x, 2) - (-x / 2.0f64).exp()).abs() < 1e-12);
+        }
+        assert_eq!(chi2_sf(0.0, 3), 1.0);
+        assert!((ln_gamma(5.0) - 24f64.ln()).abs() < 1e-12);
+        assert!((ln_gamma(0.5) - std::f64::consts::PI.sqrt().ln()).abs() < 1e-12);
     }
 }

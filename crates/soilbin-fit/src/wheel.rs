@@ -180,6 +180,30 @@ pub struct FreeParam {
     pub bounds: Option<(f64, f64)>,
 }
 
+/// An estimate's name split into its soil state and the model's parameter name:
+/// `a0[natural]` is (natural, `a0`), `a0` is (None, `a0`).
+pub fn split_label(label: &str) -> (Option<SoilState>, &str) {
+    label
+        .strip_suffix(']')
+        .and_then(|l| l.rsplit_once('['))
+        .and_then(|(name, st)| st.parse::<SoilState>().ok().map(|s| (Some(s), name)))
+        .unwrap_or((None, label))
+}
+
+/// The model's parameter names of `labels` that apply to a run in `state` (shared ones and
+/// `state`'s own), each with its index in `labels`.
+pub fn labels_for_state(labels: &[String], state: SoilState) -> Vec<(usize, &str)> {
+    labels
+        .iter()
+        .enumerate()
+        .filter_map(|(i, l)| match split_label(l) {
+            (Some(s), name) if s == state => Some((i, name)),
+            (None, name) => Some((i, name)),
+            _ => None,
+        })
+        .collect()
+}
+
 impl FreeParam {
     /// A parameter shared by every state's model.
     pub fn shared(name: &str) -> FreeParam {
@@ -204,6 +228,15 @@ impl FreeParam {
         match self.state {
             None => self.name.clone(),
             Some(s) => format!("{}[{s}]", self.name),
+        }
+    }
+
+    /// The parameter an estimate's name stands for: `name[state]` is that state's own,
+    /// anything else shared (the inverse of [`FreeParam::label`]).
+    pub fn from_label(label: &str) -> FreeParam {
+        match split_label(label) {
+            (Some(s), name) => FreeParam::of_state(s, name),
+            (None, name) => FreeParam::shared(name),
         }
     }
 

@@ -791,3 +791,109 @@ fn more_parameters_than_conditions_and_active_constraints_are_warned() {
         rec.warnings
     );
 }
+
+/// The per-state rule ([`soilbin_fit::per_state`]): with slip_sinkage's n1 = 0.15 in natural
+/// and 0.55 in loose soil the fit fits n1 per state, each within 0.1 of its truth, and keeps
+/// a0, a1 and the lugs shared; with one n1 for both states nothing is split. The model file
+/// carries the per-state values in `states`, and `--per-state shared` fits one n1.
+#[test]
+fn coefficients_that_differ_between_soil_states_are_fitted_per_state_and_only_then() {
+    let shared_fx =
+        "[effects.slip_sinkage]\nn1 = 0.35\n\n[effects.lug]\nlambda = 0.5\nthrust = 0.3\n";
+    let lug_only = "[effects.lug]\nlambda = 0.5\nthrust = 0.3\n";
+    let d = design(
+        "[\"SC\", \"LC\"]",
+        "[30.0, 80.0]",
+        "[0.05, 0.2, 0.4, 0.6]",
+        "[25.0]",
+    );
+    let shared = campaign(shared_fx, &d);
+    let mut split = campaign(lug_only, &d);
+    let truth = [("natural", 0.15), ("loose", 0.55)];
+    for (state, n1) in truth {
+        let mut e = split.effects;
+        e.slip_sinkage = Some(soilbin_model::spec::SlipSinkageSpec { n1 });
+        split.soil_states.get_mut(state).unwrap().effects = Some(e);
+    }
+    let opts = FitOptions {
+        effects: "slip_sinkage,lug".parse().unwrap(),
+        corrections: false,
+        sensitivity_samples: 10,
+        ..FitOptions::default()
+    };
+    for seed in 0..4 {
+        let batch = simulate(&split, 60 + seed).unwrap();
+        let inp = input(&split, &batch, 0.01, seed);
+        let out = fit_all(&inp, &opts).unwrap();
+        let rec = out.record().unwrap();
+        let group = |g: &str| rec.per_state.iter().find(|p| p.group == g).unwrap();
+        assert!(group("slip_sinkage").per_state, "{:#?}", rec.per_state);
+        assert!(group("slip_sinkage").p_value.unwrap() < 0.001);
+        assert!(!group("stress").per_state, "{:#?}", rec.per_state);
+        assert!(!group("lug").per_state, "{:#?}", rec.per_state);
+        let eff = rec
+            .problems
+            .iter()
+            .find(|p| p.problem == "effects")
+            .unwrap();
+        for (state, n1) in truth {
+            let name = format!("slip_sinkage.n1[{state}]");
+            let e = eff.estimates.iter().find(|e| e.name == name).unwrap();
+            assert!(
+                (e.value - n1).abs() < 0.1,
+                "seed {seed}: {name} = {}",
+                e.value
+            );
+            // The model file: the state's own effects.
+            let own = out.model_file.states[state].effects.unwrap();
+            assert!((own.slip_sinkage.unwrap().n1 - e.value).abs() < 1e-12);
+        }
+        assert!(eff.estimates.iter().any(|e| e.name == "a0"));
+
+        let batch = simulate(&shared, 60 + seed).unwrap();
+        let inp = input(&shared, &batch, 0.01, seed);
+        let out = fit_all(&inp, &opts).unwrap();
+        let rec = out.record().unwrap();
+        assert!(
+            rec.per_state.iter().all(|g| !g.per_state),
+            "seed {seed}: {:#?}",
+            rec.per_state
+        );
+        assert_eq!(rec.per_state.len(), 3);
+        let eff = rec
+            .problems
+            .iter()
+            .find(|p| p.problem == "effects")
+            .unwrap();
+        let n1 = eff
+            .estimates
+            .iter()
+            .find(|e| e.name == "slip_sinkage.n1")
+            .unwrap();
+        assert!((n1.value - 0.35).abs() < 0.1);
+        assert!(out.model_file.states.is_empty());
+    }
+    // Asked to share: one n1, the rule says why.
+    let batch = simulate(&split, 60).unwrap();
+    let inp = input(&split, &batch, 0.01, 0);
+    let out = fit_all(
+        &inp,
+        &FitOptions {
+            per_state: soilbin_fit::per_state::PerStateChoice::Shared,
+            ..opts.clone()
+        },
+    )
+    .unwrap();
+    let rec = out.record().unwrap();
+    assert!(
+        rec.per_state
+            .iter()
+            .all(|g| !g.per_state && g.reason.contains("--per-state shared"))
+    );
+    let eff = rec
+        .problems
+        .iter()
+        .find(|p| p.problem == "effects")
+        .unwrap();
+    assert!(eff.estimates.iter().any(|e| e.name == "slip_sinkage.n1"));
+}

@@ -76,6 +76,12 @@ pub struct FitRecord {
     /// because efficiency is near zero at low slip, where a relative error means nothing.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub efficiency_errors: Vec<EfficiencyRow>,
+    /// With two or more soil states: for the stress distribution (a0, a1) and each fitted
+    /// effect, whether the `effects` problem fits it per soil state (its estimates then named
+    /// `<parameter>[<state>]`, the model file's `states` carrying the values) or once for all,
+    /// and why (the rule is in [`PerStateGroup::reason`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub per_state: Vec<PerStateGroup>,
     /// Every file of the batches the fit read, with its SHA-256 as the catalog recorded it:
     /// `soilbin report` refuses a fit whose files are not the selection's.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -83,6 +89,30 @@ pub struct FitRecord {
 }
 
 /// The tractive-efficiency errors of one wheel × soil state: |η_predicted − η_measured| with
+/// One parameter group of the wheel-run fit and whether it is fitted per soil state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PerStateGroup {
+    /// `stress` (a0 and a1) or an effect id.
+    pub group: String,
+    /// The model's parameter names of the group.
+    pub parameters: Vec<String>,
+    /// Whether it is fitted per soil state.
+    pub per_state: bool,
+    /// Wald's χ² of "the same value in every state" from the fit with the group per state
+    /// (absent when the group could not be fitted per state).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chi2: Option<f64>,
+    /// Its degrees of freedom: the group's coefficients × (states − 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dof: Option<usize>,
+    /// P(χ² ≥ the value) were the values the same in every state.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_value: Option<f64>,
+    /// Why, in words, with the numbers.
+    pub reason: String,
+}
+
 /// η = DP·r·(1 − s)/T over the runs with a measured drawbar pull and a positive measured torque
 /// (and, per model, a positive predicted torque).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]

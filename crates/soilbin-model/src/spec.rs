@@ -364,15 +364,16 @@ impl ModelFile {
     }
 
     /// The file form of a set of models: the first model's stress and effects are written as
-    /// the shared ones, and any state whose stress or effects differ gets its own in `states`,
-    /// so nothing is lost. No corrections (set `corrections` afterwards).
+    /// the shared ones; when some state's stress (or effects) differ, every state gets its own
+    /// in `states` (each state's per-state values side by side, none implied by the shared
+    /// part), so nothing is lost. No corrections (set `corrections` afterwards).
     pub fn from_models<'a>(
         models: impl IntoIterator<Item = (SoilState, &'a Model)>,
     ) -> Option<Self> {
         let mut soils = BTreeMap::new();
         let mut gravity = None;
         let mut shared: Option<(Stress, Effects)> = None;
-        let mut states = BTreeMap::new();
+        let mut own: Vec<(SoilState, Stress, Effects)> = Vec::new();
         for (state, m) in models {
             soils.insert(state.as_str().to_string(), m.soil().spec());
             // A Reece soil away from Earth's gravity keeps it in the file.
@@ -380,15 +381,25 @@ impl ModelFile {
                 .soil()
                 .gravity_m_s2()
                 .filter(|&g| g != crate::soil::EARTH_GRAVITY_M_S2));
-            let (stress, effects) = *shared.get_or_insert((*m.stress(), *m.effects()));
-            let own = StateSpec {
-                stress: (*m.stress() != stress).then(|| m.stress().params()),
-                effects: (*m.effects() != effects).then(|| EffectsSpec::from_effects(m.effects())),
-            };
-            if own != StateSpec::default() {
-                states.insert(state.as_str().to_string(), own);
-            }
+            shared.get_or_insert((*m.stress(), *m.effects()));
+            own.push((state, *m.stress(), *m.effects()));
         }
+        let (stress, effects) = shared?;
+        let stress_differs = own.iter().any(|o| o.1 != stress);
+        let effects_differ = own.iter().any(|o| o.2 != effects);
+        let states = own
+            .iter()
+            .filter(|_| stress_differs || effects_differ)
+            .map(|(state, st, ef)| {
+                (
+                    state.as_str().to_string(),
+                    StateSpec {
+                        stress: stress_differs.then(|| st.params()),
+                        effects: effects_differ.then(|| EffectsSpec::from_effects(ef)),
+                    },
+                )
+            })
+            .collect();
         let (stress, effects) = shared?;
         Some(ModelFile {
             description: None,
@@ -612,8 +623,8 @@ mod state_tests {
     }
 
     /// Two states with different stress and effects: written and read back, the models are
-    /// equal, the first state's values are the shared ones and only the other state gets its
-    /// own section; φ = 30° comes back as exactly 30.0.
+    /// equal, the first state's values are the shared ones and every state gets its own
+    /// section (the per-state values side by side); φ = 30° comes back as exactly 30.0.
     #[test]
     fn differing_states_round_trip_through_the_file() {
         let natural = Model::new(
@@ -635,9 +646,13 @@ mod state_tests {
         let file =
             ModelFile::from_models([(SoilState::Natural, &natural), (SoilState::Loose, &loose)])
                 .unwrap();
-        // The first model given (natural) holds the shared values.
-        assert_eq!(file.states.len(), 1);
+        // The first model given (natural) holds the shared values; both states their own.
+        assert_eq!(file.states.len(), 2);
         assert_eq!(file.stress, natural.stress().params());
+        assert_eq!(
+            file.states["natural"].stress,
+            Some(natural.stress().params())
+        );
         let own = file.states["loose"];
         assert_eq!(own.stress, Some(loose.stress().params()));
         assert!(own.effects.unwrap().bulldozing.is_some());

@@ -610,13 +610,13 @@ impl Campaign {
         let speeds_m_s: Vec<f64> = self.all_speeds_mm_s().map(|v| v / 1000.0).collect();
         let own = self.soil_states.values().filter_map(|s| s.effects.as_ref());
         for effects in std::iter::once(&self.effects).chain(own) {
-            self.truth_forms
-                .check(effects, &n0, &speeds_m_s)
-                .map_err(|(key, value, expected)| SimError::OutOfRange {
+            self.truth_forms.check(effects, &n0, &speeds_m_s).map_err(
+                |(key, value, expected)| SimError::OutOfRange {
                     key,
                     value,
                     expected,
-                })?;
+                },
+            )?;
         }
         Ok(())
     }

@@ -175,7 +175,10 @@ fn a_soil_states_own_effects_apply_to_its_runs_only() {
     split.soil_states.get_mut("loose").unwrap().effects = Some(on.effects);
     let [a, b, s] = [&off, &on, &split].map(|c| simulate(c, SEED).unwrap());
     for id in ["N-SC-040-60-25-r1", "N-LD-040-60-25-r1"] {
-        assert!(same_log(&s, &a, id), "{id}: natural keeps the campaign's effects");
+        assert!(
+            same_log(&s, &a, id),
+            "{id}: natural keeps the campaign's effects"
+        );
         assert!(!same_log(&s, &b, id), "{id}");
     }
     for id in ["L-SC-040-60-25-r1", "L-LD-040-60-25-r1"] {

@@ -213,6 +213,14 @@ pub fn summary(run: &FitRun) -> String {
     if let Some(c) = &rec.classical {
         out.push_str(&format!("{}\n", c.description));
     }
+    for g in &rec.per_state {
+        out.push_str(&format!(
+            "per soil state: {} ({}): {}\n",
+            g.group,
+            g.parameters.join(", "),
+            g.reason
+        ));
+    }
     let mut stats = Table::new(&stats_columns());
     for p in &rec.problems {
         stats.row(stats_cells(&p.problem, &p.stats));

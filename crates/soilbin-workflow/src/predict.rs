@@ -336,12 +336,13 @@ impl Intervals {
     pub fn at(
         &self,
         model: &Model,
+        state: SoilState,
         wheel: &Wheel,
         point: &OperatingPoint,
         p: &Prediction,
         corrected: Option<&Corrected>,
     ) -> PointIntervals {
-        let var = self.parameter_variance(model, wheel, point, p);
+        let var = self.parameter_variance(model, state, wheel, point, p);
         let value = [
             p.sinkage_m,
             p.drawbar_n,
@@ -379,23 +380,22 @@ impl Intervals {
     }
 
     /// Variances of [sinkage, drawbar, torque, rolling resistance] from the parameters at a
-    /// converged prediction `p` (None when the sensitivities fail).
+    /// converged prediction `p` of `state`'s model (None when the sensitivities fail): the
+    /// shared parameters and `state`'s own (`a0[natural]`); another state's have no effect.
     fn parameter_variance(
         &self,
         model: &Model,
+        state: SoilState,
         wheel: &Wheel,
         point: &OperatingPoint,
         p: &Prediction,
     ) -> Option<[f64; 4]> {
-        let present: Vec<String> = model
-            .parameters()
-            .iter()
-            .map(|q| q.name.to_string())
-            .collect();
-        let idx: Vec<usize> = (0..self.names.len())
-            .filter(|&i| present.iter().any(|n| *n == self.names[i]))
-            .collect();
-        let names: Vec<&str> = idx.iter().map(|&i| self.names[i].as_str()).collect();
+        let present: Vec<&str> = model.parameters().iter().map(|q| q.name).collect();
+        let (idx, names): (Vec<usize>, Vec<&str>) =
+            soilbin_fit::labels_for_state(&self.names, state)
+                .into_iter()
+                .filter(|(_, n)| present.contains(n))
+                .unzip();
         let s = model.sensitivities_at(wheel, point, p, &names).ok()?;
         let r = wheel.radius_m();
         let rr: Vec<f64> = s
@@ -1307,7 +1307,7 @@ fn format_rows(
                 if let Some(iv) = intervals {
                     let b = models
                         .get(*state)
-                        .map(|m| iv.at(m, wheel, point, p, corrected.as_ref()));
+                        .map(|m| iv.at(m, *state, wheel, point, p, corrected.as_ref()));
                     let mut cell = |w: &mut csv::Writer<Vec<u8>>, b: Option<(f64, f64)>| match b {
                         Some((lo, hi)) => {
                             num(w, &lo)?;

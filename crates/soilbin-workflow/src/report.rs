@@ -918,7 +918,14 @@ fn slip_curves(
                             Some((p, point)) => {
                                 let corrected =
                                     corrections.map(|c| c.apply(r0.state, &r0.wheel, &point, &p));
-                                let b = iv.at(model, &r0.wheel, &point, &p, corrected.as_ref());
+                                let b = iv.at(
+                                    model,
+                                    r0.state,
+                                    &r0.wheel,
+                                    &point,
+                                    &p,
+                                    corrected.as_ref(),
+                                );
                                 band_quantities(b.corrected.unwrap_or(b.model))
                             }
                             None => (Quantities::default(), Quantities::default()),
