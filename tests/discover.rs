@@ -452,3 +452,126 @@ fn a_batch_without_torque_says_its_efficiency_was_not_judged() {
     );
     assert!(!stdout.contains("efficiency: no region"), "{stdout}");
 }
+
+/// Issue 20's "done when": on a simulated catalog whose slip-sinkage coefficient differs
+/// between natural (n1 = 0.15) and loose soil (0.55), discover names slip_sinkage, then
+/// "slip_sinkage per soil state", and model.json carries each state's n1 within 0.1 of the
+/// truth the simulator wrote; `soilbin fit` on the same catalog fits n1 per state by its rule
+/// and keeps a0, a1 shared. On a catalog with one slip-sinkage law for both states (the power
+/// law of discover-slip-power) discover says no split is supported.
+#[test]
+fn a_coefficient_that_differs_between_soil_states_is_fitted_per_state_into_model_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let cat = catalog(dir.path(), "discover-per-state.toml");
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("truth.json")).unwrap())
+            .unwrap();
+    let out = dir.path().join("discovery");
+    let stdout = ok(&discover(&cat, &out, &["--seed", "1"]));
+    let d: soilbin_discover::Discovery =
+        serde_json::from_str(&std::fs::read_to_string(out.join("discovery.json")).unwrap())
+            .unwrap();
+    assert_eq!(d.named_effects, ["slip_sinkage"], "{stdout}");
+    assert_eq!(d.per_state_effects, ["slip_sinkage"], "{stdout}");
+    assert!(
+        stdout.contains("per soil state: slip_sinkage's coefficients differ between soil states"),
+        "{stdout}"
+    );
+    let model: soilbin_model::ModelFile =
+        serde_json::from_str(&std::fs::read_to_string(out.join("model.json")).unwrap()).unwrap();
+    for state in ["natural", "loose"] {
+        let want = truth["model"]["states"][state]["effects"]["slip_sinkage"]["n1"]
+            .as_f64()
+            .unwrap();
+        let got = model.states[state]
+            .effects
+            .unwrap()
+            .slip_sinkage
+            .unwrap()
+            .n1;
+        assert!((got - want).abs() < 0.1, "{state}: n1 {got} against {want}");
+    }
+    // The same catalog through fit: its rule splits n1 and nothing else.
+    let fit = dir.path().join("fit.json");
+    let stdout = ok(&bin()
+        .args(["fit", "--catalog"])
+        .arg(&cat)
+        .args(["--effects", "slip_sinkage,lug", "--out"])
+        .arg(&fit)
+        .output()
+        .unwrap());
+    let file: soilbin_model::ModelFile =
+        serde_json::from_str(&std::fs::read_to_string(&fit).unwrap()).unwrap();
+    let rec = file.fit.as_ref().unwrap();
+    let split: Vec<&str> = rec
+        .per_state
+        .iter()
+        .filter(|g| g.per_state)
+        .map(|g| g.group.as_str())
+        .collect();
+    assert_eq!(split, ["slip_sinkage"], "{stdout}");
+    assert!(
+        stdout.contains("): slip_sinkage (p < 1e-6); shared: stress (p = "),
+        "{stdout}"
+    );
+    for state in ["natural", "loose"] {
+        let want = truth["model"]["states"][state]["effects"]["slip_sinkage"]["n1"]
+            .as_f64()
+            .unwrap();
+        let got = file.states[state].effects.unwrap().slip_sinkage.unwrap().n1;
+        assert!(
+            (got - want).abs() < 0.1,
+            "fit {state}: n1 {got} against {want}"
+        );
+    }
+    // predict takes the per-state file: every run of the catalog, each state by its own n1,
+    // with intervals (per-state parameters count only in their own state).
+    let pred = dir.path().join("pred.csv");
+    ok(&bin()
+        .args(["predict", "--model"])
+        .arg(&fit)
+        .arg("--catalog")
+        .arg(&cat)
+        .arg("--out")
+        .arg(&pred)
+        .output()
+        .unwrap());
+    let text = std::fs::read_to_string(&pred).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let lo = header
+        .iter()
+        .position(|h| h.starts_with("sinkage") && h.contains("lo"))
+        .unwrap_or_else(|| panic!("{header:?}"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 32);
+    assert!(rows.iter().all(|r| !r[lo].is_empty()), "{text}");
+}
+
+#[test]
+fn one_law_for_both_soil_states_is_not_split() {
+    let dir = tempfile::tempdir().unwrap();
+    let cat = catalog(dir.path(), "discover-slip-power.toml");
+    let out = dir.path().join("discovery");
+    let stdout = ok(&discover(&cat, &out, &["--seed", "3"]));
+    let d: soilbin_discover::Discovery =
+        serde_json::from_str(&std::fs::read_to_string(out.join("discovery.json")).unwrap())
+            .unwrap();
+    assert_eq!(d.named_effects, ["slip_sinkage"], "{stdout}");
+    assert!(d.per_state_effects.is_empty(), "{stdout}");
+    assert!(
+        stdout.contains("per soil state: no split is supported"),
+        "{stdout}"
+    );
+    let split = d
+        .candidates
+        .iter()
+        .find(|c| c.effect == "slip_sinkage per soil state")
+        .unwrap();
+    assert_ne!(
+        split.outcome,
+        soilbin_discover::Outcome::Named,
+        "{}",
+        split.reason
+    );
+}

@@ -524,25 +524,50 @@ fn split_why(
     if !id.acts_on().iter().any(|q| measured.contains(q)) {
         return Some("it acts on quantities no run measures".into());
     }
-    let mut why = Vec::new();
+    // (state, why) of every state that cannot carry its own coefficients.
+    let mut why: Vec<(SoilState, String)> = Vec::new();
     for &st in states {
         let mine: Vec<&RunData> = runs.iter().filter(|r| r.state == st).collect();
         let mut conditions: Vec<&str> = mine.iter().map(|r| r.condition.as_str()).collect();
         conditions.sort_unstable();
         conditions.dedup();
         if conditions.len() < MIN_CONDITIONS {
-            why.push(format!(
-                "{st} soil has {} test conditions, fewer than {MIN_CONDITIONS}: run at least {} more in {st} soil",
-                conditions.len(),
-                MIN_CONDITIONS - conditions.len()
+            why.push((
+                st,
+                format!(
+                    "{st} soil has {} test conditions, fewer than {MIN_CONDITIONS}: run at least {} more in {st} soil",
+                    conditions.len(),
+                    MIN_CONDITIONS - conditions.len()
+                ),
             ));
         } else if let Err(w) =
             id.identifiable(&Design::of(mine.iter().map(|r| (&r.wheel, &r.point))))
         {
-            why.push(format!("in {st} soil {w}"));
+            why.push((st, format!("in {st} soil {w}")));
         }
     }
-    (!why.is_empty()).then(|| why.join("; and "))
+    if why.is_empty() {
+        return None;
+    }
+    // The same design reason in every state is said once.
+    let bare: Vec<String> = why
+        .iter()
+        .map(|(st, w)| w.replacen(&format!("in {st} soil "), "", 1))
+        .collect();
+    if why.len() == states.len()
+        && why
+            .iter()
+            .all(|(st, w)| w.starts_with(&format!("in {st} soil ")))
+        && bare.iter().all(|b| *b == bare[0])
+    {
+        return Some(format!("in each soil state alone {}", bare[0]));
+    }
+    Some(
+        why.into_iter()
+            .map(|(_, w)| w)
+            .collect::<Vec<_>>()
+            .join("; and "),
+    )
 }
 
 /// The smallest stable share among `names`' coefficients (None when there are none).

@@ -88,7 +88,6 @@ pub struct FitRecord {
     pub inputs: Vec<InputFile>,
 }
 
-/// The tractive-efficiency errors of one wheel × soil state: |η_predicted − η_measured| with
 /// One parameter group of the wheel-run fit and whether it is fitted per soil state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -113,6 +112,7 @@ pub struct PerStateGroup {
     pub reason: String,
 }
 
+/// The tractive-efficiency errors of one wheel × soil state: |η_predicted − η_measured| with
 /// η = DP·r·(1 − s)/T over the runs with a measured drawbar pull and a positive measured torque
 /// (and, per model, a positive predicted torque).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]

@@ -186,6 +186,62 @@ pub fn error_table_text(rec: &FitRecord) -> String {
 /// What `soilbin fit` prints: the inputs, where each soil state's parameters come from, what
 /// "classical" is, every problem's statistics and estimates, the error table, the sensitivity
 /// to soil-test error, the runs left out and the warnings.
+/// One line: which groups the fit fitted per soil state and, in short, why the others are
+/// shared (the whole reasons are in the record's `per_state`); nothing with one soil state.
+fn per_state_text(groups: &[soilbin_model::fit_record::PerStateGroup]) -> String {
+    if groups.is_empty() {
+        return String::new();
+    }
+    let p = |g: &soilbin_model::fit_record::PerStateGroup| {
+        g.p_value.map(|p| {
+            if p < 1e-6 {
+                "p < 1e-6".to_string()
+            } else {
+                format!("p = {}", sig(p, 2))
+            }
+        })
+    };
+    let split: Vec<String> = groups
+        .iter()
+        .filter(|g| g.per_state)
+        .map(|g| format!("{} ({})", g.group, p(g).unwrap_or_default()))
+        .collect();
+    let shared: Vec<String> = groups
+        .iter()
+        .filter(|g| !g.per_state)
+        .map(|g| {
+            let why = p(g).unwrap_or_else(|| {
+                if g.reason.contains("at a bound") {
+                    "a coefficient at a bound per state".into()
+                } else if g.reason.contains("does not identify") {
+                    "not identified by one state alone".into()
+                } else if g.reason.contains("test conditions, fewer") {
+                    "too few conditions per state".into()
+                } else if g.reason.contains("--per-state shared") {
+                    "--per-state shared".into()
+                } else {
+                    "the fit per state failed".into()
+                }
+            });
+            format!("{} ({why})", g.group)
+        })
+        .collect();
+    format!(
+        "per soil state (Wald's test of equal values, per state below p = {}; reasons in the record's per_state): {}; shared: {}\n",
+        soilbin_fit::per_state::P_SPLIT,
+        if split.is_empty() {
+            "none".to_string()
+        } else {
+            split.join(", ")
+        },
+        if shared.is_empty() {
+            "none".to_string()
+        } else {
+            shared.join(", ")
+        }
+    )
+}
+
 pub fn summary(run: &FitRun) -> String {
     let file = run.model_file();
     let input = &run.runs.input;
@@ -213,14 +269,7 @@ pub fn summary(run: &FitRun) -> String {
     if let Some(c) = &rec.classical {
         out.push_str(&format!("{}\n", c.description));
     }
-    for g in &rec.per_state {
-        out.push_str(&format!(
-            "per soil state: {} ({}): {}\n",
-            g.group,
-            g.parameters.join(", "),
-            g.reason
-        ));
-    }
+    out.push_str(&per_state_text(&rec.per_state));
     let mut stats = Table::new(&stats_columns());
     for p in &rec.problems {
         stats.row(stats_cells(&p.problem, &p.stats));
