@@ -258,7 +258,11 @@ fn the_example_batches_lack_lug_slip_sinkage_and_wheel_shape() {
         .output()
         .unwrap());
     let out = dir.path().join("discovery");
-    let stdout = ok(&discover(&cat, &out, &["--seed", "1"]));
+    let stdout = ok(&discover(
+        &cat,
+        &out,
+        &["--seed", "1", "--outer-folds", "0"],
+    ));
     let d: soilbin_discover::Discovery =
         serde_json::from_str(&std::fs::read_to_string(out.join("discovery.json")).unwrap())
             .unwrap();
@@ -348,7 +352,7 @@ fn replicates_in_two_batches_share_their_condition() {
             .unwrap());
     }
     let out = dir.path().join("discovery");
-    ok(&discover(&cat, &out, &[]));
+    ok(&discover(&cat, &out, &["--outer-folds", "0"]));
     let d: soilbin_discover::Discovery =
         serde_json::from_str(&std::fs::read_to_string(out.join("discovery.json")).unwrap())
             .unwrap();
@@ -356,7 +360,11 @@ fn replicates_in_two_batches_share_their_condition() {
     assert_eq!(d.named_effects, ["slip_sinkage"]);
     // Only one batch: half the runs.
     let one = dir.path().join("one");
-    ok(&discover(&cat, &one, &["--batch", "repeat-b"]));
+    ok(&discover(
+        &cat,
+        &one,
+        &["--batch", "repeat-b", "--outer-folds", "0"],
+    ));
     let d: soilbin_discover::Discovery =
         serde_json::from_str(&std::fs::read_to_string(one.join("discovery.json")).unwrap())
             .unwrap();
@@ -422,7 +430,7 @@ fn a_rerun_removes_the_figures_an_earlier_run_left_and_nothing_else() {
     // A figure of an effect an earlier run named, and a file of the user's.
     std::fs::write(out.join("discovery-residuals-9-lug.svg"), "<svg/>").unwrap();
     std::fs::write(out.join("notes.txt"), "mine").unwrap();
-    ok(&discover(&cat, &out, &[]));
+    ok(&discover(&cat, &out, &["--outer-folds", "0"]));
     assert!(!out.join("discovery-residuals-9-lug.svg").exists());
     assert_eq!(
         std::fs::read_to_string(out.join("notes.txt")).unwrap(),
@@ -445,7 +453,11 @@ fn a_batch_without_torque_says_its_efficiency_was_not_judged() {
         .output()
         .unwrap());
     let out = dir.path().join("discovery");
-    let stdout = ok(&discover(&cat, &out, &["--seed", "1"]));
+    let stdout = ok(&discover(
+        &cat,
+        &out,
+        &["--seed", "1", "--outer-folds", "0"],
+    ));
     assert!(
         stdout.contains("efficiency: not judged: no run measures both drawbar pull and torque"),
         "{stdout}"
@@ -553,12 +565,19 @@ fn one_law_for_both_soil_states_is_not_split() {
     let dir = tempfile::tempdir().unwrap();
     let cat = catalog(dir.path(), "discover-slip-power.toml");
     let out = dir.path().join("discovery");
-    let stdout = ok(&discover(&cat, &out, &["--seed", "3"]));
+    let stdout = ok(&discover(
+        &cat,
+        &out,
+        &["--seed", "3", "--outer-folds", "0"],
+    ));
     let d: soilbin_discover::Discovery =
         serde_json::from_str(&std::fs::read_to_string(out.join("discovery.json")).unwrap())
             .unwrap();
     assert_eq!(d.named_effects, ["slip_sinkage"], "{stdout}");
     assert!(d.per_state_effects.is_empty(), "{stdout}");
+    // --outer-folds 0: no nested loop, and nothing claims one.
+    assert!(d.nested.is_none());
+    assert!(!stdout.contains("nested cross-validation"), "{stdout}");
     assert!(
         stdout.contains("per soil state: no split is supported"),
         "{stdout}"

@@ -360,7 +360,16 @@ fn outcome(disc: &Path, effect: &str, coefficient: &str) -> (String, Option<f64>
 }
 
 fn discover(cat: &Path, out: &Path) {
-    ok(&soilbin(&[&"discover", &"--catalog", &cat, &"--out", &out]));
+    // The plan reads the verdicts, not the nested gap: no outer loop.
+    ok(&soilbin(&[
+        &"discover",
+        &"--catalog",
+        &cat,
+        &"--outer-folds",
+        &"0",
+        &"--out",
+        &out,
+    ]));
 }
 
 #[test]

@@ -648,6 +648,8 @@ fn report_with_a_fit_file_and_a_discovery_shows_both() {
         "discover",
         "--catalog",
         cat,
+        "--outer-folds",
+        "0",
         "--out",
         disc.to_str().unwrap(),
     ]);
@@ -920,6 +922,8 @@ fn a_fit_or_discovery_of_other_runs_is_refused_naming_them() {
         cat,
         "--batch",
         "2011-05-natural",
+        "--outer-folds",
+        "0",
         "--out",
         disc.to_str().unwrap(),
     ]);

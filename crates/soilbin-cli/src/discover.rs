@@ -1,4 +1,5 @@
-//! `soilbin discover --catalog DIR [--batch NAME...] [--seed N] [--soil-form bekker|reece] --out DIR`: flags →
+//! `soilbin discover --catalog DIR [--batch NAME...] [--seed N] [--soil-form bekker|reece]
+//! [--outer-folds N] --out DIR`: flags →
 //! `soilbin_workflow::discover::DiscoverSettings` → `soilbin_workflow::discover::run` (a
 //! progress bar on a terminal) → print its summary.
 
@@ -34,6 +35,11 @@ pub struct Args {
     /// Pressure–sinkage form of the plate fit, as `soilbin fit --soil-form`.
     #[arg(long, value_enum, default_value_t = crate::fit::SoilFormArg::Bekker)]
     pub soil_form: crate::fit::SoilFormArg,
+    /// Outer folds of the nested cross-validation, the honest gain: the whole selection
+    /// redone without each fold's conditions (0: none, the inner figure only: about a sixth of
+    /// the time, for a quick look).
+    #[arg(long, default_value_t = soilbin_discover::Options::default().outer_folds)]
+    pub outer_folds: usize,
     /// Output folder (created if missing).
     #[arg(long)]
     pub out: PathBuf,
@@ -46,6 +52,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         seed: args.seed,
         out: args.out,
         soil_form: args.soil_form.into(),
+        outer_folds: args.outer_folds,
     };
     let bar = if std::io::stderr().is_terminal() {
         let bar = ProgressBar::new(0);

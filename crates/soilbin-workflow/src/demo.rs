@@ -149,6 +149,7 @@ pub fn run(s: &DemoSettings, stage: &dyn Fn(&str), say: &dyn Fn(String)) -> Resu
         seed: 0,
         out: s.out.join("discovery"),
         soil_form: soilbin_model::SoilForm::Bekker,
+        outer_folds: soilbin_discover::Options::default().outer_folds,
     };
     let disc = crate::discover::run(&ds, &|_| {})?;
     say("4/5 discover:".to_string());

@@ -24,6 +24,8 @@ pub struct DiscoverSettings {
     pub out: PathBuf,
     /// The pressure–sinkage form the plate tests are fitted in (as `soilbin fit --soil-form`).
     pub soil_form: SoilForm,
+    /// Outer folds of the nested cross-validation (0: none, the inner figure only).
+    pub outer_folds: usize,
 }
 
 /// A discovery and what it ran on.
@@ -84,6 +86,7 @@ pub fn run(s: &DiscoverSettings, progress: &(dyn Fn(Tick) + Sync)) -> Result<Dis
     let opts = Options {
         seed: s.seed,
         soil: soils.iter().map(soil_prior).collect(),
+        outer_folds: s.outer_folds,
         ..Options::default()
     };
     let mut outcome =
