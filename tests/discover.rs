@@ -558,6 +558,21 @@ fn a_coefficient_that_differs_between_soil_states_is_fitted_per_state_into_model
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 32);
     assert!(rows.iter().all(|r| !r[lo].is_empty()), "{text}");
+    // plan --for the plain name pins every state's own n1.
+    let plan = dir.path().join("plan.csv");
+    let stdout = ok(&bin()
+        .args(["plan", "--catalog"])
+        .arg(&cat)
+        .arg("--fit")
+        .arg(&fit)
+        .args(["--budget", "2", "--for", "slip_sinkage.n1", "--out"])
+        .arg(&plan)
+        .output()
+        .unwrap());
+    assert!(
+        stdout.contains("slip_sinkage.n1[natural]") && stdout.contains("slip_sinkage.n1[loose]"),
+        "{stdout}"
+    );
 }
 
 #[test]

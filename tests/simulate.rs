@@ -522,14 +522,14 @@ fn a_bad_model_file_is_refused_with_its_name_and_nothing_is_written() {
             ),
             "no soils.loose",
         ),
-        // A per-state stress: the simulated truth has one.
+        // A state's own stress out of range (a state's own stress and effects are simulated).
         (
             "per-state.json",
             good.replace(
                 "\"effects\": {\"slip_sinkage\": {\"n1\": 0.4}}",
-                "\"effects\": {\"slip_sinkage\": {\"n1\": 0.4}},\n  \"states\": {\"loose\": {\"stress\": {\"a0\": 0.3, \"a1\": 0.3}}}",
+                "\"effects\": {\"slip_sinkage\": {\"n1\": 0.4}},\n  \"states\": {\"loose\": {\"stress\": {\"a0\": 1.5, \"a1\": 0.3}}}",
             ),
-            "states.loose.stress",
+            "a0",
         ),
         // Not JSON of a model file: the place in the file.
         ("syntax.json", good.replace("\"stress\"", "\"stres\""), "syntax.json:"),

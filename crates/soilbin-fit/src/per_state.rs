@@ -13,6 +13,9 @@
 //!    p < [`P_SPLIT`]. A coefficient at a bound in the per-state fit has no covariance to test
 //!    with, and its group stays shared.
 //!
+//! The rule is the `effects` problem's: with no effect fitted (`--effects none`) the wheel runs
+//! give only the classical calibration, whose a0 and a1 are one for every state by definition.
+//!
 //! The groups that pass both are fitted per state, the others once for all, in one refit
 //! (the per-state fit itself when every eligible group passes). Without a second soil state,
 //! or with `--per-state shared`, every group is shared. The discovery tests the same question
@@ -21,7 +24,7 @@
 
 use crate::wheel::{FreeParam, RunData, Scales, WheelFit, WheelProblem, fit_wheel, split_label};
 use crate::{FitError, LmOptions, StateModels};
-use soilbin_model::fit_record::PerStateGroup;
+use soilbin_model::fit_record::{PerStateGroup, SolverStatus};
 use soilbin_model::{Design, EffectId, SoilState};
 
 /// Fewest test conditions per coefficient of a group, in every soil state, for the group to be
@@ -139,16 +142,19 @@ fn not_eligible(runs: &[RunData], states: &[SoilState], g: &Group) -> Option<Str
     (!why.is_empty()).then(|| why.join("; "))
 }
 
-/// Wald's χ² and its degrees of freedom for "group `g` has the same values in every state" in
-/// `fit` (its estimates named `<parameter>[<state>]`): the differences from the first state
-/// against their covariance (a pseudo-inverse over the directions with variance). None when a
-/// coefficient has no standard error (at a bound) or the differences have no variance.
+/// Wald's χ² and its degrees of freedom (the rank of the differences' covariance) for "group
+/// `g` has the same values in every state" in a fit whose estimates are named
+/// `<parameter>[<state>]`: the differences from the first state against their covariance (a
+/// pseudo-inverse over the directions with variance). Why not, when a coefficient has no
+/// standard error (at a bound, or not identifiable in the fit per state) or the differences
+/// have no variance.
 fn wald(
     estimates: &[crate::Estimate],
     covariance: &[Vec<f64>],
     g: &Group,
     states: &[SoilState],
-) -> Option<(f64, usize)> {
+) -> Result<(f64, usize), &'static str> {
+    const MISSING: &str = "a coefficient of the group is missing from the fit per soil state";
     let index = |p: &str, st: SoilState| {
         estimates
             .iter()
@@ -157,14 +163,22 @@ fn wald(
     // Each difference as (+index, −index).
     let mut pairs = Vec::new();
     for p in &g.params {
-        let first = index(p, states[0])?;
+        let first = index(p, states[0]).ok_or(MISSING)?;
         for &st in &states[1..] {
-            pairs.push((index(p, st)?, first));
+            pairs.push((index(p, st).ok_or(MISSING)?, first));
         }
     }
     for &(a, b) in &pairs {
-        if estimates[a].std_err.is_none() || estimates[b].std_err.is_none() {
-            return None;
+        let (ea, eb) = (&estimates[a], &estimates[b]);
+        if ea.at_bound || eb.at_bound {
+            return Err(
+                "a coefficient ends at a bound in the fit per soil state, which leaves no interval to test the difference with",
+            );
+        }
+        if ea.std_err.is_none() || eb.std_err.is_none() {
+            return Err(
+                "a coefficient has no standard error in the fit per soil state (one state's runs do not determine it)",
+            );
         }
     }
     let c = covariance;
@@ -184,7 +198,9 @@ fn wald(
     let (values, vectors) = crate::linalg::sym_eigen(&sigma);
     let top = values.first().copied().unwrap_or(0.0);
     if top.is_nan() || top <= 0.0 {
-        return None;
+        return Err(
+            "the differences between the states have no variance in the fit per soil state",
+        );
     }
     let mut chi2 = 0.0;
     let mut dof = 0;
@@ -195,7 +211,10 @@ fn wald(
             dof += 1;
         }
     }
-    Some((chi2, dof))
+    if !chi2.is_finite() {
+        return Err("the differences' covariance is not finite in the fit per soil state");
+    }
+    Ok((chi2, dof))
 }
 
 /// The decision and the fit it leads to.
@@ -205,6 +224,8 @@ pub(crate) struct Decision {
     pub fit: WheelFit,
     /// Every group with its decision (empty with one soil state).
     pub groups: Vec<PerStateGroup>,
+    /// Whether `fit` is another fit than the shared one given.
+    pub changed: bool,
 }
 
 /// Apply the rule to the effects problem fitted shared (`shared`, with parameters `free`):
@@ -227,6 +248,7 @@ pub(crate) fn decide(
         return Ok(Decision {
             fit: shared,
             groups: Vec::new(),
+            changed: false,
         });
     }
     let groups = groups(free, effects);
@@ -248,6 +270,7 @@ pub(crate) fn decide(
         return Ok(Decision {
             fit: shared,
             groups,
+            changed: false,
         });
     }
     let why_not: Vec<Option<String>> = groups
@@ -267,40 +290,58 @@ pub(crate) fn decide(
         return Ok(Decision {
             fit: shared,
             groups: out.into_iter().flatten().collect(),
+            changed: false,
         });
     }
     let start: &StateModels = &shared.models;
-    let split_fit = match fit_wheel(
+    // A fit per state that fails, or stops other than converged or at the iteration limit,
+    // leaves every group shared: the shared fit is good and is kept.
+    let usable = |f: Result<WheelFit, FitError>| -> Result<WheelFit, String> {
+        let f = f.map_err(|e| e.to_string())?;
+        match f.stats.status {
+            SolverStatus::Converged | SolverStatus::IterationLimit => Ok(f),
+            other => Err(format!("its solver stopped with status {other}")),
+        }
+    };
+    let fall_back = |out: &mut Vec<Option<PerStateGroup>>, why: &str| {
+        for (o, g) in out.iter_mut().zip(&groups) {
+            if o.as_ref().is_none_or(|r| r.per_state) {
+                *o = Some(record(
+                    g,
+                    false,
+                    None,
+                    format!("shared: the fit with it per soil state failed ({why})"),
+                ));
+            }
+        }
+    };
+    let split_fit = match usable(fit_wheel(
         runs,
         start,
         &problem(&groups, &eligible, &states),
         scales,
         lm,
-    ) {
+    )) {
         Ok(f) => f,
-        Err(e) => {
-            for (o, g) in out.iter_mut().zip(&groups) {
-                if o.is_none() {
-                    *o = Some(record(
-                        g,
-                        false,
-                        None,
-                        format!("shared: the fit with it per soil state failed ({e})"),
-                    ));
-                }
-            }
+        Err(why) => {
+            fall_back(&mut out, &why);
             return Ok(Decision {
                 fit: shared,
                 groups: out.into_iter().flatten().collect(),
+                changed: false,
             });
         }
     };
+    // The test with the soil tests' covariance propagated; the curve fit's alone when the
+    // propagation cannot be computed.
     let mut tested = split_fit.clone();
-    let propagated = propagate(&mut tested)?;
-    let with_soil = if propagated {
-        ", the soil tests' covariance included"
-    } else {
-        ""
+    let with_soil = match propagate(&mut tested) {
+        Ok(true) => ", the soil tests' covariance included",
+        Ok(false) => "",
+        Err(_) => {
+            tested = split_fit.clone();
+            ", the curve fit's covariance alone: the soil tests' could not be propagated"
+        }
     };
     let mut split = vec![false; groups.len()];
     for (i, g) in groups.iter().enumerate() {
@@ -309,8 +350,8 @@ pub(crate) fn decide(
         }
         let test = wald(&tested.estimates, &tested.covariance, g, &states);
         let reason = match test {
-            None => "shared: a coefficient ends at a bound in the fit per soil state, which leaves no interval to test the difference with".to_string(),
-            Some((x, k)) => {
+            Err(why) => format!("shared: {why}"),
+            Ok((x, k)) => {
                 let p = crate::stats::chi2_sf(x, k);
                 split[i] = p < P_SPLIT;
                 let dof = if k == 1 {
@@ -331,18 +372,34 @@ pub(crate) fn decide(
                 }
             }
         };
-        out[i] = Some(record(g, split[i], test, reason));
+        out[i] = Some(record(g, split[i], test.ok(), reason));
     }
-    let fit = if split == eligible {
-        split_fit
+    let (fit, changed) = if split == eligible {
+        (split_fit, true)
     } else if split.iter().any(|&s| s) {
-        fit_wheel(runs, start, &problem(&groups, &split, &states), scales, lm)?
+        match usable(fit_wheel(
+            runs,
+            start,
+            &problem(&groups, &split, &states),
+            scales,
+            lm,
+        )) {
+            Ok(f) => (f, true),
+            Err(why) => {
+                fall_back(
+                    &mut out,
+                    &format!("the refit with the differing groups per state: {why}"),
+                );
+                (shared, false)
+            }
+        }
     } else {
-        shared
+        (shared, false)
     };
     Ok(Decision {
         fit,
         groups: out.into_iter().flatten().collect(),
+        changed,
     })
 }
 
@@ -399,7 +456,11 @@ mod tests {
         assert!((x - want).abs() < 1e-9 * want, "{x} vs {want}");
         // A coefficient at a bound: no test.
         estimates[2].std_err = None;
-        assert!(wald(&estimates, &covariance, &g, &states).is_none());
+        let why = wald(&estimates, &covariance, &g, &states).unwrap_err();
+        assert!(why.contains("no standard error"), "{why}");
+        estimates[2].at_bound = true;
+        let why = wald(&estimates, &covariance, &g, &states).unwrap_err();
+        assert!(why.contains("at a bound"), "{why}");
     }
 
     #[test]

@@ -726,7 +726,9 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
         )?;
         per_state = decision.groups;
         let mut fit = decision.fit;
-        check_wheel_status("effects", &fit, &mut warnings)?;
+        if decision.changed {
+            check_wheel_status("effects", &fit, &mut warnings)?;
+        }
         warn_dof(
             "effects",
             fit.estimates.len(),

@@ -695,8 +695,8 @@ fn separation(
         let mut free: Vec<FreeParam> = input
             .fitted
             .iter()
-            .filter(|n| present.contains(&n.as_str()) && !dropped(n))
-            .map(|n| FreeParam::shared(n))
+            .filter(|n| present.contains(&crate::wheel::split_label(n).1) && !dropped(n))
+            .map(|n| FreeParam::from_label(n))
             .collect();
         match keep {
             Alternative::Effect(k) => {

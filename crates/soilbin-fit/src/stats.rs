@@ -245,10 +245,14 @@ pub fn ln_gamma(x: f64) -> f64 {
 }
 
 /// P(χ²_dof > x): the regularized upper incomplete gamma Q(dof/2, x/2), by its series below
-/// a + 1 and Lentz's continued fraction above (Numerical Recipes §6.2); 1 at x ≤ 0.
+/// a + 1 and Lentz's continued fraction above (Numerical Recipes §6.2); 1 at x ≤ 0 or NaN
+/// (no evidence), 0 at x = ∞.
 pub fn chi2_sf(x: f64, dof: usize) -> f64 {
     if x.is_nan() || x <= 0.0 || dof == 0 {
         return 1.0;
+    }
+    if x == f64::INFINITY {
+        return 0.0;
     }
     let a = dof as f64 / 2.0;
     let x = x / 2.0;
@@ -812,6 +816,9 @@ mod tests {
             assert!((chi2_sf(x, 2) - (-x / 2.0f64).exp()).abs() < 1e-12);
         }
         assert_eq!(chi2_sf(0.0, 3), 1.0);
+        assert_eq!(chi2_sf(f64::INFINITY, 3), 0.0);
+        assert_eq!(chi2_sf(f64::NAN, 1), 1.0);
+        assert!(chi2_sf(2000.0, 1) < 1e-300);
         assert!((ln_gamma(5.0) - 24f64.ln()).abs() < 1e-12);
         assert!((ln_gamma(0.5) - std::f64::consts::PI.sqrt().ln()).abs() < 1e-12);
     }

@@ -102,7 +102,8 @@ pub struct PerStateGroup {
     /// (absent when the group could not be fitted per state).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub chi2: Option<f64>,
-    /// Its degrees of freedom: the group's coefficients × (states − 1).
+    /// Its degrees of freedom: the rank of the differences' covariance, at most the group's
+    /// coefficients × (states − 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dof: Option<usize>,
     /// P(χ² ≥ the value) were the values the same in every state.

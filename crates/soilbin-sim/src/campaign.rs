@@ -87,6 +87,10 @@ pub struct SoilStateSpec {
     /// `states.<state>.effects`). Absent: the campaign's effects.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub effects: Option<EffectsSpec>,
+    /// This state's own stress distribution, in place of the campaign's `[stress]` for its runs
+    /// (the truth model file's `states.<state>.stress`). Absent: the campaign's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stress: Option<StressParams>,
 }
 
 /// Plate tests of one soil state: one loading run per plate width.
@@ -560,7 +564,8 @@ pub(crate) struct Plan {
     pub wheels: Vec<PlannedWheel>,
     /// Nominal soils per state, validated.
     pub soils: BTreeMap<SoilState, Soil>,
-    pub stress: Stress,
+    /// Each state's stress distribution (the campaign's, or the state's own `stress`).
+    pub stress: BTreeMap<SoilState, Stress>,
     /// Each state's effects (the campaign's, or the state's own `effects`).
     pub effects: BTreeMap<SoilState, soilbin_model::Effects>,
     pub runs: Vec<PlannedRun>,
@@ -601,25 +606,21 @@ impl Campaign {
     /// (validated by `ModelFile::build`), its description too when it has one; the campaign's
     /// truth forms are dropped (the model file is the whole truth); wheels, design, soil tests,
     /// variability and signal stay the campaign's. Every soil state of the campaign must be in
-    /// the file (states only the file has are not simulated); a state's own effects
-    /// (`states.<state>.effects`) become that soil state's `effects`; a state whose own stress
-    /// differs from the shared one is refused, since a simulated truth has one stress.
+    /// the file (states only the file has are not simulated); a state's own stress and effects
+    /// (`states.<state>`) become that soil state's `stress` and `effects`.
     /// The file's correction factors and fit record are not part of the physics and are not
     /// used.
     pub fn with_model(&self, file: &ModelFile) -> Result<Campaign, SimError> {
         let refuse = |e| SimError::TruthModel(e);
         file.build()
             .map_err(|e| refuse(crate::error::TruthModelError::Spec(e)))?;
-        for (state, own) in &file.states {
-            if own.stress.is_some_and(|s| s != file.stress) {
-                return Err(refuse(crate::error::TruthModelError::StateOverride {
-                    state: state.clone(),
-                    part: "stress",
-                }));
-            }
-        }
         let mut c = self.clone();
         for (state, spec) in &mut c.soil_states {
+            spec.stress = file
+                .states
+                .get(state)
+                .and_then(|own| own.stress)
+                .filter(|s| *s != file.stress);
             spec.effects = file
                 .states
                 .get(state)

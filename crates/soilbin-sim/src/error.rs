@@ -92,17 +92,6 @@ pub enum TruthModelError {
         /// The soil state.
         state: String,
     },
-    /// A state's own stress or effects differ from the shared ones: the simulator's truth has
-    /// one stress distribution and one set of effects for every soil state.
-    #[error(
-        "states.{state}.{part}: differs from the shared {part}, but a simulated truth has one {part} for every soil state"
-    )]
-    StateOverride {
-        /// The soil state.
-        state: String,
-        /// `stress`.
-        part: &'static str,
-    },
 }
 
 /// Why one run cannot be simulated, with the values that say so.

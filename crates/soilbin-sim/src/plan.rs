@@ -16,7 +16,7 @@ impl Campaign {
     pub(crate) fn plan(&self) -> Result<Plan, SimError> {
         let (stress, effects) = self.check_header()?;
         let wheels = self.plan_wheels()?;
-        let (soils, effects) = self.plan_soils(stress, effects)?;
+        let (soils, stress, effects) = self.plan_soils(stress, effects)?;
         let states = self.design_states(&soils)?;
         let wheel_order = self.design_wheels(&wheels)?;
         self.check_design()?;
@@ -107,14 +107,22 @@ impl Campaign {
     }
 
     /// The nominal soil of every state, with its plate and shear test designs checked.
-    /// Every soil state's soil and effects (the campaign's, or the state's own `effects`).
+    /// Every soil state's soil, stress and effects (the campaign's, or the state's own).
     #[allow(clippy::type_complexity)]
     fn plan_soils(
         &self,
-        stress: Stress,
+        shared_stress: Stress,
         shared: Effects,
-    ) -> Result<(BTreeMap<SoilState, Soil>, BTreeMap<SoilState, Effects>), SimError> {
+    ) -> Result<
+        (
+            BTreeMap<SoilState, Soil>,
+            BTreeMap<SoilState, Stress>,
+            BTreeMap<SoilState, Effects>,
+        ),
+        SimError,
+    > {
         let mut soils = BTreeMap::new();
+        let mut state_stress = BTreeMap::new();
         let mut state_effects = BTreeMap::new();
         for (name, spec) in &self.soil_states {
             let key = format!("soil_states.{name}");
@@ -133,6 +141,14 @@ impl Campaign {
                     source,
                 })?,
             };
+            let stress = match spec.stress {
+                None => shared_stress,
+                Some(own) => Stress::new(own).map_err(|source| SimError::Model {
+                    key: format!("{key}.stress"),
+                    source,
+                })?,
+            };
+            state_stress.insert(state, stress);
             soilbin_model::Model::new(soil, stress, effects).map_err(|source| SimError::Model {
                 key: format!("{key}.parameters"),
                 source,
@@ -230,7 +246,7 @@ impl Campaign {
                 "at least one soil state is needed",
             ));
         }
-        Ok((soils, state_effects))
+        Ok((soils, state_stress, state_effects))
     }
 
     /// The soil states the design runs, in order (all of them by default).
@@ -637,14 +653,11 @@ impl Campaign {
                 .iter()
                 .filter(|(name, _)| soils.keys().any(|s| s.as_str() == name.as_str()))
                 .filter_map(|(name, spec)| {
-                    let own = spec.effects.filter(|e| *e != self.effects)?;
-                    Some((
-                        name.clone(),
-                        soilbin_model::spec::StateSpec {
-                            effects: Some(own),
-                            ..Default::default()
-                        },
-                    ))
+                    let own = soilbin_model::spec::StateSpec {
+                        stress: spec.stress.filter(|s| *s != self.stress),
+                        effects: spec.effects.filter(|e| *e != self.effects),
+                    };
+                    (own != Default::default()).then(|| (name.clone(), own))
                 })
                 .collect(),
             corrections: None,

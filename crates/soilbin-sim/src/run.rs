@@ -43,6 +43,11 @@ pub(crate) fn simulate_run(
         .get(&run.state)
         .copied()
         .ok_or_else(|| fail(RunFailure::NoSoilState(run.state)))?;
+    let stress = plan
+        .stress
+        .get(&run.state)
+        .copied()
+        .ok_or_else(|| fail(RunFailure::NoSoilState(run.state)))?;
 
     // Draws of the set-up: soil, actual slip and speed.
     let mut setup = Domain::RunSetup.stream(seed, run.index);
@@ -77,8 +82,7 @@ pub(crate) fn simulate_run(
     )
     .map_err(|e| fail(RunFailure::TruthForms(e)))?;
     let soil = Soil::new(formed.soil).map_err(|e| fail(RunFailure::Soil(e)))?;
-    let model =
-        Model::new(soil, plan.stress, formed.effects).map_err(|e| fail(RunFailure::Model(e)))?;
+    let model = Model::new(soil, stress, formed.effects).map_err(|e| fail(RunFailure::Model(e)))?;
     let point = OperatingPoint::new(run.load_n, slip, speed_mm_s / 1000.0)
         .map_err(|e| fail(RunFailure::OperatingPoint(e)))?;
     let solve = model.solve(&formed.wheel, &point);
@@ -98,7 +102,7 @@ pub(crate) fn simulate_run(
     )
     .map_err(|e| fail(RunFailure::TruthForms(e)))?;
     let still_model = Soil::new(still.soil)
-        .and_then(|soil| Model::new(soil, plan.stress, still.effects))
+        .and_then(|soil| Model::new(soil, stress, still.effects))
         .map_err(|e| fail(RunFailure::ModelAtRest(e)))?;
     let z0 = match still_model.static_sinkage(&still.wheel, &point) {
         StaticSinkage::Converged { sinkage_m } => sinkage_m,

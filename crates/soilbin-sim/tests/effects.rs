@@ -198,3 +198,32 @@ fn a_soil_states_own_effects_apply_to_its_runs_only() {
         assert_eq!(again.file(&r.file), s.file(&r.file), "{}", r.trial_id);
     }
 }
+
+/// A soil state's own `stress` replaces the campaign's for its runs only, and comes back
+/// through the truth model file (`states.<state>.stress`) and `--model`.
+#[test]
+fn a_soil_states_own_stress_applies_to_its_runs_only() {
+    let mut both = base();
+    both.design.soil_states = None;
+    let mut moved = both.clone();
+    moved.stress.a0 = 0.2;
+    let mut split = both.clone();
+    split.soil_states.get_mut("loose").unwrap().stress = Some(moved.stress);
+    let [a, b, s] = [&both, &moved, &split].map(|c| simulate(c, SEED).unwrap());
+    for id in ["N-SC-040-60-25-r1", "N-LD-040-60-25-r1"] {
+        assert!(
+            same_log(&s, &a, id),
+            "{id}: natural keeps the campaign's stress"
+        );
+    }
+    for id in ["L-SC-040-60-25-r1", "L-LD-040-60-25-r1"] {
+        assert!(same_log(&s, &b, id), "{id}: loose takes its own");
+        assert!(!same_log(&s, &a, id), "{id}");
+    }
+    let truth = &s.truth().model;
+    assert_eq!(truth.states["loose"].stress, Some(moved.stress));
+    let again = simulate(&both.with_model(truth).unwrap(), SEED).unwrap();
+    for r in &s.truth().runs {
+        assert_eq!(again.file(&r.file), s.file(&r.file), "{}", r.trial_id);
+    }
+}

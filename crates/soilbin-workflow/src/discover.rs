@@ -257,6 +257,9 @@ fn per_state_text(d: &Discovery) -> String {
     if splits.is_empty() {
         return String::new();
     }
+    if d.cv.folds == 0 {
+        return "per soil state: not tested: too few test conditions to hold any out\n".into();
+    }
     if d.per_state_effects.is_empty() {
         let tried: Vec<String> = splits
             .iter()

@@ -183,9 +183,6 @@ pub fn error_table_text(rec: &FitRecord) -> String {
     t.render()
 }
 
-/// What `soilbin fit` prints: the inputs, where each soil state's parameters come from, what
-/// "classical" is, every problem's statistics and estimates, the error table, the sensitivity
-/// to soil-test error, the runs left out and the warnings.
 /// One line: which groups the fit fitted per soil state and, in short, why the others are
 /// shared (the whole reasons are in the record's `per_state`); nothing with one soil state.
 fn per_state_text(groups: &[soilbin_model::fit_record::PerStateGroup]) -> String {
@@ -213,6 +210,8 @@ fn per_state_text(groups: &[soilbin_model::fit_record::PerStateGroup]) -> String
             let why = p(g).unwrap_or_else(|| {
                 if g.reason.contains("at a bound") {
                     "a coefficient at a bound per state".into()
+                } else if g.reason.contains("no standard error") {
+                    "not determined by one state alone".into()
                 } else if g.reason.contains("does not identify") {
                     "not identified by one state alone".into()
                 } else if g.reason.contains("test conditions, fewer") {
@@ -242,6 +241,9 @@ fn per_state_text(groups: &[soilbin_model::fit_record::PerStateGroup]) -> String
     )
 }
 
+/// What `soilbin fit` prints: the inputs, where each soil state's parameters come from, what
+/// "classical" is, every problem's statistics and estimates, the error table, the sensitivity
+/// to soil-test error, the runs left out and the warnings.
 pub fn summary(run: &FitRun) -> String {
     let file = run.model_file();
     let input = &run.runs.input;

@@ -421,7 +421,24 @@ pub fn run(s: &PlanSettings) -> Result<PlanRun> {
             )),
         }
     }
-    for f in &s.focus {
+    // A plain name of a coefficient the fit split per soil state (`slip_sinkage.n1` for
+    // `slip_sinkage.n1[natural]`, `slip_sinkage.n1[loose]`) stands for every state's own.
+    let focus: Vec<String> = s
+        .focus
+        .iter()
+        .flat_map(|f| {
+            let own: Vec<String> = problem
+                .estimates
+                .iter()
+                .filter(
+                    |e| matches!(soilbin_fit::split_label(&e.name), (Some(_), base) if base == f),
+                )
+                .map(|e| e.name.clone())
+                .collect();
+            if own.is_empty() { vec![f.clone()] } else { own }
+        })
+        .collect();
+    for f in &focus {
         let id = f
             .split('.')
             .next()
@@ -499,7 +516,7 @@ pub fn run(s: &PlanSettings) -> Result<PlanRun> {
         wheels: &wheel_geom,
         candidates: &candidates,
         budget: s.budget,
-        focus: s.focus.clone(),
+        focus: focus.clone(),
         lm: LmOptions::default(),
     };
     let plan = soilbin_fit::plan::plan(&input)?;
@@ -519,7 +536,7 @@ pub fn run(s: &PlanSettings) -> Result<PlanRun> {
                     "sd_ratio",
                     format!(
                         "{}: sd of {parameter} {} -> {} with this trial",
-                        if s.focus.is_empty() { "D-optimal" } else { "Ds-optimal" },
+                        if focus.is_empty() { "D-optimal" } else { "Ds-optimal" },
                         crate::table::sig(*sd_before, 3),
                         crate::table::sig(*sd_after, 3)
                     ),
