@@ -108,11 +108,14 @@ impl TruthForms {
     }
 
     /// Check every value; `Err((key, value, expected))` names the first refusal. `effects` are
-    /// the campaign's `[effects]` (an effect may have one law only); `n0` the sinkage exponents
-    /// of the soil states; `speeds_m_s` the design's carriage speeds.
+    /// the campaign's `[effects]` or a soil state's own (an effect may have one law only), at
+    /// `effects_key` (`effects`, `soil_states.<state>.effects`); `n0` the sinkage exponents of
+    /// every soil state (a truth form applies to all of them); `speeds_m_s` the design's
+    /// carriage speeds.
     pub(crate) fn check(
         &self,
         effects: &EffectsSpec,
+        effects_key: &str,
         n0: &[f64],
         speeds_m_s: &[f64],
     ) -> Result<(), (String, String, String)> {
@@ -127,7 +130,7 @@ impl TruthForms {
             Err((
                 format!("truth_forms.{id}"),
                 "given".to_string(),
-                format!("no [effects.{id}] beside it: one law per effect"),
+                format!("no [{effects_key}.{id}] beside it: one law per effect"),
             ))
         };
         let inside = |v: f64, lo: f64, hi: f64| v.is_finite() && v >= lo && v <= hi;

@@ -624,15 +624,21 @@ impl Campaign {
     fn check_truth_forms(&self, soils: &BTreeMap<SoilState, Soil>) -> Result<(), SimError> {
         let n0: Vec<f64> = soils.values().map(Soil::n).collect();
         let speeds_m_s: Vec<f64> = self.all_speeds_mm_s().map(|v| v / 1000.0).collect();
-        let own = self.soil_states.values().filter_map(|s| s.effects.as_ref());
-        for effects in std::iter::once(&self.effects).chain(own) {
-            self.truth_forms.check(effects, &n0, &speeds_m_s).map_err(
-                |(key, value, expected)| SimError::OutOfRange {
+        // A truth form applies to every state, so it is checked against every state's n0, and
+        // beside the campaign's effects and each state's own.
+        let own = self.soil_states.iter().filter_map(|(name, s)| {
+            s.effects
+                .as_ref()
+                .map(|e| (e, format!("soil_states.{name}.effects")))
+        });
+        for (effects, key) in std::iter::once((&self.effects, "effects".to_string())).chain(own) {
+            self.truth_forms
+                .check(effects, &key, &n0, &speeds_m_s)
+                .map_err(|(key, value, expected)| SimError::OutOfRange {
                     key,
                     value,
                     expected,
-                },
-            )?;
+                })?;
         }
         Ok(())
     }

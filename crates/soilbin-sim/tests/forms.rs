@@ -276,6 +276,20 @@ fn truth_forms_are_read_from_toml_and_refused_with_the_key() {
         no_effects.validate().unwrap_err().to_string(),
         "campaign: truth_forms.lug = given is out of range: expected no [effects.lug] beside it: one law per effect"
     );
+    // A soil state's own effects are one law too, and the refusal names them.
+    let mut own = no_effects.clone();
+    own.effects.lug = None;
+    own.soil_states.get_mut("natural").unwrap().effects = Some(soilbin_model::spec::EffectsSpec {
+        lug: Some(LugSpec {
+            lambda: 0.5,
+            thrust: 0.3,
+        }),
+        ..Default::default()
+    });
+    assert_eq!(
+        own.validate().unwrap_err().to_string(),
+        "campaign: truth_forms.lug = given is out of range: expected no [soil_states.natural.effects.lug] beside it: one law per effect"
+    );
     let mut steep = base();
     steep.truth_forms.slip_sinkage = Some(SlipSinkageForm::Power {
         coefficient: 1.8,
