@@ -185,7 +185,7 @@ pub fn error_table_text(rec: &FitRecord) -> String {
 
 /// One line: which groups the fit fitted per soil state and, in short, why the others are
 /// shared (the whole reasons are in the record's `per_state`); nothing with one soil state.
-fn per_state_text(groups: &[soilbin_model::fit_record::PerStateGroup]) -> String {
+pub(crate) fn per_state_text(groups: &[soilbin_model::fit_record::PerStateGroup]) -> String {
     if groups.is_empty() {
         return String::new();
     }

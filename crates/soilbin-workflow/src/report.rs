@@ -692,6 +692,10 @@ pub fn build_input(s: &Sources, title: &str) -> Result<ReportInput> {
     });
     if let Some(rec) = s.fit.as_ref().and_then(|f| f.file.fit.as_ref()) {
         notes.extend(rec.warnings.iter().map(|w| format!("Fit: {w}")));
+        let per_state = crate::fit::per_state_text(&rec.per_state);
+        if !per_state.is_empty() {
+            notes.push(format!("Fit: {}", per_state.trim_end()));
+        }
     }
     if let Some(f) = &s.fit {
         notes.push(format!("Corrected predictions: {}.", f.from));
