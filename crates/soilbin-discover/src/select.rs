@@ -498,6 +498,34 @@ fn fold_coefficients(ev: &Evaluated) -> Vec<FoldCoefficients> {
         .collect()
 }
 
+/// Effect `id` added to `models` where the fit starts it, and its coefficients' bounds and
+/// start values (none when it cannot be added).
+fn effect_bounds(
+    models: &StateModels,
+    id: EffectId,
+    design: &Design,
+) -> (Option<StateModels>, Vec<CoefficientBounds>) {
+    let with = with_candidate(models, Candidate::Effect(id), design, 1.0).ok();
+    let coefs = with
+        .as_ref()
+        .and_then(|m| m.0.values().next().map(|m| m.parameters()))
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|p| {
+            p.name
+                .strip_prefix(id.as_str())
+                .is_some_and(|r| r.starts_with('.'))
+        })
+        .map(|p| CoefficientBounds {
+            name: p.name.to_string(),
+            min: p.min,
+            max: p.max,
+            start: p.value,
+        })
+        .collect();
+    (with, coefs)
+}
+
 /// What a candidate stands for, in words, and the quantities it acts on.
 fn explain(c: Candidate, measured: &[Quantity]) -> (String, Vec<Quantity>) {
     match c {
@@ -946,24 +974,7 @@ pub(crate) fn select(
                 } else {
                     id.identifiable(&ctx.design).err().map(|w| w.to_string())
                 };
-                let with = with_candidate(&baseline.full.models, c, &ctx.design, 1.0).ok();
-                let coefs: Vec<CoefficientBounds> = with
-                    .as_ref()
-                    .and_then(|m| m.0.values().next().map(|m| m.parameters()))
-                    .unwrap_or_default()
-                    .into_iter()
-                    .filter(|p| {
-                        p.name
-                            .strip_prefix(id.as_str())
-                            .is_some_and(|r| r.starts_with('.'))
-                    })
-                    .map(|p| CoefficientBounds {
-                        name: p.name.to_string(),
-                        min: p.min,
-                        max: p.max,
-                        start: p.value,
-                    })
-                    .collect();
+                let (with, coefs) = effect_bounds(&baseline.full.models, id, &ctx.design);
                 let sig = match (&why, &with) {
                     (None, Some(m)) if k > 0 => signature(&ctx, m, &coefs),
                     _ => Vec::new(),
@@ -972,29 +983,13 @@ pub(crate) fn select(
             }
             Candidate::Split(id) => {
                 let why = split_why(runs, &states, id, &measured);
-                let with = with_candidate(
-                    &baseline.full.models,
-                    Candidate::Effect(id),
-                    &ctx.design,
-                    1.0,
-                )
-                .ok();
-                let coefs: Vec<CoefficientBounds> = with
-                    .as_ref()
-                    .and_then(|m| m.0.values().next().map(|m| m.parameters()))
-                    .unwrap_or_default()
-                    .into_iter()
-                    .filter(|p| {
-                        p.name
-                            .strip_prefix(id.as_str())
-                            .is_some_and(|r| r.starts_with('.'))
-                    })
-                    .flat_map(|p| {
+                let (_, shared) = effect_bounds(&baseline.full.models, id, &ctx.design);
+                let coefs: Vec<CoefficientBounds> = shared
+                    .iter()
+                    .flat_map(|b| {
                         states.iter().map(move |st| CoefficientBounds {
-                            name: format!("{}[{st}]", p.name),
-                            min: p.min,
-                            max: p.max,
-                            start: p.value,
+                            name: format!("{}[{st}]", b.name),
+                            ..b.clone()
                         })
                     })
                     .collect();
@@ -1443,16 +1438,19 @@ pub(crate) fn select(
                 candidates: scores.clone(),
                 residuals: ev.residuals.clone(),
             });
+            let numbers = format!(
+                "held-out gap −{:.1} %, {:.1} standard errors, ΔAICc {:.1}",
+                100.0 * rel,
+                if se > 0.0 { drop / se } else { f64::INFINITY },
+                ev.full.stats.aicc - current.full.stats.aicc,
+            );
             verdicts.insert(
                 c,
                 match c {
                     Candidate::Effect(_) => Verdict {
                         outcome: Outcome::Named,
                         reason: format!(
-                            "held-out gap −{:.1} %, {:.1} standard errors, ΔAICc {:.1}{}; stable in the folds",
-                            100.0 * rel,
-                            if se > 0.0 { drop / se } else { f64::INFINITY },
-                            ev.full.stats.aicc - current.full.stats.aicc,
+                            "{numbers}{}; stable in the folds",
                             if together {
                                 " beyond the soil nuisance, adopted with it"
                             } else {
@@ -1465,10 +1463,7 @@ pub(crate) fn select(
                     Candidate::Split(id) => Verdict {
                         outcome: Outcome::Named,
                         reason: format!(
-                            "{id}'s coefficients differ between soil states: each state's own lower the held-out gap by {:.1} %, {:.1} standard errors, ΔAICc {:.1}, against one for all; stable in the folds",
-                            100.0 * rel,
-                            if se > 0.0 { drop / se } else { f64::INFINITY },
-                            ev.full.stats.aicc - current.full.stats.aicc,
+                            "{id}'s coefficients differ between soil states: each state's own give {numbers} against one for all; stable in the folds"
                         ),
                         with: None,
                         decide: None,
