@@ -49,6 +49,18 @@ fn catalog(dir: &Path, campaign: &str) -> PathBuf {
     cat
 }
 
+/// Ingest the batch folders of datasets/ into a fresh catalog in `dir`.
+fn ingested(dir: &Path, batches: &[&str]) -> PathBuf {
+    let cat = dir.join("catalog");
+    let mut cmd = bin();
+    cmd.arg("ingest");
+    for b in batches {
+        cmd.arg(root().join("datasets").join(b));
+    }
+    ok(&cmd.arg("--catalog").arg(&cat).output().unwrap());
+    cat
+}
+
 fn discover(cat: &Path, out: &Path, extra: &[&str]) -> Output {
     bin()
         .arg("discover")
@@ -248,15 +260,7 @@ fn help_names_the_inputs_with_units_and_ends_with_an_example() {
 fn the_example_batches_lack_lug_slip_sinkage_and_wheel_shape() {
     // The README's worked example: the laboratory's two example batches.
     let dir = tempfile::tempdir().unwrap();
-    let cat = dir.path().join("catalog");
-    ok(&bin()
-        .arg("ingest")
-        .arg(root().join("datasets/2011-05-natural"))
-        .arg(root().join("datasets/2011-06-loose"))
-        .arg("--catalog")
-        .arg(&cat)
-        .output()
-        .unwrap());
+    let cat = ingested(dir.path(), &["2011-05-natural", "2011-06-loose"]);
     let out = dir.path().join("discovery");
     let stdout = ok(&discover(
         &cat,
@@ -444,14 +448,7 @@ fn a_rerun_removes_the_figures_an_earlier_run_left_and_nothing_else() {
 fn a_batch_without_torque_says_its_efficiency_was_not_judged() {
     // The published-like batch: a summary table without torque, a dead weight, given soil.
     let dir = tempfile::tempdir().unwrap();
-    let cat = dir.path().join("catalog");
-    ok(&bin()
-        .arg("ingest")
-        .arg(root().join("datasets/published-like"))
-        .arg("--catalog")
-        .arg(&cat)
-        .output()
-        .unwrap());
+    let cat = ingested(dir.path(), &["published-like"]);
     let out = dir.path().join("discovery");
     let stdout = ok(&discover(
         &cat,

@@ -556,16 +556,14 @@ fn split_why(
     let mut why: Vec<(SoilState, String)> = Vec::new();
     for &st in states {
         let mine: Vec<&RunData> = runs.iter().filter(|r| r.state == st).collect();
-        let mut conditions: Vec<&str> = mine.iter().map(|r| r.condition.as_str()).collect();
-        conditions.sort_unstable();
-        conditions.dedup();
-        if conditions.len() < MIN_CONDITIONS {
+        let conditions = soilbin_fit::condition_count(mine.iter().copied());
+        if conditions < MIN_CONDITIONS {
             why.push((
                 st,
                 format!(
                     "{st} soil has {} test conditions, fewer than {MIN_CONDITIONS}: run at least {} more in {st} soil",
-                    conditions.len(),
-                    MIN_CONDITIONS - conditions.len()
+                    conditions,
+                    MIN_CONDITIONS - conditions
                 ),
             ));
         } else if let Err(w) =
@@ -835,10 +833,7 @@ pub(crate) fn select(
     opts: &Options,
     progress: &(dyn Fn(Tick) + Sync),
 ) -> Result<Discovered, DiscoverError> {
-    let mut conditions: Vec<&str> = runs.iter().map(|r| r.condition.as_str()).collect();
-    conditions.sort_unstable();
-    conditions.dedup();
-    let g = conditions.len();
+    let g = soilbin_fit::condition_count(runs);
     let classical = StateModels(
         start
             .0

@@ -32,6 +32,6 @@ pub use soil::{PartSource, StateSoil, soils_of, state_soil};
 pub use soiltests::{PlateData, ProblemFit, ShearData, fit_plate, fit_shear};
 pub use stats::{Estimate, FitStats};
 pub use wheel::{
-    FreeParam, Prior, RunData, Scales, StateModels, WheelFit, WheelProblem, fit_wheel,
-    fit_wheel_runs, labels_for_state, predict_runs, split_label,
+    FreeParam, Prior, RunData, Scales, StateModels, WheelFit, WheelProblem, condition_count,
+    fit_wheel, fit_wheel_runs, labels_for_state, predict_runs, split_label,
 };

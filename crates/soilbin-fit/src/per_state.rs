@@ -22,7 +22,9 @@
 //! on held-out conditions (`<effect> per soil state`); the fit's test is in-sample, at a level
 //! strict enough for the half-dozen groups a fit has.
 
-use crate::wheel::{FreeParam, RunData, Scales, WheelFit, WheelProblem, fit_wheel, split_label};
+use crate::wheel::{
+    FreeParam, RunData, Scales, WheelFit, WheelProblem, condition_count, fit_wheel, split_label,
+};
 use crate::{FitError, LmOptions, StateModels};
 use soilbin_model::fit_record::{PerStateGroup, SolverStatus};
 use soilbin_model::{Design, EffectId, SoilState};
@@ -121,14 +123,11 @@ fn not_eligible(runs: &[RunData], states: &[SoilState], g: &Group) -> Option<Str
     let mut why = Vec::new();
     for &st in states {
         let mine: Vec<&RunData> = runs.iter().filter(|r| r.state == st).collect();
-        let mut conditions: Vec<&str> = mine.iter().map(|r| r.condition.as_str()).collect();
-        conditions.sort_unstable();
-        conditions.dedup();
+        let conditions = condition_count(mine.iter().copied());
         let need = (CONDITIONS_PER_PARAMETER * k).max(MIN_STATE_CONDITIONS);
-        if conditions.len() < need {
+        if conditions < need {
             why.push(format!(
-                "{st} soil has {} test conditions, fewer than {need} (at least {MIN_STATE_CONDITIONS}, and {CONDITIONS_PER_PARAMETER} per coefficient of the group, {k})",
-                conditions.len()
+                "{st} soil has {conditions} test conditions, fewer than {need} (at least {MIN_STATE_CONDITIONS}, and {CONDITIONS_PER_PARAMETER} per coefficient of the group, {k})"
             ));
             continue;
         }

@@ -597,10 +597,7 @@ pub fn fit_all(input: &FitInput, opts: &FitOptions) -> Result<FitOutcome, FitErr
     // held: together the one definition of "classical".
     let classical_fit =
         crate::classical::classical(input, opts.soil_form, &opts.lm, &mut warnings)?;
-    let mut conditions: Vec<&str> = input.runs.iter().map(|r| r.condition.as_str()).collect();
-    conditions.sort_unstable();
-    conditions.dedup();
-    let conditions = conditions.len();
+    let conditions = crate::wheel::condition_count(&input.runs);
     let mut confounded = Vec::new();
     let not_measured: Vec<Quantity> = Quantity::ALL
         .into_iter()

@@ -32,6 +32,15 @@ pub struct RunData {
     pub torque_nm: Option<f64>,
 }
 
+/// The number of distinct test conditions among `runs` (replicates of a condition count once):
+/// the unit of cross-validation and of the fit's degrees-of-freedom warnings.
+pub fn condition_count<'a>(runs: impl IntoIterator<Item = &'a RunData>) -> usize {
+    let mut conditions: Vec<&str> = runs.into_iter().map(|r| r.condition.as_str()).collect();
+    conditions.sort_unstable();
+    conditions.dedup();
+    conditions.len()
+}
+
 impl RunData {
     /// The measured value of a quantity (rolling resistance from torque and drawbar pull).
     pub fn measured(&self, q: soilbin_model::Quantity) -> Option<f64> {
