@@ -3,9 +3,14 @@
 //!
 //! At the solved sinkage z* the load balance W(z*, p) = W_target holds, so
 //! dz/dp = −(∂W/∂p)/(∂W/∂z) and, for F = drawbar pull or torque, dF/dp = ∂F/∂p + ∂F/∂z·dz/dp.
-//! The partial derivatives are taken at fixed z by differences of [`Model::forces`] (no
-//! re-solve): central with a step relative to the parameter's scale, and a second-order
-//! one-sided formula where a central step would leave the parameter's bounds or break a linear
+//! The partial derivatives are taken at fixed z (no re-solve). ∂/∂z is a difference of
+//! [`Model::forces`]. ∂/∂p goes through the rim strips' constants (k_eq, c_eff, tan φ, 1/K, n,
+//! θm/θ1, …): the constants of the models at p ± h are differenced, which costs no quadrature,
+//! and the forces are differentiated along those directions in one forward-mode pass of the
+//! quadrature for all parameters at once. A parameter that moves the strips themselves (the
+//! crown of `wheel_shape` on a drum) is differenced through whole force evaluations instead.
+//! Either way the steps are central, relative to the parameter's scale, and second-order
+//! one-sided where a central step would leave the parameter's bounds or break a linear
 //! constraint (e.g. b0 = 0 at its upper bound).
 
 use crate::error::ModelError;
@@ -86,43 +91,61 @@ pub fn typical_range(name: &str) -> Option<f64> {
 }
 
 /// (load, drawbar, torque) of a force evaluation.
-fn triple(f: &Forces) -> [f64; 3] {
-    [f.load_n, f.drawbar_n, f.torque_nm]
+fn triple(f: &Forces) -> Vec<f64> {
+    vec![f.load_n, f.drawbar_n, f.torque_nm]
 }
 
 /// The derivative of `eval` at x from steps ±h, central when both sides are admissible, else
-/// the second-order one-sided formula (3f(x) − 4f(x∓h) + f(x∓2h))/(±2h).
+/// the second-order one-sided formula (3f(x) − 4f(x∓h) + f(x∓2h))/(±2h), element by element.
 fn derivative<E>(
-    mut eval: impl FnMut(f64) -> Result<[f64; 3], E>,
-    base: impl FnOnce() -> [f64; 3],
+    mut eval: impl FnMut(f64) -> Result<Vec<f64>, E>,
+    base: impl FnOnce() -> Vec<f64>,
     h: f64,
-) -> Result<[f64; 3], E> {
+) -> Result<Vec<f64>, E> {
     let plus = eval(h);
     let minus = eval(-h);
-    let combine = |a: [f64; 3], b: [f64; 3], c: [f64; 3], wa: f64, wb: f64, wc: f64, d: f64| {
-        std::array::from_fn(|i| (wa * a[i] + wb * b[i] + wc * c[i]) / d)
+    let combine = |a: &[f64], b: &[f64], c: &[f64], wa: f64, wb: f64, wc: f64, d: f64| {
+        (0..a.len())
+            .map(|i| (wa * a[i] + wb * b[i] + wc * c[i]) / d)
+            .collect()
     };
     match (plus, minus) {
-        (Ok(p), Ok(m)) => Ok(combine(p, m, m, 1.0, -1.0, 0.0, 2.0 * h)),
+        (Ok(p), Ok(m)) => Ok(combine(&p, &m, &m, 1.0, -1.0, 0.0, 2.0 * h)),
         // One-sided; first order where even the second step is refused (a range narrower
         // than 2h).
         (Ok(p), Err(_)) => Ok(match eval(2.0 * h) {
-            Ok(p2) => combine(base(), p, p2, -3.0, 4.0, -1.0, 2.0 * h),
-            Err(_) => combine(base(), p, p, -1.0, 1.0, 0.0, h),
+            Ok(p2) => combine(&base(), &p, &p2, -3.0, 4.0, -1.0, 2.0 * h),
+            Err(_) => combine(&base(), &p, &p, -1.0, 1.0, 0.0, h),
         }),
         (Err(_), Ok(m)) => Ok(match eval(-2.0 * h) {
-            Ok(m2) => combine(base(), m, m2, 3.0, -4.0, 1.0, 2.0 * h),
-            Err(_) => combine(base(), m, m, 1.0, -1.0, 0.0, h),
+            Ok(m2) => combine(&base(), &m, &m2, 3.0, -4.0, 1.0, 2.0 * h),
+            Err(_) => combine(&base(), &m, &m, 1.0, -1.0, 0.0, h),
         }),
         (Err(e), Err(_)) => Err(e),
     }
 }
 
+/// How the partial derivatives of the forces with respect to one parameter are taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Partials {
+    /// Through the strips' constants where the parameter leaves the strips in place (every
+    /// parameter but the crown's of `wheel_shape`): the constants are differenced (cheap, no
+    /// quadrature) and the forces differentiated along them in one forward-mode pass of the
+    /// quadrature for all such parameters ([`crate::solver::StripSet`]).
+    Tangents,
+    /// By differences of whole force evaluations for every parameter (the reference the
+    /// tangents are tested against).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Differences,
+}
+
 impl Model {
     /// Derivatives of sinkage, drawbar pull and torque at this operating point with respect to
     /// each of `names` (see [`Model::parameters`]), by implicit differentiation through the
-    /// load balance (module [`crate::sensitivity`]). Costs one solve plus two (at a bound three)
-    /// force evaluations per parameter and two for ∂/∂z.
+    /// load balance (module [`crate::sensitivity`]). Costs one solve, two force evaluations for
+    /// ∂/∂z and one forward-mode pass of the quadrature, plus per parameter two (at a bound
+    /// three) models and their strips; a parameter that moves the strips (a drum's crown)
+    /// costs two force evaluations instead.
     pub fn sensitivities(
         &self,
         wheel: &Wheel,
@@ -147,6 +170,18 @@ impl Model {
         base: &Prediction,
         names: &[&str],
     ) -> Result<Sensitivity, SensitivityError> {
+        self.sensitivities_with(wheel, point, base, names, Partials::Tangents)
+    }
+
+    /// [`Model::sensitivities_at`] with the partial derivatives taken the way `partials` says.
+    pub(crate) fn sensitivities_with(
+        &self,
+        wheel: &Wheel,
+        point: &OperatingPoint,
+        base: &Prediction,
+        names: &[&str],
+        partials: Partials,
+    ) -> Result<Sensitivity, SensitivityError> {
         let base = *base;
         let params = self.parameters();
         let z = base.sinkage_m;
@@ -166,37 +201,75 @@ impl Model {
             hz,
         )
         .map_err(|()| SensitivityError::NotConverged(Solve::IterationLimit(base)))?;
+        let strips = self.strips_at(wheel, point, z);
+        let constants = strips.constants();
+        // Per name: the index of its direction through the strips' constants, or its partial
+        // derivatives from whole force evaluations.
+        let mut ways: Vec<Result<usize, Vec<f64>>> = Vec::with_capacity(names.len());
+        let mut directions = Vec::new();
+        for &name in names {
+            let p = params.iter().find(|p| p.name == name).ok_or_else(|| {
+                SensitivityError::UnknownParameter(ModelError::UnknownParameter(name.to_string()))
+            })?;
+            let h = PARAM_STEP * param_scale(p);
+            let stepped = |dp: f64| {
+                let v = p.value + dp;
+                if !p.bounds().contains(v) {
+                    return Err(ModelError::OutOfRange {
+                        name: p.name,
+                        value: v,
+                        expected: "inside the parameter's bounds",
+                    });
+                }
+                self.with_parameters(&[(name, v)])
+            };
+            let pinned = |source| SensitivityError::Pinned {
+                name: name.to_string(),
+                source,
+            };
+            let mut moves_strips = partials == Partials::Differences;
+            if !moves_strips {
+                let d_c = derivative(
+                    |dp| {
+                        stepped(dp).map(|m| {
+                            strips
+                                .constants_if_placed_alike(&m.strips_at(wheel, point, z))
+                                .unwrap_or_else(|| {
+                                    moves_strips = true;
+                                    constants.clone()
+                                })
+                        })
+                    },
+                    || constants.clone(),
+                    h,
+                )
+                .map_err(pinned)?;
+                if !moves_strips {
+                    ways.push(Ok(directions.len()));
+                    directions.push(d_c);
+                    continue;
+                }
+            }
+            let d_p = derivative(
+                |dp| stepped(dp).map(|m| triple(&m.forces(wheel, point, z))),
+                at_z,
+                h,
+            )
+            .map_err(pinned)?;
+            ways.push(Err(d_p));
+        }
+        let (_, tangents) = strips.forces_and_tangents(&directions);
         let mut out = Sensitivity {
             base,
             d_sinkage_m: Vec::with_capacity(names.len()),
             d_drawbar_n: Vec::with_capacity(names.len()),
             d_torque_nm: Vec::with_capacity(names.len()),
         };
-        for &name in names {
-            let p = params.iter().find(|p| p.name == name).ok_or_else(|| {
-                SensitivityError::UnknownParameter(ModelError::UnknownParameter(name.to_string()))
-            })?;
-            let h = PARAM_STEP * param_scale(p);
-            let d_p = derivative(
-                |dp| {
-                    let v = p.value + dp;
-                    if !p.bounds().contains(v) {
-                        return Err(ModelError::OutOfRange {
-                            name: p.name,
-                            value: v,
-                            expected: "inside the parameter's bounds",
-                        });
-                    }
-                    self.with_parameters(&[(name, v)])
-                        .map(|m| triple(&m.forces(wheel, point, z)))
-                },
-                at_z,
-                h,
-            )
-            .map_err(|source| SensitivityError::Pinned {
-                name: name.to_string(),
-                source,
-            })?;
+        for way in ways {
+            let d_p = match way {
+                Ok(k) => tangents[k].to_vec(),
+                Err(d_p) => d_p,
+            };
             let dz_dp = -d_p[0] / d_z[0];
             out.d_sinkage_m.push(dz_dp);
             out.d_drawbar_n.push(d_p[1] + d_z[1] * dz_dp);

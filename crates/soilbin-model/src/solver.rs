@@ -418,6 +418,199 @@ impl Strip {
     }
 }
 
+/// The number of constants of a [`Strip`] that a model parameter can move without moving the
+/// strip itself ([`Strip::constants`]).
+pub(crate) const STRIP_CONSTANTS: usize = 11;
+
+impl Strip {
+    /// The constants a parameter can move with the strip's place (radius, sinkage, width) held:
+    /// r_s, s, n, k_eq, c_eff, tan_eff, 1/K, θm/θ1, θ2/θ1 and the two bulldozing terms, in
+    /// the order [`Strip::forces_and_tangents`] reads a direction in.
+    fn constants(&self) -> [f64; STRIP_CONSTANTS] {
+        [
+            self.r_s,
+            self.s,
+            self.n,
+            self.k_eq,
+            self.c_eff,
+            self.tan_eff,
+            self.inv_k,
+            self.frac_m,
+            self.frac_2,
+            self.bull_lin,
+            self.bull_quad,
+        ]
+    }
+
+    /// [`Strip::forces`] at sinkage `z` (> 0) and, for each direction `dirs[k]` (a change of
+    /// [`Strip::constants`] per unit of some parameter), the derivative of the forces along it,
+    /// written to `out[k]`: forward-mode differentiation of the same quadrature, so each node's
+    /// sin, cos, power and exponential are computed once for every direction. The nodes move
+    /// with θm/θ1 and θ2/θ1 (the branches are integrated over [θm, θ1] and [θ2, θm]), which
+    /// the derivative follows through the node angles and weights.
+    fn forces_and_tangents(
+        &self,
+        z: f64,
+        rule: &ClusteredRule,
+        dirs: &[[f64; STRIP_CONSTANTS]],
+        out: &mut [StripForces],
+    ) -> StripForces {
+        let (theta1, theta_m, theta2) = self.angles(z);
+        let (sin1, cos1) = theta1.sin_cos();
+        let (hf, hr) = (theta1 - theta_m, theta_m - theta2);
+        let (mut fz, mut fx, mut tq) = (0.0, 0.0, 0.0);
+        for d in out.iter_mut() {
+            *d = StripForces::default();
+        }
+        // τ and its derivative along one direction at angle θ (moving by dθ) with σ (moving
+        // by dσ): τ = sgn(j)·S·(1 − e^(−|j|/K)), S = c + σ·tanφ.
+        let tau_d = |theta: f64,
+                     sin_t: f64,
+                     cos_t: f64,
+                     sigma: f64,
+                     d: &[f64; STRIP_CONSTANTS],
+                     d_theta: f64,
+                     d_sigma: f64| {
+            let jb = (theta1 - theta) - (1.0 - self.s) * (sin1 - sin_t);
+            let j = self.r_s * jb;
+            let strength = self.c_eff + sigma * self.tan_eff;
+            let e = (-j.abs() * self.inv_k).exp();
+            let d_j = d[0] * jb
+                + self.r_s * (-d_theta + d[1] * (sin1 - sin_t) + (1.0 - self.s) * cos_t * d_theta);
+            let d_strength = d[4] + d_sigma * self.tan_eff + sigma * d[5];
+            (1.0 - e).copysign(j) * d_strength + strength * e * (d_j * self.inv_k + j * d[6])
+        };
+        for (&g, &w) in rule.frac.iter().zip(&rule.weight) {
+            let tf = theta1 - hf * g;
+            let (sf, cf) = tf.sin_cos();
+            let x = self.r * (cf - cos1);
+            let sigma = self.sigma(cf, cos1);
+            let tau_f = self.tau(tf, sf, sigma, theta1, sin1);
+            let wf = hf * w;
+            let tr = theta2 + hr * g;
+            let (sr, cr) = tr.sin_cos();
+            let tau_r = self.tau(tr, sr, sigma, theta1, sin1);
+            let wr = hr * w;
+            let front_z = self.r * sigma * cf + self.r_s * tau_f * sf;
+            let front_x = self.r_s * tau_f * cf - self.r * sigma * sf;
+            let rear_z = self.r * sigma * cr + self.r_s * tau_r * sr;
+            let rear_x = self.r_s * tau_r * cr - self.r * sigma * sr;
+            fz += wf * front_z + wr * rear_z;
+            fx += wf * front_x + wr * rear_x;
+            tq += wf * tau_f + wr * tau_r;
+            // σ = k·x^n: ∂σ/∂k = x^n, ∂σ/∂n = σ·ln x, ∂σ/∂θ = −k·n·x^(n−1)·r·sin θ.
+            let (ln_x, sigma_per_theta) = if x > 0.0 {
+                (x.ln(), -sigma * self.n * self.r * sf / x)
+            } else {
+                (0.0, 0.0)
+            };
+            let x_n = if x > 0.0 { pow_n(x, self.n) } else { 0.0 };
+            for (d, o) in dirs.iter().zip(out.iter_mut()) {
+                // hf = θ1(1 − fm), hr = θ1(fm − f2); tf = θ1 − hf·g, tr = f2·θ1 + hr·g.
+                let d_hf = -theta1 * d[7];
+                let d_hr = theta1 * (d[7] - d[8]);
+                let d_tf = -g * d_hf;
+                let d_tr = theta1 * d[8] + g * d_hr;
+                let d_sigma = d[3] * x_n + sigma * ln_x * d[2] + sigma_per_theta * d_tf;
+                let d_tau_f = tau_d(tf, sf, cf, sigma, d, d_tf, d_sigma);
+                let d_tau_r = tau_d(tr, sr, cr, sigma, d, d_tr, d_sigma);
+                let d_front_z = self.r * (d_sigma * cf - sigma * sf * d_tf)
+                    + d[0] * tau_f * sf
+                    + self.r_s * (d_tau_f * sf + tau_f * cf * d_tf);
+                let d_front_x = d[0] * tau_f * cf + self.r_s * (d_tau_f * cf - tau_f * sf * d_tf)
+                    - self.r * (d_sigma * sf + sigma * cf * d_tf);
+                let d_rear_z = self.r * (d_sigma * cr - sigma * sr * d_tr)
+                    + d[0] * tau_r * sr
+                    + self.r_s * (d_tau_r * sr + tau_r * cr * d_tr);
+                let d_rear_x = d[0] * tau_r * cr + self.r_s * (d_tau_r * cr - tau_r * sr * d_tr)
+                    - self.r * (d_sigma * sr + sigma * cr * d_tr);
+                o.fz += w * (d_hf * front_z + d_hr * rear_z) + wf * d_front_z + wr * d_rear_z;
+                o.fx += w * (d_hf * front_x + d_hr * rear_x) + wf * d_front_x + wr * d_rear_x;
+                o.tq += w * (d_hf * tau_f + d_hr * tau_r) + wf * d_tau_f + wr * d_tau_r;
+            }
+        }
+        for (d, o) in dirs.iter().zip(out.iter_mut()) {
+            o.fx -= (d[9] + d[10] * z) * z;
+            o.tq = o.tq * self.r_s * self.r_s + tq * 2.0 * self.r_s * d[0];
+        }
+        StripForces {
+            fz,
+            fx: fx - self.wedge_per_width(z),
+            tq: tq * self.r_s * self.r_s,
+        }
+    }
+}
+
+/// A strip in place: the strip, its own sinkage and the width it stands for.
+#[derive(Debug, Clone, Copy)]
+struct PlacedStrip {
+    strip: Strip,
+    z: f64,
+    width: f64,
+}
+
+/// The strips in contact at one centre-plane sinkage, as [`Model::forces`] integrates them
+/// (see [`Model::strips_at`]). For [`crate::sensitivity`]: the derivatives of the forces with
+/// respect to a parameter that moves only the strips' constants, not their places, come from
+/// one [`StripSet::forces_and_tangents`] pass instead of two force evaluations per parameter.
+#[derive(Debug, Clone)]
+pub(crate) struct StripSet {
+    strips: Vec<PlacedStrip>,
+}
+
+impl StripSet {
+    /// Every strip's [`Strip::constants`], one after another.
+    pub(crate) fn constants(&self) -> Vec<f64> {
+        self.strips
+            .iter()
+            .flat_map(|p| p.strip.constants())
+            .collect()
+    }
+
+    /// [`StripSet::constants`] of `other` when it places the same strips as `self` (the same
+    /// number, each of the same radius, sinkage and width, bit for bit), else `None`: the
+    /// parameter that made `other` moves the strips (the crown of `wheel_shape`), and its
+    /// derivative needs whole force evaluations.
+    pub(crate) fn constants_if_placed_alike(&self, other: &StripSet) -> Option<Vec<f64>> {
+        let alike = self.strips.len() == other.strips.len()
+            && self.strips.iter().zip(&other.strips).all(|(a, b)| {
+                a.strip.r.to_bits() == b.strip.r.to_bits()
+                    && a.z.to_bits() == b.z.to_bits()
+                    && a.width.to_bits() == b.width.to_bits()
+            });
+        alike.then(|| other.constants())
+    }
+
+    /// (load N, drawbar pull N, torque N·m) of the set, as [`Model::forces`] sums them, and
+    /// their derivatives along each direction of `dirs` (each a change of
+    /// [`StripSet::constants`], laid out alike).
+    pub(crate) fn forces_and_tangents(&self, dirs: &[Vec<f64>]) -> ([f64; 3], Vec<[f64; 3]>) {
+        let rule = arc_rule();
+        let mut total = [0.0; 3];
+        let mut d_total = vec![[0.0; 3]; dirs.len()];
+        let mut strip_dirs = vec![[0.0; STRIP_CONSTANTS]; dirs.len()];
+        let mut out = vec![StripForces::default(); dirs.len()];
+        for (i, p) in self.strips.iter().enumerate() {
+            let at = i * STRIP_CONSTANTS;
+            for (sd, d) in strip_dirs.iter_mut().zip(dirs) {
+                sd.copy_from_slice(&d[at..at + STRIP_CONSTANTS]);
+            }
+            let f = p
+                .strip
+                .forces_and_tangents(p.z, rule, &strip_dirs, &mut out);
+            total[0] += f.fz * p.width;
+            total[1] += f.fx * p.width;
+            total[2] += f.tq * p.width;
+            for (t, o) in d_total.iter_mut().zip(&out) {
+                t[0] += o.fz * p.width;
+                t[1] += o.fx * p.width;
+                t[2] += o.tq * p.width;
+            }
+        }
+        (total, d_total)
+    }
+}
+
 impl Model {
     /// A model from validated soil and stress parameters and a set of effects.
     ///
@@ -629,6 +822,29 @@ impl Model {
             max_stress_angle_rad: theta_m,
             exit_angle_rad: theta2,
         }
+    }
+
+    /// The strips [`Model::forces`] integrates at centre-plane sinkage `sinkage_m` (clamped to
+    /// the rim radius; none at 0), each with its own sinkage and width.
+    pub(crate) fn strips_at(
+        &self,
+        wheel: &Wheel,
+        point: &OperatingPoint,
+        sinkage_m: f64,
+    ) -> StripSet {
+        let z = sinkage_m.clamp(0.0, wheel.radius_m());
+        let mut strips = Vec::new();
+        if z > 0.0 {
+            let centre = self.strip(wheel, point, wheel.radius_m());
+            self.for_each_strip(wheel, point, &centre, z, |strip, zy, dy| {
+                strips.push(PlacedStrip {
+                    strip: *strip,
+                    z: zy,
+                    width: dy,
+                })
+            });
+        }
+        StripSet { strips }
     }
 
     /// Each rim strip in contact at centre-plane sinkage `z` (> 0, at most the radius), with

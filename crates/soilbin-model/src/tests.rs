@@ -868,6 +868,106 @@ mod sensitivities {
         assert_eq!(compared, 2 * 4 * 3 * 18 * 3);
     }
 
+    /// The partial derivatives through the strips' constants (one forward-mode pass of the
+    /// quadrature) against differences of whole force evaluations, for every parameter of a
+    /// model with every effect, Bekker and Reece soils at n = 0.8, 1 and 1.3, on the four
+    /// wheels, at a bound (b0 = 0: one-sided) and away from it, at three slips and loads. Both
+    /// take the same parameter steps, so they differ only by the second-order error of the
+    /// force differences (step 1e-5 of the scale): |tangent − difference| is at most
+    /// 1e-6·|difference| plus 1e-9·Q per unit scale, Q as in the test above. A sign or a missing term in the
+    /// tangent (a node weight, the shear's exponent, the bulldozing wedge) is off by far more.
+    #[test]
+    fn tangent_partials_match_force_differences() {
+        use crate::sensitivity::Partials;
+        let reece = |n: f64| {
+            let r = ReeceParams {
+                kc_prime: 9.0,
+                kphi_prime: 420.0,
+                n,
+                c: 170.0,
+                phi_deg: 35.0,
+                k: 0.018,
+                density_kg_m3: 1600.0,
+            };
+            let m = full_model(n);
+            Model::new(Soil::reece(r, 9.80665).unwrap(), *m.stress(), *m.effects()).unwrap()
+        };
+        let mut compared = 0;
+        let mut tangents_used = 0;
+        for n in [0.8, 1.0, 1.3] {
+            for model in [
+                full_model(n),
+                full_model(n).with_parameters(&[("b0", 0.0)]).unwrap(),
+                reece(n),
+            ] {
+                let params = model.parameters();
+                let names: Vec<&str> = params.iter().map(|p| p.name).collect();
+                for (label, wheel) in wheels() {
+                    for (w, s) in [(30.0, 0.1), (80.0, 0.3), (60.0, 0.6)] {
+                        let pt = OperatingPoint::new(w, s, 0.02).unwrap();
+                        let base = solved(&model, &wheel, &pt);
+                        let by = |partials| {
+                            model
+                                .sensitivities_with(&wheel, &pt, &base, &names, partials)
+                                .unwrap()
+                        };
+                        let (t, d) = (by(Partials::Tangents), by(Partials::Differences));
+                        let mags = [base.sinkage_m, w, w * wheel.radius_m()];
+                        for (i, p) in params.iter().enumerate() {
+                            let scale = param_scale(p);
+                            let pairs = [
+                                (t.d_sinkage_m[i], d.d_sinkage_m[i]),
+                                (t.d_drawbar_n[i], d.d_drawbar_n[i]),
+                                (t.d_torque_nm[i], d.d_torque_nm[i]),
+                            ];
+                            for (q, (a, b)) in pairs.into_iter().enumerate() {
+                                let err = (a - b).abs() * scale;
+                                let tol = 1e-6 * b.abs() * scale + 1e-9 * mags[q];
+                                assert!(
+                                    err <= tol,
+                                    "{label}, n={n}, W={w}, s={s}, d(quantity {q})/d{}: tangent {a} vs difference {b} (err {err:e} > tol {tol:e})",
+                                    p.name
+                                );
+                                compared += 1;
+                            }
+                            if through_tangents(&model, &wheel, &pt, &base, p.name) {
+                                tangents_used += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(compared, 3 * 3 * 4 * 3 * 18 * 3);
+        // Every parameter but the crown's two on the drums goes through the tangents.
+        assert!(tangents_used > 3 * 3 * 4 * 3 * 15, "{tangents_used}");
+    }
+
+    /// Whether `name`'s partials at `base` go through the strips' constants (the parameter
+    /// leaves the strips in place).
+    fn through_tangents(
+        model: &Model,
+        wheel: &Wheel,
+        pt: &OperatingPoint,
+        base: &Prediction,
+        name: &str,
+    ) -> bool {
+        let p = model
+            .parameters()
+            .into_iter()
+            .find(|p| p.name == name)
+            .unwrap();
+        let v = if p.bounds().contains(p.value * 1.001 + 1e-6) {
+            p.value * 1.001 + 1e-6
+        } else {
+            p.value * 0.999 - 1e-6
+        };
+        let m = model.with_parameters(&[(name, v)]).unwrap();
+        let a = model.strips_at(wheel, pt, base.sinkage_m);
+        a.constants_if_placed_alike(&m.strips_at(wheel, pt, base.sinkage_m))
+            .is_some()
+    }
+
     /// At a bound (b0 = 0, kc = 0, lug thrust 0) the derivative is one-sided and still agrees
     /// with a one-sided difference of full solves; an unknown name and a diverging base solve
     /// are refused.
