@@ -25,7 +25,7 @@ pub fn folds(runs: &[RunData], k: usize, seed: u64) -> (Vec<usize>, usize) {
     conditions.dedup();
     let k = k.min(conditions.len()).max(1);
     // Fisher-Yates with the seed.
-    let mut rng = crate::stats::SplitMix::new(seed ^ 0x5EED_F01D);
+    let mut rng = soilbin_model::rng::SplitMix64::new(seed ^ 0x5EED_F01D);
     for i in (1..conditions.len()).rev() {
         let j = rng.below(i + 1);
         conditions.swap(i, j);

@@ -525,27 +525,21 @@ mod tests {
     use super::*;
     use std::f64::consts::TAU;
 
-    /// SplitMix64 with Box–Muller normals: deterministic noise without a dependency.
-    struct Rng(u64);
+    /// The project's one generator ([`soilbin_model::rng::Rng`]) with a draw below `n`.
+    struct Rng(soilbin_model::rng::Rng);
 
     impl Rng {
-        fn next_u64(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
+        fn new(seed: u64) -> Self {
+            Rng(soilbin_model::rng::Rng::new(seed))
         }
-        /// Uniform in (0, 1).
         fn uniform(&mut self) -> f64 {
-            ((self.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+            self.0.uniform()
         }
         fn normal(&mut self) -> f64 {
-            let (u, v) = (self.uniform(), self.uniform());
-            (-2.0 * u.ln()).sqrt() * (TAU * v).cos()
+            self.0.normal_unpaired()
         }
         fn below(&mut self, n: usize) -> usize {
-            (self.next_u64() % n as u64) as usize
+            (self.0.next_u64() % n as u64) as usize
         }
     }
 
@@ -584,7 +578,7 @@ mod tests {
     }
 
     fn noisy(clean: Signal, seed: u64) -> (Vec<f64>, Vec<f64>) {
-        let mut rng = Rng(seed);
+        let mut rng = Rng::new(seed);
         let clean: Vec<f64> = (0..N).map(clean).collect();
         let x = clean.iter().map(|c| c + SIGMA * rng.normal()).collect();
         (clean, x)
@@ -593,7 +587,7 @@ mod tests {
     /// Add `SPIKES` spikes of 12σ to 60σ with random signs at distinct positions, at least 3
     /// samples apart and 2 from either end; returns the positions, sorted.
     fn inject(x: &mut [f64], seed: u64) -> Vec<usize> {
-        let mut rng = Rng(seed ^ 0x5EED);
+        let mut rng = Rng::new(seed ^ 0x5EED);
         let mut at: Vec<usize> = Vec::new();
         while at.len() < SPIKES {
             let i = 2 + rng.below(x.len() - 4);

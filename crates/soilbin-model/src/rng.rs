@@ -3,7 +3,8 @@
 //! (byte-identical for a campaign and a seed) and the fit's bootstrap and Monte Carlo
 //! sensitivity.
 //!
-//! - [`Rng`] is xoshiro256** (Blackman & Vigna, 2018), seeded through SplitMix64.
+//! - [`Rng`] is xoshiro256** (Blackman & Vigna, 2018), seeded through SplitMix64
+//!   ([`SplitMix64`], public for discover's fold shuffles).
 //! - [`Rng::stream`] derives an independent stream from a seed, a domain tag and an index: the
 //!   simulator gives every run, plate test and shear test its own, so its output does not
 //!   depend on the order in which threads run, and switching a physical effect on or off leaves
@@ -20,6 +21,27 @@ fn splitmix64(state: &mut u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
+}
+
+/// SplitMix64 itself, the generator [`Rng`] is seeded through: a tiny one for shuffles where
+/// the stream's quality matters little and its sequence must stay fixed (discover's folds).
+#[derive(Debug, Clone)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A generator from a seed.
+    pub fn new(seed: u64) -> Self {
+        SplitMix64(seed)
+    }
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        splitmix64(&mut self.0)
+    }
+    /// Uniform in 0..n (n > 0; by remainder, so very slightly biased for n far from a power
+    /// of two).
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
 }
 
 /// xoshiro256** generator.
@@ -138,6 +160,11 @@ mod tests {
         // Reference: SplitMix64 from state 0 (Vigna's splitmix64.c): the first output.
         let mut sm = 0;
         assert_eq!(splitmix64(&mut sm), 0xE220_A839_7B1D_CDAF);
+        // The public generator is the same sequence.
+        let mut g = SplitMix64::new(0);
+        assert_eq!(g.next_u64(), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(g.next_u64(), splitmix64(&mut sm));
+        assert!((0..1000).all(|_| g.below(7) < 7));
     }
 
     #[test]
