@@ -7,7 +7,7 @@
 //! constructors accept. Names: soil `kc`, `kphi`, `n`, `c`, `phi_deg`, `K`; stress `a0`, `a1`,
 //! `b0`, `b1`; effects `<effect id>.<coefficient>` (only for effects present in the model).
 
-use crate::effects::{Effect, Effects};
+use crate::effects::Effect;
 use crate::error::ModelError;
 use crate::soil::{Soil, SoilParams, SoilSpec, Stress, StressParams};
 use crate::solver::Model;
@@ -238,9 +238,10 @@ impl Model {
     /// Names not in [`Model::parameters`] (including coefficients of effects the model does
     /// not have) are refused with [`ModelError::UnknownParameter`].
     pub fn with_parameters(&self, values: &[(&str, f64)]) -> Result<Model, ModelError> {
+        // Only what the names touch is rebuilt (the sensitivities build two models per
+        // parameter per point): the soil, the stress distribution, each effect named.
         let mut soil: SoilParams = self.soil().params();
-        let reece = self.soil().spec();
-        let mut reece = match reece {
+        let mut reece = match self.soil().spec() {
             SoilSpec::Reece(r) => Some(r),
             SoilSpec::Bekker(_) => None,
         };
@@ -251,11 +252,10 @@ impl Model {
             b0: Some(st.b0()),
             b1: Some(st.b1()),
         };
-        let mut effects: Vec<(Effect, Vec<f64>)> = self
-            .effects()
-            .iter()
-            .map(|e| (e, e.coefficients().iter().map(|c| c.value).collect()))
-            .collect();
+        let (mut soil_changed, mut stress_changed) = (false, false);
+        // The effects named, each with its coefficient values (all changes to one effect go
+        // to its constructor together).
+        let mut touched: Vec<(Effect, Vec<f64>)> = Vec::new();
         for &(name, value) in values {
             match (name, reece.as_mut()) {
                 ("kc_prime", Some(r)) => r.kc_prime = value,
@@ -278,28 +278,48 @@ impl Model {
                 ("b0", _) => stress.b0 = Some(value),
                 ("b1", _) => stress.b1 = Some(value),
                 (other, _) => {
-                    let slot = effects.iter_mut().find_map(|(e, vals)| {
+                    let Some((e, i)) = self.effects().iter().find_map(|e| {
                         e.parameter_names()
                             .iter()
                             .position(|&name| name == other)
-                            .map(|i| &mut vals[i])
-                    });
-                    match slot {
-                        Some(v) => *v = value,
-                        None => return Err(ModelError::UnknownParameter(other.to_string())),
-                    }
+                            .map(|i| (e, i))
+                    }) else {
+                        return Err(ModelError::UnknownParameter(other.to_string()));
+                    };
+                    let at = match touched.iter().position(|(t, _)| t.id() == e.id()) {
+                        Some(at) => at,
+                        None => {
+                            touched.push((e, e.coefficients().iter().map(|c| c.value).collect()));
+                            touched.len() - 1
+                        }
+                    };
+                    touched[at].1[i] = value;
+                    continue;
                 }
             }
+            match name {
+                "a0" | "a1" | "b0" | "b1" => stress_changed = true,
+                _ => soil_changed = true,
+            }
         }
-        let list = effects
-            .iter()
-            .map(|(e, vals)| e.with_coefficients(vals))
-            .collect::<Result<Vec<_>, _>>()?;
-        let soil = match (reece, self.soil().gravity_m_s2()) {
-            (Some(r), Some(g)) => Soil::reece(r, g)?,
-            _ => Soil::new(soil)?,
+        let mut effects = *self.effects();
+        for (e, vals) in &touched {
+            effects = effects.with(e.with_coefficients(vals)?);
+        }
+        let soil = if soil_changed {
+            match (reece, self.soil().gravity_m_s2()) {
+                (Some(r), Some(g)) => Soil::reece(r, g)?,
+                _ => Soil::new(soil)?,
+            }
+        } else {
+            *self.soil()
         };
-        Model::new(soil, Stress::new(stress)?, Effects::new(list)?)
+        let stress = if stress_changed {
+            Stress::new(stress)?
+        } else {
+            *st
+        };
+        Model::new(soil, stress, effects)
     }
 }
 
@@ -307,7 +327,7 @@ impl Model {
 mod tests {
     use super::*;
     use crate::effects::{
-        Bulldozing, LoadSinkage, LugEffect, SlipSinkage, SpeedEffect, WheelShape,
+        Bulldozing, Effects, LoadSinkage, LugEffect, SlipSinkage, SpeedEffect, WheelShape,
     };
 
     fn model(n: f64, a0: f64, a1: f64, b0: f64, b1: f64, n1: f64) -> Model {

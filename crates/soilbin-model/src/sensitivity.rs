@@ -3,12 +3,14 @@
 //!
 //! At the solved sinkage z* the load balance W(z*, p) = W_target holds, so
 //! dz/dp = −(∂W/∂p)/(∂W/∂z) and, for F = drawbar pull or torque, dF/dp = ∂F/∂p + ∂F/∂z·dz/dp.
-//! The partial derivatives are taken at fixed z (no re-solve). ∂/∂z is a difference of
-//! [`Model::forces`]. ∂/∂p goes through the rim strips' constants (k_eq, c_eff, tan φ, 1/K, n,
+//! The partial derivatives are taken at fixed z (no re-solve). ∂/∂p goes through the rim strips' constants (k_eq, c_eff, tan φ, 1/K, n,
 //! θm/θ1, …): the constants of the models at p ± h are differenced, which costs no quadrature,
 //! and the forces are differentiated along those directions in one forward-mode pass of the
 //! quadrature for all parameters at once. A parameter that moves the strips themselves (the
 //! crown of `wheel_shape` on a drum) is differenced through whole force evaluations instead.
+//! ∂/∂z is one more direction of the same pass (the contact angles and the nodes follow the
+//! sinkage), except on a crowned drum, whose strips move with it: there it is a difference of
+//! [`Model::forces`].
 //! Either way the steps are central, relative to the parameter's scale, and second-order
 //! one-sided where a central step would leave the parameter's bounds or break a linear
 //! constraint (e.g. b0 = 0 at its upper bound).
@@ -142,10 +144,10 @@ pub(crate) enum Partials {
 impl Model {
     /// Derivatives of sinkage, drawbar pull and torque at this operating point with respect to
     /// each of `names` (see [`Model::parameters`]), by implicit differentiation through the
-    /// load balance (module [`crate::sensitivity`]). Costs one solve, two force evaluations for
-    /// ∂/∂z and one forward-mode pass of the quadrature, plus per parameter two (at a bound
-    /// three) models and their strips; a parameter that moves the strips (a drum's crown)
-    /// costs two force evaluations instead.
+    /// load balance (module [`crate::sensitivity`]). Costs one solve and one forward-mode pass
+    /// of the quadrature, plus per parameter two (at a bound three) models and their strips; a
+    /// parameter that moves the strips (a drum's crown) costs two force evaluations instead,
+    /// and on a crowned drum ∂/∂z two more.
     pub fn sensitivities(
         &self,
         wheel: &Wheel,
@@ -186,23 +188,30 @@ impl Model {
         let params = self.parameters();
         let z = base.sinkage_m;
         let at_z = || triple(&self.forces(wheel, point, z));
-        // ∂/∂z at fixed parameters; one-sided only where z + h passes the rim radius.
-        let hz = SINKAGE_STEP * z;
-        let d_z = derivative(
-            |dz| {
-                let zz = z + dz;
-                if zz > 0.0 && zz <= wheel.radius_m() {
-                    Ok(triple(&self.forces(wheel, point, zz)))
-                } else {
-                    Err(())
-                }
-            },
-            at_z,
-            hz,
-        )
-        .map_err(|()| SensitivityError::NotConverged(Solve::IterationLimit(base)))?;
         let strips = self.strips_at(wheel, point, z);
         let constants = strips.constants();
+        // ∂/∂z at fixed parameters: in the tangent pass where the strips follow the sinkage,
+        // else by differences (one-sided only where z + h passes the rim radius).
+        let d_z = if partials == Partials::Tangents && strips.follows_sinkage() {
+            None
+        } else {
+            let hz = SINKAGE_STEP * z;
+            Some(
+                derivative(
+                    |dz| {
+                        let zz = z + dz;
+                        if zz > 0.0 && zz <= wheel.radius_m() {
+                            Ok(triple(&self.forces(wheel, point, zz)))
+                        } else {
+                            Err(())
+                        }
+                    },
+                    at_z,
+                    hz,
+                )
+                .map_err(|()| SensitivityError::NotConverged(Solve::IterationLimit(base)))?,
+            )
+        };
         // Per name: the index of its direction through the strips' constants, or its partial
         // derivatives from whole force evaluations.
         let mut ways: Vec<Result<usize, Vec<f64>>> = Vec::with_capacity(names.len());
@@ -246,7 +255,7 @@ impl Model {
                 .map_err(pinned)?;
                 if !moves_strips {
                     ways.push(Ok(directions.len()));
-                    directions.push(d_c);
+                    directions.push((d_c, 0.0));
                     continue;
                 }
             }
@@ -258,7 +267,11 @@ impl Model {
             .map_err(pinned)?;
             ways.push(Err(d_p));
         }
+        if d_z.is_none() {
+            directions.push((vec![0.0; constants.len()], 1.0));
+        }
         let (_, tangents) = strips.forces_and_tangents(&directions);
+        let d_z = d_z.unwrap_or_else(|| tangents[directions.len() - 1].to_vec());
         let mut out = Sensitivity {
             base,
             d_sinkage_m: Vec::with_capacity(names.len()),

@@ -262,6 +262,54 @@ struct Strip {
     bull_quad: f64,
 }
 
+/// The part of a [`Strip`] that does not depend on its radius ([`Model::strip_template`]).
+#[derive(Debug, Clone, Copy)]
+struct StripTemplate {
+    /// Slip of the wheel.
+    s_wheel: f64,
+    /// The effects' shear factor (speed).
+    speed: f64,
+    /// Cohesion and tan φ, each times the shear factor, before the per-radius extra shear.
+    c_pa: f64,
+    tan_phi: f64,
+    dr_s: f64,
+    n: f64,
+    k_eq: f64,
+    inv_k: f64,
+    frac_m: f64,
+    frac_2: f64,
+    bull_lin: f64,
+    bull_quad: f64,
+}
+
+impl StripTemplate {
+    /// The strip of rim radius `r` (a drum's strips are smaller than the wheel's radius).
+    fn at_radius(&self, model: &Model, wheel: &Wheel, r: f64) -> Strip {
+        // Strips of smaller radius turn at the wheel's ω: their own slip is lower.
+        let s = 1.0 - (1.0 - self.s_wheel) * wheel.radius_m() / r;
+        let (mut c_eff, mut tan_eff) = (self.c_pa, self.tan_phi);
+        for e in model.effects.iter() {
+            let (dc, dtan) = e.extra_shear_strength(&model.soil, wheel, r, self.speed);
+            c_eff += dc;
+            tan_eff += dtan;
+        }
+        Strip {
+            r,
+            r_s: r + self.dr_s,
+            s,
+            n: self.n,
+            k_eq: self.k_eq,
+            c_eff,
+            tan_eff,
+            inv_k: self.inv_k,
+            frac_m: self.frac_m,
+            frac_2: self.frac_2,
+            bull_lin: self.bull_lin,
+            bull_quad: self.bull_quad,
+        }
+    }
+}
+
 /// Per unit width forces of one strip.
 #[derive(Debug, Clone, Copy, Default)]
 struct StripForces {
@@ -421,6 +469,9 @@ impl Strip {
 /// The number of constants of a [`Strip`] that a model parameter can move without moving the
 /// strip itself ([`Strip::constants`]).
 pub(crate) const STRIP_CONSTANTS: usize = 11;
+/// A direction of [`Strip::forces_and_tangents`]: the change of each constant, then of the
+/// strip's sinkage.
+const DIRECTION_LEN: usize = STRIP_CONSTANTS + 1;
 
 impl Strip {
     /// The constants a parameter can move with the strip's place (radius, sinkage, width) held:
@@ -443,16 +494,17 @@ impl Strip {
     }
 
     /// [`Strip::forces`] at sinkage `z` (> 0) and, for each direction `dirs[k]` (a change of
-    /// [`Strip::constants`] per unit of some parameter), the derivative of the forces along it,
-    /// written to `out[k]`: forward-mode differentiation of the same quadrature, so each node's
-    /// sin, cos, power and exponential are computed once for every direction. The nodes move
-    /// with θm/θ1 and θ2/θ1 (the branches are integrated over [θm, θ1] and [θ2, θm]), which
-    /// the derivative follows through the node angles and weights.
+    /// [`Strip::constants`] per unit of some parameter, then of the strip's sinkage), the
+    /// derivative of the forces along it, written to `out[k]`: forward-mode differentiation of
+    /// the same quadrature, so each node's sin, cos, power and exponential are computed once
+    /// for every direction. The nodes move with θ1 (through the sinkage), θm/θ1 and θ2/θ1
+    /// (the branches are integrated over [θm, θ1] and [θ2, θm]), which the derivative follows
+    /// through the node angles and weights.
     fn forces_and_tangents(
         &self,
         z: f64,
         rule: &ClusteredRule,
-        dirs: &[[f64; STRIP_CONSTANTS]],
+        dirs: &[[f64; DIRECTION_LEN]],
         out: &mut [StripForces],
     ) -> StripForces {
         let (theta1, theta_m, theta2) = self.angles(z);
@@ -462,21 +514,29 @@ impl Strip {
         for d in out.iter_mut() {
             *d = StripForces::default();
         }
-        // τ and its derivative along one direction at angle θ (moving by dθ) with σ (moving
-        // by dσ): τ = sgn(j)·S·(1 − e^(−|j|/K)), S = c + σ·tanφ.
+        // θ1 = acos(1 − z/r): dθ1/dz = 1/(r·sin θ1) (0 where z is clamped at r).
+        let theta1_per_z = if z < self.r && sin1 > 0.0 {
+            1.0 / (self.r * sin1)
+        } else {
+            0.0
+        };
+        // τ and its derivative along one direction at angle θ (moving by dθ, θ1 by dθ1) with
+        // σ (moving by dσ): τ = sgn(j)·S·(1 − e^(−|j|/K)), S = c + σ·tanφ.
         let tau_d = |theta: f64,
                      sin_t: f64,
                      cos_t: f64,
                      sigma: f64,
-                     d: &[f64; STRIP_CONSTANTS],
+                     d: &[f64; DIRECTION_LEN],
+                     d_theta1: f64,
                      d_theta: f64,
                      d_sigma: f64| {
             let jb = (theta1 - theta) - (1.0 - self.s) * (sin1 - sin_t);
             let j = self.r_s * jb;
             let strength = self.c_eff + sigma * self.tan_eff;
             let e = (-j.abs() * self.inv_k).exp();
-            let d_j = d[0] * jb
-                + self.r_s * (-d_theta + d[1] * (sin1 - sin_t) + (1.0 - self.s) * cos_t * d_theta);
+            let d_jb = d_theta1 - d_theta + d[1] * (sin1 - sin_t)
+                - (1.0 - self.s) * (cos1 * d_theta1 - cos_t * d_theta);
+            let d_j = d[0] * jb + self.r_s * d_jb;
             let d_strength = d[4] + d_sigma * self.tan_eff + sigma * d[5];
             (1.0 - e).copysign(j) * d_strength + strength * e * (d_j * self.inv_k + j * d[6])
         };
@@ -498,22 +558,23 @@ impl Strip {
             fz += wf * front_z + wr * rear_z;
             fx += wf * front_x + wr * rear_x;
             tq += wf * tau_f + wr * tau_r;
-            // σ = k·x^n: ∂σ/∂k = x^n, ∂σ/∂n = σ·ln x, ∂σ/∂θ = −k·n·x^(n−1)·r·sin θ.
-            let (ln_x, sigma_per_theta) = if x > 0.0 {
-                (x.ln(), -sigma * self.n * self.r * sf / x)
+            // σ = k·x^n, x = r(cos θ − cos θ1): ∂σ/∂k = x^n, ∂σ/∂n = σ·ln x, ∂σ/∂x = σ·n/x.
+            let (ln_x, sigma_per_x, x_n) = if x > 0.0 {
+                (x.ln(), sigma * self.n / x, pow_n(x, self.n))
             } else {
-                (0.0, 0.0)
+                (0.0, 0.0, 0.0)
             };
-            let x_n = if x > 0.0 { pow_n(x, self.n) } else { 0.0 };
             for (d, o) in dirs.iter().zip(out.iter_mut()) {
+                let d_theta1 = theta1_per_z * d[STRIP_CONSTANTS];
                 // hf = θ1(1 − fm), hr = θ1(fm − f2); tf = θ1 − hf·g, tr = f2·θ1 + hr·g.
-                let d_hf = -theta1 * d[7];
-                let d_hr = theta1 * (d[7] - d[8]);
-                let d_tf = -g * d_hf;
-                let d_tr = theta1 * d[8] + g * d_hr;
-                let d_sigma = d[3] * x_n + sigma * ln_x * d[2] + sigma_per_theta * d_tf;
-                let d_tau_f = tau_d(tf, sf, cf, sigma, d, d_tf, d_sigma);
-                let d_tau_r = tau_d(tr, sr, cr, sigma, d, d_tr, d_sigma);
+                let d_hf = (1.0 - self.frac_m) * d_theta1 - theta1 * d[7];
+                let d_hr = (self.frac_m - self.frac_2) * d_theta1 + theta1 * (d[7] - d[8]);
+                let d_tf = d_theta1 - g * d_hf;
+                let d_tr = self.frac_2 * d_theta1 + theta1 * d[8] + g * d_hr;
+                let d_x = self.r * (sin1 * d_theta1 - sf * d_tf);
+                let d_sigma = d[3] * x_n + sigma * ln_x * d[2] + sigma_per_x * d_x;
+                let d_tau_f = tau_d(tf, sf, cf, sigma, d, d_theta1, d_tf, d_sigma);
+                let d_tau_r = tau_d(tr, sr, cr, sigma, d, d_theta1, d_tr, d_sigma);
                 let d_front_z = self.r * (d_sigma * cf - sigma * sf * d_tf)
                     + d[0] * tau_f * sf
                     + self.r_s * (d_tau_f * sf + tau_f * cf * d_tf);
@@ -530,7 +591,9 @@ impl Strip {
             }
         }
         for (d, o) in dirs.iter().zip(out.iter_mut()) {
-            o.fx -= (d[9] + d[10] * z) * z;
+            // The wedge (bl + bq·z)·z.
+            o.fx -= (d[9] + d[10] * z) * z
+                + (self.bull_lin + 2.0 * self.bull_quad * z) * d[STRIP_CONSTANTS];
             o.tq = o.tq * self.r_s * self.r_s + tq * 2.0 * self.r_s * d[0];
         }
         StripForces {
@@ -556,6 +619,8 @@ struct PlacedStrip {
 #[derive(Debug, Clone)]
 pub(crate) struct StripSet {
     strips: Vec<PlacedStrip>,
+    /// Integrated across a crown (`wheel_shape` on a drum).
+    crowned: bool,
 }
 
 impl StripSet {
@@ -581,19 +646,31 @@ impl StripSet {
         alike.then(|| other.constants())
     }
 
+    /// Whether the strips stay in place when the centre-plane sinkage changes (only their
+    /// own sinkages change with it, one for one): true unless the wheel is integrated across a
+    /// crown, whose reach, strip radii and widths move with the sinkage.
+    pub(crate) fn follows_sinkage(&self) -> bool {
+        !self.crowned
+    }
+
     /// (load N, drawbar pull N, torque N·m) of the set, as [`Model::forces`] sums them, and
-    /// their derivatives along each direction of `dirs` (each a change of
-    /// [`StripSet::constants`], laid out alike).
-    pub(crate) fn forces_and_tangents(&self, dirs: &[Vec<f64>]) -> ([f64; 3], Vec<[f64; 3]>) {
+    /// their derivatives along each direction of `dirs`: a change of [`StripSet::constants`]
+    /// (laid out alike) and of the centre-plane sinkage, m (which must be 0 unless
+    /// [`StripSet::follows_sinkage`]).
+    pub(crate) fn forces_and_tangents(
+        &self,
+        dirs: &[(Vec<f64>, f64)],
+    ) -> ([f64; 3], Vec<[f64; 3]>) {
         let rule = arc_rule();
         let mut total = [0.0; 3];
         let mut d_total = vec![[0.0; 3]; dirs.len()];
-        let mut strip_dirs = vec![[0.0; STRIP_CONSTANTS]; dirs.len()];
+        let mut strip_dirs = vec![[0.0; DIRECTION_LEN]; dirs.len()];
         let mut out = vec![StripForces::default(); dirs.len()];
         for (i, p) in self.strips.iter().enumerate() {
             let at = i * STRIP_CONSTANTS;
-            for (sd, d) in strip_dirs.iter_mut().zip(dirs) {
-                sd.copy_from_slice(&d[at..at + STRIP_CONSTANTS]);
+            for (sd, (d, dz)) in strip_dirs.iter_mut().zip(dirs) {
+                sd[..STRIP_CONSTANTS].copy_from_slice(&d[at..at + STRIP_CONSTANTS]);
+                sd[STRIP_CONSTANTS] = *dz;
             }
             let f = p
                 .strip
@@ -732,39 +809,39 @@ impl Model {
 
     /// [`Model::strip`] with the pressure-sinkage term kc/b taken at width `b_m`.
     fn strip_of_width(&self, wheel: &Wheel, point: &OperatingPoint, r: f64, b_m: f64) -> Strip {
+        self.strip_template(wheel, point, b_m).at_radius(self, wheel, r)
+    }
+
+    /// What the strips of one force evaluation share (all but their radius): built once per
+    /// evaluation, not once per strip of a crown.
+    fn strip_template(&self, wheel: &Wheel, point: &OperatingPoint, b_m: f64) -> StripTemplate {
         let soil = &self.soil;
-        let s_wheel = point.slip();
-        // Strips of smaller radius turn at the wheel's ω: their own slip is lower.
-        let s = 1.0 - (1.0 - s_wheel) * wheel.radius_m() / r;
         // The effects through their hooks (see `EffectLaw`), in registry order: the shear
         // factors multiply; the shearing-radius increases, the extra shear strengths (already
-        // scaled by the shear factor) and the horizontal resistances add.
+        // scaled by the shear factor, added per strip in [`StripTemplate::at_radius`]) and the
+        // horizontal resistances add.
         let speed = self
             .effects
             .iter()
             .fold(1.0, |f, e| f * e.shear_factor(point.speed_m_s()));
-        let (mut c_eff, mut tan_eff) = (soil.cohesion_pa() * speed, soil.tan_phi() * speed);
         let mut dr_s = 0.0;
         let (mut bull_lin, mut bull_quad) = (0.0, 0.0);
         for e in self.effects.iter() {
             dr_s += e.shearing_radius_increase_m(wheel);
-            let (dc, dtan) = e.extra_shear_strength(soil, wheel, r, speed);
-            c_eff += dc;
-            tan_eff += dtan;
             let (lin, quad) = e.resistance_per_width(soil);
             bull_lin += lin;
             bull_quad += quad;
         }
-        let r_s = r + dr_s;
         let n = self.sinkage_exponent_at(point);
-        Strip {
-            r,
-            r_s,
-            s,
+        let s_wheel = point.slip();
+        StripTemplate {
+            s_wheel,
+            speed,
+            c_pa: soil.cohesion_pa() * speed,
+            tan_phi: soil.tan_phi() * speed,
+            dr_s,
             n,
             k_eq: soil.modulus(b_m, n),
-            c_eff,
-            tan_eff,
             inv_k: 1.0 / soil.shear_modulus_m(),
             frac_m: self.stress.max_stress_fraction(s_wheel),
             frac_2: self.stress.exit_fraction(s_wheel),
@@ -844,7 +921,10 @@ impl Model {
                 })
             });
         }
-        StripSet { strips }
+        StripSet {
+            strips,
+            crowned: self.crown_exponent(wheel).is_some(),
+        }
     }
 
     /// Each rim strip in contact at centre-plane sinkage `z` (> 0, at most the radius), with
@@ -869,6 +949,7 @@ impl Model {
                 // Strips touch the soil out to where the crown has risen by the sinkage.
                 let reach = (half * (z / drop).powf(1.0 / p)).min(half);
                 let b_c = Self::contact_width(wheel, reach);
+                let template = self.strip_template(wheel, point, b_c);
                 let rule = width_rule();
                 for (&g, &w) in rule.frac.iter().zip(&rule.weight) {
                     let y = reach * (1.0 - g);
@@ -878,11 +959,7 @@ impl Model {
                         continue;
                     }
                     // Both halves.
-                    f(
-                        &self.strip_of_width(wheel, point, r, b_c),
-                        zy,
-                        2.0 * reach * w,
-                    );
+                    f(&template.at_radius(self, wheel, r), zy, 2.0 * reach * w);
                 }
             }
         }
@@ -1143,6 +1220,7 @@ impl Model {
                 let drop = crown.depth * (big_r - wheel.edge_radius_m());
                 let reach = (half * (z / drop).powf(1.0 / p)).min(half);
                 let b_c = Self::contact_width(wheel, reach);
+                let template = self.strip_template(wheel, &still, b_c);
                 let rule = width_rule();
                 let mut fz = 0.0;
                 for (&g, &w) in rule.frac.iter().zip(&rule.weight) {
@@ -1150,7 +1228,7 @@ impl Model {
                     let r = big_r - drop * (y / half).powf(p);
                     let zy = z - (big_r - r);
                     if zy > 0.0 {
-                        let strip = self.strip_of_width(wheel, &still, r, b_c);
+                        let strip = template.at_radius(self, wheel, r);
                         fz += strip.static_load(zy, arc_rule()) * 2.0 * reach * w;
                     }
                 }

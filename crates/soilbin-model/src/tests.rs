@@ -869,8 +869,9 @@ mod sensitivities {
     }
 
     /// The partial derivatives through the strips' constants (one forward-mode pass of the
-    /// quadrature) against differences of whole force evaluations, for every parameter of a
-    /// model with every effect, Bekker and Reece soils at n = 0.8, 1 and 1.3, on the four
+    /// quadrature, ∂/∂z in the same pass but on a crowned drum) against differences of whole
+    /// force evaluations, for every parameter of a model with every effect (and with every
+    /// effect but `wheel_shape`), Bekker and Reece soils at n = 0.8, 1 and 1.3, on the four
     /// wheels, at a bound (b0 = 0: one-sided) and away from it, at three slips and loads. Both
     /// take the same parameter steps, so they differ only by the second-order error of the
     /// force differences (step 1e-5 of the scale): |tangent − difference| is at most
@@ -895,10 +896,16 @@ mod sensitivities {
         let mut compared = 0;
         let mut tangents_used = 0;
         for n in [0.8, 1.0, 1.3] {
+            let flat = full_model(n);
+            let flat = flat
+                .with_effects(flat.effects().without(EffectId::WheelShape))
+                .unwrap();
             for model in [
                 full_model(n),
                 full_model(n).with_parameters(&[("b0", 0.0)]).unwrap(),
                 reece(n),
+                // Drums without a crown: one strip whose ∂/∂z is in the tangent pass too.
+                flat,
             ] {
                 let params = model.parameters();
                 let names: Vec<&str> = params.iter().map(|p| p.name).collect();
@@ -938,9 +945,9 @@ mod sensitivities {
                 }
             }
         }
-        assert_eq!(compared, 3 * 3 * 4 * 3 * 18 * 3);
+        assert_eq!(compared, 3 * (3 * 18 + 16) * 4 * 3 * 3);
         // Every parameter but the crown's two on the drums goes through the tangents.
-        assert!(tangents_used > 3 * 3 * 4 * 3 * 15, "{tangents_used}");
+        assert!(tangents_used > 3 * (3 * 15 + 15) * 4 * 3, "{tangents_used}");
     }
 
     /// Whether `name`'s partials at `base` go through the strips' constants (the parameter

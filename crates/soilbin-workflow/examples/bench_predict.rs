@@ -54,8 +54,12 @@ fn main() {
     // Warm-up: page cache, thread pool.
     predict::run(&settings).unwrap();
     solve_batch(&jobs);
-    let (mut whole, mut solve) = (Vec::new(), Vec::new());
+    let (mut whole, mut solve, mut read) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..reps {
+        let t = Instant::now();
+        let (_, r) = predict::read_points(&points, &models).unwrap();
+        read.push(t.elapsed().as_secs_f64());
+        assert_eq!(r.iter().map(|r| r.len()).sum::<usize>(), jobs.len());
         let t = Instant::now();
         let r = predict::run(&settings).unwrap();
         whole.push(t.elapsed().as_secs_f64());
@@ -65,7 +69,7 @@ fn main() {
         solve.push(t.elapsed().as_secs_f64());
         assert_eq!(s.len(), jobs.len());
     }
-    let (w, s) = (median(whole), median(solve));
+    let (w, s, rd) = (median(whole), median(solve), median(read));
     println!(
         "points: {}; threads: {}; median of {reps}, alternating",
         jobs.len(),
@@ -73,5 +77,6 @@ fn main() {
     );
     println!("predict::run (read, resolve, solve, format, write): {w:.4} s");
     println!("solve_batch of the same points:                     {s:.4} s");
+    println!("predict::read_points alone (read, resolve):         {rd:.4} s");
     println!("ratio predict / solve_batch: {:.2}", w / s);
 }
