@@ -809,7 +809,8 @@ impl Model {
 
     /// [`Model::strip`] with the pressure-sinkage term kc/b taken at width `b_m`.
     fn strip_of_width(&self, wheel: &Wheel, point: &OperatingPoint, r: f64, b_m: f64) -> Strip {
-        self.strip_template(wheel, point, b_m).at_radius(self, wheel, r)
+        self.strip_template(wheel, point, b_m)
+            .at_radius(self, wheel, r)
     }
 
     /// What the strips of one force evaluation share (all but their radius): built once per
