@@ -127,6 +127,18 @@ fn derivative<E>(
     }
 }
 
+/// Which partial derivatives of one [`Model::sensitivities_at`] went through the tangent pass.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct PartialsTaken {
+    /// Parameters whose partials came from the tangent pass (the others from force
+    /// differences).
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub parameters_by_tangents: usize,
+    /// Whether ∂/∂z did.
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub sinkage_by_tangents: bool,
+}
+
 /// How the partial derivatives of the forces with respect to one parameter are taken.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Partials {
@@ -173,9 +185,11 @@ impl Model {
         names: &[&str],
     ) -> Result<Sensitivity, SensitivityError> {
         self.sensitivities_with(wheel, point, base, names, Partials::Tangents)
+            .map(|(s, _)| s)
     }
 
-    /// [`Model::sensitivities_at`] with the partial derivatives taken the way `partials` says.
+    /// [`Model::sensitivities_at`] with the partial derivatives taken the way `partials` says,
+    /// and which way each went.
     pub(crate) fn sensitivities_with(
         &self,
         wheel: &Wheel,
@@ -183,10 +197,14 @@ impl Model {
         base: &Prediction,
         names: &[&str],
         partials: Partials,
-    ) -> Result<Sensitivity, SensitivityError> {
+    ) -> Result<(Sensitivity, PartialsTaken), SensitivityError> {
         let base = *base;
         let params = self.parameters();
         let z = base.sinkage_m;
+        // A base that is no state of contact (not a converged prediction) has no derivatives.
+        if !(z.is_finite() && z > 0.0) {
+            return Err(SensitivityError::NotConverged(Solve::IterationLimit(base)));
+        }
         let at_z = || triple(&self.forces(wheel, point, z));
         let strips = self.strips_at(wheel, point, z);
         let constants = strips.constants();
@@ -267,6 +285,10 @@ impl Model {
             .map_err(pinned)?;
             ways.push(Err(d_p));
         }
+        let taken = PartialsTaken {
+            parameters_by_tangents: directions.len(),
+            sinkage_by_tangents: d_z.is_none(),
+        };
         if d_z.is_none() {
             directions.push((vec![0.0; constants.len()], 1.0));
         }
@@ -288,6 +310,6 @@ impl Model {
             out.d_drawbar_n.push(d_p[1] + d_z[1] * dz_dp);
             out.d_torque_nm.push(d_p[2] + d_z[2] * dz_dp);
         }
-        Ok(out)
+        Ok((out, taken))
     }
 }

@@ -514,8 +514,9 @@ impl Strip {
         for d in out.iter_mut() {
             *d = StripForces::default();
         }
-        // θ1 = acos(1 − z/r): dθ1/dz = 1/(r·sin θ1) (0 where z is clamped at r).
-        let theta1_per_z = if z < self.r && sin1 > 0.0 {
+        // θ1 = acos(1 − z/r): dθ1/dz = 1/(r·sin θ1); at z = r (the sinkage is never taken
+        // beyond) the slope from below, 1/r.
+        let theta1_per_z = if sin1 > 0.0 {
             1.0 / (self.r * sin1)
         } else {
             0.0

@@ -918,7 +918,21 @@ mod sensitivities {
                                 .sensitivities_with(&wheel, &pt, &base, &names, partials)
                                 .unwrap()
                         };
-                        let (t, d) = (by(Partials::Tangents), by(Partials::Differences));
+                        let ((t, taken), (d, by_differences)) =
+                            (by(Partials::Tangents), by(Partials::Differences));
+                        assert_eq!(by_differences.parameters_by_tangents, 0);
+                        assert!(!by_differences.sinkage_by_tangents);
+                        let crowned = wheel.shape() == ShapeKind::Drum
+                            && model.effects().contains(EffectId::WheelShape);
+                        // Every parameter but the crown's two on a crowned drum goes through
+                        // the tangents, and ∂/∂z too unless the drum is crowned.
+                        assert_eq!(
+                            taken.parameters_by_tangents,
+                            params.len() - if crowned { 2 } else { 0 },
+                            "{label}"
+                        );
+                        assert_eq!(taken.sinkage_by_tangents, !crowned, "{label}");
+                        tangents_used += taken.parameters_by_tangents;
                         let mags = [base.sinkage_m, w, w * wheel.radius_m()];
                         for (i, p) in params.iter().enumerate() {
                             let scale = param_scale(p);
@@ -937,42 +951,56 @@ mod sensitivities {
                                 );
                                 compared += 1;
                             }
-                            if through_tangents(&model, &wheel, &pt, &base, p.name) {
-                                tangents_used += 1;
-                            }
                         }
                     }
                 }
             }
         }
         assert_eq!(compared, 3 * (3 * 18 + 16) * 4 * 3 * 3);
-        // Every parameter but the crown's two on the drums goes through the tangents.
-        assert!(tangents_used > 3 * (3 * 15 + 15) * 4 * 3, "{tangents_used}");
+        // Per n: three models with every effect (two cylinders of 18 and two crowned drums of
+        // 16 by the tangents) and one without the crown (four wheels of 16), three points each.
+        assert_eq!(tangents_used, 3 * 3 * (3 * (2 * 18 + 2 * 16) + 4 * 16));
     }
 
-    /// Whether `name`'s partials at `base` go through the strips' constants (the parameter
-    /// leaves the strips in place).
-    fn through_tangents(
-        model: &Model,
-        wheel: &Wheel,
-        pt: &OperatingPoint,
-        base: &Prediction,
-        name: &str,
-    ) -> bool {
-        let p = model
-            .parameters()
-            .into_iter()
-            .find(|p| p.name == name)
-            .unwrap();
-        let v = if p.bounds().contains(p.value * 1.001 + 1e-6) {
-            p.value * 1.001 + 1e-6
-        } else {
-            p.value * 0.999 - 1e-6
+    /// At the rim radius (the deepest sinkage the solver takes) ∂/∂z in the tangent pass is
+    /// the slope from below, as the one-sided force difference takes it; a base with no
+    /// sinkage (0, negative, NaN) is refused, not differentiated into NaN.
+    #[test]
+    fn tangent_partials_at_the_rim_radius_and_bad_bases() {
+        use crate::sensitivity::Partials;
+        let model = full_model(1.0);
+        let params = model.parameters();
+        let names: Vec<&str> = params.iter().map(|p| p.name).collect();
+        let wheel = wheels()[0].1;
+        let pt = OperatingPoint::new(60.0, 0.3, 0.02).unwrap();
+        let mut base = solved(&model, &wheel, &pt);
+        base.sinkage_m = wheel.radius_m();
+        let by = |base: &Prediction, partials| {
+            model.sensitivities_with(&wheel, &pt, base, &names, partials)
         };
-        let m = model.with_parameters(&[(name, v)]).unwrap();
-        let a = model.strips_at(wheel, pt, base.sinkage_m);
-        a.constants_if_placed_alike(&m.strips_at(wheel, pt, base.sinkage_m))
-            .is_some()
+        let (t, taken) = by(&base, Partials::Tangents).unwrap();
+        let (d, _) = by(&base, Partials::Differences).unwrap();
+        assert!(taken.sinkage_by_tangents);
+        for (i, name) in names.iter().enumerate() {
+            for (a, b) in [
+                (t.d_sinkage_m[i], d.d_sinkage_m[i]),
+                (t.d_drawbar_n[i], d.d_drawbar_n[i]),
+            ] {
+                assert!(a.is_finite(), "{name}: {a}");
+                assert!(
+                    (a - b).abs() <= 1e-4 * b.abs() + 1e-12,
+                    "{name}: tangent {a} vs difference {b}"
+                );
+            }
+        }
+        for z in [0.0, -1e-3, f64::NAN] {
+            let mut bad = base;
+            bad.sinkage_m = z;
+            assert!(matches!(
+                model.sensitivities_at(&wheel, &pt, &bad, &names),
+                Err(SensitivityError::NotConverged(_))
+            ));
+        }
     }
 
     /// At a bound (b0 = 0, kc = 0, lug thrust 0) the derivative is one-sided and still agrees
@@ -1682,6 +1710,19 @@ mod reece {
         let there = m.at_gravity(0.4, G0).unwrap();
         let b = there.effects().bulldozing.unwrap();
         close(b.unit_weight_n_m3(), 1600.0 * 0.4, 1e-12, "γ at 0.4 m/s²");
+        // Its κ can still be moved (a fit or the sensitivities at that gravity), keeping γ;
+        // a κ out of bounds is still refused.
+        let moved = there
+            .with_parameters(&[("bulldozing.coefficient", 0.9)])
+            .unwrap();
+        let b2 = moved.effects().bulldozing.unwrap();
+        assert_eq!(b2.coefficient(), 0.9);
+        close(b2.unit_weight_n_m3(), 1600.0 * 0.4, 1e-12, "γ kept");
+        assert!(
+            there
+                .with_parameters(&[("bulldozing.coefficient", 3.0)])
+                .is_err()
+        );
     }
 
     /// Reece soils validate their moduli and density, and a parameter vector names k′c, k′φ.

@@ -1269,7 +1269,19 @@ fn format_rows(
     use std::fmt::Write as _;
     let corrections = models.corrections();
     let values = PREDICTION_COLUMNS.len() - 1;
-    let mut w = csv::Writer::from_writer(Vec::with_capacity(rows.cells.len() * 4));
+    // Room for the whole piece at once: the echoed cells, then at most 25 bytes per number
+    // column (the longest shortest f64, a sign and a comma) and the status. A guess too
+    // small by a little (4× the cells was, by 4 % on plain points) made the buffer double
+    // at the end: a copy of the whole piece and twice its memory touched.
+    let mut numbers = values;
+    if corrections.is_some() {
+        numbers += CORRECTED_COLUMNS.len();
+    }
+    if intervals.is_some() {
+        numbers += INTERVAL_COLUMNS.len() + CORRECTED_INTERVAL_COLUMNS.len();
+    }
+    let capacity = rows.cells.len() + rows.len() * (rows.width + 2 + numbers * 25 + 16);
+    let mut w = csv::Writer::from_writer(Vec::with_capacity(capacity));
     let mut text = String::new();
     let mut num = |w: &mut csv::Writer<Vec<u8>>, v: &dyn std::fmt::Display| {
         text.clear();

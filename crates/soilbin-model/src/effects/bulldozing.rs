@@ -134,8 +134,12 @@ impl EffectLaw for Bulldozing {
         )]
     }
 
+    /// A new κ, checked; the unit weight is kept as it is, also one that
+    /// [`Bulldozing::at_unit_weight`] set outside [`Bulldozing::UNIT_WEIGHT`] for another
+    /// gravity (a model moved to the Moon can still be refitted and differentiated in κ).
     fn with_coefficients(&self, values: &[f64]) -> Result<Self, ModelError> {
-        Bulldozing::new(value_at(values, 0), self.unit_weight_n_m3)
+        Bulldozing::new(value_at(values, 0), Bulldozing::JLU2A_UNIT_WEIGHT_N_M3)?
+            .at_unit_weight(self.unit_weight_n_m3)
     }
 
     /// κ = 0.5 with JLU-2a's unit weight.
