@@ -3,10 +3,10 @@
 //!
 //! At the solved sinkage z* the load balance W(z*, p) = W_target holds, so
 //! dz/dp = −(∂W/∂p)/(∂W/∂z) and, for F = drawbar pull or torque, dF/dp = ∂F/∂p + ∂F/∂z·dz/dp.
-//! The partial derivatives are taken at fixed z (no re-solve). ∂/∂p goes through the rim strips' constants (k_eq, c_eff, tan φ, 1/K, n,
-//! θm/θ1, …): the constants of the models at p ± h are differenced, which costs no quadrature,
-//! and the forces are differentiated along those directions in one forward-mode pass of the
-//! quadrature for all parameters at once. A parameter that moves the strips themselves (the
+//! The partial derivatives are taken at fixed z (no re-solve). ∂/∂p goes through the rim
+//! strips' constants (k_eq, c_eff, tan φ, 1/K, n, θm/θ1, …): the constants of the models at
+//! p ± h are differenced, which costs no quadrature, and the forces are differentiated along
+//! those directions in one forward-mode pass of the quadrature for all parameters at once. A parameter that moves the strips themselves (the
 //! crown of `wheel_shape` on a drum) is differenced through whole force evaluations instead.
 //! ∂/∂z is one more direction of the same pass (the contact angles and the nodes follow the
 //! sinkage), except on a crowned drum, whose strips move with it: there it is a difference of

@@ -871,7 +871,8 @@ mod sensitivities {
     /// The partial derivatives through the strips' constants (one forward-mode pass of the
     /// quadrature, ∂/∂z in the same pass but on a crowned drum) against differences of whole
     /// force evaluations, for every parameter of a model with every effect (and with every
-    /// effect but `wheel_shape`), Bekker and Reece soils at n = 0.8, 1 and 1.3, on the four
+    /// effect but `wheel_shape`, and also without the exponent's effects, so that n = 1 takes
+    /// the power's shortcut), Bekker and Reece soils at n = 0.8, 1 and 1.3, on the four
     /// wheels, at a bound (b0 = 0: one-sided) and away from it, at three slips and loads. Both
     /// take the same parameter steps, so they differ only by the second-order error of the
     /// force differences (step 1e-5 of the scale): |tangent − difference| is at most
@@ -900,12 +901,22 @@ mod sensitivities {
             let flat = flat
                 .with_effects(flat.effects().without(EffectId::WheelShape))
                 .unwrap();
+            // Without the two effects that move n with slip and load, n stays the soil's (at
+            // n = 1 the power's shortcut).
+            let constant_n = flat
+                .with_effects(
+                    flat.effects()
+                        .without(EffectId::SlipSinkage)
+                        .without(EffectId::LoadSinkage),
+                )
+                .unwrap();
             for model in [
                 full_model(n),
                 full_model(n).with_parameters(&[("b0", 0.0)]).unwrap(),
                 reece(n),
                 // Drums without a crown: one strip whose ∂/∂z is in the tangent pass too.
                 flat,
+                constant_n,
             ] {
                 let params = model.parameters();
                 let names: Vec<&str> = params.iter().map(|p| p.name).collect();
@@ -956,10 +967,14 @@ mod sensitivities {
                 }
             }
         }
-        assert_eq!(compared, 3 * (3 * 18 + 16) * 4 * 3 * 3);
+        assert_eq!(compared, 3 * (3 * 18 + 16 + 14) * 4 * 3 * 3);
         // Per n: three models with every effect (two cylinders of 18 and two crowned drums of
-        // 16 by the tangents) and one without the crown (four wheels of 16), three points each.
-        assert_eq!(tangents_used, 3 * 3 * (3 * (2 * 18 + 2 * 16) + 4 * 16));
+        // 16 by the tangents), one without the crown (four wheels of 16) and one without the
+        // crown and the exponent's effects (four of 14), three points each.
+        assert_eq!(
+            tangents_used,
+            3 * 3 * (3 * (2 * 18 + 2 * 16) + 4 * 16 + 4 * 14)
+        );
     }
 
     /// At the rim radius (the deepest sinkage the solver takes) ∂/∂z in the tangent pass is
