@@ -292,7 +292,7 @@ impl Model {
         if d_z.is_none() {
             directions.push((vec![0.0; constants.len()], 1.0));
         }
-        let (_, tangents) = strips.forces_and_tangents(&directions);
+        let tangents = strips.tangents(&directions);
         let d_z = d_z.unwrap_or_else(|| tangents[directions.len() - 1].to_vec());
         let mut out = Sensitivity {
             base,

@@ -493,11 +493,11 @@ impl Strip {
         ]
     }
 
-    /// [`Strip::forces`] at sinkage `z` (> 0) and, for each direction `dirs[k]` (a change of
-    /// [`Strip::constants`] per unit of some parameter, then of the strip's sinkage), the
-    /// derivative of the forces along it, written to `out[k]`: forward-mode differentiation of
-    /// the same quadrature, so each node's sin, cos, power and exponential are computed once
-    /// for every direction. The nodes move with θ1 (through the sinkage), θm/θ1 and θ2/θ1
+    /// For each direction `dirs[k]` (a change of [`Strip::constants`] per unit of some
+    /// parameter, then of the strip's sinkage), the derivative of [`Strip::forces`] at sinkage
+    /// `z` (> 0) along it, written to `out[k]`: forward-mode differentiation of the same
+    /// quadrature, so each node's sin, cos, power and exponential are computed once for every
+    /// direction. The nodes move with θ1 (through the sinkage), θm/θ1 and θ2/θ1
     /// (the branches are integrated over [θm, θ1] and [θ2, θm]), which the derivative follows
     /// through the node angles and weights.
     fn forces_and_tangents(
@@ -506,11 +506,12 @@ impl Strip {
         rule: &ClusteredRule,
         dirs: &[[f64; DIRECTION_LEN]],
         out: &mut [StripForces],
-    ) -> StripForces {
+    ) {
         let (theta1, theta_m, theta2) = self.angles(z);
         let (sin1, cos1) = theta1.sin_cos();
         let (hf, hr) = (theta1 - theta_m, theta_m - theta2);
-        let (mut fz, mut fx, mut tq) = (0.0, 0.0, 0.0);
+        // The torque's sum before the r_s² factor (its derivative in r_s needs it).
+        let mut tq = 0.0;
         for d in out.iter_mut() {
             *d = StripForces::default();
         }
@@ -556,8 +557,6 @@ impl Strip {
             let front_x = self.r_s * tau_f * cf - self.r * sigma * sf;
             let rear_z = self.r * sigma * cr + self.r_s * tau_r * sr;
             let rear_x = self.r_s * tau_r * cr - self.r * sigma * sr;
-            fz += wf * front_z + wr * rear_z;
-            fx += wf * front_x + wr * rear_x;
             tq += wf * tau_f + wr * tau_r;
             // σ = k·x^n, x = r(cos θ − cos θ1): ∂σ/∂k = x^n, ∂σ/∂n = σ·ln x, ∂σ/∂x = σ·n/x.
             let (ln_x, sigma_per_x, x_n) = if x > 0.0 {
@@ -597,11 +596,6 @@ impl Strip {
                 + (self.bull_lin + 2.0 * self.bull_quad * z) * d[STRIP_CONSTANTS];
             o.tq = o.tq * self.r_s * self.r_s + tq * 2.0 * self.r_s * d[0];
         }
-        StripForces {
-            fz,
-            fx: fx - self.wedge_per_width(z),
-            tq: tq * self.r_s * self.r_s,
-        }
     }
 }
 
@@ -616,7 +610,7 @@ struct PlacedStrip {
 /// The strips in contact at one centre-plane sinkage, as [`Model::forces`] integrates them
 /// (see [`Model::strips_at`]). For [`crate::sensitivity`]: the derivatives of the forces with
 /// respect to a parameter that moves only the strips' constants, not their places, come from
-/// one [`StripSet::forces_and_tangents`] pass instead of two force evaluations per parameter.
+/// one [`StripSet::tangents`] pass instead of two force evaluations per parameter.
 #[derive(Debug, Clone)]
 pub(crate) struct StripSet {
     strips: Vec<PlacedStrip>,
@@ -654,16 +648,12 @@ impl StripSet {
         !self.crowned
     }
 
-    /// (load N, drawbar pull N, torque N·m) of the set, as [`Model::forces`] sums them, and
-    /// their derivatives along each direction of `dirs`: a change of [`StripSet::constants`]
-    /// (laid out alike) and of the centre-plane sinkage, m (which must be 0 unless
-    /// [`StripSet::follows_sinkage`]).
-    pub(crate) fn forces_and_tangents(
-        &self,
-        dirs: &[(Vec<f64>, f64)],
-    ) -> ([f64; 3], Vec<[f64; 3]>) {
+    /// The derivatives of (load N, drawbar pull N, torque N·m) of the set, as
+    /// [`Model::forces`] sums them, along each direction of `dirs`: a change of
+    /// [`StripSet::constants`] (laid out alike) and of the centre-plane sinkage, m (which must
+    /// be 0 unless [`StripSet::follows_sinkage`]).
+    pub(crate) fn tangents(&self, dirs: &[(Vec<f64>, f64)]) -> Vec<[f64; 3]> {
         let rule = arc_rule();
-        let mut total = [0.0; 3];
         let mut d_total = vec![[0.0; 3]; dirs.len()];
         let mut strip_dirs = vec![[0.0; DIRECTION_LEN]; dirs.len()];
         let mut out = vec![StripForces::default(); dirs.len()];
@@ -673,19 +663,15 @@ impl StripSet {
                 sd[..STRIP_CONSTANTS].copy_from_slice(&d[at..at + STRIP_CONSTANTS]);
                 sd[STRIP_CONSTANTS] = *dz;
             }
-            let f = p
-                .strip
+            p.strip
                 .forces_and_tangents(p.z, rule, &strip_dirs, &mut out);
-            total[0] += f.fz * p.width;
-            total[1] += f.fx * p.width;
-            total[2] += f.tq * p.width;
             for (t, o) in d_total.iter_mut().zip(&out) {
                 t[0] += o.fz * p.width;
                 t[1] += o.fx * p.width;
                 t[2] += o.tq * p.width;
             }
         }
-        (total, d_total)
+        d_total
     }
 }
 

@@ -192,11 +192,7 @@ fn a_soil_states_own_effects_apply_to_its_runs_only() {
         Some(SlipSinkageSpec { n1: 0.6 })
     );
     assert!(!truth.states.contains_key("natural"));
-    // Round trip through the truth model file.
-    let again = simulate(&off.with_model(truth).unwrap(), SEED).unwrap();
-    for r in &s.truth().runs {
-        assert_eq!(again.file(&r.file), s.file(&r.file), "{}", r.trial_id);
-    }
+    round_trips(&s, &off);
 }
 
 /// A soil state's own `stress` replaces the campaign's for its runs only, and comes back
@@ -222,8 +218,14 @@ fn a_soil_states_own_stress_applies_to_its_runs_only() {
     }
     let truth = &s.truth().model;
     assert_eq!(truth.states["loose"].stress, Some(moved.stress));
-    let again = simulate(&both.with_model(truth).unwrap(), SEED).unwrap();
-    for r in &s.truth().runs {
-        assert_eq!(again.file(&r.file), s.file(&r.file), "{}", r.trial_id);
+    round_trips(&s, &both);
+}
+
+/// `campaign` simulated from `batch`'s truth model file (`--model`) gives `batch`'s logs,
+/// byte for byte.
+fn round_trips(batch: &SimulatedBatch, campaign: &Campaign) {
+    let again = simulate(&campaign.with_model(&batch.truth().model).unwrap(), SEED).unwrap();
+    for r in &batch.truth().runs {
+        assert_eq!(again.file(&r.file), batch.file(&r.file), "{}", r.trial_id);
     }
 }

@@ -1269,17 +1269,19 @@ fn format_rows(
     use std::fmt::Write as _;
     let corrections = models.corrections();
     let values = PREDICTION_COLUMNS.len() - 1;
+    // The number columns after the echoed cells (a row without a prediction leaves them
+    // blank), as `write_predictions`' header lists them.
+    let mut numbers = values + corrections.map_or(0, |_| CORRECTED_COLUMNS.len());
+    if intervals.is_some() {
+        numbers += INTERVAL_COLUMNS.len();
+        if corrections.is_some() {
+            numbers += CORRECTED_INTERVAL_COLUMNS.len();
+        }
+    }
     // Room for the whole piece at once: the echoed cells, then at most 25 bytes per number
     // column (the longest shortest f64, a sign and a comma) and the status. A guess too
     // small by a little (4× the cells was, by 4 % on plain points) made the buffer double
     // at the end: a copy of the whole piece and twice its memory touched.
-    let mut numbers = values;
-    if corrections.is_some() {
-        numbers += CORRECTED_COLUMNS.len();
-    }
-    if intervals.is_some() {
-        numbers += INTERVAL_COLUMNS.len() + CORRECTED_INTERVAL_COLUMNS.len();
-    }
     let capacity = rows.cells.len() + rows.len() * (rows.width + 2 + numbers * 25 + 16);
     let mut w = csv::Writer::from_writer(Vec::with_capacity(capacity));
     let mut text = String::new();
@@ -1288,7 +1290,6 @@ fn format_rows(
         let _ = write!(text, "{v}");
         w.write_field(&text)
     };
-    let mut blank = 0;
     for (i, (point, solve)) in rows.points.iter().zip(solves).enumerate() {
         for c in rows.cells(i) {
             w.write_field(c)?;
@@ -1349,16 +1350,7 @@ fn format_rows(
                 }
             }
             _ => {
-                if blank == 0 {
-                    blank = values + corrections.map_or(0, |_| CORRECTED_COLUMNS.len());
-                    if intervals.is_some() {
-                        blank += INTERVAL_COLUMNS.len();
-                        if corrections.is_some() {
-                            blank += CORRECTED_INTERVAL_COLUMNS.len();
-                        }
-                    }
-                }
-                for _ in 0..blank {
+                for _ in 0..numbers {
                     w.write_field("")?;
                 }
             }
