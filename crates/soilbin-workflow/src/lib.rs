@@ -15,6 +15,8 @@
 //!
 //! Nothing here prints; the binary does.
 
+mod csv_record;
+mod decimal;
 pub mod demo;
 pub mod discover;
 pub mod figures;

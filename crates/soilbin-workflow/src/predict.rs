@@ -477,44 +477,13 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
         }
     }
     let intervals = Intervals::of(&file, s.level);
-    let (headers, rows, source) = match &s.points {
-        PointsSource::File(p) => {
-            let (h, r) = read_points(p, &models)?;
-            (h, r, p.clone())
-        }
+    let (pieces, source) = match &s.points {
+        PointsSource::File(p) => (Pieces::File(PointsFile::open(p, &models, CHUNK_BYTES)?), p),
         PointsSource::Catalog { dir, batches } => {
-            let (h, r) = read_catalog(dir, batches, &models)?;
-            (h, r, dir.clone())
+            let (headers, rows) = read_catalog(dir, batches, &models)?;
+            (Pieces::Read { headers, rows }, dir)
         }
     };
-    // Each piece of rows solved (`solve_batch`, across cores) and formatted, pieces in
-    // parallel too, so no core waits for another piece's formatting.
-    let done: Vec<(Vec<Option<Solve>>, Formatted)> = rows
-        .par_iter()
-        .map(|r| {
-            let solves = solve_rows(r, &models);
-            let text = format_rows(r, &solves, &models, intervals.as_ref());
-            (solves, text)
-        })
-        .collect();
-    let mut per_rows = Vec::with_capacity(done.len());
-    let mut pieces = Vec::with_capacity(done.len());
-    for (solves, text) in done {
-        per_rows.push(solves);
-        pieces.push(text);
-    }
-    write_predictions(&s.out, &models, intervals.as_ref(), &headers, pieces)?;
-    let mut failed = Vec::new();
-    for (r, solves) in rows.iter().zip(&per_rows) {
-        for ((place, point), solve) in r.places.iter().zip(&r.points).zip(solves) {
-            match (solve, point) {
-                (Some(Solve::Converged(_)), _) => {}
-                (Some(st), _) => failed.push(format!("{}: {place}: {st}", source.display())),
-                (None, Err(why)) => failed.push(format!("{}: {place}: {why}", source.display())),
-                (None, Ok(_)) => {}
-            }
-        }
-    }
     // Under another gravity a point's load is compared with the fit's loads as the load that
     // presses as hard at the gravity the fit was made at (W·g_measured/g).
     let load_factor = match s.gravity_m_s2 {
@@ -525,21 +494,17 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
         }
         None => 1.0,
     };
-    let extrapolated = match &file.fit {
-        Some(rec) => rows
-            .iter()
-            .flat_map(|r| r.places.iter().zip(&r.points))
-            .filter_map(|(place, point)| {
-                let (state, _, p) = point.as_ref().ok()?;
-                let why = extrapolation(rec, *state, p, load_factor)?;
-                Some(format!("{}: {place}: {why}", source.display()))
-            })
-            .collect(),
-        None => Vec::new(),
+    let predictor = Predictor {
+        models: &models,
+        intervals: intervals.as_ref(),
+        fit: file.fit.as_ref(),
+        load_factor,
+        source: source.display().to_string(),
     };
+    let done = write_predictions(&s.out, &pieces, &predictor)?;
     Ok(PredictRun {
-        rows: rows.iter().map(Rows::len).sum(),
-        failed,
+        rows: done.rows,
+        failed: done.failed,
         catalog: matches!(s.points, PointsSource::Catalog { .. }),
         intervals: intervals.map(|i| match s.gravity_m_s2 {
             // The fit's covariance and scatter were measured at its own gravity.
@@ -550,7 +515,7 @@ pub fn run(s: &PredictSettings) -> Result<PredictRun> {
             None => i.basis,
         }),
         gravity,
-        extrapolated,
+        extrapolated: done.extrapolated,
     })
 }
 
@@ -715,130 +680,183 @@ fn read_points_in(
     models: &ModelSet,
     chunk_bytes: usize,
 ) -> Result<(Vec<String>, Vec<Rows>)> {
-    let mut file = std::fs::File::open(path).map_err(|source| WorkflowError::Read {
-        path: path.into(),
-        source,
-    })?;
-    let mut bytes = Vec::new();
-    std::io::Read::read_to_end(&mut file, &mut bytes)
-        .map_err(|e| csv_error(path, &csv::Error::from(e)))?;
-    // Flexible, as the pieces' readers are: a row of the wrong width is refused by
-    // `read_rows` with its own line, not by csv with csv's.
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .flexible(true)
-        .from_reader(&bytes[..]);
-    let headers = reader.headers().map_err(|e| csv_error(path, &e))?.clone();
-    let line_err = |line: usize, what: String| WorkflowError::Line {
-        path: path.into(),
-        line,
-        what,
-    };
-    if headers.is_empty() || (headers.len() == 1 && headers[0].is_empty()) {
-        return Err(line_err(
-            1,
-            format!(
-                "empty file: expected a header row with columns {}",
-                POINT_COLUMNS.join(",")
-            ),
-        ));
-    }
-    let mut index = [0usize; POINT_COLUMNS.len()];
-    let mut missing = Vec::new();
-    for (k, name) in POINT_COLUMNS.iter().enumerate() {
-        match headers.iter().position(|h| h == *name) {
-            Some(i) => index[k] = i,
-            None => missing.push(*name),
-        }
-    }
-    let thickness = headers.iter().position(|h| h == OPTIONAL_POINT_COLUMNS[0]);
-    // A column soilbin reads, given twice, is ambiguous; other columns pass through as they are.
-    for (i, h) in headers.iter().enumerate() {
-        if !POINT_COLUMNS.contains(&h) && !OPTIONAL_POINT_COLUMNS.contains(&h) {
-            continue;
-        }
-        if let Some(j) = headers.iter().skip(i + 1).position(|g| g == h) {
-            return Err(WorkflowError::Cell {
-                path: path.into(),
-                line: 1,
-                column: i + j + 2,
-                name: h.to_string(),
-                what: format!(
-                    "column {h} appears twice (columns {} and {}): expected each column once",
-                    i + 1,
-                    i + j + 2
-                ),
-            });
-        }
-    }
-    if !missing.is_empty() {
-        return Err(line_err(
-            1,
-            format!(
-                "missing column(s) {}: expected the columns {}",
-                missing.join(", "),
-                POINT_COLUMNS.join(",")
-            ),
-        ));
-    }
-    if let Some(p) = PREDICTION_COLUMNS
-        .iter()
-        .chain(&CORRECTED_COLUMNS)
-        .chain(&INTERVAL_COLUMNS)
-        .chain(&CORRECTED_INTERVAL_COLUMNS)
-        .find(|p| headers.iter().any(|h| h == **p))
-    {
-        return Err(line_err(
-            1,
-            format!("column {p} is an output of predict; remove it from the points"),
-        ));
-    }
-    let c = Columns {
-        path,
-        models,
-        index,
-        thickness,
-        width: headers.len(),
-    };
-    // Where the header's reader stands: where it would start reading the first row.
-    let body_start = usize::try_from(reader.position().byte())
-        .unwrap_or(bytes.len())
-        .min(bytes.len());
-    let body = &bytes[body_start..];
-    let chunks = (chunk_bytes > 0)
-        .then(|| body_chunks(body, chunk_bytes))
-        .flatten();
-    let rows: Vec<Rows> = match chunks {
-        Some(chunks) => {
-            let before = newlines(&bytes[..body_start]);
-            let mut lines = Vec::with_capacity(chunks.len());
-            let mut n = before;
-            for chunk in &chunks {
-                lines.push(n);
-                n += newlines(chunk);
-            }
-            let parsed: Vec<Result<Rows>> = chunks
-                .par_iter()
-                .zip(lines.par_iter())
-                .map(|(chunk, &offset)| {
-                    let mut r = csv::ReaderBuilder::new()
-                        .has_headers(false)
-                        .flexible(true)
-                        .from_reader(*chunk);
-                    read_rows(&mut r, chunk, offset, &c)
-                })
-                .collect();
-            parsed.into_iter().collect::<Result<_>>()?
-        }
-        None => vec![read_rows(&mut reader, &bytes, 0, &c)?],
-    };
+    let file = PointsFile::open(path, models, chunk_bytes)?;
+    let parsed: Vec<Result<Rows>> = (0..file.len())
+        .into_par_iter()
+        .map(|i| file.parse(i))
+        .collect();
+    let rows = parsed.into_iter().collect::<Result<Vec<_>>>()?;
     if rows.iter().all(Rows::is_empty) {
-        return Err(WorkflowError::Invalid {
-            path: path.into(),
-            what: "no points: expected at least one row after the header".into(),
-        });
+        return Err(file.no_points());
     }
-    Ok((headers.iter().map(String::from).collect(), rows))
+    Ok((file.headers, rows))
+}
+
+/// A points file read whole and its header checked, its body in pieces of whole lines that
+/// each parse on their own ([`PointsFile::parse`]): all at once in parallel ([`read_points`]),
+/// or each as the first step of its piece's prediction ([`run`]).
+struct PointsFile<'a> {
+    bytes: Vec<u8>,
+    headers: Vec<String>,
+    columns: Columns<'a>,
+    /// Each piece's bytes and the lines before it; None: one piece, the whole file read on
+    /// from the header (a quoted cell may hold a line break).
+    pieces: Option<Vec<(std::ops::Range<usize>, usize)>>,
+}
+
+impl<'a> PointsFile<'a> {
+    /// The file read and its header checked; pieces of about `chunk_bytes` (0: one piece).
+    fn open(path: &'a Path, models: &'a ModelSet, chunk_bytes: usize) -> Result<PointsFile<'a>> {
+        let mut file = std::fs::File::open(path).map_err(|source| WorkflowError::Read {
+            path: path.into(),
+            source,
+        })?;
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut file, &mut bytes)
+            .map_err(|e| csv_error(path, &csv::Error::from(e)))?;
+        // Flexible, as the pieces' readers are: a row of the wrong width is refused by
+        // `read_rows` with its own line, not by csv with csv's.
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .flexible(true)
+            .from_reader(&bytes[..]);
+        let headers = reader.headers().map_err(|e| csv_error(path, &e))?.clone();
+        let line_err = |line: usize, what: String| WorkflowError::Line {
+            path: path.into(),
+            line,
+            what,
+        };
+        if headers.is_empty() || (headers.len() == 1 && headers[0].is_empty()) {
+            return Err(line_err(
+                1,
+                format!(
+                    "empty file: expected a header row with columns {}",
+                    POINT_COLUMNS.join(",")
+                ),
+            ));
+        }
+        let mut index = [0usize; POINT_COLUMNS.len()];
+        let mut missing = Vec::new();
+        for (k, name) in POINT_COLUMNS.iter().enumerate() {
+            match headers.iter().position(|h| h == *name) {
+                Some(i) => index[k] = i,
+                None => missing.push(*name),
+            }
+        }
+        let thickness = headers.iter().position(|h| h == OPTIONAL_POINT_COLUMNS[0]);
+        // A column soilbin reads, given twice, is ambiguous; other columns pass through as they are.
+        for (i, h) in headers.iter().enumerate() {
+            if !POINT_COLUMNS.contains(&h) && !OPTIONAL_POINT_COLUMNS.contains(&h) {
+                continue;
+            }
+            if let Some(j) = headers.iter().skip(i + 1).position(|g| g == h) {
+                return Err(WorkflowError::Cell {
+                    path: path.into(),
+                    line: 1,
+                    column: i + j + 2,
+                    name: h.to_string(),
+                    what: format!(
+                        "column {h} appears twice (columns {} and {}): expected each column once",
+                        i + 1,
+                        i + j + 2
+                    ),
+                });
+            }
+        }
+        if !missing.is_empty() {
+            return Err(line_err(
+                1,
+                format!(
+                    "missing column(s) {}: expected the columns {}",
+                    missing.join(", "),
+                    POINT_COLUMNS.join(",")
+                ),
+            ));
+        }
+        if let Some(p) = PREDICTION_COLUMNS
+            .iter()
+            .chain(&CORRECTED_COLUMNS)
+            .chain(&INTERVAL_COLUMNS)
+            .chain(&CORRECTED_INTERVAL_COLUMNS)
+            .find(|p| headers.iter().any(|h| h == **p))
+        {
+            return Err(line_err(
+                1,
+                format!("column {p} is an output of predict; remove it from the points"),
+            ));
+        }
+        let columns = Columns {
+            path,
+            models,
+            index,
+            thickness,
+            width: headers.len(),
+        };
+        // Where the header's reader stands: where it would start reading the first row.
+        let body_start = usize::try_from(reader.position().byte())
+            .unwrap_or(bytes.len())
+            .min(bytes.len());
+        let body = &bytes[body_start..];
+        let pieces = (chunk_bytes > 0)
+            .then(|| body_chunks(body, chunk_bytes))
+            .flatten()
+            .map(|chunks| {
+                let mut lines = newlines(&bytes[..body_start]);
+                let mut start = body_start;
+                chunks
+                    .iter()
+                    .map(|chunk| {
+                        let piece = (start..start + chunk.len(), lines);
+                        start += chunk.len();
+                        lines += newlines(chunk);
+                        piece
+                    })
+                    .collect()
+            });
+        let headers = headers.iter().map(String::from).collect();
+        Ok(PointsFile {
+            bytes,
+            headers,
+            columns,
+            pieces,
+        })
+    }
+
+    /// Pieces.
+    fn len(&self) -> usize {
+        self.pieces.as_ref().map_or(1, Vec::len)
+    }
+
+    /// The rows of piece `i`, each resolved into a point, or the first refusal among them.
+    fn parse(&self, i: usize) -> Result<Rows> {
+        let c = &self.columns;
+        match self.pieces.as_ref().and_then(|p| p.get(i)) {
+            Some((range, lines)) => {
+                let chunk = &self.bytes[range.clone()];
+                let mut r = csv::ReaderBuilder::new()
+                    .has_headers(false)
+                    .flexible(true)
+                    .from_reader(chunk);
+                read_rows(&mut r, chunk, *lines, c)
+            }
+            None => {
+                let mut r = csv::ReaderBuilder::new()
+                    .trim(csv::Trim::All)
+                    .flexible(true)
+                    .from_reader(&self.bytes[..]);
+                r.headers().map_err(|e| csv_error(c.path, &e))?;
+                read_rows(&mut r, &self.bytes, 0, c)
+            }
+        }
+    }
+
+    /// The refusal of a file whose pieces hold no row.
+    fn no_points(&self) -> WorkflowError {
+        WorkflowError::Invalid {
+            path: self.columns.path.into(),
+            what: "no points: expected at least one row after the header".into(),
+        }
+    }
 }
 
 /// Newlines in `bytes` (csv counts lines by them).
@@ -1181,9 +1199,6 @@ pub fn read_catalog(
     ))
 }
 
-/// The PRED.csv text of a piece of rows, or the writer's error.
-type Formatted = std::result::Result<Vec<u8>, csv::Error>;
-
 /// The solves of `rows` in row order (`solve_batch` across cores): none for a row without a
 /// point or without a model of its state.
 fn solve_rows(rows: &Rows, models: &ModelSet) -> Vec<Option<Solve>> {
@@ -1209,23 +1224,196 @@ fn solve_rows(rows: &Rows, models: &ModelSet) -> Vec<Option<Solve>> {
         .collect()
 }
 
-/// PRED.csv: the header, then every piece of rows as [`format_rows`] formatted it, in order,
-/// written once, atomically.
-fn write_predictions(
-    out: &Path,
-    models: &ModelSet,
-    intervals: Option<&Intervals>,
-    headers: &[String],
-    pieces: Vec<Formatted>,
-) -> Result<()> {
-    let corrections = models.corrections();
+/// Where the rows to predict come from, in pieces.
+enum Pieces<'a> {
+    /// A points file, each piece parsed by the worker that predicts it.
+    File(PointsFile<'a>),
+    /// Rows read already (a catalog's runs).
+    Read {
+        headers: Vec<String>,
+        rows: Vec<Rows>,
+    },
+}
+
+impl Pieces<'_> {
+    fn headers(&self) -> &[String] {
+        match self {
+            Pieces::File(f) => &f.headers,
+            Pieces::Read { headers, .. } => headers,
+        }
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            Pieces::File(f) => f.len(),
+            Pieces::Read { rows, .. } => rows.len(),
+        }
+    }
+
+    /// Piece `i`'s rows, or the first refusal among them.
+    fn rows(&self, i: usize) -> Result<std::borrow::Cow<'_, Rows>> {
+        match self {
+            Pieces::File(f) => f.parse(i).map(std::borrow::Cow::Owned),
+            Pieces::Read { rows, .. } => Ok(std::borrow::Cow::Borrowed(&rows[i])),
+        }
+    }
+}
+
+/// What predicting a piece of rows needs beyond the rows.
+struct Predictor<'a> {
+    models: &'a ModelSet,
+    intervals: Option<&'a Intervals>,
+    fit: Option<&'a FitRecord>,
+    /// The factor taking a point's load to the fit's gravity ([`extrapolation`]).
+    load_factor: f64,
+    /// The points' file or catalog, as messages name it.
+    source: String,
+}
+
+/// A piece predicted: its PRED.csv records, its rows, and what is said of them.
+#[derive(Debug, Default)]
+struct Predicted {
+    text: Vec<u8>,
+    rows: usize,
+    /// Rows without a converged prediction: where and why.
+    failed: Vec<String>,
+    /// Rows outside the fit's covariates: where and how.
+    extrapolated: Vec<String>,
+}
+
+impl Predictor<'_> {
+    /// `rows` solved (`solve_batch`) and formatted, and their failures and extrapolations named.
+    fn piece(&self, rows: &Rows) -> Predicted {
+        let solves = solve_rows(rows, self.models);
+        let text = format_rows(rows, &solves, self.models, self.intervals);
+        let mut failed = Vec::new();
+        for ((place, point), solve) in rows.places.iter().zip(&rows.points).zip(&solves) {
+            match (solve, point) {
+                (Some(Solve::Converged(_)), _) => {}
+                (Some(st), _) => failed.push(format!("{}: {place}: {st}", self.source)),
+                (None, Err(why)) => failed.push(format!("{}: {place}: {why}", self.source)),
+                (None, Ok(_)) => {}
+            }
+        }
+        let extrapolated = match self.fit {
+            Some(rec) => rows
+                .places
+                .iter()
+                .zip(&rows.points)
+                .filter_map(|(place, point)| {
+                    let (state, _, p) = point.as_ref().ok()?;
+                    let why = extrapolation(rec, *state, p, self.load_factor)?;
+                    Some(format!("{}: {place}: {why}", self.source))
+                })
+                .collect(),
+            None => Vec::new(),
+        };
+        Predicted {
+            text,
+            rows: rows.len(),
+            failed,
+            extrapolated,
+        }
+    }
+}
+
+/// PRED.csv, written once, atomically, as a pipeline: the header, then every piece in order as
+/// soon as it and those before it are done, while the workers (one per core, each taking the
+/// next piece in file order) parse, solve and format the pieces after it, and the file is
+/// synced ahead ([`output::write_atomic`]). A refusal in the points (the first in file order)
+/// writes nothing: the workers stop taking pieces past it and the temporary file is removed.
+fn write_predictions(out: &Path, pieces: &Pieces<'_>, p: &Predictor<'_>) -> Result<Predicted> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let head = header_record(out, pieces.headers(), p)?;
+    let n = pieces.len();
+    let next = AtomicUsize::new(0);
+    // The first piece in file order known to be refused: no worker takes a piece after it.
+    let stop = AtomicUsize::new(usize::MAX);
+    let mut refused: Option<WorkflowError> = None;
+    let mut done = Predicted::default();
+    let written = output::write_atomic(out, |w| {
+        w.write_all(&head)?;
+        let (tx, rx) = std::sync::mpsc::channel::<(usize, Result<Predicted>)>();
+        std::thread::scope(|threads| {
+            let work = || {
+                let piece = |i: usize| pieces.rows(i).map(|rows| p.piece(&rows));
+                rayon::scope(|sc| {
+                    for _ in 0..rayon::current_num_threads().min(n) {
+                        let tx = tx.clone();
+                        let (next, stop, piece) = (&next, &stop, &piece);
+                        sc.spawn(move |_| {
+                            loop {
+                                let i = next.fetch_add(1, Ordering::Relaxed);
+                                if i >= n || i > stop.load(Ordering::Relaxed) {
+                                    break;
+                                }
+                                let r = piece(i);
+                                if r.is_err() {
+                                    stop.fetch_min(i, Ordering::Relaxed);
+                                }
+                                if tx.send((i, r)).is_err() {
+                                    break;
+                                }
+                            }
+                        });
+                    }
+                });
+                drop(tx);
+            };
+            threads.spawn(work);
+            // Pieces in file order as they arrive; any early return stops the workers.
+            let mut slots: Vec<Option<Result<Predicted>>> = (0..n).map(|_| None).collect();
+            let mut at = 0;
+            let written = (|| -> std::result::Result<(), output::WriteError> {
+                for (i, r) in &rx {
+                    slots[i] = Some(r);
+                    while let Some(r) = slots.get_mut(at).and_then(Option::take) {
+                        match r {
+                            Ok(piece) => {
+                                w.write_all(&piece.text)?;
+                                done.rows += piece.rows;
+                                done.failed.extend(piece.failed);
+                                done.extrapolated.extend(piece.extrapolated);
+                                at += 1;
+                            }
+                            Err(e) => {
+                                refused = Some(e);
+                                return Err("the points were refused".into());
+                            }
+                        }
+                    }
+                }
+                if let (Pieces::File(f), 0) = (pieces, done.rows) {
+                    refused = Some(f.no_points());
+                    return Err("the points were refused".into());
+                }
+                Ok(())
+            })();
+            if written.is_err() {
+                stop.store(0, Ordering::Relaxed);
+            }
+            drop(rx);
+            written
+        })
+    });
+    match (refused, written) {
+        (Some(e), _) => Err(e),
+        (None, Err(e)) => Err(e.into()),
+        (None, Ok(())) => Ok(done),
+    }
+}
+
+/// PRED.csv's header record: the input's columns, then the predicted ones the model file
+/// gives (corrections, intervals), `status` last.
+fn header_record(out: &Path, headers: &[String], p: &Predictor<'_>) -> Result<Vec<u8>> {
+    let corrections = p.models.corrections();
     let values = PREDICTION_COLUMNS.len() - 1;
     let mut header: Vec<&str> = headers.iter().map(String::as_str).collect();
     header.extend(&PREDICTION_COLUMNS[..values]);
     if corrections.is_some() {
         header.extend(CORRECTED_COLUMNS);
     }
-    if intervals.is_some() {
+    if p.intervals.is_some() {
         header.extend(INTERVAL_COLUMNS);
         if corrections.is_some() {
             header.extend(CORRECTED_INTERVAL_COLUMNS);
@@ -1240,37 +1428,25 @@ fn write_predictions(
     };
     let mut head = csv::Writer::from_writer(Vec::new());
     head.write_record(&header).map_err(fail)?;
-    let head = head
-        .into_inner()
-        .map_err(|e| fail(csv::Error::from(e.into_error())))?;
-    let pieces: Vec<Vec<u8>> = pieces
-        .into_iter()
-        .collect::<std::result::Result<_, _>>()
-        .map_err(fail)?;
-    output::write_atomic(out, |w| {
-        w.write_all(&head)?;
-        for p in &pieces {
-            w.write_all(p)?;
-        }
-        Ok(())
-    })?;
-    Ok(())
+    head.into_inner()
+        .map_err(|e| fail(csv::Error::from(e.into_error())))
 }
 
-/// The PRED.csv records of `rows` (with their `solves`), header excluded, through a csv writer
-/// of their own (quoting as one writer of the whole file would quote), with one buffer for
-/// every number's text: a row costs no allocation.
+/// The PRED.csv records of `rows` (with their `solves`), header excluded, quoted as one csv
+/// writer of the whole file would quote them ([`crate::csv_record`]), into one buffer sized for
+/// the whole piece: a row costs no allocation.
 fn format_rows(
     rows: &Rows,
     solves: &[Option<Solve>],
     models: &ModelSet,
     intervals: Option<&Intervals>,
-) -> Formatted {
+) -> Vec<u8> {
+    use crate::csv_record::Record;
     use std::fmt::Write as _;
     let corrections = models.corrections();
     let values = PREDICTION_COLUMNS.len() - 1;
     // The number columns after the echoed cells (a row without a prediction leaves them
-    // blank), as `write_predictions`' header lists them.
+    // blank), as `header_record` lists them.
     let mut numbers = values + corrections.map_or(0, |_| CORRECTED_COLUMNS.len());
     if intervals.is_some() {
         numbers += INTERVAL_COLUMNS.len();
@@ -1283,28 +1459,24 @@ fn format_rows(
     // small by a little (4× the cells was, by 4 % on plain points) made the buffer double
     // at the end: a copy of the whole piece and twice its memory touched.
     let capacity = rows.cells.len() + rows.len() * (rows.width + 2 + numbers * 25 + 16);
-    let mut w = csv::Writer::from_writer(Vec::with_capacity(capacity));
-    let mut text = String::new();
-    let mut num = |w: &mut csv::Writer<Vec<u8>>, v: &dyn std::fmt::Display| {
-        text.clear();
-        let _ = write!(text, "{v}");
-        w.write_field(&text)
-    };
+    let mut out = Vec::with_capacity(capacity);
+    let mut status = String::new();
     for (i, (point, solve)) in rows.points.iter().zip(solves).enumerate() {
+        let mut w = Record::new(&mut out);
         for c in rows.cells(i) {
-            w.write_field(c)?;
+            w.field(c.as_bytes());
         }
         match (solve, point) {
             (Some(Solve::Converged(p)), Ok((state, wheel, point))) => {
                 for v in [p.sinkage_m, p.drawbar_n, p.torque_nm] {
-                    num(&mut w, &v)?;
+                    w.number(v);
                 }
                 match p.efficiency {
-                    Some(e) => num(&mut w, &e)?,
-                    None => w.write_field("")?,
+                    Some(e) => w.number(e),
+                    None => w.field(b""),
                 }
                 for v in [p.rolling_resistance_n, p.entry_angle_rad, p.theta_v_rad] {
-                    num(&mut w, &v)?;
+                    w.number(v);
                 }
                 let corrected = corrections.map(|c| c.apply(*state, wheel, point, p));
                 if let Some(k) = &corrected {
@@ -1314,27 +1486,27 @@ fn format_rows(
                         k.rolling_resistance_n,
                         k.drawbar_n,
                     ] {
-                        num(&mut w, &v)?;
+                        w.number(v);
                     }
                 }
                 if let Some(iv) = intervals {
                     let b = models
                         .get(*state)
                         .map(|m| iv.at(m, *state, wheel, point, p, corrected.as_ref()));
-                    let mut cell = |w: &mut csv::Writer<Vec<u8>>, b: Option<(f64, f64)>| match b {
+                    let cell = |w: &mut Record<'_>, b: Option<(f64, f64)>| match b {
                         Some((lo, hi)) => {
-                            num(w, &lo)?;
-                            num(w, &hi)
+                            w.number(lo);
+                            w.number(hi);
                         }
                         None => {
-                            w.write_field("")?;
-                            w.write_field("")
+                            w.field(b"");
+                            w.field(b"");
                         }
                     };
                     // Columns: the model's in index order, the corrected ones in the
                     // order of CORRECTED_COLUMNS.
                     for q in Quantity::ALL {
-                        cell(&mut w, b.and_then(|b| b.model[q.index()]))?;
+                        cell(&mut w, b.and_then(|b| b.model[q.index()]));
                     }
                     if corrected.is_some() {
                         for q in [
@@ -1344,24 +1516,28 @@ fn format_rows(
                             Quantity::Drawbar,
                         ] {
                             let c = b.and_then(|b| b.corrected).and_then(|c| c[q.index()]);
-                            cell(&mut w, c)?;
+                            cell(&mut w, c);
                         }
                     }
                 }
             }
             _ => {
                 for _ in 0..numbers {
-                    w.write_field("")?;
+                    w.field(b"");
                 }
             }
         }
         match solve {
-            Some(s) => num(&mut w, &s.status())?,
-            None => w.write_field("no_point")?,
+            Some(s) => {
+                status.clear();
+                let _ = write!(status, "{}", s.status());
+                w.field(status.as_bytes());
+            }
+            None => w.field(b"no_point"),
         }
-        w.write_record(None::<&[u8]>)?;
+        w.end();
     }
-    w.into_inner().map_err(|e| csv::Error::from(e.into_error()))
+    out
 }
 
 #[cfg(test)]
@@ -1499,5 +1675,76 @@ mod tests {
         assert_eq!(rows.len(), 81);
         assert_eq!(rows[40].0[10], "two\nlines");
         assert_eq!(rows[41].1, Place::Line(2 + 40 + 6 + 2), "{:?}", rows[41].1);
+    }
+
+    /// The pipeline on a file of many pieces: every row in file order, each prediction the
+    /// model's own solve as std writes it; a refused row anywhere writes nothing, leaves the
+    /// old output and no temporary file, and names the first refused line.
+    #[test]
+    fn many_pieces_are_written_in_order_and_a_refusal_writes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut text = format!("{HEADER}\n");
+        for i in 0..6000 {
+            let state = ["natural", "loose"][i % 2];
+            let (load, slip) = (20 + i % 81, 0.02 + (i % 59) as f64 / 100.0);
+            text.push_str(&format!(
+                "0.15,0.11,cylinder,,0,,{state},{load},{slip},20,n{i}\n"
+            ));
+        }
+        assert!(text.len() > 4 * CHUNK_BYTES, "{} bytes", text.len());
+        let points = dir.path().join("points.csv");
+        std::fs::write(&points, &text).unwrap();
+        let out = dir.path().join("PRED.csv");
+        let model =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/predict/lunar-model.json");
+        let settings = PredictSettings {
+            model,
+            points: PointsSource::File(points.clone()),
+            out: out.clone(),
+            level: 0.95,
+            gravity_m_s2: None,
+        };
+        let done = run(&settings).unwrap();
+        assert_eq!(done.rows, 6000);
+        let models = models();
+        let rows = flat(&read_points(&points, &models).unwrap().1);
+        let mut pred = csv::Reader::from_path(&out).unwrap();
+        let header = pred.headers().unwrap().clone();
+        let column = |name: &str| header.iter().position(|h| h == name).unwrap();
+        let (sinkage, status) = (column("sinkage_m"), column("status"));
+        let mut converged = 0;
+        let mut n = 0;
+        for (record, (cells, _, point)) in pred.records().zip(&rows) {
+            let record = record.unwrap();
+            assert_eq!(record.iter().take(11).collect::<Vec<_>>(), *cells);
+            let (state, wheel, point) = point.as_ref().unwrap();
+            let solve = models.get(*state).unwrap().solve(wheel, point);
+            assert_eq!(&record[status], solve.status().to_string(), "{cells:?}");
+            if let Solve::Converged(p) = solve {
+                assert_eq!(&record[sinkage], p.sinkage_m.to_string(), "{cells:?}");
+                converged += 1;
+            }
+            n += 1;
+        }
+        assert_eq!(n, 6000);
+        assert!(converged > 5000, "{converged} converged");
+        // Two refused rows in later pieces: the first in file order is named, nothing written.
+        let before = std::fs::read(&out).unwrap();
+        let mut lines: Vec<String> = text.lines().map(String::from).collect();
+        for (k, why) in [(5200, "fast"), (3100, "slow")] {
+            lines[k] = lines[k].replacen(",20,n", &format!(",{why},n"), 1);
+        }
+        std::fs::write(&points, lines.join("\n")).unwrap();
+        let e = run(&settings).unwrap_err().to_string();
+        assert!(
+            e.contains("points.csv:3101:10") && e.contains("\"slow\""),
+            "{e}"
+        );
+        assert_eq!(std::fs::read(&out).unwrap(), before);
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        assert_eq!(names.len(), 2, "{names:?}");
     }
 }
