@@ -55,7 +55,8 @@ fn main() {
     predict::run(&settings).unwrap();
     solve_batch(&jobs);
     let (mut whole, mut solve, mut read) = (Vec::new(), Vec::new(), Vec::new());
-    for _ in 0..reps {
+    let mut fresh = Vec::new();
+    for rep in 0..reps {
         let t = Instant::now();
         let (_, r) = predict::read_points(&points, &models).unwrap();
         read.push(t.elapsed().as_secs_f64());
@@ -68,8 +69,23 @@ fn main() {
         let s = solve_batch(&jobs);
         solve.push(t.elapsed().as_secs_f64());
         assert_eq!(s.len(), jobs.len());
+        // Into a file that does not exist yet: replacing PRED.csv above also frees the old
+        // file's blocks, which on this machine's ext4 (mounted with `discard`) takes 2-3 ms
+        // for 3.9 MB, inside the rename.
+        let new = PredictSettings {
+            out: dir.path().join(format!("PRED-{rep}.csv")),
+            ..settings.clone()
+        };
+        let t = Instant::now();
+        predict::run(&new).unwrap();
+        fresh.push(t.elapsed().as_secs_f64());
+        std::fs::remove_file(&new.out).unwrap();
     }
-    let (w, s, rd) = (median(whole), median(solve), median(read));
+    // Each rep's run beside the solve right after it: the median of those ratios follows a
+    // machine whose speed drifts during the benchmark better than the ratio of the medians.
+    let paired = median(whole.iter().zip(&solve).map(|(w, s)| w / s).collect());
+    let paired_fresh = median(fresh.iter().zip(&solve).map(|(w, s)| w / s).collect());
+    let (w, s, rd, f) = (median(whole), median(solve), median(read), median(fresh));
     println!(
         "points: {}; threads: {}; median of {reps}, alternating",
         jobs.len(),
@@ -78,5 +94,13 @@ fn main() {
     println!("predict::run (read, resolve, solve, format, write): {w:.4} s");
     println!("solve_batch of the same points:                     {s:.4} s");
     println!("predict::read_points alone (read, resolve):         {rd:.4} s");
-    println!("ratio predict / solve_batch: {:.2}", w / s);
+    println!("predict::run into a new file (no old file freed): {f:.4} s");
+    println!(
+        "ratio predict / solve_batch: {:.2} (median of the reps' ratios {paired:.2})",
+        w / s
+    );
+    println!(
+        "ratio into a new file:       {:.2} (median of the reps' ratios {paired_fresh:.2})",
+        f / s
+    );
 }

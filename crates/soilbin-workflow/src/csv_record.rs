@@ -16,6 +16,7 @@ impl<'a> Record<'a> {
         Record { out, first: true }
     }
 
+    #[inline]
     fn separate(&mut self) {
         if !self.first {
             self.out.push(b',');
@@ -24,6 +25,7 @@ impl<'a> Record<'a> {
     }
 
     /// A field, quoted if it must be.
+    #[inline]
     pub(crate) fn field(&mut self, text: &[u8]) {
         self.separate();
         if text
@@ -45,6 +47,7 @@ impl<'a> Record<'a> {
 
     /// A number, as std's `Display` writes it ([`crate::decimal::push_f64`]; never quoted: its
     /// text is digits, `-`, `.`, `NaN` or `inf`).
+    #[inline]
     pub(crate) fn number(&mut self, v: f64) {
         self.separate();
         crate::decimal::push_f64(self.out, v);

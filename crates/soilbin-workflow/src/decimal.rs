@@ -28,7 +28,9 @@ fn write_f64(out: &mut Vec<u8>, v: f64) -> bool {
     let text = buffer.format_finite(v).as_bytes();
     // The common case: Ryu wrote plain decimals (`ddd.ddd`, `0.000ddd`, `ddd.0`), which are
     // std's but for the `.0`, and the value cannot be a tie (see `tie_possible`).
-    if !tie_possible(v) && !text.contains(&b'e') {
+    // (An exponent, `e-7` or `e308`, is among the last five bytes.)
+    let exponent_form = text.iter().rev().take(5).any(|&b| b == b'e');
+    if !exponent_form && !tie_possible(v) {
         out.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
         return false;
     }

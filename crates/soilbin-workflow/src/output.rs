@@ -240,7 +240,6 @@ pub fn write_atomic(
         })?;
         w.finish().map_err(|e| fail(&e))?;
     }
-    tmp.as_file().sync_all().map_err(|e| fail(&e))?;
     tmp.persist(path).map_err(|e| fail(&e.error))?;
     File::open(dir)
         .and_then(|d| d.sync_all())
@@ -254,8 +253,9 @@ const SYNC_AHEAD_BYTES: usize = 512 * 1024;
 /// A buffered writer of a file that, each time `every` more bytes have reached the file,
 /// starts `sync_data` of what is there on a thread of its own (one at a time), so that the
 /// data goes to disk while the writer goes on, and the final `sync_all` waits for what came
-/// after the last sync only. [`SyncAhead::finish`] flushes and waits for the sync in flight;
-/// its error, like any write's, fails the write.
+/// after the last sync only. [`SyncAhead::finish`] flushes, syncs the whole file (beside the
+/// sync in flight, not after it) and then waits for that one; its error, like any write's,
+/// fails the write.
 struct SyncAhead<'f> {
     out: BufWriter<&'f File>,
     file: &'f File,
@@ -291,7 +291,9 @@ impl<'f> SyncAhead<'f> {
 
     fn finish(mut self) -> std::io::Result<()> {
         self.out.flush()?;
-        self.wait()
+        let all = self.file.sync_all();
+        let ahead = self.wait();
+        all.and(ahead)
     }
 }
 
@@ -441,7 +443,7 @@ mod tests {
         assert_eq!(w.started, 8);
         w.finish().unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), bytes);
-        // A short output is only synced once, by write_atomic's own sync_all.
+        // A short output is only synced once, by its sync_all at the end.
         let mut w = SyncAhead::new(&file, SYNC_AHEAD_BYTES);
         w.write_all(&bytes[..1000]).unwrap();
         assert_eq!(w.started, 0);

@@ -950,7 +950,15 @@ fn read_rows<R: std::io::Read>(
     offset: usize,
     c: &Columns<'_>,
 ) -> Result<Rows> {
-    let mut rows = Rows::new(c.width);
+    // Room for every line at once: growing by doubling copied each piece's rows several times.
+    let lines_here = newlines(src) + 1;
+    let mut rows = Rows {
+        cells: String::with_capacity(src.len()),
+        ends: Vec::with_capacity(lines_here * c.width),
+        width: c.width,
+        places: Vec::with_capacity(lines_here),
+        points: Vec::with_capacity(lines_here),
+    };
     let mut bytes = csv::ByteRecord::new();
     let mut state_text = String::new();
     let mut lines = LineCounter {
@@ -991,12 +999,31 @@ fn read_rows<R: std::io::Read>(
                 });
             }
         };
-        let raw = |i: usize| -> &str { record.get(i).unwrap_or("").trim() };
+        // Each cell trimmed once, into the rows; the point read from there.
+        let (base, first) = (rows.cells.len(), rows.ends.len());
+        for cell in record.iter() {
+            rows.cells.push_str(cell.trim());
+            rows.ends.push(rows.cells.len());
+        }
+        let (cells, ends) = (&rows.cells, &rows.ends[first..]);
+        let raw = |i: usize| -> &str {
+            let Some(&end) = ends.get(i) else {
+                return "";
+            };
+            let start = i.checked_sub(1).map_or(base, |j| ends[j]);
+            &cells[start..end]
+        };
         let point = resolve_row(line, &raw, c, &mut state_text)?;
-        rows.push(record.iter().map(str::trim), Place::Line(line), Ok(point));
+        rows.places.push(Place::Line(line));
+        rows.points.push(Ok(point));
         bytes = record.into_byte_record();
     }
     Ok(rows)
+}
+
+/// A cell's number, if it is a finite one.
+fn finite(text: &str) -> Option<f64> {
+    text.parse::<f64>().ok().filter(|v| v.is_finite())
 }
 
 /// One row of a points file to (SoilState, Wheel, OperatingPoint); `raw(i)` is the trimmed
@@ -1017,10 +1044,7 @@ fn resolve_row<'r>(
     };
     let number = |k: usize| -> Result<f64> {
         let text = cell(k);
-        match text.parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(v),
-            _ => Err(at(k, format!("expected a number, found {text:?}"))),
-        }
+        finite(text).ok_or_else(|| at(k, format!("expected a number, found {text:?}")))
     };
     let optional = |k: usize| -> Result<Option<f64>> {
         if cell(k).is_empty() {
@@ -1071,9 +1095,9 @@ fn resolve_row<'r>(
     };
     let lug_thickness_m = match c.thickness.map(raw) {
         None | Some("") => 0.0,
-        Some(text) => match text.parse::<f64>() {
-            Ok(v) if v.is_finite() => v,
-            _ => return Err(thickness_cell(format!("expected a number, found {text:?}"))),
+        Some(text) => match finite(text) {
+            Some(v) => v,
+            None => return Err(thickness_cell(format!("expected a number, found {text:?}"))),
         },
     };
     let radius_m = number(0)?;
@@ -1442,7 +1466,6 @@ fn format_rows(
     intervals: Option<&Intervals>,
 ) -> Vec<u8> {
     use crate::csv_record::Record;
-    use std::fmt::Write as _;
     let corrections = models.corrections();
     let values = PREDICTION_COLUMNS.len() - 1;
     // The number columns after the echoed cells (a row without a prediction leaves them
@@ -1460,7 +1483,6 @@ fn format_rows(
     // at the end: a copy of the whole piece and twice its memory touched.
     let capacity = rows.cells.len() + rows.len() * (rows.width + 2 + numbers * 25 + 16);
     let mut out = Vec::with_capacity(capacity);
-    let mut status = String::new();
     for (i, (point, solve)) in rows.points.iter().zip(solves).enumerate() {
         let mut w = Record::new(&mut out);
         for c in rows.cells(i) {
@@ -1527,14 +1549,7 @@ fn format_rows(
                 }
             }
         }
-        match solve {
-            Some(s) => {
-                status.clear();
-                let _ = write!(status, "{}", s.status());
-                w.field(status.as_bytes());
-            }
-            None => w.field(b"no_point"),
-        }
+        w.field(solve.as_ref().map_or("no_point", Solve::status).as_bytes());
         w.end();
     }
     out
