@@ -22,14 +22,38 @@ pub use crate::batch_toml::{
     MANIFEST, Manifest, PlateEntry, ShearEntry, SummaryEntry, TrialEntry, parse_manifest,
 };
 
-/// batch.toml's text, to turn the byte spans of its values into line:column.
+/// batch.toml's text and where its lines start, to turn the byte spans of its values into
+/// line:column (every entry's positions are taken, so scanning the text from its start for
+/// each made a batch of many runs quadratic).
 #[derive(Debug, Clone, Copy)]
-struct Source<'a>(&'a str);
+struct Source<'a> {
+    text: &'a str,
+    line_starts: &'a [usize],
+}
 
 impl Source<'_> {
-    /// 1-based (line, column) of the start of `span`.
+    /// Where each line of `text` starts.
+    fn line_starts(text: &str) -> Vec<usize> {
+        std::iter::once(0)
+            .chain(
+                text.bytes()
+                    .enumerate()
+                    .filter(|(_, b)| *b == b'\n')
+                    .map(|(i, _)| i + 1),
+            )
+            .collect()
+    }
+
+    /// 1-based (line, column) of the start of `span`, as [`line_col`] counts them.
     fn pos(self, span: Range<usize>) -> (usize, usize) {
-        line_col(self.0, span.start)
+        let at = span.start.min(self.text.len());
+        let line = self.line_starts.partition_point(|&s| s <= at).max(1);
+        let start = self.line_starts[line - 1];
+        if start == 0 {
+            return line_col(self.text, at);
+        }
+        let on_line = self.text.get(start..at).unwrap_or("");
+        (line, on_line.chars().count() + 1)
     }
 }
 
@@ -748,7 +772,11 @@ fn xy(parsed: ParsedTable) -> (Vec<f64>, Vec<f64>) {
 /// in parallel ([`read_logged_trials`]); the summary tables.
 pub fn read_batch(dir: &Path) -> Result<IngestedBatch, IngestError> {
     let (text, mraw) = read_batch_toml(dir)?;
-    let src = Source(&text);
+    let line_starts = Source::line_starts(&text);
+    let src = Source {
+        text: &text,
+        line_starts: &line_starts,
+    };
     let manifest = parse_manifest(MANIFEST, &text)?;
     check_batch_values(src, &manifest)?;
     let wheels = validate_wheels(src, &manifest)?;
@@ -1115,4 +1143,26 @@ fn read_summaries(
         files.push(raw);
     }
     Ok(trials)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The line index against `line_col` (the independent value: a scan from the start) at
+    /// every character of a text with a byte-order mark, CRLF and LF lines, blank lines and
+    /// characters of several bytes.
+    #[test]
+    fn positions_from_the_line_index_are_line_col() {
+        let text = "\u{feff}[batch]\r\nname = \"é-1\"\n\n[[trial]]\nfile = \"ü.txt\" # ∆\nx = 1";
+        let starts = Source::line_starts(text);
+        let src = Source {
+            text,
+            line_starts: &starts,
+        };
+        // (A span starts on a character, so only those positions are asked for.)
+        for at in (0..=text.len() + 2).filter(|&at| at > text.len() || text.is_char_boundary(at)) {
+            assert_eq!(src.pos(at..at + 1), line_col(text, at), "byte {at}");
+        }
+    }
 }

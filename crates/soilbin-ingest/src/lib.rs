@@ -17,9 +17,11 @@ pub mod fuzz;
 pub mod plausible;
 pub mod run_check;
 pub mod steady;
+mod sync_ahead;
 
 pub use batch::read_batch;
 pub use error::IngestError;
+pub use sync_ahead::SyncAhead;
 
 #[cfg(test)]
 mod read_tests;

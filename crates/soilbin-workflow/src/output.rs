@@ -1,7 +1,7 @@
 //! The one way soilbin replaces a file: a temporary file beside it, written, flushed and
 //! fsynced, renamed over the target, then the folder fsynced. A reader sees the old file or the
 //! new one, never a part; after a crash the new file is either wholly there or not at all.
-//! A long output is synced ahead as it is written ([`SyncAhead`]), so that the final fsync
+//! A long output is synced ahead as it is written ([`soilbin_ingest::SyncAhead`]), so that the final fsync
 //! waits for its tail only while the rest went to disk beside the command's own work.
 //!
 //! Every command that writes a file goes through [`write_atomic`] (libraries write to an
@@ -10,7 +10,7 @@
 //! outputs refuses a bad one before writing the others.
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// What a writer closure may fail with (an I/O, CSV or encoding error).
@@ -233,7 +233,7 @@ pub fn write_atomic(
     }
     let tmp = builder.tempfile_in(dir).map_err(|e| fail(&e))?;
     {
-        let mut w = SyncAhead::new(tmp.as_file(), SYNC_AHEAD_BYTES);
+        let mut w = soilbin_ingest::SyncAhead::new(tmp.as_file(), SYNC_AHEAD_BYTES);
         write(&mut w).map_err(|source| OutputError::Write {
             path: path.to_path_buf(),
             source,
@@ -249,73 +249,6 @@ pub fn write_atomic(
 
 /// Bytes written between two syncs ahead.
 const SYNC_AHEAD_BYTES: usize = 512 * 1024;
-
-/// A buffered writer of a file that, each time `every` more bytes have reached the file,
-/// starts `sync_data` of what is there on a thread of its own (one at a time), so that the
-/// data goes to disk while the writer goes on, and the final `sync_all` waits for what came
-/// after the last sync only. [`SyncAhead::finish`] flushes, syncs the whole file (beside the
-/// sync in flight, not after it) and then waits for that one; its error, like any write's,
-/// fails the write.
-struct SyncAhead<'f> {
-    out: BufWriter<&'f File>,
-    file: &'f File,
-    every: usize,
-    /// Bytes given since the last sync started.
-    since: usize,
-    pending: Option<std::thread::JoinHandle<std::io::Result<()>>>,
-    /// Syncs started (for the tests).
-    started: usize,
-}
-
-impl<'f> SyncAhead<'f> {
-    fn new(file: &'f File, every: usize) -> SyncAhead<'f> {
-        SyncAhead {
-            out: BufWriter::new(file),
-            file,
-            every,
-            since: 0,
-            pending: None,
-            started: 0,
-        }
-    }
-
-    /// The sync in flight waited for; its error returned.
-    fn wait(&mut self) -> std::io::Result<()> {
-        match self.pending.take() {
-            Some(h) => h
-                .join()
-                .unwrap_or_else(|_| Err(std::io::Error::other("a sync ahead panicked"))),
-            None => Ok(()),
-        }
-    }
-
-    fn finish(mut self) -> std::io::Result<()> {
-        self.out.flush()?;
-        let all = self.file.sync_all();
-        let ahead = self.wait();
-        all.and(ahead)
-    }
-}
-
-impl Write for SyncAhead<'_> {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let n = self.out.write(buf)?;
-        self.since += n;
-        if self.since >= self.every && self.pending.as_ref().is_none_or(|h| h.is_finished()) {
-            self.wait()?;
-            self.out.flush()?;
-            let file = self.file.try_clone()?;
-            self.pending = Some(std::thread::spawn(move || file.sync_data()));
-            self.started += 1;
-            self.since = 0;
-        }
-        Ok(n)
-    }
-
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.out.flush()
-    }
-}
 
 /// [`write_atomic`] of bytes.
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
@@ -426,26 +359,5 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("is the --points file"), "{e}");
-    }
-
-    #[test]
-    fn syncs_ahead_every_so_many_bytes_and_writes_every_byte() {
-        let d = tempfile::tempdir().unwrap();
-        let path = d.path().join("long.csv");
-        let file = File::create(&path).unwrap();
-        let bytes: Vec<u8> = (0..8 * 65_536u32).map(|i| (i % 251) as u8).collect();
-        let mut w = SyncAhead::new(&file, 65_536);
-        for piece in bytes.chunks(65_536) {
-            w.write_all(piece).unwrap();
-            // A sync in flight skips the next start; waiting makes every crossing start one.
-            w.wait().unwrap();
-        }
-        assert_eq!(w.started, 8);
-        w.finish().unwrap();
-        assert_eq!(std::fs::read(&path).unwrap(), bytes);
-        // A short output is only synced once, by its sync_all at the end.
-        let mut w = SyncAhead::new(&file, SYNC_AHEAD_BYTES);
-        w.write_all(&bytes[..1000]).unwrap();
-        assert_eq!(w.started, 0);
     }
 }

@@ -53,7 +53,7 @@ use polars_core::prelude::DataFrame;
 use polars_io::parquet::write::{ParquetCompression, ParquetWriter};
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::{self, File};
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The tables of a catalog, in the order of [`tables::batch_frames`].
@@ -387,27 +387,31 @@ impl CatalogWriter {
             || rayon::join(|| stage(2), || stage(3)),
         );
         let parts = [trials?, samples?, plate?, shear?];
-        for table in TABLES {
-            sync_dir(&staging.join(table))?;
-        }
-        sync_dir(&staging)?;
+        let mut staged_dirs: Vec<PathBuf> = TABLES.iter().map(|t| staging.join(t)).collect();
+        staged_dirs.push(staging.clone());
+        sync_dirs(&staged_dirs)?;
         crash_point("staged");
 
-        // 2. Move the files into their partitions (names never used before: old files stay).
+        // 2. Move the files into their partitions (names never used before: old files stay),
+        // then sync every folder that changed, together.
+        let mut changed: Vec<PathBuf> = Vec::new();
         for (staged, part) in &parts {
             let dest = self.root.join(&part.path);
             let dir = dest.parent().unwrap_or(&self.root).to_path_buf();
             let existed = dir.is_dir();
             fs::create_dir_all(&dir).map_err(CatalogError::io("create folder", &dir))?;
             fs::rename(staged, &dest).map_err(CatalogError::io("move into place", &dest))?;
-            sync_dir(&dir)?;
             if !existed {
                 if let Some(table_dir) = dir.parent() {
-                    sync_dir(table_dir)?;
+                    changed.push(table_dir.to_path_buf());
                 }
-                sync_dir(&self.root)?;
+                changed.push(self.root.clone());
             }
+            changed.push(dir);
         }
+        changed.sort();
+        changed.dedup();
+        sync_dirs(&changed)?;
         crash_point("parts");
 
         // 3. The new manifest, replaced atomically: this is the commit.
@@ -734,17 +738,88 @@ fn validate_manifest(m: &Manifest) -> Result<(), String> {
     Ok(())
 }
 
+/// Rows per row group. polars' default (512²) made a batch's samples one row group, so the
+/// part could be written only once all of it was encoded, and then waited 13-15 ms for its
+/// fsync; in row groups of 16,384 rows (1.3 MB of samples) each is written as soon as it is
+/// encoded and goes to disk while the next one is encoded ([`crate::SyncAhead`]).
+const ROW_GROUP_ROWS: usize = 16_384;
+
+/// Bytes of a part written between two syncs ahead.
+const SYNC_AHEAD_BYTES: usize = 1 << 20;
+
+/// `df` as a Parquet file at `path`, durable; its size in bytes.
+///
+/// What `ParquetWriter::finish` writes (polars' statistics, pages, compression and footer), but
+/// with every column of a row group encoded and compressed on the thread pool: polars-io hands
+/// the file writer lazy pages, which it then encodes and compresses one column after another on
+/// the writing thread (most of an ingest's time went there, on one core). Here each column's
+/// pages are made and compressed (polars-parquet's `array_to_columns` and `compress`, what
+/// polars-io's lazy pages call) in parallel, then written, one row group after another.
 fn write_parquet(df: &mut DataFrame, path: &Path) -> Result<u64, CatalogError> {
+    use polars_core::prelude::{CompatLevel, PolarsResult, SchemaExt};
+    use polars_parquet::write::{
+        CompressedPage, Encoding, StatisticsOptions, Version, WriteOptions, array_to_columns,
+        compress,
+    };
+    use rayon::prelude::*;
+    let table = |e| CatalogError::table("write", path)(e);
     let file = File::create(path).map_err(CatalogError::io("create", path))?;
-    let mut w = BufWriter::with_capacity(1 << 20, file);
-    ParquetWriter::new(&mut w)
+    let mut w = crate::SyncAhead::new(&file, SYNC_AHEAD_BYTES);
+    let chunked = polars_core::frame::chunk_df_for_writing(df, ROW_GROUP_ROWS).map_err(table)?;
+    let mut batched = ParquetWriter::new(&mut w)
         .with_compression(COMPRESSION)
-        .finish(df)
-        .map_err(CatalogError::table("write", path))?;
-    let file = w
-        .into_inner()
-        .map_err(|e| CatalogError::io("write", path)(e.into_error()))?;
-    file.sync_all().map_err(CatalogError::io("sync", path))?;
+        .batched(chunked.schema())
+        .map_err(table)?;
+    let fields = batched.parquet_schema().fields().to_vec();
+    let arrow = chunked.schema().to_arrow(CompatLevel::newest());
+    // polars tries a dictionary for every primitive column, estimating its cardinality first
+    // (3 % of an ingest); a float column is written plain at once. The values read back are
+    // the same either way, and on the example and simulated batches polars chose plain for
+    // every float column anyway.
+    let encodings: Vec<Vec<Encoding>> = arrow
+        .iter_values()
+        .zip(polars_io::parquet::write::get_encodings(&arrow).iter())
+        .map(|(field, encoding)| match field.dtype {
+            polars_core::prelude::ArrowDataType::Float64 => vec![Encoding::Plain],
+            _ => encoding.clone(),
+        })
+        .collect();
+    // ParquetWriter's own options: its default statistics, page size and version.
+    let options = WriteOptions {
+        statistics: StatisticsOptions::default(),
+        version: Version::V1,
+        compression: COMPRESSION.into(),
+        data_page_size: None,
+    };
+    for group in chunked.iter_chunks(CompatLevel::newest(), false) {
+        if group.is_empty() {
+            continue;
+        }
+        let columns = group
+            .columns()
+            .par_iter()
+            .zip(&fields)
+            .zip(&encodings)
+            .map(|((array, field), encoding)| {
+                array_to_columns(array, field.clone(), options, encoding)?
+                    .into_iter()
+                    .map(|pages| {
+                        pages
+                            .map(|page| Ok(compress(page?, Vec::new(), options.compression)?))
+                            .collect::<PolarsResult<Vec<CompressedPage>>>()
+                    })
+                    .collect::<PolarsResult<Vec<_>>>()
+            })
+            .collect::<PolarsResult<Vec<_>>>()
+            .map_err(table)?;
+        let pages: Vec<Vec<CompressedPage>> = columns.into_iter().flatten().collect();
+        batched
+            .write_row_group(group.len() as u64, &pages)
+            .map_err(table)?;
+    }
+    batched.finish().map_err(table)?;
+    drop(batched);
+    w.finish().map_err(CatalogError::io("sync", path))?;
     let size = file
         .metadata()
         .map_err(CatalogError::io("stat", path))?
@@ -757,6 +832,30 @@ pub(crate) fn write_durable(path: &Path, bytes: &[u8]) -> Result<(), CatalogErro
     f.write_all(bytes)
         .map_err(CatalogError::io("write", path))?;
     f.sync_all().map_err(CatalogError::io("sync", path))
+}
+
+/// [`sync_dir`] of every folder of `dirs`, all at once (a file system commits concurrent syncs
+/// together: on this machine's ext4 the nine folder syncs of a commit took 0.5-1 ms each, one
+/// after another); the first error in `dirs`' order.
+fn sync_dirs(dirs: &[PathBuf]) -> Result<(), CatalogError> {
+    let results: Vec<Result<(), CatalogError>> = std::thread::scope(|scope| {
+        let syncs: Vec<_> = dirs
+            .iter()
+            .map(|d| scope.spawn(move || sync_dir(d)))
+            .collect();
+        syncs
+            .into_iter()
+            .zip(dirs)
+            .map(|(h, d)| {
+                h.join().unwrap_or_else(|_| {
+                    Err(CatalogError::io("sync folder", d)(std::io::Error::other(
+                        "the sync panicked",
+                    )))
+                })
+            })
+            .collect()
+    });
+    results.into_iter().collect()
 }
 
 fn sync_dir(dir: &Path) -> Result<(), CatalogError> {

@@ -239,11 +239,8 @@ pub fn trials_json_schema() -> schemars::Schema {
 
 /// The samples table: every logged run's normalized rows, one after the other.
 pub fn samples_frame(runs: &[RunSamples]) -> PolarsResult<DataFrame> {
+    use rayon::prelude::*;
     let n: usize = runs.iter().map(|r| r.time_s.len()).sum();
-    let mut trial_id: Vec<&str> = Vec::with_capacity(n);
-    for r in runs {
-        trial_id.extend(std::iter::repeat_n(r.trial_id.as_str(), r.time_s.len()));
-    }
     let cat = |name: &str, f: fn(&RunSamples) -> &[f64]| -> Column {
         let mut v: Vec<f64> = Vec::with_capacity(n);
         for r in runs {
@@ -251,23 +248,50 @@ pub fn samples_frame(runs: &[RunSamples]) -> PolarsResult<DataFrame> {
         }
         Column::new(name.into(), v)
     };
-    let mut spike: Vec<bool> = Vec::with_capacity(n);
-    for r in runs {
-        spike.extend_from_slice(&r.spike);
-    }
-    let columns = vec![
-        Column::new("trial_id".into(), trial_id),
-        cat("time_s", |r| &r.time_s),
-        cat("carriage_x_m", |r| &r.carriage_x_m),
-        cat("sinkage_m", |r| &r.sinkage_m),
-        cat("wheel_angle_rad", |r| &r.wheel_angle_rad),
-        cat("torque_Nm", |r| &r.torque_nm),
-        cat("drawbar_N", |r| &r.drawbar_n),
-        cat("carriage_speed_m_s", |r| &r.carriage_speed_m_s),
-        cat("wheel_speed_rad_s", |r| &r.wheel_speed_rad_s),
-        cat("slip", |r| &r.slip),
-        Column::new("spike".into(), spike),
+    type Field = fn(&RunSamples) -> &[f64];
+    let numbers: [(&str, Field); 9] = [
+        ("time_s", |r| &r.time_s),
+        ("carriage_x_m", |r| &r.carriage_x_m),
+        ("sinkage_m", |r| &r.sinkage_m),
+        ("wheel_angle_rad", |r| &r.wheel_angle_rad),
+        ("torque_Nm", |r| &r.torque_nm),
+        ("drawbar_N", |r| &r.drawbar_n),
+        ("carriage_speed_m_s", |r| &r.carriage_speed_m_s),
+        ("wheel_speed_rad_s", |r| &r.wheel_speed_rad_s),
+        ("slip", |r| &r.slip),
     ];
+    // Each column built on its own thread: a batch's samples are most of its bytes, and the
+    // trial ids alone are a string per sample.
+    let (trial_id, (numbers, spike)) = rayon::join(
+        || {
+            let mut trial_id: Vec<&str> = Vec::with_capacity(n);
+            for r in runs {
+                trial_id.extend(std::iter::repeat_n(r.trial_id.as_str(), r.time_s.len()));
+            }
+            Column::new("trial_id".into(), trial_id)
+        },
+        || {
+            rayon::join(
+                || {
+                    numbers
+                        .par_iter()
+                        .map(|(name, f)| cat(name, *f))
+                        .collect::<Vec<_>>()
+                },
+                || {
+                    let mut spike: Vec<bool> = Vec::with_capacity(n);
+                    for r in runs {
+                        spike.extend_from_slice(&r.spike);
+                    }
+                    Column::new("spike".into(), spike)
+                },
+            )
+        },
+    );
+    let mut columns = Vec::with_capacity(numbers.len() + 2);
+    columns.push(trial_id);
+    columns.extend(numbers);
+    columns.push(spike);
     DataFrame::new(n, columns)
 }
 

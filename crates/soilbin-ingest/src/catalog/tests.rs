@@ -1039,14 +1039,18 @@ fn a_real_batch_loads_back_field_by_field() {
         .collect();
     assert_eq!(data.densities, densities);
 
-    // Samples of three runs, asked for out of file order, come back in the order asked.
-    let ids: Vec<String> = [40, 3, 17]
+    // Every run's samples, asked for out of file order, come back in the order asked, bit for
+    // bit, across the part's row groups.
+    let total: usize = b.samples.iter().map(|r| r.time_s.len()).sum();
+    assert!(total > 3 * super::ROW_GROUP_ROWS, "{total} samples");
+    let order: Vec<usize> = (0..b.samples.len()).rev().collect();
+    let ids: Vec<String> = order
         .iter()
         .map(|&i| b.samples[i].trial_id.clone())
         .collect();
     let runs = reader.samples(&ids).unwrap();
-    assert_eq!(runs.len(), 3);
-    for (got, &i) in runs.iter().zip(&[40, 3, 17]) {
+    assert_eq!(runs.len(), b.samples.len());
+    for (got, &i) in runs.iter().zip(&order) {
         let want = &b.samples[i];
         assert_eq!(got.trial_id, want.trial_id);
         assert_eq!(got.spike, want.spike);
