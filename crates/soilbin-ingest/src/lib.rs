@@ -21,7 +21,7 @@ mod sync_ahead;
 
 pub use batch::read_batch;
 pub use error::IngestError;
-pub use sync_ahead::SyncAhead;
+pub use sync_ahead::{SyncAhead, Unsynced};
 
 #[cfg(test)]
 mod read_tests;

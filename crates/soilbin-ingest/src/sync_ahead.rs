@@ -51,10 +51,39 @@ impl<'f> SyncAhead<'f> {
     }
 
     /// Everything written flushed and the whole file synced (`sync_all`).
-    pub fn finish(mut self) -> std::io::Result<()> {
+    pub fn finish(self) -> std::io::Result<()> {
+        let file = self.file;
+        self.written()?.sync(file)
+    }
+
+    /// Everything written flushed, the file not yet synced: for a caller that syncs several
+    /// files together, off the threads that computed them ([`Unsynced::sync`]).
+    pub fn written(mut self) -> std::io::Result<Unsynced> {
         self.out.flush()?;
-        let all = self.file.sync_all();
-        let ahead = self.wait();
+        Ok(Unsynced {
+            pending: self.pending.take(),
+        })
+    }
+}
+
+/// A [`SyncAhead`]'s file written but not yet durable: the sync ahead still in flight, if any.
+#[derive(Debug)]
+#[must_use = "the file is not durable until it is synced"]
+pub struct Unsynced {
+    pending: Option<std::thread::JoinHandle<std::io::Result<()>>>,
+}
+
+impl Unsynced {
+    /// The whole file synced (`sync_all`, beside the sync in flight, not after it), then that
+    /// one waited for; the first error.
+    pub fn sync(self, file: &File) -> std::io::Result<()> {
+        let all = file.sync_all();
+        let ahead = match self.pending {
+            Some(h) => h
+                .join()
+                .unwrap_or_else(|_| Err(std::io::Error::other("a sync ahead panicked"))),
+            None => Ok(()),
+        };
         all.and(ahead)
     }
 }

@@ -367,26 +367,68 @@ impl CatalogWriter {
 
         // 1. Build every table and write it aside, durable: the four tables in parallel (the
         // samples take longest), each encoded once; the first error in table order wins.
-        let stage = |i: usize| -> Result<(PathBuf, TablePart), CatalogError> {
-            let table = TABLES[i];
-            let mut df =
-                tables::batch_frame(batch, i).map_err(CatalogError::table("build", &staging))?;
-            let dir = staging.join(table);
-            fs::create_dir_all(&dir).map_err(CatalogError::io("create folder", &dir))?;
-            let staged = dir.join(format!("part-{id}.parquet"));
-            let size_bytes = write_parquet(&mut df, &staged)?;
-            let part = TablePart {
-                path: format!("{table}/{partition}/part-{id}.parquet"),
-                rows: df.height() as u64,
-                size_bytes,
+        let stage =
+            |i: usize| -> Result<(PathBuf, TablePart, File, crate::Unsynced), CatalogError> {
+                let table = TABLES[i];
+                let build = CatalogError::table("build", &staging);
+                let dir = staging.join(table);
+                fs::create_dir_all(&dir).map_err(CatalogError::io("create folder", &dir))?;
+                let staged = dir.join(format!("part-{id}.parquet"));
+                // The samples, most of a batch's bytes, are built one row group at a time; the
+                // other tables whole.
+                let (file, unsynced, size_bytes, rows) = if i == 1 {
+                    let runs = &batch.samples;
+                    let empty = tables::samples_rows(runs, &[]).map_err(build)?;
+                    let groups = tables::samples_groups(runs, ROW_GROUP_ROWS);
+                    let frame = |k: usize| tables::samples_rows(runs, &groups[k]);
+                    write_parquet(&staged, empty.schema(), groups.len(), &frame)?
+                } else {
+                    let mut df = tables::batch_frame(batch, i).map_err(build)?;
+                    let chunked = polars_core::frame::chunk_df_for_writing(&mut df, ROW_GROUP_ROWS)
+                        .map_err(CatalogError::table("write", &staged))?
+                        .into_owned();
+                    let schema = chunked.schema().clone();
+                    write_parquet(&staged, &schema, 1, &|_| Ok(chunked.clone()))?
+                };
+                let part = TablePart {
+                    path: format!("{table}/{partition}/part-{id}.parquet"),
+                    rows,
+                    size_bytes,
+                };
+                Ok((staged, part, file, unsynced))
             };
-            Ok((staged, part))
-        };
         let ((trials, samples), (plate, shear)) = rayon::join(
             || rayon::join(|| stage(0), || stage(1)),
             || rayon::join(|| stage(2), || stage(3)),
         );
-        let parts = [trials?, samples?, plate?, shear?];
+        let [trials, samples, plate, shear] = [trials?, samples?, plate?, shear?];
+        // The parts made durable together, on threads of their own: a sync waits for the disk,
+        // and on a pool thread it kept the samples' encoding off that core.
+        let unsynced = [trials, samples, plate, shear];
+        let results: Vec<Result<(PathBuf, TablePart), CatalogError>> =
+            std::thread::scope(|scope| {
+                let syncs: Vec<_> = unsynced
+                    .into_iter()
+                    .map(|(staged, part, file, rest)| {
+                        scope.spawn(move || {
+                            rest.sync(&file)
+                                .map(|()| (staged.clone(), part))
+                                .map_err(CatalogError::io("sync", &staged))
+                        })
+                    })
+                    .collect();
+                syncs
+                    .into_iter()
+                    .map(|h| {
+                        h.join().unwrap_or_else(|_| {
+                            Err(CatalogError::io("sync", &staging)(std::io::Error::other(
+                                "the sync panicked",
+                            )))
+                        })
+                    })
+                    .collect()
+            });
+        let parts: Vec<(PathBuf, TablePart)> = results.into_iter().collect::<Result<_, _>>()?;
         let mut staged_dirs: Vec<PathBuf> = TABLES.iter().map(|t| staging.join(t)).collect();
         staged_dirs.push(staging.clone());
         sync_dirs(&staged_dirs)?;
@@ -415,7 +457,12 @@ impl CatalogWriter {
         crash_point("parts");
 
         // 3. The new manifest, replaced atomically: this is the commit.
-        let [trials, samples, plate, shear] = parts.map(|(_, p)| p);
+        let [trials, samples, plate, shear]: [TablePart; 4] = parts
+            .into_iter()
+            .map(|(_, p)| p)
+            .collect::<Vec<_>>()
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("four tables"));
         let tables = BatchTables {
             trials,
             samples,
@@ -747,7 +794,10 @@ const ROW_GROUP_ROWS: usize = 16_384;
 /// Bytes of a part written between two syncs ahead.
 const SYNC_AHEAD_BYTES: usize = 1 << 20;
 
-/// `df` as a Parquet file at `path`, durable; its size in bytes.
+/// Frames `frame(0..count)` (of `schema`, each of one or more row groups, in order) as a
+/// Parquet file at `path`, written but not yet durable: the file, what is left of its syncs
+/// ahead ([`crate::Unsynced::sync`] makes it durable), its size in bytes and its rows. Each
+/// frame is built while the one before it is encoded.
 ///
 /// What `ParquetWriter::finish` writes (polars' statistics, pages, compression and footer), but
 /// with every column of a row group encoded and compressed on the thread pool: polars-io hands
@@ -755,23 +805,23 @@ const SYNC_AHEAD_BYTES: usize = 1 << 20;
 /// the writing thread (most of an ingest's time went there, on one core). Here each column's
 /// pages are made and compressed (polars-parquet's `array_to_columns` and `compress`, what
 /// polars-io's lazy pages call) in parallel, then written, one row group after another.
-fn write_parquet(df: &mut DataFrame, path: &Path) -> Result<u64, CatalogError> {
-    use polars_core::prelude::{CompatLevel, PolarsResult, SchemaExt};
-    use polars_parquet::write::{
-        CompressedPage, Encoding, StatisticsOptions, Version, WriteOptions, array_to_columns,
-        compress,
-    };
-    use rayon::prelude::*;
+fn write_parquet(
+    path: &Path,
+    schema: &polars_core::prelude::Schema,
+    count: usize,
+    frame: &(dyn Fn(usize) -> polars_core::prelude::PolarsResult<DataFrame> + Sync),
+) -> Result<(File, crate::Unsynced, u64, u64), CatalogError> {
+    use polars_core::prelude::{CompatLevel, SchemaExt};
+    use polars_parquet::write::{Encoding, StatisticsOptions, Version, WriteOptions};
     let table = |e| CatalogError::table("write", path)(e);
     let file = File::create(path).map_err(CatalogError::io("create", path))?;
     let mut w = crate::SyncAhead::new(&file, SYNC_AHEAD_BYTES);
-    let chunked = polars_core::frame::chunk_df_for_writing(df, ROW_GROUP_ROWS).map_err(table)?;
     let mut batched = ParquetWriter::new(&mut w)
         .with_compression(COMPRESSION)
-        .batched(chunked.schema())
+        .batched(schema)
         .map_err(table)?;
     let fields = batched.parquet_schema().fields().to_vec();
-    let arrow = chunked.schema().to_arrow(CompatLevel::newest());
+    let arrow = schema.to_arrow(CompatLevel::newest());
     // polars tries a dictionary for every primitive column, estimating its cardinality first
     // (3 % of an ingest); a float column is written plain at once. The values read back are
     // the same either way, and on the example and simulated batches polars chose plain for
@@ -791,15 +841,55 @@ fn write_parquet(df: &mut DataFrame, path: &Path) -> Result<u64, CatalogError> {
         compression: COMPRESSION.into(),
         data_page_size: None,
     };
-    for group in chunked.iter_chunks(CompatLevel::newest(), false) {
+    let build = |e| CatalogError::table("build", path)(e);
+    let mut rows = 0u64;
+    let mut next = (count > 0).then(|| frame(0));
+    for k in 0..count {
+        let Some(current) = next.take() else { break };
+        let current = current.map_err(build)?;
+        let (encoded, following) = rayon::join(
+            || encode_row_groups(&current, &fields, &encodings, options),
+            || (k + 1 < count).then(|| frame(k + 1)),
+        );
+        for (n, pages) in encoded.map_err(table)? {
+            batched.write_row_group(n, &pages).map_err(table)?;
+        }
+        rows += current.height() as u64;
+        next = following;
+    }
+    batched.finish().map_err(table)?;
+    drop(batched);
+    let unsynced = w.written().map_err(CatalogError::io("write", path))?;
+    let size = file
+        .metadata()
+        .map_err(CatalogError::io("stat", path))?
+        .len();
+    Ok((file, unsynced, size, rows))
+}
+
+/// A row group's rows and its columns' compressed pages.
+type EncodedGroup = (u64, Vec<Vec<polars_parquet::write::CompressedPage>>);
+
+/// Each chunk of `frame` as a row group: its columns' pages encoded and compressed in parallel.
+fn encode_row_groups(
+    frame: &DataFrame,
+    fields: &[polars_parquet::write::ParquetType],
+    encodings: &[Vec<polars_parquet::write::Encoding>],
+    options: polars_parquet::write::WriteOptions,
+) -> polars_core::prelude::PolarsResult<Vec<EncodedGroup>> {
+    use polars_core::prelude::{CompatLevel, PolarsResult};
+    use polars_parquet::write::{CompressedPage, array_to_columns, compress};
+    use rayon::prelude::*;
+    let mut groups = Vec::new();
+    for group in frame.iter_chunks(CompatLevel::newest(), false) {
         if group.is_empty() {
             continue;
         }
         let columns = group
             .columns()
             .par_iter()
-            .zip(&fields)
-            .zip(&encodings)
+            .zip(fields)
+            .zip(encodings)
             .map(|((array, field), encoding)| {
                 array_to_columns(array, field.clone(), options, encoding)?
                     .into_iter()
@@ -810,21 +900,11 @@ fn write_parquet(df: &mut DataFrame, path: &Path) -> Result<u64, CatalogError> {
                     })
                     .collect::<PolarsResult<Vec<_>>>()
             })
-            .collect::<PolarsResult<Vec<_>>>()
-            .map_err(table)?;
+            .collect::<PolarsResult<Vec<_>>>()?;
         let pages: Vec<Vec<CompressedPage>> = columns.into_iter().flatten().collect();
-        batched
-            .write_row_group(group.len() as u64, &pages)
-            .map_err(table)?;
+        groups.push((group.len() as u64, pages));
     }
-    batched.finish().map_err(table)?;
-    drop(batched);
-    w.finish().map_err(CatalogError::io("sync", path))?;
-    let size = file
-        .metadata()
-        .map_err(CatalogError::io("stat", path))?
-        .len();
-    Ok(size)
+    Ok(groups)
 }
 
 pub(crate) fn write_durable(path: &Path, bytes: &[u8]) -> Result<(), CatalogError> {
@@ -835,7 +915,7 @@ pub(crate) fn write_durable(path: &Path, bytes: &[u8]) -> Result<(), CatalogErro
 }
 
 /// [`sync_dir`] of every folder of `dirs`, all at once (a file system commits concurrent syncs
-/// together: on this machine's ext4 the nine folder syncs of a commit took 0.5-1 ms each, one
+/// together: on this machine's ext4 the folder syncs of a commit took 0.05-0.5 ms each, one
 /// after another); the first error in `dirs`' order.
 fn sync_dirs(dirs: &[PathBuf]) -> Result<(), CatalogError> {
     let results: Vec<Result<(), CatalogError>> = std::thread::scope(|scope| {

@@ -239,59 +239,76 @@ pub fn trials_json_schema() -> schemars::Schema {
 
 /// The samples table: every logged run's normalized rows, one after the other.
 pub fn samples_frame(runs: &[RunSamples]) -> PolarsResult<DataFrame> {
-    use rayon::prelude::*;
-    let n: usize = runs.iter().map(|r| r.time_s.len()).sum();
+    let all: Vec<Segment> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (i, 0..r.time_s.len()))
+        .collect();
+    samples_rows(runs, &all)
+}
+
+/// Rows `range` of run `.0`'s samples.
+pub type Segment = (usize, std::ops::Range<usize>);
+
+/// The samples table in pieces of at most `rows` rows, in order: the segments of runs each
+/// piece holds (a part's row groups, built one at a time by [`samples_rows`], so the whole
+/// table is never copied into fresh memory at once).
+pub fn samples_groups(runs: &[RunSamples], rows: usize) -> Vec<Vec<Segment>> {
+    let rows = rows.max(1);
+    let mut groups = Vec::new();
+    let mut group: Vec<Segment> = Vec::new();
+    let mut room = rows;
+    for (i, r) in runs.iter().enumerate() {
+        let mut start = 0;
+        let n = r.time_s.len();
+        while start < n {
+            let take = room.min(n - start);
+            group.push((i, start..start + take));
+            start += take;
+            room -= take;
+            if room == 0 {
+                groups.push(std::mem::take(&mut group));
+                room = rows;
+            }
+        }
+    }
+    if !group.is_empty() {
+        groups.push(group);
+    }
+    groups
+}
+
+/// The samples table's rows of `segments`, in order.
+pub fn samples_rows(runs: &[RunSamples], segments: &[Segment]) -> PolarsResult<DataFrame> {
+    let n: usize = segments.iter().map(|(_, r)| r.len()).sum();
     let cat = |name: &str, f: fn(&RunSamples) -> &[f64]| -> Column {
         let mut v: Vec<f64> = Vec::with_capacity(n);
-        for r in runs {
-            v.extend_from_slice(f(r));
+        for (i, rows) in segments {
+            v.extend_from_slice(&f(&runs[*i])[rows.clone()]);
         }
-        Column::new(name.into(), v)
+        // Moved in, not copied (`Column::new` of a Vec copies it as a slice).
+        Column::from(Series::from_vec(name.into(), v))
     };
-    type Field = fn(&RunSamples) -> &[f64];
-    let numbers: [(&str, Field); 9] = [
-        ("time_s", |r| &r.time_s),
-        ("carriage_x_m", |r| &r.carriage_x_m),
-        ("sinkage_m", |r| &r.sinkage_m),
-        ("wheel_angle_rad", |r| &r.wheel_angle_rad),
-        ("torque_Nm", |r| &r.torque_nm),
-        ("drawbar_N", |r| &r.drawbar_n),
-        ("carriage_speed_m_s", |r| &r.carriage_speed_m_s),
-        ("wheel_speed_rad_s", |r| &r.wheel_speed_rad_s),
-        ("slip", |r| &r.slip),
+    let mut trial_id: Vec<&str> = Vec::with_capacity(n);
+    let mut spike: Vec<bool> = Vec::with_capacity(n);
+    for (i, rows) in segments {
+        let r = &runs[*i];
+        trial_id.extend(std::iter::repeat_n(r.trial_id.as_str(), rows.len()));
+        spike.extend_from_slice(&r.spike[rows.clone()]);
+    }
+    let columns = vec![
+        Column::new("trial_id".into(), trial_id),
+        cat("time_s", |r| &r.time_s),
+        cat("carriage_x_m", |r| &r.carriage_x_m),
+        cat("sinkage_m", |r| &r.sinkage_m),
+        cat("wheel_angle_rad", |r| &r.wheel_angle_rad),
+        cat("torque_Nm", |r| &r.torque_nm),
+        cat("drawbar_N", |r| &r.drawbar_n),
+        cat("carriage_speed_m_s", |r| &r.carriage_speed_m_s),
+        cat("wheel_speed_rad_s", |r| &r.wheel_speed_rad_s),
+        cat("slip", |r| &r.slip),
+        Column::new("spike".into(), spike),
     ];
-    // Each column built on its own thread: a batch's samples are most of its bytes, and the
-    // trial ids alone are a string per sample.
-    let (trial_id, (numbers, spike)) = rayon::join(
-        || {
-            let mut trial_id: Vec<&str> = Vec::with_capacity(n);
-            for r in runs {
-                trial_id.extend(std::iter::repeat_n(r.trial_id.as_str(), r.time_s.len()));
-            }
-            Column::new("trial_id".into(), trial_id)
-        },
-        || {
-            rayon::join(
-                || {
-                    numbers
-                        .par_iter()
-                        .map(|(name, f)| cat(name, *f))
-                        .collect::<Vec<_>>()
-                },
-                || {
-                    let mut spike: Vec<bool> = Vec::with_capacity(n);
-                    for r in runs {
-                        spike.extend_from_slice(&r.spike);
-                    }
-                    Column::new("spike".into(), spike)
-                },
-            )
-        },
-    );
-    let mut columns = Vec::with_capacity(numbers.len() + 2);
-    columns.push(trial_id);
-    columns.extend(numbers);
-    columns.push(spike);
     DataFrame::new(n, columns)
 }
 

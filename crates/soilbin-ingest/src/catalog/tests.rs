@@ -1722,3 +1722,56 @@ fn a_batch_that_differs_only_in_line_endings_is_said_to_and_writes_nothing() {
         "{status}"
     );
 }
+
+/// The samples table's row groups: every row once, in order, each group full but the last,
+/// across run boundaries and past an empty run; the groups' frames stacked are the whole
+/// table's frame.
+#[test]
+fn samples_row_groups_cover_every_row_once_in_order() {
+    let mut empty = run("E-0", 0.0);
+    for v in [
+        &mut empty.time_s,
+        &mut empty.carriage_x_m,
+        &mut empty.sinkage_m,
+        &mut empty.wheel_angle_rad,
+        &mut empty.torque_nm,
+        &mut empty.drawbar_n,
+        &mut empty.carriage_speed_m_s,
+        &mut empty.wheel_speed_rad_s,
+        &mut empty.slip,
+    ] {
+        v.clear();
+    }
+    empty.spike.clear();
+    let runs = vec![run("A-1", 0.0), empty, run("B-2", 5.0), run("C-3", 9.0)];
+    for rows in [1, 2, 4, 9, 100] {
+        let groups = super::tables::samples_groups(&runs, rows);
+        let sizes: Vec<usize> = groups
+            .iter()
+            .map(|g| g.iter().map(|(_, r)| r.len()).sum())
+            .collect();
+        assert_eq!(sizes.iter().sum::<usize>(), 9, "rows {rows}");
+        assert!(
+            sizes[..sizes.len() - 1].iter().all(|&n| n == rows),
+            "{sizes:?}"
+        );
+        let order: Vec<(usize, usize)> = groups
+            .iter()
+            .flatten()
+            .flat_map(|(i, r)| r.clone().map(move |k| (*i, k)))
+            .collect();
+        let want: Vec<(usize, usize)> = [0, 2, 3]
+            .iter()
+            .flat_map(|&i| (0..3).map(move |k| (i, k)))
+            .collect();
+        assert_eq!(order, want, "rows {rows}");
+        let mut stacked = super::tables::samples_rows(&runs, &groups[0]).unwrap();
+        for g in &groups[1..] {
+            stacked
+                .vstack_mut(&super::tables::samples_rows(&runs, g).unwrap())
+                .unwrap();
+        }
+        let whole = super::tables::samples_frame(&runs).unwrap();
+        assert!(stacked.equals_missing(&whole), "rows {rows}");
+    }
+}
