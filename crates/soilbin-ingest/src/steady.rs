@@ -80,6 +80,17 @@ fn median5(w: &[f64]) -> f64 {
     a[2]
 }
 
+/// [`median5`] of a window without NaN, without branches: with f = max(min(a, b), min(c, d))
+/// and g = min(max(a, b), max(c, d)) (the middle two of the four, bounding the median), the
+/// median is the median of e, f and g. On noisy data the insertion sort's branches mispredict
+/// (the screen of every channel's every sample was a tenth of an ingest's parse).
+fn median5_finite(w: &[f64]) -> f64 {
+    let (a, b, c, d, e) = (w[0], w[1], w[2], w[3], w[4]);
+    let f = a.min(b).max(c.min(d));
+    let g = a.max(b).min(c.max(d));
+    e.min(f).max(e.max(f).min(g))
+}
+
 fn median_in_place(v: &mut [f64]) -> f64 {
     if v.is_empty() {
         return 0.0;
@@ -153,7 +164,12 @@ pub fn despike(x: &mut [f64], flags: &mut [bool], scratch: &mut Vec<f64>) -> u64
     let thr = SPIKE_K * sigma;
     // Medians of the original samples: scratch[i - 2] is centred on i, for i in 2..n-2.
     scratch.clear();
-    scratch.extend(x.windows(5).map(median5));
+    // (A NaN orders as the insertion sort leaves it; min and max would pass over it.)
+    if x.iter().any(|v| v.is_nan()) {
+        scratch.extend(x.windows(5).map(median5));
+    } else {
+        scratch.extend(x.windows(5).map(median5_finite));
+    }
     let mut count = 0;
     for i in 2..n - 2 {
         if (x[i] - scratch[i - 2]).abs() <= thr {
@@ -540,6 +556,44 @@ mod tests {
         }
         fn below(&mut self, n: usize) -> usize {
             (self.0.next_u64() % n as u64) as usize
+        }
+    }
+
+    /// The branchless median against the insertion sort (the independent value): every order
+    /// of five distinct values, and windows with ties, signed zeros and magnitudes far apart.
+    #[test]
+    fn branchless_median_of_five_is_the_sorted_median() {
+        let mut windows: Vec<[f64; 5]> = Vec::new();
+        let mut perm = [0usize, 1, 2, 3, 4];
+        // Heap's algorithm: all 120 orders.
+        fn heap(k: usize, p: &mut [usize; 5], out: &mut Vec<[f64; 5]>) {
+            if k == 1 {
+                out.push(p.map(|i| i as f64 - 1.5));
+                return;
+            }
+            for i in 0..k {
+                heap(k - 1, p, out);
+                let j = if k % 2 == 0 { i } else { 0 };
+                p.swap(j, k - 1);
+            }
+        }
+        heap(5, &mut perm, &mut windows);
+        assert_eq!(windows.len(), 120);
+        let mut rng = Rng::new(5);
+        let values = [-0.0, 0.0, 1.0, -1.0, 1e-300, 1e300, 2.5];
+        for _ in 0..100_000 {
+            let mut w = [0.0; 5];
+            for v in &mut w {
+                *v = if rng.below(2) == 0 {
+                    values[rng.below(values.len())]
+                } else {
+                    rng.normal()
+                };
+            }
+            windows.push(w);
+        }
+        for w in &windows {
+            assert_eq!(median5_finite(w), median5(w), "{w:?}");
         }
     }
 
