@@ -3,7 +3,7 @@
 
 Usage: python3 scripts/bench_predict.py [--runs 15] [--points 20000] [--keep DIR]
 
-Builds nothing: run `cargo build --release -p soilbin-cli -p soilbin-workflow --example bench_predict`
+Builds nothing: run `cargo build --release -p soilbin-cli -p soilbin-workflow --bins --example bench_predict`
 first. Writes a points file of smooth cylinders (r 0.15 m, b 0.11 m) on both soil states of
 datasets/predict/lunar-model.json, loads 20-100 N x slips 0.02-0.7 (the solver benchmark's grid,
 finer), then in one run of this script on one machine:
@@ -65,7 +65,7 @@ def main():
     args = ap.parse_args()
     for p in (BIN, EXAMPLE):
         if not p.exists():
-            sys.exit(f"{p} missing: cargo build --release -p soilbin-cli -p soilbin-workflow --example bench_predict")
+            sys.exit(f"{p} missing: cargo build --release -p soilbin-cli -p soilbin-workflow --bins --example bench_predict")
     work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="soilbin-bench-predict-"))
     work.mkdir(parents=True, exist_ok=True)
     try:

@@ -1,8 +1,9 @@
 //! Benchmark: `predict::run` (the whole workflow `soilbin predict` calls: read and resolve the
 //! points, solve, format, write PRED.csv atomically) beside pure `solve_batch` of the same
-//! points, already resolved, in one process, alternating, median of `--reps`.
+//! points, already resolved, in one process, alternating, median of `--reps`; once replacing
+//! the last PRED.csv and once into a file that does not exist yet.
 //!
-//!   cargo build --release -p soilbin-cli -p soilbin-workflow --example bench_predict
+//!   cargo build --release -p soilbin-cli -p soilbin-workflow --bins --example bench_predict
 //!   python3 scripts/bench_predict.py        (writes the 20,000 points, runs this and the binary)
 //!
 //! or by hand: `target/release/examples/bench_predict --model M --points P [--reps 15]`.
