@@ -83,7 +83,9 @@ fn median5(w: &[f64]) -> f64 {
 /// [`median5`] of a window without NaN, without branches: with f = max(min(a, b), min(c, d))
 /// and g = min(max(a, b), max(c, d)) (the middle two of the four, bounding the median), the
 /// median is the median of e, f and g. On noisy data the insertion sort's branches mispredict
-/// (the screen of every channel's every sample was a tenth of an ingest's parse).
+/// (the screen of every channel's every sample was a tenth of an ingest's parse). Equal in
+/// value; of -0 and +0 it may give the other one, which the screen, comparing |x - median|
+/// with a threshold, cannot tell apart.
 fn median5_finite(w: &[f64]) -> f64 {
     let (a, b, c, d, e) = (w[0], w[1], w[2], w[3], w[4]);
     let f = a.min(b).max(c.min(d));

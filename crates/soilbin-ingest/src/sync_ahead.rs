@@ -90,16 +90,24 @@ impl Unsynced {
 
 impl Write for SyncAhead<'_> {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let n = self.out.write(buf)?;
-        self.since += n;
+        // The sync ahead starts before the bytes are taken, so that an error here has taken
+        // none (`Write`'s contract). A thread that cannot be made only means no sync ahead: the
+        // final sync makes the file durable all the same.
         if self.since >= self.every && self.pending.as_ref().is_none_or(|h| h.is_finished()) {
             self.wait()?;
             self.out.flush()?;
             let file = self.file.try_clone()?;
-            self.pending = Some(std::thread::spawn(move || file.sync_data()));
-            self.started += 1;
+            if let Ok(h) = std::thread::Builder::new()
+                .name("sync-ahead".into())
+                .spawn(move || file.sync_data())
+            {
+                self.pending = Some(h);
+                self.started += 1;
+            }
             self.since = 0;
         }
+        let n = self.out.write(buf)?;
+        self.since += n;
         Ok(n)
     }
 
@@ -121,10 +129,11 @@ mod tests {
         let mut w = SyncAhead::new(&file, 65_536);
         for piece in bytes.chunks(65_536) {
             w.write_all(piece).unwrap();
-            // A sync in flight skips the next start; waiting makes every crossing start one.
+            // A sync in flight skips the next start; waiting makes every crossing start one,
+            // at the write after it (the last crossing has none).
             w.wait().unwrap();
         }
-        assert_eq!(w.started(), 8);
+        assert_eq!(w.started(), 7);
         w.finish().unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), bytes);
         // A short output is only synced once, by its sync_all at the end.

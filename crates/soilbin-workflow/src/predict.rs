@@ -1384,17 +1384,25 @@ fn write_predictions(out: &Path, pieces: &Pieces<'_>, p: &Predictor<'_>) -> Resu
                 });
                 drop(tx);
             };
-            threads.spawn(work);
-            // Pieces in file order as they arrive; any early return stops the workers.
+            let workers = threads.spawn(work);
+            // Pieces in file order as they arrive; a refusal stops the workers. A write that
+            // fails (a full disk) stops the writing, not the reading: the points' first
+            // refusal, if there is one, is still what is reported, as when they were read
+            // before anything was written.
             let mut slots: Vec<Option<Result<Predicted>>> = (0..n).map(|_| None).collect();
             let mut at = 0;
+            let mut write_failed: Option<output::WriteError> = None;
             let written = (|| -> std::result::Result<(), output::WriteError> {
                 for (i, r) in &rx {
                     slots[i] = Some(r);
                     while let Some(r) = slots.get_mut(at).and_then(Option::take) {
                         match r {
                             Ok(piece) => {
-                                w.write_all(&piece.text)?;
+                                if write_failed.is_none()
+                                    && let Err(e) = w.write_all(&piece.text)
+                                {
+                                    write_failed = Some(e.into());
+                                }
                                 done.rows += piece.rows;
                                 done.failed.extend(piece.failed);
                                 done.extrapolated.extend(piece.extrapolated);
@@ -1407,6 +1415,12 @@ fn write_predictions(out: &Path, pieces: &Pieces<'_>, p: &Predictor<'_>) -> Resu
                         }
                     }
                 }
+                if let Some(e) = write_failed.take() {
+                    return Err(e);
+                }
+                if at != n {
+                    return Err("a worker stopped before predicting its piece".into());
+                }
                 if let (Pieces::File(f), 0) = (pieces, done.rows) {
                     refused = Some(f.no_points());
                     return Err("the points were refused".into());
@@ -1417,7 +1431,11 @@ fn write_predictions(out: &Path, pieces: &Pieces<'_>, p: &Predictor<'_>) -> Resu
                 stop.store(0, Ordering::Relaxed);
             }
             drop(rx);
-            written
+            // Joined here, so that a worker's panic is this error, not a panic of the scope.
+            match (workers.join(), written) {
+                (Err(_), _) => Err("a worker panicked while predicting".into()),
+                (Ok(()), written) => written,
+            }
         })
     });
     match (refused, written) {

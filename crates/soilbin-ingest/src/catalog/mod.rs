@@ -785,10 +785,11 @@ fn validate_manifest(m: &Manifest) -> Result<(), String> {
     Ok(())
 }
 
-/// Rows per row group. polars' default (512²) made a batch's samples one row group, so the
-/// part could be written only once all of it was encoded, and then waited 13-15 ms for its
-/// fsync; in row groups of 16,384 rows (1.3 MB of samples) each is written as soon as it is
-/// encoded and goes to disk while the next one is encoded ([`crate::SyncAhead`]).
+/// Rows per row group, in every table (only the samples come near it). polars' default (512²)
+/// made a batch's samples one row group, so the part could be written only once all of it was
+/// encoded, and then waited 13-15 ms for its fsync; in row groups of 16,384 rows (1.3 MB of
+/// samples) each is written as soon as it is encoded and goes to disk while the next one is
+/// encoded ([`crate::SyncAhead`]).
 const ROW_GROUP_ROWS: usize = 16_384;
 
 /// Bytes of a part written between two syncs ahead.
