@@ -1,8 +1,9 @@
 //! The one way soilbin replaces a file: a temporary file beside it, written, flushed and
 //! fsynced, renamed over the target, then the folder fsynced. A reader sees the old file or the
 //! new one, never a part; after a crash the new file is either wholly there or not at all.
-//! A long output is synced ahead as it is written ([`soilbin_ingest::SyncAhead`]), so that the final fsync
-//! waits for its tail only while the rest went to disk beside the command's own work.
+//! A long output is synced ahead as it is written ([`soilbin_ingest::SyncAhead`]), so that the
+//! final fsync waits for its tail only while the rest went to disk beside the command's own
+//! work.
 //!
 //! Every command that writes a file goes through [`write_atomic`] (libraries write to an
 //! `impl Write`); errors name the file the user asked for, never the temporary name.

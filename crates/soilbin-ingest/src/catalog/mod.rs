@@ -401,37 +401,20 @@ impl CatalogWriter {
             || rayon::join(|| stage(0), || stage(1)),
             || rayon::join(|| stage(2), || stage(3)),
         );
-        let [trials, samples, plate, shear] = [trials?, samples?, plate?, shear?];
+        let staged = [trials?, samples?, plate?, shear?];
         // The parts made durable together, on threads of their own: a sync waits for the disk,
         // and on a pool thread it kept the samples' encoding off that core.
-        let unsynced = [trials, samples, plate, shear];
-        let results: Vec<Result<(PathBuf, TablePart), CatalogError>> =
-            std::thread::scope(|scope| {
-                let syncs: Vec<_> = unsynced
-                    .into_iter()
-                    .map(|(staged, part, file, rest)| {
-                        scope.spawn(move || {
-                            rest.sync(&file)
-                                .map(|()| (staged.clone(), part))
-                                .map_err(CatalogError::io("sync", &staged))
-                        })
-                    })
-                    .collect();
-                syncs
-                    .into_iter()
-                    .map(|h| {
-                        h.join().unwrap_or_else(|_| {
-                            Err(CatalogError::io("sync", &staging)(std::io::Error::other(
-                                "the sync panicked",
-                            )))
-                        })
-                    })
-                    .collect()
-            });
-        let parts: Vec<(PathBuf, TablePart)> = results.into_iter().collect::<Result<_, _>>()?;
+        let mut pending = Vec::with_capacity(staged.len());
+        let parts = staged.map(|(path, part, file, rest)| {
+            pending.push((path.clone(), file, rest));
+            (path, part)
+        });
+        together(pending, |(path, file, rest)| {
+            rest.sync(&file).map_err(CatalogError::io("sync", &path))
+        })?;
         let mut staged_dirs: Vec<PathBuf> = TABLES.iter().map(|t| staging.join(t)).collect();
         staged_dirs.push(staging.clone());
-        sync_dirs(&staged_dirs)?;
+        together(staged_dirs, |d| sync_dir(&d))?;
         crash_point("staged");
 
         // 2. Move the files into their partitions (names never used before: old files stay),
@@ -453,16 +436,11 @@ impl CatalogWriter {
         }
         changed.sort();
         changed.dedup();
-        sync_dirs(&changed)?;
+        together(changed, |d| sync_dir(&d))?;
         crash_point("parts");
 
         // 3. The new manifest, replaced atomically: this is the commit.
-        let [trials, samples, plate, shear]: [TablePart; 4] = parts
-            .into_iter()
-            .map(|(_, p)| p)
-            .collect::<Vec<_>>()
-            .try_into()
-            .unwrap_or_else(|_| unreachable!("four tables"));
+        let [trials, samples, plate, shear] = parts.map(|(_, p)| p);
         let tables = BatchTables {
             trials,
             samples,
@@ -915,28 +893,27 @@ pub(crate) fn write_durable(path: &Path, bytes: &[u8]) -> Result<(), CatalogErro
     f.sync_all().map_err(CatalogError::io("sync", path))
 }
 
-/// [`sync_dir`] of every folder of `dirs`, all at once (a file system commits concurrent syncs
-/// together: on this machine's ext4 the folder syncs of a commit took 0.05-0.5 ms each, one
-/// after another); the first error in `dirs`' order.
-fn sync_dirs(dirs: &[PathBuf]) -> Result<(), CatalogError> {
-    let results: Vec<Result<(), CatalogError>> = std::thread::scope(|scope| {
-        let syncs: Vec<_> = dirs
-            .iter()
-            .map(|d| scope.spawn(move || sync_dir(d)))
-            .collect();
-        syncs
+/// `work` on every item at once, each on a thread of its own (syncs: a file system commits
+/// concurrent syncs together; on this machine's ext4 the folder syncs of a commit took
+/// 0.05-0.5 ms each, one after another); the first error in `items`' order. A panic is the
+/// caller's, as if `work` had run on its thread.
+fn together<T: Send>(
+    items: Vec<T>,
+    work: impl Fn(T) -> Result<(), CatalogError> + Sync,
+) -> Result<(), CatalogError> {
+    let work = &work;
+    std::thread::scope(|scope| {
+        let running: Vec<_> = items
             .into_iter()
-            .zip(dirs)
-            .map(|(h, d)| {
-                h.join().unwrap_or_else(|_| {
-                    Err(CatalogError::io("sync folder", d)(std::io::Error::other(
-                        "the sync panicked",
-                    )))
-                })
-            })
-            .collect()
-    });
-    results.into_iter().collect()
+            .map(|item| scope.spawn(move || work(item)))
+            .collect();
+        running
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect::<Vec<_>>()
+    })
+    .into_iter()
+    .collect()
 }
 
 fn sync_dir(dir: &Path) -> Result<(), CatalogError> {
