@@ -14,6 +14,7 @@ pub mod duplicates;
 mod error;
 pub mod formats;
 pub mod fuzz;
+mod in_order;
 pub mod plausible;
 pub mod run_check;
 pub mod steady;
@@ -21,6 +22,7 @@ mod sync_ahead;
 
 pub use batch::read_batch;
 pub use error::IngestError;
+pub use in_order::{WorkerPanicked, in_order};
 pub use sync_ahead::{SyncAhead, Unsynced};
 
 #[cfg(test)]

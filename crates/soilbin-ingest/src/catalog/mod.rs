@@ -49,7 +49,7 @@ pub use status::{BatchStatus, LineEndingChange, LineEndings, batch_status, statu
 
 use crate::IngestedBatch;
 use crate::duplicates::{DuplicateData, DuplicateFile};
-use polars_core::prelude::DataFrame;
+use polars_core::prelude::{ArrayRef, CompatLevel};
 use polars_io::parquet::write::{ParquetCompression, ParquetWriter};
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::{self, File};
@@ -374,21 +374,31 @@ impl CatalogWriter {
                 let dir = staging.join(table);
                 fs::create_dir_all(&dir).map_err(CatalogError::io("create folder", &dir))?;
                 let staged = dir.join(format!("part-{id}.parquet"));
-                // The samples, most of a batch's bytes, are built one row group at a time; the
-                // other tables whole.
+                // The samples, most of a batch's bytes, are built one column of one row group
+                // at a time, by the worker encoding it; the other tables whole, then cut.
                 let (file, unsynced, size_bytes, rows) = if i == 1 {
                     let runs = &batch.samples;
                     let empty = tables::samples_rows(runs, &[]).map_err(build)?;
                     let groups = tables::samples_groups(runs, ROW_GROUP_ROWS);
-                    let frame = |k: usize| tables::samples_rows(runs, &groups[k]);
-                    write_parquet(&staged, empty.schema(), groups.len(), &frame)?
+                    let column = |g: usize, c: usize| {
+                        let column = tables::samples_column(runs, &groups[g], c);
+                        Ok(column
+                            .as_materialized_series()
+                            .to_arrow(0, CompatLevel::newest()))
+                    };
+                    write_parquet(&staged, empty.schema(), groups.len(), &column)?
                 } else {
-                    let mut df = tables::batch_frame(batch, i).map_err(build)?;
-                    let chunked = polars_core::frame::chunk_df_for_writing(&mut df, ROW_GROUP_ROWS)
-                        .map_err(CatalogError::table("write", &staged))?
-                        .into_owned();
-                    let schema = chunked.schema().clone();
-                    write_parquet(&staged, &schema, 1, &|_| Ok(chunked.clone()))?
+                    // Cut by hand: polars' `chunk_df_for_writing` clears a string column for
+                    // an empty chunk, and the first empty string array makes polars zero its
+                    // 8 MiB of shared zeroes (5-6 ms, most of it page faults, on one core).
+                    let df = tables::batch_frame(batch, i).map_err(build)?;
+                    let groups = df.height().div_ceil(ROW_GROUP_ROWS);
+                    let column = |g: usize, c: usize| {
+                        let series = df.columns()[c].as_materialized_series();
+                        let rows = series.slice((g * ROW_GROUP_ROWS) as i64, ROW_GROUP_ROWS);
+                        Ok(rows.rechunk().to_arrow(0, CompatLevel::newest()))
+                    };
+                    write_parquet(&staged, df.schema(), groups, &column)?
                 };
                 let part = TablePart {
                     path: format!("{table}/{partition}/part-{id}.parquet"),
@@ -773,25 +783,31 @@ const ROW_GROUP_ROWS: usize = 16_384;
 /// Bytes of a part written between two syncs ahead.
 const SYNC_AHEAD_BYTES: usize = 1 << 20;
 
-/// Frames `frame(0..count)` (of `schema`, each of one or more row groups, in order) as a
-/// Parquet file at `path`, written but not yet durable: the file, what is left of its syncs
-/// ahead ([`crate::Unsynced::sync`] makes it durable), its size in bytes and its rows. Each
-/// frame is built while the one before it is encoded.
+/// Row groups `0..groups` (of `schema`) as a Parquet file at `path`, written but not yet
+/// durable: the file, what is left of its syncs ahead ([`crate::Unsynced::sync`] makes it
+/// durable), its size in bytes and its rows. `column(g, c)` is column `c` of row group `g`,
+/// one array; a group of no rows is left out.
 ///
 /// What `ParquetWriter::finish` writes (polars' statistics, pages, compression and footer), but
-/// with every column of a row group encoded and compressed on the thread pool: polars-io hands
-/// the file writer lazy pages, which it then encodes and compresses one column after another on
-/// the writing thread (most of an ingest's time went there, on one core). Here each column's
-/// pages are made and compressed (polars-parquet's `array_to_columns` and `compress`, what
-/// polars-io's lazy pages call) in parallel, then written, one row group after another.
+/// encoded on every core: each column of each row group is built, encoded and compressed
+/// (polars-parquet's `array_to_columns` and `compress`, what polars-io's lazy pages call) by
+/// whichever worker takes it next, while this thread writes the finished row groups in order
+/// ([`crate::in_order`]). polars-io hands its file writer lazy pages, which it then encodes and
+/// compresses one column after another on the writing thread; and encoding one row group at a
+/// time on the pool left a core idle while each group waited for its slowest column and was
+/// then written.
 fn write_parquet(
     path: &Path,
     schema: &polars_core::prelude::Schema,
-    count: usize,
-    frame: &(dyn Fn(usize) -> polars_core::prelude::PolarsResult<DataFrame> + Sync),
+    groups: usize,
+    column: &(dyn Fn(usize, usize) -> polars_core::prelude::PolarsResult<ArrayRef> + Sync),
 ) -> Result<(File, crate::Unsynced, u64, u64), CatalogError> {
-    use polars_core::prelude::{CompatLevel, SchemaExt};
-    use polars_parquet::write::{Encoding, StatisticsOptions, Version, WriteOptions};
+    use polars_core::prelude::{PolarsResult, SchemaExt};
+    use polars_parquet::write::{
+        CompressedPage, Encoding, StatisticsOptions, Version, WriteOptions, array_to_columns,
+        compress,
+    };
+    use std::ops::ControlFlow;
     let table = |e| CatalogError::table("write", path)(e);
     let file = File::create(path).map_err(CatalogError::io("create", path))?;
     let mut w = crate::SyncAhead::new(&file, SYNC_AHEAD_BYTES);
@@ -820,22 +836,58 @@ fn write_parquet(
         compression: COMPRESSION.into(),
         data_page_size: None,
     };
-    let build = |e| CatalogError::table("build", path)(e);
+    let width = fields.len();
+    // Task `k`: column `k % width` of row group `k / width`, as its rows and its leaves' pages.
+    let encode = |k: usize| -> PolarsResult<(usize, Vec<Vec<CompressedPage>>)> {
+        let (g, c) = (k / width, k % width);
+        let array = column(g, c)?;
+        let rows = array.len();
+        let leaves = array_to_columns(array, fields[c].clone(), options, &encodings[c])?
+            .into_iter()
+            .map(|pages| {
+                pages
+                    .map(|page| Ok(compress(page?, Vec::new(), options.compression)?))
+                    .collect::<PolarsResult<Vec<CompressedPage>>>()
+            })
+            .collect::<PolarsResult<Vec<_>>>()?;
+        Ok((rows, leaves))
+    };
     let mut rows = 0u64;
-    let mut next = (count > 0).then(|| frame(0));
-    for k in 0..count {
-        let Some(current) = next.take() else { break };
-        let current = current.map_err(build)?;
-        let (encoded, following) = rayon::join(
-            || encode_row_groups(&current, &fields, &encodings, options),
-            || (k + 1 < count).then(|| frame(k + 1)),
-        );
-        for (n, pages) in encoded.map_err(table)? {
-            batched.write_row_group(n, &pages).map_err(table)?;
-        }
-        rows += current.height() as u64;
-        next = following;
+    let mut group: Vec<Vec<CompressedPage>> = Vec::new();
+    let mut failed: Option<CatalogError> = None;
+    let sunk = crate::in_order(
+        groups * width,
+        rayon::current_num_threads(),
+        encode,
+        |k, encoded| {
+            let written = encoded
+                .map_err(CatalogError::table("build", path))
+                .and_then(|(n, leaves)| {
+                    group.extend(leaves);
+                    if k % width + 1 < width {
+                        return Ok(());
+                    }
+                    let pages = std::mem::take(&mut group);
+                    if n == 0 {
+                        return Ok(());
+                    }
+                    batched.write_row_group(n as u64, &pages).map_err(table)?;
+                    rows += n as u64;
+                    Ok(())
+                });
+            match written {
+                Ok(()) => ControlFlow::Continue(()),
+                Err(e) => {
+                    failed = Some(e);
+                    ControlFlow::Break(())
+                }
+            }
+        },
+    );
+    if let Some(e) = failed {
+        return Err(e);
     }
+    sunk.map_err(|e| CatalogError::io("encode", path)(std::io::Error::other(e)))?;
     batched.finish().map_err(table)?;
     drop(batched);
     let unsynced = w.written().map_err(CatalogError::io("write", path))?;
@@ -844,46 +896,6 @@ fn write_parquet(
         .map_err(CatalogError::io("stat", path))?
         .len();
     Ok((file, unsynced, size, rows))
-}
-
-/// A row group's rows and its columns' compressed pages.
-type EncodedGroup = (u64, Vec<Vec<polars_parquet::write::CompressedPage>>);
-
-/// Each chunk of `frame` as a row group: its columns' pages encoded and compressed in parallel.
-fn encode_row_groups(
-    frame: &DataFrame,
-    fields: &[polars_parquet::write::ParquetType],
-    encodings: &[Vec<polars_parquet::write::Encoding>],
-    options: polars_parquet::write::WriteOptions,
-) -> polars_core::prelude::PolarsResult<Vec<EncodedGroup>> {
-    use polars_core::prelude::{CompatLevel, PolarsResult};
-    use polars_parquet::write::{CompressedPage, array_to_columns, compress};
-    use rayon::prelude::*;
-    let mut groups = Vec::new();
-    for group in frame.iter_chunks(CompatLevel::newest(), false) {
-        if group.is_empty() {
-            continue;
-        }
-        let columns = group
-            .columns()
-            .par_iter()
-            .zip(fields)
-            .zip(encodings)
-            .map(|((array, field), encoding)| {
-                array_to_columns(array, field.clone(), options, encoding)?
-                    .into_iter()
-                    .map(|pages| {
-                        pages
-                            .map(|page| Ok(compress(page?, Vec::new(), options.compression)?))
-                            .collect::<PolarsResult<Vec<CompressedPage>>>()
-                    })
-                    .collect::<PolarsResult<Vec<_>>>()
-            })
-            .collect::<PolarsResult<Vec<_>>>()?;
-        let pages: Vec<Vec<CompressedPage>> = columns.into_iter().flatten().collect();
-        groups.push((group.len() as u64, pages));
-    }
-    Ok(groups)
 }
 
 pub(crate) fn write_durable(path: &Path, bytes: &[u8]) -> Result<(), CatalogError> {

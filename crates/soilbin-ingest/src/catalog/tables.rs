@@ -251,8 +251,8 @@ pub fn samples_frame(runs: &[RunSamples]) -> PolarsResult<DataFrame> {
 pub type Segment = (usize, std::ops::Range<usize>);
 
 /// The samples table in pieces of at most `rows` rows, in order: the segments of runs each
-/// piece holds (a part's row groups, built one at a time by [`samples_rows`], so the whole
-/// table is never copied into fresh memory at once).
+/// piece holds (a part's row groups, each column built by the worker encoding it,
+/// [`samples_column`], so the whole table is never copied into fresh memory at once).
 pub fn samples_groups(runs: &[RunSamples], rows: usize) -> Vec<Vec<Segment>> {
     let rows = rows.max(1);
     let mut groups = Vec::new();
@@ -278,10 +278,36 @@ pub fn samples_groups(runs: &[RunSamples], rows: usize) -> Vec<Vec<Segment>> {
     groups
 }
 
+/// Column names of the samples table, in order.
+pub const SAMPLES_COLUMNS: [&str; 11] = [
+    "trial_id",
+    "time_s",
+    "carriage_x_m",
+    "sinkage_m",
+    "wheel_angle_rad",
+    "torque_Nm",
+    "drawbar_N",
+    "carriage_speed_m_s",
+    "wheel_speed_rad_s",
+    "slip",
+    "spike",
+];
+
 /// The samples table's rows of `segments`, in order.
 pub fn samples_rows(runs: &[RunSamples], segments: &[Segment]) -> PolarsResult<DataFrame> {
     let n: usize = segments.iter().map(|(_, r)| r.len()).sum();
-    let cat = |name: &str, f: fn(&RunSamples) -> &[f64]| -> Column {
+    let columns = (0..SAMPLES_COLUMNS.len())
+        .map(|c| samples_column(runs, segments, c))
+        .collect();
+    DataFrame::new(n, columns)
+}
+
+/// Column `c` (of [`SAMPLES_COLUMNS`]) of the samples table's rows of `segments`, in one chunk:
+/// a part's row groups are encoded one column at a time, each built by the thread encoding it.
+pub fn samples_column(runs: &[RunSamples], segments: &[Segment], c: usize) -> Column {
+    let n: usize = segments.iter().map(|(_, r)| r.len()).sum();
+    let name = SAMPLES_COLUMNS[c.min(SAMPLES_COLUMNS.len() - 1)];
+    let floats = |f: fn(&RunSamples) -> &[f64]| -> Column {
         let mut v: Vec<f64> = Vec::with_capacity(n);
         for (i, rows) in segments {
             v.extend_from_slice(&f(&runs[*i])[rows.clone()]);
@@ -289,27 +315,31 @@ pub fn samples_rows(runs: &[RunSamples], segments: &[Segment]) -> PolarsResult<D
         // Moved in, not copied (`Column::new` of a Vec copies it as a slice).
         Column::from(Series::from_vec(name.into(), v))
     };
-    let mut trial_id: Vec<&str> = Vec::with_capacity(n);
-    let mut spike: Vec<bool> = Vec::with_capacity(n);
-    for (i, rows) in segments {
-        let r = &runs[*i];
-        trial_id.extend(std::iter::repeat_n(r.trial_id.as_str(), rows.len()));
-        spike.extend_from_slice(&r.spike[rows.clone()]);
+    match c {
+        0 => {
+            let mut trial_id: Vec<&str> = Vec::with_capacity(n);
+            for (i, rows) in segments {
+                trial_id.extend(std::iter::repeat_n(runs[*i].trial_id.as_str(), rows.len()));
+            }
+            Column::new(name.into(), trial_id)
+        }
+        1 => floats(|r| &r.time_s),
+        2 => floats(|r| &r.carriage_x_m),
+        3 => floats(|r| &r.sinkage_m),
+        4 => floats(|r| &r.wheel_angle_rad),
+        5 => floats(|r| &r.torque_nm),
+        6 => floats(|r| &r.drawbar_n),
+        7 => floats(|r| &r.carriage_speed_m_s),
+        8 => floats(|r| &r.wheel_speed_rad_s),
+        9 => floats(|r| &r.slip),
+        _ => {
+            let mut spike: Vec<bool> = Vec::with_capacity(n);
+            for (i, rows) in segments {
+                spike.extend_from_slice(&runs[*i].spike[rows.clone()]);
+            }
+            Column::new(name.into(), spike)
+        }
     }
-    let columns = vec![
-        Column::new("trial_id".into(), trial_id),
-        cat("time_s", |r| &r.time_s),
-        cat("carriage_x_m", |r| &r.carriage_x_m),
-        cat("sinkage_m", |r| &r.sinkage_m),
-        cat("wheel_angle_rad", |r| &r.wheel_angle_rad),
-        cat("torque_Nm", |r| &r.torque_nm),
-        cat("drawbar_N", |r| &r.drawbar_n),
-        cat("carriage_speed_m_s", |r| &r.carriage_speed_m_s),
-        cat("wheel_speed_rad_s", |r| &r.wheel_speed_rad_s),
-        cat("slip", |r| &r.slip),
-        Column::new("spike".into(), spike),
-    ];
-    DataFrame::new(n, columns)
 }
 
 /// The plate table: one row per point of every plate test.

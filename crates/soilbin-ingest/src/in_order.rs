@@ -1,0 +1,174 @@
+//! Work over indices on every core, the results handed on in index order as they come in.
+//!
+//! The catalog's Parquet encoding uses it: the pages of every column of every row group are
+//! encoded on worker threads while the calling thread writes the finished row groups in file
+//! order.
+
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc;
+
+/// A worker thread of [`in_order`] panicked; what it was doing is lost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("a worker thread panicked")]
+pub struct WorkerPanicked;
+
+/// `work(i)` for every `i` in `0..n` on up to `threads` scoped threads of its own, each taking
+/// the next index not yet taken; `sink(i, result)` on the calling thread, in index order, as
+/// soon as result `i` and every result before it are in. Returns how many results `sink` was
+/// given.
+///
+/// - An `Err` at `i` stops the workers from starting any index after `i`. The results before
+///   `i` still arrive, so `sink` sees the first error in index order.
+/// - `sink` returning [`ControlFlow::Break`] stops the workers from starting anything more,
+///   and nothing more is sunk.
+/// - A worker's panic is `Err(WorkerPanicked)`, once the other workers have stopped.
+///
+/// The workers are threads of their own, not the rayon pool's: the calling thread may be a
+/// pool thread, and blocking it while the work waited for the pool could leave nobody to run
+/// the work. When no thread can be made, the calling thread does the work itself, in order.
+pub fn in_order<T: Send, E: Send>(
+    n: usize,
+    threads: usize,
+    work: impl Fn(usize) -> Result<T, E> + Sync,
+    mut sink: impl FnMut(usize, Result<T, E>) -> ControlFlow<()>,
+) -> Result<usize, WorkerPanicked> {
+    let next = AtomicUsize::new(0);
+    // No worker starts an index above this one.
+    let stop = AtomicUsize::new(usize::MAX);
+    let (tx, rx) = mpsc::channel::<(usize, Result<T, E>)>();
+    std::thread::scope(|scope| {
+        let mut workers = Vec::new();
+        for _ in 0..threads.max(1).min(n) {
+            let tx = tx.clone();
+            let (next, stop, work) = (&next, &stop, &work);
+            let spawned = std::thread::Builder::new().spawn_scoped(scope, move || {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= n || i > stop.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let r = work(i);
+                    if r.is_err() {
+                        stop.fetch_min(i, Ordering::Relaxed);
+                    }
+                    if tx.send((i, r)).is_err() {
+                        break;
+                    }
+                }
+            });
+            match spawned {
+                Ok(w) => workers.push(w),
+                Err(_) => break,
+            }
+        }
+        drop(tx);
+        if workers.is_empty() {
+            for i in 0..n {
+                let r = work(i);
+                let failed = r.is_err();
+                if sink(i, r).is_break() || failed {
+                    return Ok(i + 1);
+                }
+            }
+            return Ok(n);
+        }
+        let mut slots: Vec<Option<Result<T, E>>> = (0..n).map(|_| None).collect();
+        let mut at = 0;
+        'arrivals: for (i, r) in &rx {
+            slots[i] = Some(r);
+            while let Some(r) = slots.get_mut(at).and_then(Option::take) {
+                at += 1;
+                if sink(at - 1, r).is_break() {
+                    break 'arrivals;
+                }
+            }
+        }
+        stop.store(0, Ordering::Relaxed);
+        drop(rx);
+        // Joined here, so that a worker's panic is this error, not a panic of the scope.
+        let mut panicked = false;
+        for w in workers {
+            panicked |= w.join().is_err();
+        }
+        if panicked {
+            Err(WorkerPanicked)
+        } else {
+            Ok(at)
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::AtomicUsize;
+
+    /// What [`run`] returns: `in_order`'s answer and what was sunk, in the order sunk.
+    type Ran = (
+        Result<usize, WorkerPanicked>,
+        Vec<(usize, Result<usize, usize>)>,
+    );
+
+    /// Sinks every result of `in_order(n, threads, work)` until the first error (included).
+    fn run(n: usize, threads: usize, work: impl Fn(usize) -> Result<usize, usize> + Sync) -> Ran {
+        let mut seen = Vec::new();
+        let r = in_order(n, threads, work, |i, r| {
+            let stop = r.is_err();
+            seen.push((i, r));
+            if stop {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        });
+        (r, seen)
+    }
+
+    #[test]
+    fn results_arrive_in_index_order_whatever_order_they_finish_in() {
+        for threads in [1, 2, 3, 8] {
+            // Early indices take longest, so later ones finish first.
+            let (r, seen) = run(40, threads, |i| {
+                std::thread::sleep(std::time::Duration::from_micros(((40 - i) * 50) as u64));
+                Ok(i * i)
+            });
+            assert_eq!(r, Ok(40), "threads {threads}");
+            let want: Vec<_> = (0..40).map(|i| (i, Ok(i * i))).collect();
+            assert_eq!(seen, want, "threads {threads}");
+        }
+        assert_eq!(run(0, 2, Ok), (Ok(0), vec![]));
+    }
+
+    #[test]
+    fn the_first_error_in_index_order_is_sunk_and_nothing_after_it_is_started() {
+        let started = AtomicUsize::new(0);
+        let (r, seen) = run(1000, 2, |i| {
+            started.fetch_add(1, Ordering::Relaxed);
+            // Index 30 fails late, index 31 at once: 30 is still the error sunk.
+            match i {
+                30 => {
+                    std::thread::sleep(std::time::Duration::from_millis(5));
+                    Err(i)
+                }
+                31 => Err(i),
+                _ => Ok(i),
+            }
+        });
+        assert_eq!(r, Ok(31));
+        assert_eq!(seen.len(), 31);
+        assert!(seen[..30].iter().enumerate().all(|(k, s)| *s == (k, Ok(k))));
+        assert_eq!(seen[30], (30, Err(30)));
+        // After 31 failed no index above 31 was started; at most one per thread was in flight.
+        assert!(started.load(Ordering::Relaxed) <= 34, "{started:?}");
+    }
+
+    #[test]
+    fn a_panicking_worker_is_an_error_not_a_panic() {
+        let (r, seen) = run(50, 2, |i| if i == 20 { panic!("worker") } else { Ok(i) });
+        assert_eq!(r, Err(WorkerPanicked));
+        // Whatever was sunk is the in-order prefix before the lost index.
+        assert!(seen.len() <= 20);
+        assert!(seen.iter().enumerate().all(|(k, s)| *s == (k, Ok(k))));
+    }
+}
