@@ -2,7 +2,9 @@
 //! over the bytes.
 //!
 //! No per-cell allocation for numbers: cells are byte slices, numbers go through `fast-float2`;
-//! only text cells (summary tables) become strings.
+//! only text cells (summary tables) become strings. A row of plain decimals only (nearly every
+//! row of a log) is read in one pass over its bytes by [`plain_row`], to the same doubles; any
+//! other row, and every refusal, goes through the general parser.
 
 use crate::error::{FormatError, Hint, is_nan_word, quote, separator_hint};
 use crate::{CellKind, LogFormat, MetaField, MetaKind};
@@ -83,6 +85,81 @@ fn trim(mut s: &[u8]) -> &[u8] {
     s
 }
 
+/// Exact powers of ten (every one up to 10²² is a double).
+const POW10: [f64; 16] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+];
+
+/// A plain decimal at the start of `s` — `-`, digits, then `.` and digits or nothing, at most
+/// 15 digits in all — as the double nearest to it, and the bytes it takes; `None` for anything
+/// else (the general parser then reads the cell).
+///
+/// The digits make an integer below 10¹⁵ < 2⁵³ and the divisor is an exact power of ten, so the
+/// one division is correctly rounded (Clinger's fast path): the same double `fast_float2::parse`
+/// gives, which rounds correctly too. A log's cells are nearly all of this form.
+#[inline]
+fn plain_decimal(s: &[u8]) -> Option<(f64, usize)> {
+    let negative = s.first() == Some(&b'-');
+    let mut i = usize::from(negative);
+    let mut m: u64 = 0;
+    let int_start = i;
+    while let Some(&d) = s.get(i).filter(|d| d.is_ascii_digit()) {
+        m = m.wrapping_mul(10).wrapping_add(u64::from(d - b'0'));
+        i += 1;
+    }
+    let int_digits = i - int_start;
+    let mut frac_digits = 0;
+    if s.get(i) == Some(&b'.') {
+        i += 1;
+        let frac_start = i;
+        while let Some(&d) = s.get(i).filter(|d| d.is_ascii_digit()) {
+            m = m.wrapping_mul(10).wrapping_add(u64::from(d - b'0'));
+            i += 1;
+        }
+        frac_digits = i - frac_start;
+        if frac_digits == 0 {
+            return None;
+        }
+    }
+    if int_digits == 0 || int_digits + frac_digits > 15 {
+        return None;
+    }
+    // m < 10^15 is exact as a double; so is POW10[frac_digits] (frac_digits ≤ 15).
+    let v = m as f64 / POW10[frac_digits];
+    Some((if negative { -v } else { v }, i))
+}
+
+/// One data row at the start of `rest` when every cell is a [`plain_decimal`] and there are
+/// exactly `map.len()` of them, all of number columns: the numbers go into `row` (scaled), and
+/// the bytes of the row and its line ending are returned. `None` for any other line (blank,
+/// spaces, empty or text cells, exponents, too many or too few cells, an error): the general
+/// parser then reads it from the start, with its messages.
+#[inline]
+fn plain_row(
+    rest: &[u8],
+    map: &[(usize, crate::Scale, CellKind)],
+    row: &mut [f64],
+) -> Option<usize> {
+    let mut at = 0;
+    for (col, &(slot, scale, _)) in map.iter().enumerate() {
+        let (v, used) = plain_decimal(&rest[at..])?;
+        row[slot] = scale.read(v);
+        at += used;
+        if col + 1 < map.len() {
+            if rest.get(at) != Some(&b',') {
+                return None;
+            }
+            at += 1;
+        }
+    }
+    match &rest[at..] {
+        [] | [b'\r'] => Some(rest.len()),
+        [b'\n', ..] => Some(at + 1),
+        [b'\r', b'\n', ..] => Some(at + 2),
+        _ => None,
+    }
+}
+
 /// Iterator over lines: (1-based line number, content without `\n` / `\r\n`).
 struct Lines<'a> {
     rest: &'a [u8],
@@ -126,6 +203,17 @@ pub fn parse_table(file: &str, bytes: &[u8], fmt: &LogFormat) -> Result<ParsedTa
 }
 
 fn parse(file: &str, bytes: &[u8], fmt: &LogFormat) -> Result<ParsedTable, FormatError> {
+    parse_rows(file, bytes, fmt, true)
+}
+
+/// [`parse`], with (`fast`) or without the fast path for rows of plain decimals (tests compare
+/// the two).
+fn parse_rows(
+    file: &str,
+    bytes: &[u8],
+    fmt: &LogFormat,
+    fast: bool,
+) -> Result<ParsedTable, FormatError> {
     let bytes = bytes.strip_prefix(BOM).unwrap_or(bytes);
     let mut lines = Lines {
         rest: bytes,
@@ -243,7 +331,34 @@ fn parse(file: &str, bytes: &[u8], fmt: &LogFormat) -> Result<ParsedTable, Forma
     let mut row_text = vec![String::new(); nslots];
     let mut prev_increasing: Option<(f64, usize)> = None;
     let mut rows_seen = 0usize;
-    for (n, line) in lines {
+    // Every column a number: rows of plain decimals take the fast path ([`plain_row`]).
+    let all_numbers = fast && map.iter().all(|&(_, _, kind)| kind != CellKind::Text);
+    loop {
+        if all_numbers && let Some(used) = plain_row(lines.rest, &map, &mut row) {
+            let n = lines.line + 1;
+            // A time not increasing is left to the general parser's message.
+            let increasing = match fmt.increasing {
+                Some(slot) => match prev_increasing {
+                    Some((p, _)) if row[slot] <= p => None,
+                    _ => Some(Some((row[slot], n))),
+                },
+                None => Some(None),
+            };
+            if let Some(now) = increasing {
+                lines.rest = &lines.rest[used..];
+                lines.line = n;
+                rows_seen += 1;
+                if now.is_some() {
+                    prev_increasing = now;
+                }
+                for &s in &number_slots {
+                    out.slots[s].push(row[s]);
+                }
+                out.row_lines.push(n);
+                continue;
+            }
+        }
+        let Some((n, line)) = lines.next() else { break };
         if trim(line).is_empty() {
             continue;
         }
@@ -496,4 +611,205 @@ fn read_header_line(
     }
     header.push(hv);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::{GENERIC_V1, JLU_DAQ_V1, PLATE_V1, SHEAR_V1};
+
+    /// A deterministic stream of numbers (xorshift), for generated cells.
+    struct Bits(u64);
+    impl Bits {
+        fn next(&mut self, below: u64) -> u64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            self.0 % below
+        }
+    }
+
+    #[test]
+    fn plain_decimals_read_as_fast_float_reads_them() {
+        let mut bits = Bits(0x9E37_79B9_7F4A_7C15);
+        let mut taken = 0;
+        for _ in 0..300_000 {
+            let mut cell = String::new();
+            if bits.next(3) == 0 {
+                cell.push('-');
+            }
+            for _ in 0..bits.next(10) {
+                cell.push(char::from(b'0' + bits.next(10) as u8));
+            }
+            if bits.next(4) != 0 {
+                cell.push('.');
+                for _ in 0..bits.next(12) {
+                    cell.push(char::from(b'0' + bits.next(10) as u8));
+                }
+            }
+            // What may follow a cell.
+            cell.push_str(["", ",", "\n", " ", "e3"][bits.next(5) as usize]);
+            if let Some((v, used)) = plain_decimal(cell.as_bytes()) {
+                let want: f64 = fast_float2::parse(&cell.as_bytes()[..used]).unwrap();
+                assert_eq!(v.to_bits(), want.to_bits(), "{cell:?}");
+                taken += 1;
+            }
+        }
+        // Most of the generated cells are plain decimals: the comparison is not vacuous.
+        assert!(taken > 150_000, "{taken}");
+        // And the forms it must leave to the general parser.
+        for cell in [
+            "",
+            "-",
+            ".5",
+            "5.",
+            "+1",
+            "1234567890123456",
+            "1.234567890123456",
+            " 1",
+            "-.5",
+        ] {
+            let expect_none =
+                !matches!(cell, "1234567890123456" | "1.234567890123456") || cell.len() > 15;
+            assert_eq!(
+                plain_decimal(cell.as_bytes()).is_none(),
+                expect_none,
+                "{cell:?}"
+            );
+        }
+        assert_eq!(plain_decimal(b"-0.000"), Some((-0.0, 6)));
+        assert!(plain_decimal(b"-0.000").unwrap().0.is_sign_negative());
+        assert_eq!(
+            plain_decimal(b"123456789012.345,"),
+            Some((123456789012.345, 16))
+        );
+    }
+
+    /// Variants of one file's text, each touching its data rows: what the fast path must either
+    /// read as the general parser does or leave to it.
+    fn variants(text: &str) -> Vec<(String, String)> {
+        let lines: Vec<&str> = text.lines().collect();
+        // The first data row: after the column row (the first line with a comma that is not a
+        // header line).
+        let first = lines
+            .iter()
+            .position(|l| l.contains(',') && !l.starts_with('#'))
+            .unwrap()
+            + 1;
+        let row = first + 3;
+        let with = |f: &dyn Fn(&str) -> String| -> String {
+            let mut v: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+            v[row] = f(&v[row]);
+            v.join("\n") + "\n"
+        };
+        let cell = |l: &str, k: usize, new: &str| -> String {
+            let mut c: Vec<String> = l.split(',').map(str::to_string).collect();
+            let k = k.min(c.len() - 1);
+            c[k] = new.to_string();
+            c.join(",")
+        };
+        let mut out = vec![
+            ("as written".to_string(), text.to_string()),
+            ("CRLF".into(), text.replace('\n', "\r\n")),
+            ("no final newline".into(), text.trim_end().to_string()),
+            ("final CR".into(), text.trim_end().to_string() + "\r"),
+            ("CR CR LF".into(), with(&|l| format!("{l}\r\r"))),
+            ("blank row".into(), with(&|l| format!("{l}\n\n  \n"))),
+            (
+                "space after a comma".into(),
+                with(&|l| l.replacen(',', ", ", 1)),
+            ),
+            (
+                "space before a comma".into(),
+                with(&|l| l.replacen(',', " ,", 1)),
+            ),
+            ("tab at the end".into(), with(&|l| format!("{l}\t"))),
+            ("exponent".into(), with(&|l| cell(l, 1, "1.5e-3"))),
+            ("plus sign".into(), with(&|l| cell(l, 1, "+1.5"))),
+            ("leading dot".into(), with(&|l| cell(l, 1, ".5"))),
+            ("trailing dot".into(), with(&|l| cell(l, 1, "5."))),
+            (
+                "sixteen digits".into(),
+                with(&|l| cell(l, 1, "1.234567890123456")),
+            ),
+            ("empty cell".into(), with(&|l| cell(l, 2, ""))),
+            ("empty last cell".into(), with(&|l| cell(l, 9, ""))),
+            ("trailing comma".into(), with(&|l| format!("{l},"))),
+            ("extra cell".into(), with(&|l| format!("{l},1.0"))),
+            (
+                "truncated row".into(),
+                with(&|l| l.rsplit_once(',').unwrap().0.to_string()),
+            ),
+            ("text cell".into(), with(&|l| cell(l, 1, "abc"))),
+            ("nan".into(), with(&|l| cell(l, 1, "nan"))),
+            ("time not increasing".into(), with(&|l| cell(l, 0, "0"))),
+            ("time repeated".into(), {
+                let mut v: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+                v[row] = v[row - 1].clone();
+                v.join("\n") + "\n"
+            }),
+            ("header only".into(), lines[..first].join("\n") + "\n"),
+        ];
+        out.push(("semicolons".into(), with(&|l| l.replace(',', ";"))));
+        out
+    }
+
+    /// The fast path for rows of plain decimals changes nothing: on every example file of each
+    /// table and on variants of them (every kind of row it must leave to the general parser),
+    /// the parse with it is the parse without it, values bit for bit and refusals word for word.
+    #[test]
+    fn the_fast_path_reads_what_the_general_parser_reads() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets");
+        let files = [
+            (&JLU_DAQ_V1, "2011-05-natural/N-SC-030-10-15-r1.txt"),
+            (&GENERIC_V1, "2011-05-natural/run-0002.csv"),
+            (&PLATE_V1, "2011-05-natural/plate/natural-b30.csv"),
+            (&SHEAR_V1, "2011-05-natural/shear/natural-s1000.csv"),
+        ];
+        let bits = |t: &ParsedTable| -> Vec<Vec<u64>> {
+            (t.slots.iter())
+                .map(|s| s.iter().map(|v| v.to_bits()).collect())
+                .collect()
+        };
+        for (fmt, rel) in files {
+            let text = std::fs::read_to_string(root.join(rel)).unwrap();
+            let mut fast_rows = 0;
+            for (what, bytes) in variants(&text) {
+                let fast = parse_rows(rel, bytes.as_bytes(), fmt, true);
+                let slow = parse_rows(rel, bytes.as_bytes(), fmt, false);
+                match (&fast, &slow) {
+                    (Ok(f), Ok(s)) => {
+                        assert_eq!(bits(f), bits(s), "{rel}, {what}");
+                        assert_eq!(f, s, "{rel}, {what}");
+                    }
+                    _ => assert_eq!(fast, slow, "{rel}, {what}"),
+                }
+                if what == "as written" {
+                    let t = slow.unwrap();
+                    assert!(t.rows() > 10, "{rel}");
+                    // Every data row of the file as written is one the fast path takes.
+                    let body: Vec<&str> = text.lines().skip(t.column_line).collect();
+                    let map: Vec<_> = fmt
+                        .columns
+                        .iter()
+                        .map(|c| (c.slot, c.scale, c.kind))
+                        .collect();
+                    let mut row = vec![0.0; fmt.slots];
+                    for line in &body {
+                        let mut l = line.to_string();
+                        l.push('\n');
+                        if plain_row(l.as_bytes(), &map, &mut row) == Some(l.len()) {
+                            fast_rows += 1;
+                        } else {
+                            // The example logs have rows with a gap; only those are not taken.
+                            let gap = line.split(',').any(|c| c.trim().is_empty());
+                            assert!(gap, "{rel}: {line:?} not taken");
+                        }
+                    }
+                    assert!(fast_rows * 10 > body.len() * 9, "{rel}: {fast_rows}");
+                }
+            }
+        }
+    }
 }
