@@ -22,7 +22,7 @@ mod sync_ahead;
 
 pub use batch::read_batch;
 pub use error::IngestError;
-pub use in_order::{WorkerPanicked, in_order};
+pub use in_order::{WorkerPanicked, Workers, in_order};
 pub use sync_ahead::{SyncAhead, Unsynced};
 
 #[cfg(test)]

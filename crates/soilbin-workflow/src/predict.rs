@@ -1347,96 +1347,57 @@ impl Predictor<'_> {
 /// synced ahead ([`output::write_atomic`]). A refusal in the points (the first in file order)
 /// writes nothing: the workers stop taking pieces past it and the temporary file is removed.
 fn write_predictions(out: &Path, pieces: &Pieces<'_>, p: &Predictor<'_>) -> Result<Predicted> {
-    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::ops::ControlFlow;
     let head = header_record(out, pieces.headers(), p)?;
     let n = pieces.len();
-    let next = AtomicUsize::new(0);
-    // The first piece in file order known to be refused: no worker takes a piece after it.
-    let stop = AtomicUsize::new(usize::MAX);
     let mut refused: Option<WorkflowError> = None;
     let mut done = Predicted::default();
     let written = output::write_atomic(out, |w| {
         w.write_all(&head)?;
-        let (tx, rx) = std::sync::mpsc::channel::<(usize, Result<Predicted>)>();
-        std::thread::scope(|threads| {
-            let work = || {
-                let piece = |i: usize| pieces.rows(i).map(|rows| p.piece(&rows));
-                rayon::scope(|sc| {
-                    for _ in 0..rayon::current_num_threads().min(n) {
-                        let tx = tx.clone();
-                        let (next, stop, piece) = (&next, &stop, &piece);
-                        sc.spawn(move |_| {
-                            loop {
-                                let i = next.fetch_add(1, Ordering::Relaxed);
-                                if i >= n || i > stop.load(Ordering::Relaxed) {
-                                    break;
-                                }
-                                let r = piece(i);
-                                if r.is_err() {
-                                    stop.fetch_min(i, Ordering::Relaxed);
-                                }
-                                if tx.send((i, r)).is_err() {
-                                    break;
-                                }
-                            }
-                        });
+        // A write that fails (a full disk) stops the writing, not the reading: the points'
+        // first refusal, if there is one, is still what is reported, as when they were read
+        // before anything was written.
+        let mut write_failed: Option<output::WriteError> = None;
+        let sunk = soilbin_ingest::in_order(
+            n,
+            soilbin_ingest::Workers::Pool,
+            |i| pieces.rows(i).map(|rows| p.piece(&rows)),
+            |_, piece| match piece {
+                Ok(piece) => {
+                    if write_failed.is_none()
+                        && let Err(e) = w.write_all(&piece.text)
+                    {
+                        write_failed = Some(e.into());
                     }
-                });
-                drop(tx);
-            };
-            let workers = threads.spawn(work);
-            // Pieces in file order as they arrive; a refusal stops the workers. A write that
-            // fails (a full disk) stops the writing, not the reading: the points' first
-            // refusal, if there is one, is still what is reported, as when they were read
-            // before anything was written.
-            let mut slots: Vec<Option<Result<Predicted>>> = (0..n).map(|_| None).collect();
-            let mut at = 0;
-            let mut write_failed: Option<output::WriteError> = None;
-            let written = (|| -> std::result::Result<(), output::WriteError> {
-                for (i, r) in &rx {
-                    slots[i] = Some(r);
-                    while let Some(r) = slots.get_mut(at).and_then(Option::take) {
-                        match r {
-                            Ok(piece) => {
-                                if write_failed.is_none()
-                                    && let Err(e) = w.write_all(&piece.text)
-                                {
-                                    write_failed = Some(e.into());
-                                }
-                                done.rows += piece.rows;
-                                done.failed.extend(piece.failed);
-                                done.extrapolated.extend(piece.extrapolated);
-                                at += 1;
-                            }
-                            Err(e) => {
-                                refused = Some(e);
-                                return Err("the points were refused".into());
-                            }
-                        }
-                    }
+                    done.rows += piece.rows;
+                    done.failed.extend(piece.failed);
+                    done.extrapolated.extend(piece.extrapolated);
+                    ControlFlow::Continue(())
                 }
-                if let Some(e) = write_failed.take() {
-                    return Err(e);
+                Err(e) => {
+                    refused = Some(e);
+                    ControlFlow::Break(())
                 }
-                if at != n {
-                    return Err("a worker stopped before predicting its piece".into());
-                }
-                if let (Pieces::File(f), 0) = (pieces, done.rows) {
-                    refused = Some(f.no_points());
-                    return Err("the points were refused".into());
-                }
-                Ok(())
-            })();
-            if written.is_err() {
-                stop.store(0, Ordering::Relaxed);
+            },
+        );
+        if refused.is_some() {
+            return Err("the points were refused".into());
+        }
+        match sunk {
+            Err(soilbin_ingest::WorkerPanicked) => {
+                return Err("a worker panicked while predicting".into());
             }
-            drop(rx);
-            // Joined here, so that a worker's panic is this error, not a panic of the scope.
-            match (workers.join(), written) {
-                (Err(_), _) => Err("a worker panicked while predicting".into()),
-                (Ok(()), written) => written,
-            }
-        })
+            Ok(k) if k != n => return Err("a worker stopped before predicting its piece".into()),
+            Ok(_) => {}
+        }
+        if let Some(e) = write_failed {
+            return Err(e);
+        }
+        if let (Pieces::File(f), 0) = (pieces, done.rows) {
+            refused = Some(f.no_points());
+            return Err("the points were refused".into());
+        }
+        Ok(())
     });
     match (refused, written) {
         (Some(e), _) => Err(e),

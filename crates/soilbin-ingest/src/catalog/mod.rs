@@ -857,7 +857,7 @@ fn write_parquet(
     let mut failed: Option<CatalogError> = None;
     let sunk = crate::in_order(
         groups * width,
-        rayon::current_num_threads(),
+        crate::Workers::Threads(rayon::current_num_threads()),
         encode,
         |k, encoded| {
             let written = encoded
