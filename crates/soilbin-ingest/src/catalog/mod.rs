@@ -380,12 +380,7 @@ impl CatalogWriter {
                     let runs = &batch.samples;
                     let empty = tables::samples_rows(runs, &[]).map_err(build)?;
                     let groups = tables::samples_groups(runs, ROW_GROUP_ROWS);
-                    let column = |g: usize, c: usize| {
-                        let column = tables::samples_column(runs, &groups[g], c);
-                        Ok(column
-                            .as_materialized_series()
-                            .to_arrow(0, CompatLevel::newest()))
-                    };
+                    let column = |g: usize, c: usize| samples_part_column(runs, &groups[g], c);
                     write_parquet(&staged, empty.schema(), groups.len(), &column)?
                 } else {
                     // Cut by hand: polars' `chunk_df_for_writing` clears a string column for
@@ -896,6 +891,23 @@ fn write_parquet(
         .map_err(CatalogError::io("stat", path))?
         .len();
     Ok((file, unsynced, size, rows))
+}
+
+/// Column `c` of the samples part's row group of `segments`, as [`write_parquet`] takes it:
+/// the trial ids as the dictionary polars-parquet would build from them
+/// ([`tables::samples_trial_ids`]), the other columns as they are.
+fn samples_part_column(
+    runs: &[crate::RunSamples],
+    segments: &[tables::Segment],
+    c: usize,
+) -> polars_core::prelude::PolarsResult<ArrayRef> {
+    if c == 0 {
+        return Ok(tables::samples_trial_ids(runs, segments)?.boxed());
+    }
+    let column = tables::samples_column(runs, segments, c);
+    Ok(column
+        .as_materialized_series()
+        .to_arrow(0, CompatLevel::newest()))
 }
 
 pub(crate) fn write_durable(path: &Path, bytes: &[u8]) -> Result<(), CatalogError> {

@@ -342,6 +342,41 @@ pub fn samples_column(runs: &[RunSamples], segments: &[Segment], c: usize) -> Co
     }
 }
 
+/// The `trial_id` column of the samples table's rows of `segments` as the dictionary array
+/// polars-parquet writes for it: the distinct ids in the order they first appear, one key per
+/// row. polars-parquet builds the same array itself from the strings, estimating their
+/// cardinality and hashing every row (about 5 % of an ingest); here a segment is one run, so
+/// the keys are runs of one value. Written as [`samples_column`]'s `trial_id` would be, byte for
+/// byte (tests).
+pub fn samples_trial_ids(
+    runs: &[RunSamples],
+    segments: &[Segment],
+) -> PolarsResult<polars_arrow::array::DictionaryArray<u32>> {
+    use polars_arrow::array::{Array, DictionaryArray, PrimitiveArray, Utf8ViewArray};
+    use polars_arrow::datatypes::{ArrowDataType, IntegerType};
+    let n: usize = segments.iter().map(|(_, r)| r.len()).sum();
+    let mut ids: Vec<&str> = Vec::new();
+    let mut keys: Vec<u32> = Vec::with_capacity(n);
+    for (i, rows) in segments {
+        let id = runs[*i].trial_id.as_str();
+        let key = match ids.iter().position(|&seen| seen == id) {
+            Some(k) => k,
+            None => {
+                ids.push(id);
+                ids.len() - 1
+            }
+        };
+        let key = u32::try_from(key).map_err(|_| {
+            polars_core::prelude::PolarsError::ComputeError("more than 2³² trial ids".into())
+        })?;
+        keys.extend(std::iter::repeat_n(key, rows.len()));
+    }
+    let values = Utf8ViewArray::from_slice_values(&ids);
+    let dtype =
+        ArrowDataType::Dictionary(IntegerType::UInt32, Box::new(values.dtype().clone()), false);
+    DictionaryArray::try_new(dtype, PrimitiveArray::from_vec(keys), values.boxed())
+}
+
 /// The plate table: one row per point of every plate test.
 pub fn plate_frame(tests: &[PlateTest]) -> PolarsResult<DataFrame> {
     let n: usize = tests.iter().map(|t| t.sinkage_m.len()).sum();

@@ -1775,3 +1775,49 @@ fn samples_row_groups_cover_every_row_once_in_order() {
         assert!(stacked.equals_missing(&whole), "rows {rows}");
     }
 }
+
+/// The samples part's trial ids, handed to polars-parquet as a ready dictionary, are written
+/// byte for byte as polars-parquet writes them from the strings (it builds that dictionary
+/// itself): on a real batch's runs and on ids that are empty, non-ASCII or longer than the 12
+/// bytes a string view holds inline, in row groups that cut runs and hold several.
+#[test]
+fn trial_ids_as_a_dictionary_are_written_as_polars_writes_the_strings() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/2011-05-natural");
+    let mut runs = crate::read_batch(&dir).unwrap().samples;
+    runs.truncate(5);
+    for id in ["", "Ü-wheel-1", "a-trial-id-longer-than-twelve-bytes", "x"] {
+        runs.push(run(id, 100.0));
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let schema = super::tables::samples_rows(&runs, &[])
+        .unwrap()
+        .schema()
+        .clone();
+    for rows in [5, 1000, ROW_GROUP_ROWS] {
+        let groups = super::tables::samples_groups(&runs, rows);
+        assert!(groups.iter().any(|g| g.len() > 1), "rows {rows}");
+        let write =
+            |name: &str, column: &(dyn Fn(usize, usize) -> PolarsResult<ArrayRef> + Sync)| {
+                let path = tmp.path().join(format!("{name}-{rows}.parquet"));
+                let (file, rest, _, n) =
+                    write_parquet(&path, &schema, groups.len(), column).unwrap();
+                rest.sync(&file).unwrap();
+                (std::fs::read(&path).unwrap(), n)
+            };
+        let (ours, n) = write("dictionary", &|g, c| {
+            samples_part_column(&runs, &groups[g], c)
+        });
+        let (polars, m) = write("strings", &|g, c| {
+            let column = super::tables::samples_column(&runs, &groups[g], c);
+            Ok(column
+                .as_materialized_series()
+                .to_arrow(0, CompatLevel::newest()))
+        });
+        assert_eq!(n, m);
+        assert_eq!(
+            n as usize,
+            runs.iter().map(|r| r.time_s.len()).sum::<usize>()
+        );
+        assert!(ours == polars, "rows {rows}: the parts differ");
+    }
+}
