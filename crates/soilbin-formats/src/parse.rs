@@ -321,7 +321,10 @@ fn parse_rows(
         .map(|c| c.slot)
         .collect();
     out.text = vec![Vec::new(); nslots];
-    let expected_rows = lines.rest.len() / (ncols * 6).max(1) + 1;
+    // Room for every line at once (a row is at most one line): a guess from the bytes per
+    // cell fell short by a few rows on the laboratory's logs, and the doubling then copied
+    // every slot once more.
+    let expected_rows = lines.rest.iter().filter(|&&b| b == b'\n').count() + 1;
     for &s in &number_slots {
         out.slots[s].reserve(expected_rows);
     }

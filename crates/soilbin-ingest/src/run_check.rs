@@ -181,8 +181,8 @@ pub fn check_signs(
     let finite: Vec<f64> = window.iter().copied().filter(|t| t.is_finite()).collect();
     if !finite.is_empty() {
         let mut sorted = finite.clone();
-        sorted.sort_by(f64::total_cmp);
-        let median = sorted[sorted.len() / 2];
+        let mid = sorted.len() / 2;
+        let median = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
         let negative = finite.iter().filter(|t| **t < 0.0).count() as f64 / finite.len() as f64;
         if median < 0.0 && negative >= TORQUE_NEGATIVE_FRACTION {
             return Err(RunCheckError::TorqueSign {

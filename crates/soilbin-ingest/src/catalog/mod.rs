@@ -895,7 +895,8 @@ fn write_parquet(
 
 /// Column `c` of the samples part's row group of `segments`, as [`write_parquet`] takes it:
 /// the trial ids as the dictionary polars-parquet would build from them
-/// ([`tables::samples_trial_ids`]), the other columns as they are.
+/// ([`tables::samples_trial_ids`]), the spike flags packed here ([`tables::samples_spikes`]),
+/// the numbers as they are.
 fn samples_part_column(
     runs: &[crate::RunSamples],
     segments: &[tables::Segment],
@@ -903,6 +904,9 @@ fn samples_part_column(
 ) -> polars_core::prelude::PolarsResult<ArrayRef> {
     if c == 0 {
         return Ok(tables::samples_trial_ids(runs, segments)?.boxed());
+    }
+    if c + 1 == tables::SAMPLES_COLUMNS.len() {
+        return Ok(tables::samples_spikes(runs, segments)?.boxed());
     }
     let column = tables::samples_column(runs, segments, c);
     Ok(column

@@ -377,6 +377,30 @@ pub fn samples_trial_ids(
     DictionaryArray::try_new(dtype, PrimitiveArray::from_vec(keys), values.boxed())
 }
 
+/// The `spike` column of the samples table's rows of `segments` as the Arrow array polars
+/// makes of it, its bits packed here a byte at a time (polars collects a `Vec<bool>` bit by
+/// bit through an iterator, 2 % of an ingest). Written as [`samples_column`]'s `spike` would
+/// be, byte for byte (tests).
+pub fn samples_spikes(
+    runs: &[RunSamples],
+    segments: &[Segment],
+) -> PolarsResult<polars_arrow::array::BooleanArray> {
+    use polars_arrow::array::BooleanArray;
+    use polars_arrow::bitmap::Bitmap;
+    use polars_arrow::datatypes::ArrowDataType;
+    let n: usize = segments.iter().map(|(_, r)| r.len()).sum();
+    let mut bytes = vec![0u8; n.div_ceil(8)];
+    let mut k = 0;
+    for (i, rows) in segments {
+        for &spike in &runs[*i].spike[rows.clone()] {
+            bytes[k >> 3] |= u8::from(spike) << (k & 7);
+            k += 1;
+        }
+    }
+    let values = Bitmap::try_new(bytes, n)?;
+    BooleanArray::try_new(ArrowDataType::Boolean, values, None)
+}
+
 /// The plate table: one row per point of every plate test.
 pub fn plate_frame(tests: &[PlateTest]) -> PolarsResult<DataFrame> {
     let n: usize = tests.iter().map(|t| t.sinkage_m.len()).sum();

@@ -1776,15 +1776,20 @@ fn samples_row_groups_cover_every_row_once_in_order() {
     }
 }
 
-/// The samples part's trial ids, handed to polars-parquet as a ready dictionary, are written
-/// byte for byte as polars-parquet writes them from the strings (it builds that dictionary
-/// itself): on a real batch's runs and on ids that are empty, non-ASCII or longer than the 12
-/// bytes a string view holds inline, in row groups that cut runs and hold several.
+/// The samples part's trial ids, handed to polars-parquet as a ready dictionary, and its spike
+/// flags, packed into bits here, are written byte for byte as polars-parquet writes polars' own
+/// columns of them (it builds that dictionary itself): on a real batch's runs (spikes removed
+/// among them) and on ids that are empty, non-ASCII or longer than the 12 bytes a string view
+/// holds inline, in row groups that cut runs and hold several.
 #[test]
-fn trial_ids_as_a_dictionary_are_written_as_polars_writes_the_strings() {
+fn trial_ids_and_spikes_built_here_are_written_as_polars_writes_its_own_columns() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/2011-05-natural");
     let mut runs = crate::read_batch(&dir).unwrap().samples;
     runs.truncate(5);
+    assert!(
+        runs.iter().any(|r| r.spike.iter().any(|&s| s)),
+        "no spike to write"
+    );
     for id in ["", "Ü-wheel-1", "a-trial-id-longer-than-twelve-bytes", "x"] {
         runs.push(run(id, 100.0));
     }
