@@ -96,9 +96,10 @@ const POW10: [f64; 16] = [
 ///
 /// The digits make an integer below 10¹⁵ < 2⁵³ and the divisor is an exact power of ten, so the
 /// one division is correctly rounded (Clinger's fast path): the same double `fast_float2::parse`
-/// gives, which rounds correctly too. A log's cells are nearly all of this form.
+/// gives, which rounds correctly too (and std's `f64::from_str`). A log's cells are nearly all
+/// of this form, and so are the numbers of a predict points file.
 #[inline]
-fn plain_decimal(s: &[u8]) -> Option<(f64, usize)> {
+pub fn plain_decimal(s: &[u8]) -> Option<(f64, usize)> {
     let negative = s.first() == Some(&b'-');
     let mut i = usize::from(negative);
     let mut m: u64 = 0;
@@ -656,6 +657,9 @@ mod tests {
             if let Some((v, used)) = plain_decimal(cell.as_bytes()) {
                 let want: f64 = fast_float2::parse(&cell.as_bytes()[..used]).unwrap();
                 assert_eq!(v.to_bits(), want.to_bits(), "{cell:?}");
+                // And std's parse (predict reads its points' numbers through it).
+                let std: f64 = cell[..used].parse().unwrap();
+                assert_eq!(v.to_bits(), std.to_bits(), "{cell:?}");
                 taken += 1;
             }
         }

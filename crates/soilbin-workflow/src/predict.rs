@@ -833,6 +833,9 @@ impl<'a> PointsFile<'a> {
         match self.pieces.as_ref().and_then(|p| p.get(i)) {
             Some((range, lines)) => {
                 let chunk = &self.bytes[range.clone()];
+                if let Some(rows) = read_plain_rows(chunk, *lines, c) {
+                    return rows;
+                }
                 let mut r = csv::ReaderBuilder::new()
                     .has_headers(false)
                     .flexible(true)
@@ -950,15 +953,7 @@ fn read_rows<R: std::io::Read>(
     offset: usize,
     c: &Columns<'_>,
 ) -> Result<Rows> {
-    // Room for every line at once: growing by doubling copied each piece's rows several times.
-    let lines_here = newlines(src) + 1;
-    let mut rows = Rows {
-        cells: String::with_capacity(src.len()),
-        ends: Vec::with_capacity(lines_here * c.width),
-        width: c.width,
-        places: Vec::with_capacity(lines_here),
-        points: Vec::with_capacity(lines_here),
-    };
+    let mut rows = rows_for(src, c);
     let mut bytes = csv::ByteRecord::new();
     let mut state_text = String::new();
     let mut lines = LineCounter {
@@ -979,15 +974,7 @@ fn read_rows<R: std::io::Read>(
             .map_or(0, |p| usize::try_from(p.byte()).unwrap_or(usize::MAX));
         let line = lines.line(start);
         if bytes.len() != c.width {
-            return Err(WorkflowError::Line {
-                path: c.path.into(),
-                line,
-                what: format!(
-                    "expected {} cells as in the header, found {}",
-                    c.width,
-                    bytes.len()
-                ),
-            });
+            return Err(width_error(c, line, bytes.len()));
         }
         let record = match csv::StringRecord::from_byte_record(bytes) {
             Ok(r) => r,
@@ -999,30 +986,134 @@ fn read_rows<R: std::io::Read>(
                 });
             }
         };
-        // Each cell trimmed once, into the rows; the point read from there.
-        let (base, first) = (rows.cells.len(), rows.ends.len());
-        for cell in record.iter() {
-            rows.cells.push_str(cell.trim());
-            rows.ends.push(rows.cells.len());
-        }
-        let (cells, ends) = (&rows.cells, &rows.ends[first..]);
-        let raw = |i: usize| -> &str {
-            let Some(&end) = ends.get(i) else {
-                return "";
-            };
-            let start = i.checked_sub(1).map_or(base, |j| ends[j]);
-            &cells[start..end]
-        };
-        let point = resolve_row(line, &raw, c, &mut state_text)?;
-        rows.places.push(Place::Line(line));
-        rows.points.push(Ok(point));
+        push_row(&mut rows, line, record.iter(), c, &mut state_text)?;
         bytes = record.into_byte_record();
     }
     Ok(rows)
 }
 
+/// The rows of a piece with no quote and no CR, when it is UTF-8: its records are then its
+/// non-empty lines split at each comma, exactly as csv reads them (csv skips empty lines, and
+/// without quotes a comma always separates and a LF always ends a record), so they are read
+/// without csv's per-byte state machine. None for any other piece: csv reads it
+/// ([`read_rows`]), with its messages.
+fn read_plain_rows(src: &[u8], offset: usize, c: &Columns<'_>) -> Option<Result<Rows>> {
+    if src.contains(&b'\r') || src.contains(&b'"') {
+        return None;
+    }
+    let text = std::str::from_utf8(src).ok()?;
+    let mut rows = rows_for(src, c);
+    let mut state_text = String::new();
+    let mut line = offset;
+    for record in text.split('\n') {
+        line += 1;
+        if record.is_empty() {
+            continue;
+        }
+        let width = record.bytes().filter(|&b| b == b',').count() + 1;
+        if width != c.width {
+            return Some(Err(width_error(c, line, width)));
+        }
+        if let Err(e) = push_row(&mut rows, line, Commas(Some(record)), c, &mut state_text) {
+            return Some(Err(e));
+        }
+    }
+    Some(Ok(rows))
+}
+
+/// The cells of an unquoted record, split at each comma (a byte loop: `str::split` searches
+/// for a char with memchr and a compare, slow on cells of a few bytes).
+struct Commas<'a>(Option<&'a str>);
+
+impl<'a> Iterator for Commas<'a> {
+    type Item = &'a str;
+    #[inline]
+    fn next(&mut self) -> Option<&'a str> {
+        let rest = self.0?;
+        match rest.bytes().position(|b| b == b',') {
+            Some(i) => {
+                self.0 = rest.get(i + 1..);
+                rest.get(..i)
+            }
+            None => {
+                self.0 = None;
+                Some(rest)
+            }
+        }
+    }
+}
+
+/// Rows sized for every line of `src` at once: growing by doubling copied each piece's rows
+/// several times.
+fn rows_for(src: &[u8], c: &Columns<'_>) -> Rows {
+    let lines_here = newlines(src) + 1;
+    Rows {
+        cells: String::with_capacity(src.len()),
+        ends: Vec::with_capacity(lines_here * c.width),
+        width: c.width,
+        places: Vec::with_capacity(lines_here),
+        points: Vec::with_capacity(lines_here),
+    }
+}
+
+/// The refusal of a record of `found` cells on `line`.
+fn width_error(c: &Columns<'_>, line: usize, found: usize) -> WorkflowError {
+    WorkflowError::Line {
+        path: c.path.into(),
+        line,
+        what: format!(
+            "expected {} cells as in the header, found {}",
+            c.width, found
+        ),
+    }
+}
+
+/// One record's `cells` (as many as the header has) into `rows`: each cell trimmed once, the
+/// point read from there.
+#[inline]
+fn push_row<'r>(
+    rows: &mut Rows,
+    line: usize,
+    cells: impl Iterator<Item = &'r str>,
+    c: &Columns<'_>,
+    state_text: &mut String,
+) -> Result<()> {
+    let (base, first) = (rows.cells.len(), rows.ends.len());
+    for cell in cells {
+        // Most cells have nothing to trim: their first and last bytes are ASCII, not spaces.
+        let plain = |b: Option<&u8>| b.is_some_and(|b| b.is_ascii() && !b.is_ascii_whitespace());
+        let bytes = cell.as_bytes();
+        let cell = if plain(bytes.first()) && plain(bytes.last()) {
+            cell
+        } else {
+            cell.trim()
+        };
+        rows.cells.push_str(cell);
+        rows.ends.push(rows.cells.len());
+    }
+    let (cells, ends) = (&rows.cells, &rows.ends[first..]);
+    let raw = |i: usize| -> &str {
+        let Some(&end) = ends.get(i) else {
+            return "";
+        };
+        let start = i.checked_sub(1).map_or(base, |j| ends[j]);
+        &cells[start..end]
+    };
+    let point = resolve_row(line, &raw, c, state_text)?;
+    rows.places.push(Place::Line(line));
+    rows.points.push(Ok(point));
+    Ok(())
+}
+
 /// A cell's number, if it is a finite one.
 fn finite(text: &str) -> Option<f64> {
+    // A plain decimal reads to the double std's parse gives (soilbin_formats::plain_decimal);
+    // anything else (an exponent, a sign, `inf`) goes through std.
+    if let Some((v, used)) = soilbin_formats::plain_decimal(text.as_bytes())
+        && used == text.len()
+    {
+        return Some(v);
+    }
     text.parse::<f64>().ok().filter(|v| v.is_finite())
 }
 
@@ -1612,6 +1703,64 @@ mod tests {
             assert_eq!(whole[5].1, Place::Line(8), "eol {eol:?}");
             assert_eq!(whole[299].1, Place::Line(2 + 299 + 43), "eol {eol:?}");
             assert_eq!(whole[0].0[1], "0.11", "cells trimmed");
+        }
+    }
+
+    /// Pieces without a quote or a CR are read without csv ([`read_plain_rows`]): on rows with
+    /// what csv and the trimming must agree on (spaces, tabs and a no-break space around cells,
+    /// empty cells, blank and all-space lines, a trailing comma, non-ASCII text, a byte that is
+    /// not UTF-8), every row and every refusal is what the whole-file csv reader gives.
+    #[test]
+    fn unquoted_pieces_read_without_csv_as_csv_reads_them() {
+        let good = [
+            "0.15,0.11,cylinder,,0,,natural,20,0.2,20,x",
+            "\t0.15 ,\u{a0}0.11,cylinder,, 0 ,,\u{a0}loose\u{2003},20.5,0.25,20,überrollt",
+            "0.15,0.11,cylinder,0.01,0,,natural,1e2,.5,20,",
+            "0.150000000000000001,0.11,drum,0.02,12,0.005,natural,+40,0.3,-0,é",
+        ];
+        let bad = [
+            "0.15,0.11,cylinder,,0,,natural,20,0.2,20,x,",
+            "   ",
+            "0.15,0.11,cylinder,,0,,natural,20,0.2",
+            "0.15,0.11,cylinder,,0,,natural,heavy,0.2,20,x",
+            ",,,,,,,,,,",
+        ];
+        let mut texts: Vec<Vec<u8>> = Vec::new();
+        let rows: String = good.iter().map(|r| format!("{r}\n")).collect();
+        texts.push(format!("{HEADER}\n{}\n\n{}", body(30, "\n"), rows.repeat(20)).into_bytes());
+        for b in bad {
+            texts.push(format!("{HEADER}\n{}{b}\n{}", body(30, "\n"), rows).into_bytes());
+        }
+        let mut not_utf8 = format!("{HEADER}\n{}", body(30, "\n")).into_bytes();
+        not_utf8.extend_from_slice(b"0.15,0.11,cylinder,,0,,natural,20,0.2,20,\xff\n");
+        texts.push(not_utf8);
+        for text in texts {
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("points.csv");
+            std::fs::write(&path, &text).unwrap();
+            let models = models();
+            let read = |chunk| {
+                read_points_in(&path, &models, chunk)
+                    .map(|(_, rows)| flat(&rows))
+                    .map_err(|e| e.to_string())
+            };
+            let whole = read(0);
+            for chunk in [1, 64, 4096] {
+                assert_eq!(read(chunk), whole, "{}", String::from_utf8_lossy(&text));
+            }
+            // The pieces of this file are ones the fast path takes (or refuses as csv would).
+            let file = PointsFile::open(&path, &models, 64).unwrap();
+            let (range, lines) = file.pieces.as_ref().unwrap()[0].clone();
+            assert!(read_plain_rows(&file.bytes[range], lines, &file.columns).is_some());
+        }
+    }
+
+    #[test]
+    fn commas_split_as_str_split_does() {
+        for s in ["", ",", ",,", "a", "a,", ",a", "a,b,,c", "ü,é,", " a , b "] {
+            let ours: Vec<&str> = Commas(Some(s)).collect();
+            let std: Vec<&str> = s.split(',').collect();
+            assert_eq!(ours, std, "{s:?}");
         }
     }
 
