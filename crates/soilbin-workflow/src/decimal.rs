@@ -1,11 +1,11 @@
 //! An f64's text exactly as std's `Display` writes it (`format!("{v}")`: the shortest digits
 //! that read back to the same value, in plain decimal notation, never an exponent), several
-//! times faster: the digits come from Ryu (`ryu`, already beneath `csv`), which finds the same
-//! shortest, closest digits as std's Grisu with its Dragon fallback, except on an exact tie
-//! (the value lies exactly halfway between two shortest candidates, as -159033563928567.125
-//! does): Ryu rounds such a tie to even, std away from zero, so a tie is written by std itself.
-//! Only the layout is ours. PRED.csv's numbers go through it, so its bytes are those std would
-//! write.
+//! times faster: the digits come from zmij (Schubfach, already beneath `serde_json`; it gives
+//! Ryu's digits, twice as fast), which finds the same shortest, closest digits as std's Grisu
+//! with its Dragon fallback, except on an exact tie (the value lies exactly halfway between two
+//! shortest candidates, as -159033563928567.125 does): Ryu and zmij round such a tie to even,
+//! std away from zero, so a tie is written by std itself. Only the layout is ours. PRED.csv's
+//! numbers go through it, so its bytes are those std would write.
 
 /// Append `v`'s `Display` text to `out`.
 pub(crate) fn push_f64(out: &mut Vec<u8>, v: f64) {
@@ -24,9 +24,9 @@ fn write_f64(out: &mut Vec<u8>, v: f64) -> bool {
         });
         return false;
     }
-    let mut buffer = ryu::Buffer::new();
+    let mut buffer = zmij::Buffer::new();
     let text = buffer.format_finite(v).as_bytes();
-    // The common case: Ryu wrote plain decimals (`ddd.ddd`, `0.000ddd`, `ddd.0`), which are
+    // The common case: zmij wrote plain decimals (`ddd.ddd`, `0.000ddd`, `ddd.0`), which are
     // std's but for the `.0`, and the value cannot be a tie (see `tie_possible`).
     // (An exponent, `e-7` or `e308`, is among the last five bytes.)
     let exponent_form = text.iter().rev().take(5).any(|&b| b == b'e');
@@ -38,7 +38,7 @@ fn write_f64(out: &mut Vec<u8>, v: f64) -> bool {
         Some((b'-', rest)) => (true, rest),
         _ => (false, text),
     };
-    // Ryu writes `d.ddd`, `0.000ddd`, `ddd.0` or `d.ddde±x`: its significant digits and where
+    // zmij writes `d.ddd`, `0.000ddd`, `ddd.0`, `de±x` or `d.ddde±x`: its significant digits and where
     // the decimal point falls among them (`point` digits before it).
     let (mantissa, exponent) = match text.iter().position(|&b| b == b'e') {
         Some(e) => (&text[..e], parse_exponent(&text[e + 1..])),
@@ -117,7 +117,7 @@ fn tie_possible(v: f64) -> bool {
 }
 
 /// Whether |v| is exactly (D + 1/2)·10^q, D being the decimal `digits`: halfway between them
-/// and the next candidate of as many digits, where Ryu and std round differently. With
+/// and the next candidate of as many digits, where zmij and std round differently. With
 /// |v| = o·2^p (o odd) and D + 1/2 = (2D + 1)/2, that is o·5^max(0, -q) = (2D + 1)·5^max(0, q)
 /// and p = q - 1, in exact integers (a product too big for u128 cannot equal the other side,
 /// which is below 2^58 · 5^q with 5^q ≤ o < 2^53).
@@ -142,10 +142,11 @@ fn zeros(n: i64) -> usize {
     usize::try_from(n).unwrap_or(0)
 }
 
-/// Ryu's exponent text (`-7`, `22`, `308`).
+/// zmij's exponent text (`-7`, `+22`, `+308`).
 fn parse_exponent(text: &[u8]) -> i64 {
     let (sign, digits) = match text.split_first() {
         Some((b'-', rest)) => (-1, rest),
+        Some((b'+', rest)) => (1, rest),
         _ => (1, text),
     };
     sign * digits
