@@ -322,10 +322,12 @@ fn parse_rows(
         .map(|c| c.slot)
         .collect();
     out.text = vec![Vec::new(); nslots];
-    // Room for every line at once (a row is at most one line): a guess from the bytes per
-    // cell fell short by a few rows on the laboratory's logs, and the doubling then copied
-    // every slot once more.
-    let expected_rows = lines.rest.iter().filter(|&&b| b == b'\n').count() + 1;
+    // Room for every row at once: at most one per line, and at most one per 2 bytes a cell
+    // (a number and its comma or line ending), so a file of empty lines reserves nothing
+    // much. A guess from 6 bytes a cell fell short by a few rows on the laboratory's logs,
+    // and the doubling then copied every slot once more.
+    let expected_rows = (lines.rest.iter().filter(|&&b| b == b'\n').count() + 1)
+        .min(lines.rest.len() / (2 * ncols).max(1) + 1);
     for &s in &number_slots {
         out.slots[s].reserve(expected_rows);
     }

@@ -21,9 +21,9 @@ pub enum Workers {
     Threads(usize),
     /// One task per thread of the rayon pool: for work that itself uses the pool (predict's
     /// solves), so that a worker waiting inside its own parallel loop helps with the others'
-    /// pieces instead of sleeping. Called from a pool thread, it is `Threads` of the pool's
-    /// size instead: the calling thread, blocked while it writes, could be the one the work
-    /// waits for.
+    /// pieces instead of sleeping. Called from a pool thread, the calling thread does the work
+    /// itself, in order: blocked while it sinks, it could be the thread the work (or the work's
+    /// own parallel loops) waits for.
     Pool,
 }
 
@@ -32,7 +32,8 @@ pub enum Workers {
 /// every result before it are in. Returns how many results `sink` was given.
 ///
 /// - An `Err` at `i` stops the workers from starting any index after `i`. The results before
-///   `i` still arrive, so `sink` sees the first error in index order.
+///   `i` still arrive, so `sink` sees the first error in index order (results after it that were
+///   already under way may follow, if `sink` goes on).
 /// - `sink` returning [`ControlFlow::Break`] stops the workers from starting anything more,
 ///   and nothing more is sunk.
 /// - A worker's panic is `Err(WorkerPanicked)`, once the other workers have stopped.
@@ -66,8 +67,8 @@ pub fn in_order<T: Send, E: Send>(
     };
     let threads = match workers {
         Workers::Pool if rayon::current_thread_index().is_none() => None,
-        Workers::Pool => Some(rayon::current_num_threads()),
-        Workers::Threads(k) => Some(k),
+        Workers::Pool => Some(0),
+        Workers::Threads(k) => Some(k.max(1)),
     };
     std::thread::scope(|scope| {
         let worker = &worker;
@@ -88,7 +89,7 @@ pub fn in_order<T: Send, E: Send>(
                 handles.extend(host);
             }
             Some(k) => {
-                for _ in 0..k.max(1).min(n) {
+                for _ in 0..k.min(n) {
                     let tx = tx.clone();
                     match std::thread::Builder::new().spawn_scoped(scope, move || worker(tx)) {
                         Ok(h) => handles.push(h),
@@ -225,16 +226,22 @@ mod tests {
         }
     }
 
-    /// Called from the only thread of a pool, the pool's workers would wait for the thread that
-    /// sinks: `Pool` then runs on threads of its own and finishes.
+    /// Called from the only thread of a pool, work that itself uses the pool would wait for
+    /// the thread that sinks: `Pool` then works on the calling thread and finishes.
     #[test]
     fn pool_workers_called_from_a_pool_thread_do_not_wait_for_it() {
+        use rayon::prelude::*;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .build()
             .unwrap();
-        let (r, seen) = pool.install(|| run(20, Workers::Pool, |i| Ok(i + 1)));
+        let (r, seen) = pool.install(|| {
+            run(20, Workers::Pool, |i| {
+                Ok((0..100).into_par_iter().map(|k| k * i).sum::<usize>())
+            })
+        });
         assert_eq!(r, Ok(20));
-        assert_eq!(seen, (0..20).map(|i| (i, Ok(i + 1))).collect::<Vec<_>>());
+        let want: Vec<_> = (0..20).map(|i| (i, Ok(4950 * i))).collect();
+        assert_eq!(seen, want);
     }
 }

@@ -1080,8 +1080,11 @@ fn push_row<'r>(
 ) -> Result<()> {
     let (base, first) = (rows.cells.len(), rows.ends.len());
     for cell in cells {
-        // Most cells have nothing to trim: their first and last bytes are ASCII, not spaces.
-        let plain = |b: Option<&u8>| b.is_some_and(|b| b.is_ascii() && !b.is_ascii_whitespace());
+        // Most cells have nothing to trim: their first and last bytes are ASCII and not white
+        // space as `str::trim` means it (`char::is_whitespace`, which, unlike
+        // `u8::is_ascii_whitespace`, includes the vertical tab).
+        let plain =
+            |b: Option<&u8>| b.is_some_and(|&b| b.is_ascii() && !char::from(b).is_whitespace());
         let bytes = cell.as_bytes();
         let cell = if plain(bytes.first()) && plain(bytes.last()) {
             cell
@@ -1715,8 +1718,9 @@ mod tests {
         let good = [
             "0.15,0.11,cylinder,,0,,natural,20,0.2,20,x",
             "\t0.15 ,\u{a0}0.11,cylinder,, 0 ,,\u{a0}loose\u{2003},20.5,0.25,20,überrollt",
-            "0.15,0.11,cylinder,0.01,0,,natural,1e2,.5,20,",
-            "0.150000000000000001,0.11,drum,0.02,12,0.005,natural,+40,0.3,-0,é",
+            "0.15\u{b},\u{c}0.11,cylinder\u{b},,0,,natural\u{b},20,0.2,20,x\u{b}",
+            "0.15,0.11,cylinder,0.15,0,,natural,1e2,.5,20,",
+            "0.150000000000000001,0.11,drum,0.1,12,0.005,natural,+40,0.3,-0,é",
         ];
         let bad = [
             "0.15,0.11,cylinder,,0,,natural,20,0.2,20,x,",
@@ -1734,7 +1738,7 @@ mod tests {
         let mut not_utf8 = format!("{HEADER}\n{}", body(30, "\n")).into_bytes();
         not_utf8.extend_from_slice(b"0.15,0.11,cylinder,,0,,natural,20,0.2,20,\xff\n");
         texts.push(not_utf8);
-        for text in texts {
+        for (k, text) in texts.into_iter().enumerate() {
             let dir = tempfile::tempdir().unwrap();
             let path = dir.path().join("points.csv");
             std::fs::write(&path, &text).unwrap();
@@ -1745,6 +1749,16 @@ mod tests {
                     .map_err(|e| e.to_string())
             };
             let whole = read(0);
+            if k == 0 {
+                // The good rows are read, each cell trimmed as `str::trim` trims (a vertical
+                // tab and a no-break space too).
+                let rows = whole.as_ref().expect("the good rows");
+                assert_eq!(rows.len(), 30 + 20 * good.len());
+                let vt = &rows[30 + 2].0;
+                assert_eq!(&vt[..3], ["0.15", "0.11", "cylinder"]);
+                assert_eq!((vt[6].as_str(), vt[10].as_str()), ("natural", "x"));
+                assert_eq!(rows[30 + 1].0[6], "loose");
+            }
             for chunk in [1, 64, 4096] {
                 assert_eq!(read(chunk), whole, "{}", String::from_utf8_lossy(&text));
             }

@@ -49,7 +49,7 @@ pub use status::{BatchStatus, LineEndingChange, LineEndings, batch_status, statu
 
 use crate::IngestedBatch;
 use crate::duplicates::{DuplicateData, DuplicateFile};
-use polars_core::prelude::{ArrayRef, CompatLevel};
+use polars_core::prelude::{ArrayRef, CompatLevel, DataFrame};
 use polars_io::parquet::write::{ParquetCompression, ParquetWriter};
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::{self, File};
@@ -383,17 +383,11 @@ impl CatalogWriter {
                     let column = |g: usize, c: usize| samples_part_column(runs, &groups[g], c);
                     write_parquet(&staged, empty.schema(), groups.len(), &column)?
                 } else {
-                    // Cut by hand: polars' `chunk_df_for_writing` clears a string column for
-                    // an empty chunk, and the first empty string array makes polars zero its
-                    // 8 MiB of shared zeroes (5-6 ms, most of it page faults, on one core).
-                    let df = tables::batch_frame(batch, i).map_err(build)?;
-                    let groups = df.height().div_ceil(ROW_GROUP_ROWS);
-                    let column = |g: usize, c: usize| {
-                        let series = df.columns()[c].as_materialized_series();
-                        let rows = series.slice((g * ROW_GROUP_ROWS) as i64, ROW_GROUP_ROWS);
-                        Ok(rows.rechunk().to_arrow(0, CompatLevel::newest()))
-                    };
-                    write_parquet(&staged, df.schema(), groups, &column)?
+                    let mut df = tables::batch_frame(batch, i).map_err(build)?;
+                    let groups =
+                        table_groups(&mut df).map_err(CatalogError::table("write", &staged))?;
+                    let column = |g: usize, c: usize| Ok(groups[g][c].clone());
+                    write_parquet(&staged, df.schema(), groups.len(), &column)?
                 };
                 let part = TablePart {
                     path: format!("{table}/{partition}/part-{id}.parquet"),
@@ -893,6 +887,25 @@ fn write_parquet(
     Ok((file, unsynced, size, rows))
 }
 
+/// The row groups of a table other than the samples, each as its columns' arrays: one group
+/// for fewer rows than a row group, as polars' `chunk_df_for_writing` makes it (whose path for
+/// that clears an empty string column, and the first empty string array makes polars zero its
+/// 8 MiB of shared zeroes: 5-6 ms, most of it page faults, on one core); a larger table cut as
+/// that function cuts it (near-equal groups).
+fn table_groups(df: &mut DataFrame) -> polars_core::prelude::PolarsResult<Vec<Vec<ArrayRef>>> {
+    if df.height() < ROW_GROUP_ROWS {
+        let whole = df.columns().iter().map(|c| {
+            let series = c.as_materialized_series().rechunk();
+            series.to_arrow(0, CompatLevel::newest())
+        });
+        return Ok(vec![whole.collect()]);
+    }
+    let chunked = polars_core::frame::chunk_df_for_writing(df, ROW_GROUP_ROWS)?;
+    Ok((chunked.iter_chunks(CompatLevel::newest(), false))
+        .map(|group| group.into_arrays())
+        .collect())
+}
+
 /// Column `c` of the samples part's row group of `segments`, as [`write_parquet`] takes it:
 /// the trial ids as the dictionary polars-parquet would build from them
 /// ([`tables::samples_trial_ids`]), the spike flags packed here ([`tables::samples_spikes`]),
@@ -902,8 +915,10 @@ fn samples_part_column(
     segments: &[tables::Segment],
     c: usize,
 ) -> polars_core::prelude::PolarsResult<ArrayRef> {
-    if c == 0 {
-        return Ok(tables::samples_trial_ids(runs, segments)?.boxed());
+    if c == 0
+        && let Some(ids) = tables::samples_trial_ids(runs, segments)?
+    {
+        return Ok(ids.boxed());
     }
     if c + 1 == tables::SAMPLES_COLUMNS.len() {
         return Ok(tables::samples_spikes(runs, segments)?.boxed());

@@ -347,14 +347,18 @@ pub fn samples_column(runs: &[RunSamples], segments: &[Segment], c: usize) -> Co
 /// row. polars-parquet builds the same array itself from the strings, estimating their
 /// cardinality and hashing every row (about 5 % of an ingest); here a segment is one run, so
 /// the keys are runs of one value. Written as [`samples_column`]'s `trial_id` would be, byte for
-/// byte (tests).
+/// byte (tests). None when more than half the rows could be distinct (runs of a row or two):
+/// polars-parquet may then write the strings plain, so it is left to decide.
 pub fn samples_trial_ids(
     runs: &[RunSamples],
     segments: &[Segment],
-) -> PolarsResult<polars_arrow::array::DictionaryArray<u32>> {
+) -> PolarsResult<Option<polars_arrow::array::DictionaryArray<u32>>> {
     use polars_arrow::array::{Array, DictionaryArray, PrimitiveArray, Utf8ViewArray};
     use polars_arrow::datatypes::{ArrowDataType, IntegerType};
     let n: usize = segments.iter().map(|(_, r)| r.len()).sum();
+    if segments.len() * 2 > n {
+        return Ok(None);
+    }
     let mut ids: Vec<&str> = Vec::new();
     let mut keys: Vec<u32> = Vec::with_capacity(n);
     for (i, rows) in segments {
@@ -374,7 +378,7 @@ pub fn samples_trial_ids(
     let values = Utf8ViewArray::from_slice_values(&ids);
     let dtype =
         ArrowDataType::Dictionary(IntegerType::UInt32, Box::new(values.dtype().clone()), false);
-    DictionaryArray::try_new(dtype, PrimitiveArray::from_vec(keys), values.boxed())
+    DictionaryArray::try_new(dtype, PrimitiveArray::from_vec(keys), values.boxed()).map(Some)
 }
 
 /// The `spike` column of the samples table's rows of `segments` as the Arrow array polars

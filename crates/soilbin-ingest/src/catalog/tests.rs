@@ -1793,12 +1793,31 @@ fn trial_ids_and_spikes_built_here_are_written_as_polars_writes_its_own_columns(
     for id in ["", "Ü-wheel-1", "a-trial-id-longer-than-twelve-bytes", "x"] {
         runs.push(run(id, 100.0));
     }
+    // Runs of one row each, most rows distinct: polars-parquet may write such ids plain.
+    for k in 0..600 {
+        let mut one = run(&format!("one-row-{k}"), 200.0 + k as f64);
+        for v in [
+            &mut one.time_s,
+            &mut one.carriage_x_m,
+            &mut one.sinkage_m,
+            &mut one.wheel_angle_rad,
+            &mut one.torque_nm,
+            &mut one.drawbar_n,
+            &mut one.carriage_speed_m_s,
+            &mut one.wheel_speed_rad_s,
+            &mut one.slip,
+        ] {
+            v.truncate(1);
+        }
+        one.spike.truncate(1);
+        runs.push(one);
+    }
     let tmp = tempfile::tempdir().unwrap();
     let schema = super::tables::samples_rows(&runs, &[])
         .unwrap()
         .schema()
         .clone();
-    for rows in [5, 1000, ROW_GROUP_ROWS] {
+    for rows in [5, 200, 1000, ROW_GROUP_ROWS] {
         let groups = super::tables::samples_groups(&runs, rows);
         assert!(groups.iter().any(|g| g.len() > 1), "rows {rows}");
         let write =
@@ -1824,5 +1843,56 @@ fn trial_ids_and_spikes_built_here_are_written_as_polars_writes_its_own_columns(
             runs.iter().map(|r| r.time_s.len()).sum::<usize>()
         );
         assert!(ours == polars, "rows {rows}: the parts differ");
+    }
+}
+
+/// A table other than the samples is cut into row groups as polars' `chunk_df_for_writing`
+/// cuts it (the independent value), every row once: one group below the row-group size,
+/// near-equal groups above it.
+#[test]
+fn small_tables_are_cut_into_row_groups_as_polars_cuts_them() {
+    for rows in [
+        0,
+        1,
+        5,
+        ROW_GROUP_ROWS - 1,
+        ROW_GROUP_ROWS,
+        ROW_GROUP_ROWS + 1,
+        20_000,
+        40_000,
+    ] {
+        let test = PlateTest {
+            file: "plate/p.csv".into(),
+            soil_state: SoilState::Natural,
+            plate_width_m: 0.03,
+            sinkage_m: (0..rows).map(|k| k as f64 * 1e-6).collect(),
+            pressure_pa: (0..rows).map(|k| k as f64).collect(),
+        };
+        let mut df = super::tables::plate_frame(std::slice::from_ref(&test)).unwrap();
+        let ours: Vec<usize> = super::table_groups(&mut df.clone())
+            .unwrap()
+            .iter()
+            .map(|g| g[0].len())
+            .filter(|&n| n > 0)
+            .collect();
+        let polars: Vec<usize> = polars_core::frame::chunk_df_for_writing(&mut df, ROW_GROUP_ROWS)
+            .unwrap()
+            .iter_chunks(CompatLevel::newest(), false)
+            .map(|g| g.len())
+            .filter(|&n| n > 0)
+            .collect();
+        assert_eq!(ours, polars, "rows {rows}");
+        assert_eq!(ours.iter().sum::<usize>(), rows);
+        let groups = super::table_groups(&mut df.clone()).unwrap();
+        let first: Vec<f64> = groups
+            .iter()
+            .flat_map(|g| {
+                let a = g[4]
+                    .as_any()
+                    .downcast_ref::<polars_arrow::array::PrimitiveArray<f64>>();
+                a.map(|a| a.values().as_slice().to_vec()).unwrap()
+            })
+            .collect();
+        assert_eq!(first, test.pressure_pa, "rows {rows}");
     }
 }
