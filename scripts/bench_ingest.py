@@ -4,7 +4,7 @@
 Usage: python3 scripts/bench_ingest.py [--runs 7] [--campaign datasets/campaigns/full-168.toml]
 
 Builds nothing: run `cargo build --release` first. Simulates the campaign into a temporary folder,
-then, in one run of this script on one machine:
+then, in one run of this script on one machine, alternating one of each per repetition:
   - `soilbin ingest BATCH --catalog NEW` (parse, normalize, steady state, hashing, catalog commit),
     each repetition into a fresh catalog, wall time and peak RSS (from wait4);
   - pandas' C parser reading every trial log of the same batch (read_csv, nothing else).
@@ -80,16 +80,16 @@ def main():
                        check=True, stdout=subprocess.DEVNULL)
         logs = [p for p in batch.iterdir() if p.suffix in (".txt", ".csv")]
         mb = sum(p.stat().st_size for p in logs) / 1e6
-        ingest, rss = [], []
+        py = pandas_python()
+        # Alternating, so that both see the same machine: on a shared host its speed drifts
+        # by 30 % within minutes, and seven of one then seven of the other measured the drift.
+        ingest, rss, pandas = [], [], []
         for i in range(args.runs):
             cat = work / f"catalog-{i}"
             t, m = timed([str(BIN), "ingest", str(batch), "--catalog", str(cat)])
             ingest.append(t)
             rss.append(m)
             shutil.rmtree(cat)
-        py = pandas_python()
-        pandas = []
-        for _ in range(args.runs):
             out = subprocess.run([py, "-c", PANDAS_READ, str(batch)], check=True, capture_output=True, text=True)
             pandas.append(float(out.stdout.split()[0]))
         ti, tp = statistics.median(ingest), statistics.median(pandas)
