@@ -302,16 +302,8 @@ fn samples_from_frame(
 ) -> Result<Vec<RunSamples>, CatalogError> {
     let c = Cells { df, path };
     let id = c.strs_required("trial_id")?;
-    let cols = [
-        "time_s",
-        "carriage_x_m",
-        "sinkage_m",
-        "wheel_angle_rad",
-        "torque_Nm",
-        "drawbar_N",
-        "carriage_speed_m_s",
-        "wheel_speed_rad_s",
-    ];
+    // The number columns that are never null: time_s .. wheel_speed_rad_s.
+    let cols = &super::tables::SAMPLES_COLUMNS[1..9];
     let mut v: Vec<Vec<f64>> = Vec::with_capacity(cols.len());
     for name in cols {
         v.push(c.f64s_required(name)?);
