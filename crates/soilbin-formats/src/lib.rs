@@ -22,7 +22,7 @@ mod write;
 
 pub use date::is_calendar_date;
 pub use error::{FormatError, Hint};
-pub use parse::{HeaderValue, ParsedTable, parse_table, plain_decimal};
+pub use parse::{HeaderValue, ParsedTable, count_newlines, parse_table, plain_decimal};
 pub use tables::{
     CANONICAL_LOG_COLUMNS, GENERIC_V1, JLU_DAQ_V1, PLATE_V1, SHEAR_V1, SUMMARY_V1, log_format,
     slot, summary_slot,

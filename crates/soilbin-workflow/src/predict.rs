@@ -864,7 +864,7 @@ impl<'a> PointsFile<'a> {
 
 /// Newlines in `bytes` (csv counts lines by them).
 fn newlines(bytes: &[u8]) -> usize {
-    bytes.iter().filter(|&&b| b == b'\n').count()
+    soilbin_formats::count_newlines(bytes)
 }
 
 /// `body` in pieces of about `size` bytes, or None when a piece could not be read on its own
