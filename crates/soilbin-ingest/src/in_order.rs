@@ -5,8 +5,9 @@
 //! order.
 
 use std::ops::ControlFlow;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Condvar, Mutex, mpsc};
 
 /// A worker thread of [`in_order`] panicked; what it was doing is lost.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -19,24 +20,172 @@ pub enum Workers {
     /// Up to this many threads of their own (at least one): for work that does not itself use
     /// the rayon pool (the catalog's encoding), whoever calls.
     Threads(usize),
-    /// One task per thread of the rayon pool: for work that itself uses the pool (predict's
-    /// solves), so that a worker waiting inside its own parallel loop helps with the others'
-    /// pieces instead of sleeping. Called from a pool thread, the calling thread does the work
-    /// itself, in order: blocked while it sinks, it could be the thread the work (or the work's
-    /// own parallel loops) waits for.
+    /// One pool task per index, handed to the rayon pool in index order: for work that itself
+    /// uses the pool (predict's solves), so that a thread waiting inside its own parallel loop
+    /// helps with the next index instead of sleeping. Called from a pool thread, the calling
+    /// thread does the work itself, in order: blocked while it sinks, it could be the thread
+    /// the work (or the work's own parallel loops) waits for.
     Pool,
 }
 
-/// `work(i)` for every `i` in `0..n` on the [`Workers`], each taking the next index not yet
-/// taken; `sink(i, result)` on the calling thread, in index order, as soon as result `i` and
-/// every result before it are in. Returns how many results `sink` was given.
+/// How many indices per worker may be started beyond the last one sunk: the results that wait
+/// for an earlier, slower one (or for a slow sink) are at most this many per worker, whatever
+/// `n` is.
+pub const AHEAD_PER_WORKER: usize = 8;
+
+/// The shared state of one [`in_order`] call: which index starts next, and when.
+struct Gate {
+    state: Mutex<Admit>,
+    changed: Condvar,
+    window: usize,
+    /// A worker panicked: nothing more starts, and the call's answer is [`WorkerPanicked`].
+    panicked: AtomicBool,
+}
+
+struct Admit {
+    /// The next index to start, and how many there are.
+    next: usize,
+    n: usize,
+    /// No index at or above this one starts yet (the results sunk plus the window).
+    limit: usize,
+    /// Indices started and not yet finished, and how many may be (for pool tasks one per pool
+    /// thread, so that no task waits in the pool's queue, where a thread waiting inside its
+    /// own parallel loop would take it and put off its own index until that one was done).
+    running: usize,
+    max_running: usize,
+    /// No index at or above this one starts at all (just after an error; 0 after a `Break`
+    /// or a panic).
+    stop: usize,
+}
+
+impl Gate {
+    fn new(n: usize, window: usize, max_running: usize) -> Gate {
+        Gate {
+            state: Mutex::new(Admit {
+                next: 0,
+                n,
+                limit: window,
+                running: 0,
+                max_running,
+                stop: usize::MAX,
+            }),
+            changed: Condvar::new(),
+            window,
+            panicked: AtomicBool::new(false),
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Admit> {
+        // Only this module's code runs under the lock, and it does not panic.
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The next index to start, counted as running until [`Gate::finished`]; waiting (when
+    /// `wait`) until the window and the running limit let it start. `None` when nothing more
+    /// will start (or, without `wait`, not yet).
+    fn take(&self, wait: bool) -> Option<usize> {
+        let mut s = self.lock();
+        loop {
+            if s.next >= s.n.min(s.stop) {
+                return None;
+            }
+            if s.next < s.limit && s.running < s.max_running {
+                s.next += 1;
+                s.running += 1;
+                return Some(s.next - 1);
+            }
+            if !wait {
+                return None;
+            }
+            s = self.changed.wait(s).unwrap_or_else(|e| e.into_inner());
+        }
+    }
+
+    /// An index [`Gate::take`] gave has finished.
+    fn finished_only(&self) {
+        self.lock().running -= 1;
+        self.changed.notify_all();
+    }
+
+    /// An index [`Gate::take`] gave has finished; then the next one, if it may start at once.
+    fn finished(&self) -> Option<usize> {
+        self.finished_only();
+        self.take(false)
+    }
+
+    /// Whether index `i` is still wanted (a check before the work, no waiting).
+    fn wanted(&self, i: usize) -> bool {
+        i < self.lock().stop
+    }
+
+    /// Nothing at or above `i` starts from now on.
+    fn stop_at(&self, i: usize) {
+        let mut s = self.lock();
+        s.stop = s.stop.min(i);
+        drop(s);
+        self.changed.notify_all();
+    }
+
+    /// `at` results have been sunk: the window moves on.
+    fn sunk(&self, at: usize) {
+        self.lock().limit = at + self.window;
+        self.changed.notify_all();
+    }
+
+    /// `work(i)`, a panic caught: `None` then, and nothing more starts.
+    fn run<T, E>(&self, i: usize, work: &impl Fn(usize) -> Result<T, E>) -> Option<Result<T, E>> {
+        if !self.wanted(i) {
+            return None;
+        }
+        match catch_unwind(AssertUnwindSafe(|| work(i))) {
+            Ok(r) => {
+                if r.is_err() {
+                    self.stop_at(i + 1);
+                }
+                Some(r)
+            }
+            Err(_) => {
+                self.panicked.store(true, Ordering::Relaxed);
+                self.stop_at(0);
+                None
+            }
+        }
+    }
+}
+
+/// Index `i` as a task of the pool's scope `s`; when it is done, the next index that may start
+/// at once, as a task on the same thread's queue (no wake-up between a thread's indices, as in
+/// a loop, but nothing that waits).
+fn pool_task<'s, T: Send + 's, E: Send + 's, W: Fn(usize) -> Result<T, E> + Sync>(
+    s: &rayon::Scope<'s>,
+    i: usize,
+    gate: &'s Gate,
+    work: &'s W,
+    tx: mpsc::Sender<(usize, Result<T, E>)>,
+) {
+    s.spawn(move |s| {
+        if let Some(r) = gate.run(i, work) {
+            let _ = tx.send((i, r));
+        }
+        if let Some(next) = gate.finished() {
+            pool_task(s, next, gate, work, tx);
+        }
+    });
+}
+
+/// `work(i)` for every `i` in `0..n` on the [`Workers`], in index order as they are taken;
+/// `sink(i, result)` on the calling thread, in index order, as soon as result `i` and every
+/// result before it are in. Returns how many results `sink` was given.
 ///
+/// - No index starts more than [`AHEAD_PER_WORKER`] × workers beyond the results sunk, so what
+///   waits to be sunk stays bounded when one index is slow or `sink` is.
 /// - An `Err` at `i` stops the workers from starting any index after `i`. The results before
 ///   `i` still arrive, so `sink` sees the first error in index order (results after it that were
 ///   already under way may follow, if `sink` goes on).
 /// - `sink` returning [`ControlFlow::Break`] stops the workers from starting anything more,
 ///   and nothing more is sunk.
-/// - A worker's panic is `Err(WorkerPanicked)`, once the other workers have stopped.
+/// - A panic in `work` is `Err(WorkerPanicked)`: nothing more starts, nothing after the lost
+///   index is sunk, and the call returns once what was under way has finished.
 ///
 /// When no thread can be made, the calling thread does the work itself, in order.
 pub fn in_order<T: Send, E: Send>(
@@ -45,44 +194,46 @@ pub fn in_order<T: Send, E: Send>(
     work: impl Fn(usize) -> Result<T, E> + Sync,
     mut sink: impl FnMut(usize, Result<T, E>) -> ControlFlow<()>,
 ) -> Result<usize, WorkerPanicked> {
-    let next = AtomicUsize::new(0);
-    // No worker starts an index above this one.
-    let stop = AtomicUsize::new(usize::MAX);
-    let (tx, rx) = mpsc::channel::<(usize, Result<T, E>)>();
-    // One worker's loop: the next index until there is none (or a stop), each result sent.
-    let worker = |tx: mpsc::Sender<(usize, Result<T, E>)>| {
-        loop {
-            let i = next.fetch_add(1, Ordering::Relaxed);
-            if i >= n || i > stop.load(Ordering::Relaxed) {
-                break;
-            }
-            let r = work(i);
-            if r.is_err() {
-                stop.fetch_min(i, Ordering::Relaxed);
-            }
-            if tx.send((i, r)).is_err() {
-                break;
-            }
-        }
-    };
     let threads = match workers {
         Workers::Pool if rayon::current_thread_index().is_none() => None,
         Workers::Pool => Some(0),
         Workers::Threads(k) => Some(k.max(1)),
     };
+    let count = threads.unwrap_or_else(rayon::current_num_threads).max(1);
+    let gate = Gate::new(
+        n,
+        AHEAD_PER_WORKER * count,
+        if threads.is_none() { count } else { usize::MAX },
+    );
+    let (tx, rx) = mpsc::channel::<(usize, Result<T, E>)>();
+    // One worker thread's loop: the next index until there is none (or a stop), each result
+    // sent.
+    let worker = |tx: mpsc::Sender<(usize, Result<T, E>)>| {
+        while let Some(i) = gate.take(true) {
+            let r = gate.run(i, &work);
+            gate.finished_only();
+            let Some(r) = r else { break };
+            if tx.send((i, r)).is_err() {
+                break;
+            }
+        }
+    };
     std::thread::scope(|scope| {
-        let worker = &worker;
+        let (worker, gate, work) = (&worker, &gate, &work);
         let mut handles = Vec::new();
         match threads {
-            // The pool's tasks, in a scope hosted by a thread of ours (a scope blocks its
-            // caller, and the calling thread is the one that sinks).
+            // A thread of ours hands the pool the indices, each as a task once the window and
+            // a free pool thread let it start; a finished task hands its thread the next one
+            // itself when it can. The tasks never wait: a pool thread that takes one while it
+            // waits inside its own parallel loop finishes it and goes back (a loop over
+            // indices there would hold that thread's own index until every later one was
+            // done, and a loop that waited for the window would wait for itself).
             None => {
                 let tx = tx.clone();
                 let host = std::thread::Builder::new().spawn_scoped(scope, move || {
-                    rayon::scope(|pool| {
-                        for _ in 0..rayon::current_num_threads().min(n) {
-                            let tx = tx.clone();
-                            pool.spawn(move |_| worker(tx));
+                    rayon::in_place_scope(|pool| {
+                        while let Some(i) = gate.take(true) {
+                            pool_task(pool, i, gate, work, tx.clone());
                         }
                     });
                 });
@@ -100,30 +251,40 @@ pub fn in_order<T: Send, E: Send>(
         }
         drop(tx);
         if handles.is_empty() {
+            let mut sunk = 0;
             for i in 0..n {
-                let r = work(i);
+                let Some(r) = gate.run(i, work) else { break };
                 let failed = r.is_err();
+                sunk += 1;
                 if sink(i, r).is_break() || failed {
-                    return Ok(i + 1);
+                    break;
                 }
             }
-            return Ok(n);
+            return if gate.panicked.load(Ordering::Relaxed) {
+                Err(WorkerPanicked)
+            } else {
+                Ok(sunk)
+            };
         }
         let mut slots: Vec<Option<Result<T, E>>> = (0..n).map(|_| None).collect();
         let mut at = 0;
         'arrivals: for (i, r) in &rx {
             slots[i] = Some(r);
+            let before = at;
             while let Some(r) = slots.get_mut(at).and_then(Option::take) {
                 at += 1;
                 if sink(at - 1, r).is_break() {
                     break 'arrivals;
                 }
             }
+            if at > before {
+                gate.sunk(at);
+            }
         }
-        stop.store(0, Ordering::Relaxed);
+        gate.stop_at(0);
         drop(rx);
-        // Joined here, so that a worker's panic is this error, not a panic of the scope.
-        let mut panicked = false;
+        // Joined here, so that a panic outside `work` is this error, not a panic of the scope.
+        let mut panicked = gate.panicked.load(Ordering::Relaxed);
         for h in handles {
             panicked |= h.join().is_err();
         }
@@ -204,10 +365,65 @@ mod tests {
             assert_eq!(seen.len(), 31, "{workers:?}");
             assert!(seen[..30].iter().enumerate().all(|(k, s)| *s == (k, Ok(k))));
             assert_eq!(seen[30], (30, Err(30)), "{workers:?}");
-            // After 31 failed no index above 31 was started; at most one per worker was in
-            // flight then.
+            // Until 30 is in, nothing at or beyond 30 + the window starts; once 30 or 31 has
+            // failed, nothing above 31.
             let started = started.load(Ordering::Relaxed);
-            assert!(started <= 32 + 8, "{workers:?}: {started}");
+            assert!(started <= 30 + window(workers), "{workers:?}: {started}");
+        }
+    }
+
+    /// The window of [`in_order`] for these workers, called from outside the pool.
+    fn window(workers: Workers) -> usize {
+        AHEAD_PER_WORKER
+            * match workers {
+                Workers::Threads(k) => k.max(1),
+                Workers::Pool => rayon::current_num_threads(),
+            }
+    }
+
+    /// A slow first index and a slow sink: every other index could finish long before they
+    /// are sunk, but none starts more than the window beyond what was sunk, and no more are
+    /// under way at once than there are workers, although the work's own parallel loops let
+    /// a waiting pool thread take any task it finds.
+    #[test]
+    fn no_index_starts_more_than_the_window_beyond_what_was_sunk() {
+        use rayon::prelude::*;
+        for workers in EVERY {
+            let sunk = AtomicUsize::new(0);
+            let ahead = AtomicUsize::new(0);
+            let (busy, most_busy) = (AtomicUsize::new(0), AtomicUsize::new(0));
+            let r = in_order(
+                300,
+                workers,
+                |i| {
+                    ahead.fetch_max(i - sunk.load(Ordering::SeqCst), Ordering::Relaxed);
+                    most_busy.fetch_max(busy.fetch_add(1, Ordering::SeqCst) + 1, Ordering::SeqCst);
+                    if i == 0 {
+                        std::thread::sleep(std::time::Duration::from_millis(20));
+                    }
+                    let r = (0..1000).into_par_iter().map(|k| k ^ i).sum::<usize>();
+                    busy.fetch_sub(1, Ordering::SeqCst);
+                    Ok::<_, ()>(r)
+                },
+                |i, r| {
+                    assert_eq!(r, Ok((0..1000).map(|k| k ^ i).sum::<usize>()));
+                    assert_eq!(i, sunk.load(Ordering::SeqCst));
+                    if i % 10 == 0 {
+                        std::thread::sleep(std::time::Duration::from_micros(300));
+                    }
+                    sunk.fetch_add(1, Ordering::SeqCst);
+                    ControlFlow::Continue(())
+                },
+            );
+            assert_eq!(r, Ok(300), "{workers:?}");
+            let ahead = ahead.load(Ordering::Relaxed);
+            assert!(ahead < window(workers), "{workers:?}: {ahead} ahead");
+            // One index at a time per worker: pool tasks are handed out one per pool thread.
+            let most_busy = most_busy.load(Ordering::SeqCst);
+            assert!(
+                most_busy <= window(workers) / AHEAD_PER_WORKER,
+                "{workers:?}: {most_busy}"
+            );
         }
     }
 
@@ -224,6 +440,38 @@ mod tests {
             assert!(seen.len() <= 20, "{workers:?}");
             assert!(seen.iter().enumerate().all(|(k, s)| *s == (k, Ok(k))));
         }
+    }
+
+    /// A panic stops what has not started, as an error does: the other workers do not go on
+    /// through every remaining index before the error comes back; and on the calling thread
+    /// (a pool thread calling with `Pool`) it is the same error, not an unwinding.
+    #[test]
+    fn a_panic_stops_the_other_workers_and_is_an_error_on_the_calling_thread_too() {
+        for workers in EVERY {
+            let started = AtomicUsize::new(0);
+            let (r, _) = run(10_000, workers, |i| {
+                started.fetch_add(1, Ordering::Relaxed);
+                if i == 5 {
+                    panic!("worker")
+                }
+                Ok(i)
+            });
+            assert_eq!(r, Err(WorkerPanicked), "{workers:?}");
+            let started = started.load(Ordering::Relaxed);
+            assert!(started <= 5 + window(workers), "{workers:?}: {started}");
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let (r, seen) = pool.install(|| {
+            run(20, Workers::Pool, |i| {
+                if i == 7 { panic!("worker") } else { Ok(i) }
+            })
+        });
+        assert_eq!(r, Err(WorkerPanicked));
+        let want: Vec<_> = (0..7).map(|i| (i, Ok(i))).collect();
+        assert_eq!(seen, want);
     }
 
     /// Called from the only thread of a pool, work that itself uses the pool would wait for
