@@ -56,7 +56,7 @@ use std::fs::{self, File};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// The tables of a catalog, in the order of [`tables::batch_frames`].
+/// The tables of a catalog, in the order of [`tables::batch_frame`].
 pub const TABLES: [&str; 4] = ["trials", "samples", "plate", "shear"];
 /// File name of the manifest at the catalog root.
 pub const MANIFEST_FILE: &str = "manifest.json";
@@ -376,7 +376,7 @@ impl CatalogWriter {
                 let staged = dir.join(format!("part-{id}.parquet"));
                 // The samples, most of a batch's bytes, are built one column of one row group
                 // at a time, by the worker encoding it; the other tables whole, then cut.
-                let (file, unsynced, size_bytes, rows) = if i == 1 {
+                let (file, unsynced, size_bytes, rows) = if table == "samples" {
                     let runs = &batch.samples;
                     let empty = tables::samples_rows(runs, &[]).map_err(build)?;
                     let groups = tables::samples_groups(runs, ROW_GROUP_ROWS);
@@ -827,18 +827,24 @@ fn write_parquet(
     };
     let width = fields.len();
     // Task `k`: column `k % width` of row group `k / width`, as its rows and its leaves' pages.
-    let encode = |k: usize| -> PolarsResult<(usize, Vec<Vec<CompressedPage>>)> {
+    // A column that cannot be built is the table's "build" error, one that cannot be encoded
+    // its "write" error, as when polars-io did both.
+    let encode = |k: usize| -> Result<(usize, Vec<Vec<CompressedPage>>), CatalogError> {
         let (g, c) = (k / width, k % width);
-        let array = column(g, c)?;
+        let array = column(g, c).map_err(CatalogError::table("build", path))?;
         let rows = array.len();
-        let leaves = array_to_columns(array, fields[c].clone(), options, &encodings[c])?
-            .into_iter()
-            .map(|pages| {
-                pages
-                    .map(|page| Ok(compress(page?, Vec::new(), options.compression)?))
-                    .collect::<PolarsResult<Vec<CompressedPage>>>()
+        let leaves = array_to_columns(array, fields[c].clone(), options, &encodings[c])
+            .and_then(|leaves| {
+                leaves
+                    .into_iter()
+                    .map(|pages| {
+                        pages
+                            .map(|page| Ok(compress(page?, Vec::new(), options.compression)?))
+                            .collect::<PolarsResult<Vec<CompressedPage>>>()
+                    })
+                    .collect::<PolarsResult<Vec<_>>>()
             })
-            .collect::<PolarsResult<Vec<_>>>()?;
+            .map_err(table)?;
         Ok((rows, leaves))
     };
     let mut rows = 0u64;
@@ -849,21 +855,19 @@ fn write_parquet(
         crate::Workers::Threads(rayon::current_num_threads()),
         encode,
         |k, encoded| {
-            let written = encoded
-                .map_err(CatalogError::table("build", path))
-                .and_then(|(n, leaves)| {
-                    group.extend(leaves);
-                    if k % width + 1 < width {
-                        return Ok(());
-                    }
-                    let pages = std::mem::take(&mut group);
-                    if n == 0 {
-                        return Ok(());
-                    }
-                    batched.write_row_group(n as u64, &pages).map_err(table)?;
-                    rows += n as u64;
-                    Ok(())
-                });
+            let written = encoded.and_then(|(n, leaves)| {
+                group.extend(leaves);
+                if k % width + 1 < width {
+                    return Ok(());
+                }
+                let pages = std::mem::take(&mut group);
+                if n == 0 {
+                    return Ok(());
+                }
+                batched.write_row_group(n as u64, &pages).map_err(table)?;
+                rows += n as u64;
+                Ok(())
+            });
             match written {
                 Ok(()) => ControlFlow::Continue(()),
                 Err(e) => {

@@ -359,17 +359,17 @@ pub fn samples_trial_ids(
     if segments.len() * 2 > n {
         return Ok(None);
     }
+    // The ids in order of first appearance (polars' dictionary order), found by hashing: a
+    // row group of short runs has as many ids as segments.
     let mut ids: Vec<&str> = Vec::new();
+    let mut key_of: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
     let mut keys: Vec<u32> = Vec::with_capacity(n);
     for (i, rows) in segments {
         let id = runs[*i].trial_id.as_str();
-        let key = match ids.iter().position(|&seen| seen == id) {
-            Some(k) => k,
-            None => {
-                ids.push(id);
-                ids.len() - 1
-            }
-        };
+        let key = *key_of.entry(id).or_insert_with(|| {
+            ids.push(id);
+            ids.len() - 1
+        });
         let key = u32::try_from(key).map_err(|_| {
             polars_core::prelude::PolarsError::ComputeError("more than 2³² trial ids".into())
         })?;
@@ -463,8 +463,8 @@ pub fn shear_frame(tests: &[ShearTest]) -> PolarsResult<DataFrame> {
     )
 }
 
-/// The four tables of a batch, in the order of [`crate::catalog::TABLES`].
-/// Table `i` of a batch, in the order of [`batch_frames`] (trials, samples, plate, shear).
+/// Table `i` of a batch, in the order of [`crate::catalog::TABLES`] (trials, samples, plate,
+/// shear).
 pub fn batch_frame(batch: &IngestedBatch, i: usize) -> PolarsResult<DataFrame> {
     match i {
         0 => trials_frame(&batch.trials),
@@ -472,13 +472,4 @@ pub fn batch_frame(batch: &IngestedBatch, i: usize) -> PolarsResult<DataFrame> {
         2 => plate_frame(&batch.plate_tests),
         _ => shear_frame(&batch.shear_tests),
     }
-}
-
-pub fn batch_frames(batch: &IngestedBatch) -> PolarsResult<[DataFrame; 4]> {
-    Ok([
-        trials_frame(&batch.trials)?,
-        samples_frame(&batch.samples)?,
-        plate_frame(&batch.plate_tests)?,
-        shear_frame(&batch.shear_tests)?,
-    ])
 }
