@@ -1044,9 +1044,10 @@ impl<'a> Iterator for Commas<'a> {
 }
 
 /// Rows sized for every line of `src` at once: growing by doubling copied each piece's rows
-/// several times.
+/// several times. A record of `width` cells takes at least `width` bytes with its line end
+/// (its commas), so blank lines (skipped) cannot make the reservation outgrow the bytes.
 fn rows_for(src: &[u8], c: &Columns<'_>) -> Rows {
-    let lines_here = newlines(src) + 1;
+    let lines_here = (newlines(src) + 1).min(src.len() / c.width.max(1) + 1);
     Rows {
         cells: String::with_capacity(src.len()),
         ends: Vec::with_capacity(lines_here * c.width),
