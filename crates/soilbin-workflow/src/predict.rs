@@ -1684,6 +1684,34 @@ mod tests {
         s
     }
 
+    /// Blank lines are skipped, so they must not size the rows: a file of them and one quoted
+    /// row (read as one piece, by csv) reserves no more cell ends than it has bytes.
+    #[test]
+    fn blank_lines_do_not_size_the_rows() {
+        let text = format!(
+            "{HEADER}\n{}0.15,0.11,cylinder,,0,,natural,50,0.2,20,\"a, note\"\n",
+            "\n".repeat(200_000)
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("points.csv");
+        std::fs::write(&path, &text).unwrap();
+        let (_, rows) = read_points_in(&path, &models(), CHUNK_BYTES).unwrap();
+        assert_eq!(rows.iter().map(Rows::len).sum::<usize>(), 1);
+        let width = HEADER.split(',').count();
+        for r in &rows {
+            assert!(
+                r.ends.capacity() <= text.len() + width
+                    && r.points.capacity() <= text.len() / width + 1,
+                "{} cell ends and {} points reserved for {} bytes",
+                r.ends.capacity(),
+                r.points.capacity(),
+                text.len()
+            );
+        }
+        let cells: Vec<&str> = rows.iter().flat_map(|r| r.cells(0)).collect();
+        assert_eq!(cells.last(), Some(&"a, note"));
+    }
+
     #[test]
     fn pieces_read_as_the_whole_file_reads() {
         for eol in ["\n", "\r\n"] {
