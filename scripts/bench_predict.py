@@ -9,7 +9,8 @@ datasets/predict/lunar-model.json, loads 20-100 N x slips 0.02-0.7 (the solver b
 finer), then in one run of this script on one machine:
   - `soilbin predict --model M --points P --out PRED.csv`, the whole command, wall time and peak
     RSS (from wait4), median of --runs;
-  - target/release/examples/bench_predict: `predict::run` (the workflow function the command
+  - target/release/examples/bench_predict (or $SOILBIN_BENCH_PREDICT; $SOILBIN_BIN for the
+    command): `predict::run` (the workflow function the command
     calls) and `solve_batch` of the same points, already resolved, in one process, alternating.
 --keep DIR keeps the points file and PRED.csv there (to diff the output of two builds).
 """
@@ -25,7 +26,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(os.environ.get("SOILBIN_BIN", ROOT / "target" / "release" / "soilbin"))
-EXAMPLE = ROOT / "target" / "release" / "examples" / "bench_predict"
+EXAMPLE = Path(os.environ.get("SOILBIN_BENCH_PREDICT", ROOT / "target" / "release" / "examples" / "bench_predict"))
 MODEL = ROOT / "datasets" / "predict" / "lunar-model.json"
 HEADER = "radius_m,width_m,shape,edge_radius_m,lug_count,lug_height_m,soil_state,load_N,slip,speed_mm_s"
 
