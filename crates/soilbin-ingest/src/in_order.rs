@@ -49,8 +49,8 @@ struct Admit {
     /// No index at or above this one starts yet (the results sunk plus the window).
     limit: usize,
     /// Indices started and not yet finished, and how many may be (for pool tasks one per pool
-    /// thread, so that no task waits in the pool's queue, where a thread waiting inside its
-    /// own parallel loop would take it and put off its own index until that one was done).
+    /// thread, so that tasks seldom wait in the pool's queue, where a thread waiting inside its
+    /// own parallel loop may take one and put off its own index until that one is done).
     running: usize,
     max_running: usize,
     /// No index at or above this one starts at all (just after an error; 0 after a `Break`
@@ -153,6 +153,15 @@ impl Gate {
     }
 }
 
+/// Stops every worker when dropped: at the end of the sinking, or when `sink` panics.
+struct StopOnDrop<'g>(&'g Gate);
+
+impl Drop for StopOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.stop_at(0);
+    }
+}
+
 /// Index `i` as a task of the pool's scope `s`; when it is done, the next index that may start
 /// at once, as a task on the same thread's queue (no wake-up between a thread's indices, as in
 /// a loop, but nothing that waits).
@@ -200,9 +209,10 @@ pub fn in_order<T: Send, E: Send>(
         Workers::Threads(k) => Some(k.max(1)),
     };
     let count = threads.unwrap_or_else(rayon::current_num_threads).max(1);
+    let window = AHEAD_PER_WORKER * count;
     let gate = Gate::new(
         n,
-        AHEAD_PER_WORKER * count,
+        window,
         if threads.is_none() { count } else { usize::MAX },
     );
     let (tx, rx) = mpsc::channel::<(usize, Result<T, E>)>();
@@ -223,11 +233,12 @@ pub fn in_order<T: Send, E: Send>(
         let mut handles = Vec::new();
         match threads {
             // A thread of ours hands the pool the indices, each as a task once the window and
-            // a free pool thread let it start; a finished task hands its thread the next one
-            // itself when it can. The tasks never wait: a pool thread that takes one while it
-            // waits inside its own parallel loop finishes it and goes back (a loop over
-            // indices there would hold that thread's own index until every later one was
-            // done, and a loop that waited for the window would wait for itself).
+            // the running limit let it start; a finished task queues the next one on its own
+            // thread when it may start at once. The tasks never wait: a pool thread that takes
+            // one while it waits inside its own parallel loop runs it to the end and goes back,
+            // which puts off its own index by that one task at most (a loop over indices taken
+            // there would put it off until every later index was done, and a loop that waited
+            // for the window would wait for itself).
             None => {
                 let tx = tx.clone();
                 let host = std::thread::Builder::new().spawn_scoped(scope, move || {
@@ -266,28 +277,40 @@ pub fn in_order<T: Send, E: Send>(
                 Ok(sunk)
             };
         }
-        let mut slots: Vec<Option<Result<T, E>>> = (0..n).map(|_| None).collect();
+        // Should `sink` panic, the workers must still stop, or the scope would wait for them
+        // (at the window's edge) for ever instead of passing the panic on.
+        let stop_all = StopOnDrop(gate);
+        // Results waiting for those before them, by index modulo the window: every index that
+        // has started and not been sunk is within the window of the next one to sink.
+        let mut slots: Vec<Option<Result<T, E>>> = (0..window.min(n)).map(|_| None).collect();
         let mut at = 0;
         'arrivals: for (i, r) in &rx {
-            slots[i] = Some(r);
+            let len = slots.len();
+            debug_assert!(i >= at && i < at + len && slots[i % len].is_none());
+            slots[i % len] = Some(r);
             let before = at;
-            while let Some(r) = slots.get_mut(at).and_then(Option::take) {
+            while let Some(r) = slots[at % len].take() {
                 at += 1;
                 if sink(at - 1, r).is_break() {
                     break 'arrivals;
+                }
+                if at == n {
+                    break;
                 }
             }
             if at > before {
                 gate.sunk(at);
             }
         }
-        gate.stop_at(0);
+        drop(stop_all);
         drop(rx);
-        // Joined here, so that a panic outside `work` is this error, not a panic of the scope.
-        let mut panicked = gate.panicked.load(Ordering::Relaxed);
+        // Joined here, so that a panic outside `work` is this error, not a panic of the scope;
+        // the flag read after, so that a panic while the others finished counts too.
+        let mut panicked = false;
         for h in handles {
             panicked |= h.join().is_err();
         }
+        panicked |= gate.panicked.load(Ordering::Relaxed);
         if panicked {
             Err(WorkerPanicked)
         } else {
@@ -472,6 +495,28 @@ mod tests {
         assert_eq!(r, Err(WorkerPanicked));
         let want: Vec<_> = (0..7).map(|i| (i, Ok(i))).collect();
         assert_eq!(seen, want);
+    }
+
+    /// A panic in `sink` is passed on to the caller, as any panic of the caller's own code, and
+    /// does not leave the workers waiting at the window's edge (which would hang the call).
+    #[test]
+    fn a_panicking_sink_is_passed_on_not_a_hang() {
+        for workers in EVERY {
+            let (done, finished) = mpsc::channel();
+            std::thread::spawn(move || {
+                let r = catch_unwind(|| {
+                    in_order(1000, workers, Ok::<usize, ()>, |i, _| {
+                        if i == 3 {
+                            panic!("sink");
+                        }
+                        ControlFlow::Continue(())
+                    })
+                });
+                let _ = done.send(r.is_err());
+            });
+            let passed_on = finished.recv_timeout(std::time::Duration::from_secs(20));
+            assert_eq!(passed_on, Ok(true), "{workers:?}");
+        }
     }
 
     /// Called from the only thread of a pool, work that itself uses the pool would wait for
