@@ -1442,63 +1442,76 @@ impl Predictor<'_> {
 /// synced ahead ([`output::write_atomic`]). A refusal in the points (the first in file order)
 /// writes nothing: the workers stop taking pieces past it and the temporary file is removed.
 fn write_predictions(out: &Path, pieces: &Pieces<'_>, p: &Predictor<'_>) -> Result<Predicted> {
-    use std::ops::ControlFlow;
     let head = header_record(out, pieces.headers(), p)?;
-    let n = pieces.len();
     let mut refused: Option<WorkflowError> = None;
     let mut done = Predicted::default();
     let written = output::write_atomic(out, |w| {
-        w.write_all(&head)?;
-        // A write that fails (a full disk) stops the writing, not the reading: the points'
-        // first refusal, if there is one, is still what is reported, as when they were read
-        // before anything was written.
-        let mut write_failed: Option<output::WriteError> = None;
-        let sunk = soilbin_ingest::in_order(
-            n,
-            soilbin_ingest::Workers::Pool,
-            |i| pieces.rows(i).map(|rows| p.piece(&rows)),
-            |_, piece| match piece {
-                Ok(piece) => {
-                    if write_failed.is_none()
-                        && let Err(e) = w.write_all(&piece.text)
-                    {
-                        write_failed = Some(e.into());
-                    }
-                    done.rows += piece.rows;
-                    done.failed.extend(piece.failed);
-                    done.extrapolated.extend(piece.extrapolated);
-                    ControlFlow::Continue(())
-                }
-                Err(e) => {
-                    refused = Some(e);
-                    ControlFlow::Break(())
-                }
-            },
-        );
-        if refused.is_some() {
-            return Err("the points were refused".into());
-        }
-        match sunk {
-            Err(soilbin_ingest::WorkerPanicked) => {
-                return Err("a worker panicked while predicting".into());
-            }
-            Ok(k) if k != n => return Err("a worker stopped before predicting its piece".into()),
-            Ok(_) => {}
-        }
-        if let Some(e) = write_failed {
-            return Err(e);
-        }
-        if let (Pieces::File(f), 0) = (pieces, done.rows) {
-            refused = Some(f.no_points());
-            return Err("the points were refused".into());
-        }
-        Ok(())
+        write_pieces(w, &head, pieces, p, &mut refused, &mut done)
     });
     match (refused, written) {
         (Some(e), _) => Err(e),
         (None, Err(e)) => Err(e.into()),
         (None, Ok(())) => Ok(done),
     }
+}
+
+/// The header `head`, then every piece predicted, in order, into `w`; what was predicted into
+/// `done`. The points' first refusal (in file order) goes into `refused`, and the write then
+/// fails, so that nothing is kept. A write that fails (a full disk) stops the writing, not
+/// the reading: the points' first refusal, if there is one, is still what is reported, as when
+/// they were read before anything was written.
+fn write_pieces(
+    w: &mut dyn std::io::Write,
+    head: &[u8],
+    pieces: &Pieces<'_>,
+    p: &Predictor<'_>,
+    refused: &mut Option<WorkflowError>,
+    done: &mut Predicted,
+) -> std::result::Result<(), output::WriteError> {
+    use std::ops::ControlFlow;
+    let n = pieces.len();
+    w.write_all(head)?;
+    let mut write_failed: Option<output::WriteError> = None;
+    let sunk = soilbin_ingest::in_order(
+        n,
+        soilbin_ingest::Workers::Pool,
+        |i| pieces.rows(i).map(|rows| p.piece(&rows)),
+        |_, piece| match piece {
+            Ok(piece) => {
+                if write_failed.is_none()
+                    && let Err(e) = w.write_all(&piece.text)
+                {
+                    write_failed = Some(e.into());
+                }
+                done.rows += piece.rows;
+                done.failed.extend(piece.failed);
+                done.extrapolated.extend(piece.extrapolated);
+                ControlFlow::Continue(())
+            }
+            Err(e) => {
+                *refused = Some(e);
+                ControlFlow::Break(())
+            }
+        },
+    );
+    if refused.is_some() {
+        return Err("the points were refused".into());
+    }
+    match sunk {
+        Err(soilbin_ingest::WorkerPanicked) => {
+            return Err("a worker panicked while predicting".into());
+        }
+        Ok(k) if k != n => return Err("a worker stopped before predicting its piece".into()),
+        Ok(_) => {}
+    }
+    if let Some(e) = write_failed {
+        return Err(e);
+    }
+    if let (Pieces::File(f), 0) = (pieces, done.rows) {
+        *refused = Some(f.no_points());
+        return Err("the points were refused".into());
+    }
+    Ok(())
 }
 
 /// PRED.csv's header record: the input's columns, then the predicted ones the model file
@@ -1866,6 +1879,85 @@ mod tests {
     /// The pipeline on a file of many pieces: every row in file order, each prediction the
     /// model's own solve as std writes it; a refused row anywhere writes nothing, leaves the
     /// old output and no temporary file, and names the first refused line.
+    /// A writer that takes `room` bytes, then fails as a full disk does.
+    struct Full {
+        room: usize,
+    }
+
+    impl std::io::Write for Full {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if self.room == 0 {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::StorageFull,
+                    "no space left on the test's disk",
+                ));
+            }
+            let n = buf.len().min(self.room);
+            self.room -= n;
+            Ok(n)
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    /// The disk fills up in the first piece: the reading goes on, so a refusal in a later piece
+    /// is still what is reported (the points are wrong whatever the disk), and without one the
+    /// disk's error is, after every piece was predicted.
+    #[test]
+    fn a_full_disk_does_not_hide_a_later_refusal() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut lines = vec![HEADER.to_string()];
+        for i in 0..6000 {
+            let state = ["natural", "loose"][i % 2];
+            lines.push(format!(
+                "0.15,0.11,cylinder,,0,,{state},{},0.{},20,n{i}",
+                20 + i % 81,
+                1 + i % 6
+            ));
+        }
+        let points = dir.path().join("points.csv");
+        let models = models();
+        let predictor = Predictor {
+            models: &models,
+            intervals: None,
+            fit: None,
+            load_factor: 1.0,
+            source: points.display().to_string(),
+        };
+        let predict = |lines: &[String]| {
+            std::fs::write(&points, lines.join("\n")).unwrap();
+            let pieces = Pieces::File(PointsFile::open(&points, &models, 4096).unwrap());
+            assert!(pieces.len() > 20, "{} pieces", pieces.len());
+            let (mut refused, mut done) = (None, Predicted::default());
+            let mut disk = Full { room: 3000 };
+            let written = write_pieces(
+                &mut disk,
+                b"header\n",
+                &pieces,
+                &predictor,
+                &mut refused,
+                &mut done,
+            );
+            (
+                written.map_err(|e| e.to_string()),
+                refused.map(|e| e.to_string()),
+                done.rows,
+            )
+        };
+        let (written, refused, rows) = predict(&lines);
+        assert_eq!(written, Err("no space left on the test's disk".to_string()));
+        assert_eq!((refused, rows), (None, 6000));
+        lines[5201] = lines[5201].replacen(",20,n", ",fast,n", 1);
+        let (written, refused, _) = predict(&lines);
+        assert!(written.is_err());
+        let refused = refused.unwrap_or_default();
+        assert!(
+            refused.contains("points.csv:5202:10") && refused.contains("\"fast\""),
+            "{refused}"
+        );
+    }
+
     #[test]
     fn many_pieces_are_written_in_order_and_a_refusal_writes_nothing() {
         let dir = tempfile::tempdir().unwrap();
