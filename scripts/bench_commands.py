@@ -22,8 +22,9 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from benchlib import timed
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(os.environ.get("SOILBIN_BIN", ROOT / "target" / "release" / "soilbin"))
@@ -32,18 +33,6 @@ COMMANDS = {
     "discover": (["discover"], "discovery", 30.0),
     "fit": (["fit", "--effects", "all", "--bootstrap", "100"], "fit.json", 10.0),
 }
-
-
-def timed(cmd):
-    """Wall seconds, CPU seconds of the child (user + system) and its peak RSS in MB."""
-    t = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    elapsed = time.perf_counter() - t
-    err = proc.stderr.read().decode()
-    if os.waitstatus_to_exitcode(status) != 0:
-        sys.exit(f"{' '.join(map(str, cmd))} failed:\n{err}")
-    return elapsed, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0
 
 
 def same_output(a, b):

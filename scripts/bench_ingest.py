@@ -20,6 +20,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchlib import timed
+
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(os.environ.get("SOILBIN_BIN", ROOT / "target" / "release" / "soilbin"))
 
@@ -55,17 +57,6 @@ print(time.perf_counter() - t, rows)
 """
 
 
-def timed(cmd):
-    t = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    elapsed = time.perf_counter() - t
-    err = proc.stderr.read().decode()
-    if os.waitstatus_to_exitcode(status) != 0:
-        sys.exit(f"{' '.join(map(str, cmd))} failed:\n{err}")
-    return elapsed, usage.ru_maxrss / 1024.0
-
-
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=7)
@@ -86,7 +77,7 @@ def main():
         ingest, rss, pandas = [], [], []
         for i in range(args.runs):
             cat = work / f"catalog-{i}"
-            t, m = timed([str(BIN), "ingest", str(batch), "--catalog", str(cat)])
+            t, _, m = timed([str(BIN), "ingest", str(batch), "--catalog", str(cat)])
             ingest.append(t)
             rss.append(m)
             shutil.rmtree(cat)

@@ -21,8 +21,9 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from benchlib import timed
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(os.environ.get("SOILBIN_BIN", ROOT / "target" / "release" / "soilbin"))
@@ -45,17 +46,6 @@ def write_points(path, n):
                 slip = 0.02 + 0.68 * j / max(1, slips - 1)
                 f.write(f"0.15,0.11,cylinder,0.15,0,0,{state},{load:.4f},{slip:.4f},20\n")
                 k += 1
-
-
-def timed(cmd):
-    t = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    elapsed = time.perf_counter() - t
-    err = proc.stderr.read().decode()
-    if os.waitstatus_to_exitcode(status) != 0:
-        sys.exit(f"{' '.join(map(str, cmd))} failed:\n{err}")
-    return elapsed, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0
 
 
 def main():

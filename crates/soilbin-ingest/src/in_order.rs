@@ -395,6 +395,14 @@ mod tests {
         }
     }
 
+    /// A pool of one thread: called from it, `Pool` must work on the calling thread.
+    fn one_thread_pool() -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+    }
+
     /// The window of [`in_order`] for these workers, called from outside the pool.
     fn window(workers: Workers) -> usize {
         AHEAD_PER_WORKER
@@ -483,10 +491,7 @@ mod tests {
             let started = started.load(Ordering::Relaxed);
             assert!(started <= 5 + window(workers), "{workers:?}: {started}");
         }
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
+        let pool = one_thread_pool();
         let (r, seen) = pool.install(|| {
             run(20, Workers::Pool, |i| {
                 if i == 7 { panic!("worker") } else { Ok(i) }
@@ -524,10 +529,7 @@ mod tests {
     #[test]
     fn pool_workers_called_from_a_pool_thread_do_not_wait_for_it() {
         use rayon::prelude::*;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
+        let pool = one_thread_pool();
         let (r, seen) = pool.install(|| {
             run(20, Workers::Pool, |i| {
                 Ok((0..100).into_par_iter().map(|k| k * i).sum::<usize>())
