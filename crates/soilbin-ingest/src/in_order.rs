@@ -194,7 +194,8 @@ fn pool_task<'s, T: Send + 's, E: Send + 's, W: Fn(usize) -> Result<T, E> + Sync
 /// - `sink` returning [`ControlFlow::Break`] stops the workers from starting anything more,
 ///   and nothing more is sunk.
 /// - A panic in `work` is `Err(WorkerPanicked)`: nothing more starts, nothing after the lost
-///   index is sunk, and the call returns once what was under way has finished.
+///   index is sunk, and the call returns once what was under way has finished. A panic in
+///   `sink` stops the workers the same way and is then passed on to the caller.
 ///
 /// When no thread can be made, the calling thread does the work itself, in order.
 pub fn in_order<T: Send, E: Send>(
