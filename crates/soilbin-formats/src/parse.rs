@@ -700,7 +700,7 @@ mod tests {
         }
         // Most of the generated cells are plain decimals: the comparison is not vacuous.
         assert!(taken > 150_000, "{taken}");
-        // And the forms it must leave to the general parser.
+        // And the forms it must leave to the general parser (16 digits among them).
         for cell in [
             "",
             "-",
@@ -712,13 +712,7 @@ mod tests {
             " 1",
             "-.5",
         ] {
-            let expect_none =
-                !matches!(cell, "1234567890123456" | "1.234567890123456") || cell.len() > 15;
-            assert_eq!(
-                plain_decimal(cell.as_bytes()).is_none(),
-                expect_none,
-                "{cell:?}"
-            );
+            assert_eq!(plain_decimal(cell.as_bytes()), None, "{cell:?}");
         }
         assert_eq!(plain_decimal(b"-0.000"), Some((-0.0, 6)));
         assert!(plain_decimal(b"-0.000").unwrap().0.is_sign_negative());

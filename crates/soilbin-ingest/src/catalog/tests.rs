@@ -1884,7 +1884,7 @@ fn small_tables_are_cut_into_row_groups_as_polars_cuts_them() {
         assert_eq!(ours, polars, "rows {rows}");
         assert_eq!(ours.iter().sum::<usize>(), rows);
         let groups = super::table_groups(&mut df.clone()).unwrap();
-        let first: Vec<f64> = groups
+        let pressure: Vec<f64> = groups
             .iter()
             .flat_map(|g| {
                 let a = g[4]
@@ -1893,6 +1893,6 @@ fn small_tables_are_cut_into_row_groups_as_polars_cuts_them() {
                 a.map(|a| a.values().as_slice().to_vec()).unwrap()
             })
             .collect();
-        assert_eq!(first, test.pressure_pa, "rows {rows}");
+        assert_eq!(pressure, test.pressure_pa, "rows {rows}");
     }
 }
